@@ -1,0 +1,200 @@
+#include "assets/mesh_loader.h"
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+
+#include <assimp/Importer.hpp>
+#include <assimp/postprocess.h>
+#include <assimp/scene.h>
+#include <fmt/format.h>
+
+#include "assets/occt_import.h"
+#include "core/error.h"
+#include "core/log.h"
+
+namespace cad2skill::assets {
+namespace {
+
+std::string Lower(std::string s) {
+  std::transform(s.begin(), s.end(), s.begin(), [](unsigned char c) { return std::tolower(c); });
+  return s;
+}
+
+void AppendNode(const aiScene& scene, const aiNode& node, const aiMatrix4x4& parent, Mesh& out,
+                std::size_t* meshes) {
+  const aiMatrix4x4 world = parent * node.mTransformation;
+  aiMatrix3x3 normal_matrix(world);
+  normal_matrix.Inverse().Transpose();
+  for (unsigned m = 0; m < node.mNumMeshes; ++m) {
+    const aiMesh& mesh = *scene.mMeshes[node.mMeshes[m]];
+    if (!(mesh.mPrimitiveTypes & aiPrimitiveType_TRIANGLE)) continue;
+    Mesh part;
+    part.positions.reserve(mesh.mNumVertices);
+    for (unsigned v = 0; v < mesh.mNumVertices; ++v) {
+      const aiVector3D p = world * mesh.mVertices[v];
+      part.positions.emplace_back(p.x, p.y, p.z);
+    }
+    if (mesh.HasNormals()) {
+      for (unsigned v = 0; v < mesh.mNumVertices; ++v) {
+        aiVector3D n = normal_matrix * mesh.mNormals[v];
+        n.Normalize();
+        part.normals.emplace_back(n.x, n.y, n.z);
+      }
+    }
+    if (mesh.HasTextureCoords(0)) {
+      for (unsigned v = 0; v < mesh.mNumVertices; ++v) {
+        part.uvs.emplace_back(mesh.mTextureCoords[0][v].x, mesh.mTextureCoords[0][v].y);
+      }
+    }
+    for (unsigned f = 0; f < mesh.mNumFaces; ++f) {
+      const aiFace& face = mesh.mFaces[f];
+      if (face.mNumIndices != 3) continue;  // points and lines left by SortByPType
+      part.triangles.emplace_back(face.mIndices[0], face.mIndices[1], face.mIndices[2]);
+    }
+    if (part.triangles.empty()) continue;
+    ++*meshes;
+    if (out.positions.empty()) {
+      out = std::move(part);
+    } else {
+      AppendMesh(out, part);
+    }
+  }
+  for (unsigned c = 0; c < node.mNumChildren; ++c) {
+    AppendNode(scene, *node.mChildren[c], world, out, meshes);
+  }
+}
+
+Mesh LoadWithAssimp(const std::filesystem::path& file, std::size_t* meshes) {
+  Assimp::Importer importer;
+  // Keep lines and points out; keep the file's normals (none are generated here).
+  importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
+  const aiScene* scene = importer.ReadFile(file.string(), 0);
+  if (!scene || !scene->mRootNode) {
+    throw Error(fmt::format("{}: assimp: {}", file.string(), importer.GetErrorString()));
+  }
+  // Check coordinates before post-processing: vertex joining would hide a NaN.
+  for (unsigned m = 0; m < scene->mNumMeshes; ++m) {
+    const aiMesh& mesh = *scene->mMeshes[m];
+    for (unsigned v = 0; v < mesh.mNumVertices; ++v) {
+      const aiVector3D& p = mesh.mVertices[v];
+      if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z)) {
+        throw Error(fmt::format("{}: vertex {} of mesh {} has non-finite coordinates ({}, {}, {})",
+                                file.string(), v, m, p.x, p.y, p.z));
+      }
+    }
+  }
+  scene = importer.ApplyPostProcessing(aiProcess_Triangulate | aiProcess_JoinIdenticalVertices |
+                                       aiProcess_SortByPType | aiProcess_ValidateDataStructure);
+  if (!scene || !scene->mRootNode) {
+    throw Error(fmt::format("{}: assimp: {}", file.string(), importer.GetErrorString()));
+  }
+  Mesh out;
+  AppendNode(*scene, *scene->mRootNode, aiMatrix4x4(), out, meshes);
+  return out;
+}
+
+}  // namespace
+
+Unit ParseUnit(std::string_view name) {
+  if (name == "mm") return Unit::kMillimetre;
+  if (name == "cm") return Unit::kCentimetre;
+  if (name == "m") return Unit::kMetre;
+  if (name == "in") return Unit::kInch;
+  throw Error(fmt::format("unknown unit '{}' (valid: mm, cm, m, in)", name));
+}
+
+std::string_view UnitName(Unit unit) {
+  switch (unit) {
+    case Unit::kMillimetre: return "mm";
+    case Unit::kCentimetre: return "cm";
+    case Unit::kMetre: return "m";
+    case Unit::kInch: return "in";
+  }
+  return "?";
+}
+
+double MetresPerUnit(Unit unit) {
+  switch (unit) {
+    case Unit::kMillimetre: return 0.001;
+    case Unit::kCentimetre: return 0.01;
+    case Unit::kMetre: return 1.0;
+    case Unit::kInch: return 0.0254;
+  }
+  return 1.0;
+}
+
+const std::vector<std::string>& SupportedExtensions() {
+  static const std::vector<std::string> kExtensions = {
+      ".obj", ".stl", ".ply", ".gltf", ".glb", ".fbx", ".dae",
+      ".3mf", ".off", ".step", ".stp", ".iges", ".igs"};
+  return kExtensions;
+}
+
+Mesh LoadMesh(const std::filesystem::path& file, const LoadOptions& options, LoadReport* report) {
+  std::error_code ec;
+  if (!std::filesystem::exists(file, ec)) {
+    throw Error(fmt::format("{}: mesh file not found", file.string()));
+  }
+  if (!std::filesystem::is_regular_file(file, ec)) {
+    throw Error(fmt::format("{}: not a regular file", file.string()));
+  }
+  const std::string ext = Lower(file.extension().string());
+  const auto& supported = SupportedExtensions();
+  if (std::find(supported.begin(), supported.end(), ext) == supported.end()) {
+    throw Error(fmt::format("{}: unsupported mesh format '{}' (supported: {})", file.string(), ext,
+                            fmt::join(supported, " ")));
+  }
+
+  LoadReport local;
+  LoadReport& r = report ? *report : local;
+  r = LoadReport{};
+  r.format = ext.substr(1);
+  Mesh mesh;
+  double scale = MetresPerUnit(options.unit);
+  if (ext == ".step" || ext == ".stp" || ext == ".iges" || ext == ".igs") {
+    const bool step = ext == ".step" || ext == ".stp";
+    // OpenCASCADE converts the file's declared units to millimetres.
+    mesh = TessellateCad(file, step ? CadFormat::kStep : CadFormat::kIges,
+                         options.linear_deflection_m * 1000.0, options.angular_deflection_rad,
+                         &r.source_meshes);
+    scale = 0.001;
+  } else {
+    mesh = LoadWithAssimp(file, &r.source_meshes);
+  }
+  if (mesh.triangles.empty()) {
+    throw Error(fmt::format("{}: no triangles in file", file.string()));
+  }
+  for (std::size_t i = 0; i < mesh.positions.size(); ++i) {
+    if (!mesh.positions[i].allFinite()) {
+      throw Error(fmt::format("{}: vertex {} has non-finite coordinates ({}, {}, {})",
+                              file.string(), i, mesh.positions[i].x(), mesh.positions[i].y(),
+                              mesh.positions[i].z()));
+    }
+  }
+  for (auto& p : mesh.positions) p *= static_cast<float>(scale);
+  if (options.recenter) {
+    const Eigen::Vector3f c = Bounds(mesh).Center().cast<float>();
+    for (auto& p : mesh.positions) p -= c;
+  }
+  r.degenerate_removed = RemoveDegenerateTriangles(mesh);
+  if (r.degenerate_removed > 0) {
+    log::Warn("{}: dropped {} degenerate triangle(s)", file.string(), r.degenerate_removed);
+  }
+  if (mesh.triangles.empty()) {
+    throw Error(fmt::format("{}: every triangle is degenerate", file.string()));
+  }
+  // Topology is judged on welded positions: STL and tessellated CAD store unshared vertices.
+  const double size = Bounds(mesh).Size().maxCoeff();
+  r.boundary_edges = CountBoundaryEdges(WeldVertices(mesh, std::max(1e-9, size * 1e-6)));
+  if (r.boundary_edges > 0) {
+    log::Warn("{}: mesh is not closed ({} boundary or non-manifold edge(s)); volume and "
+              "collision shapes may be approximate",
+              file.string(), r.boundary_edges);
+  }
+  log::Debug("{}: {} triangles from {} mesh(es), {} format", file.string(), mesh.NumTriangles(),
+             r.source_meshes, r.format);
+  return mesh;
+}
+
+}  // namespace cad2skill::assets

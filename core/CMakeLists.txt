@@ -1,0 +1,9 @@
+cad2skill_library(cad2skill_core
+  SOURCES config.cc distribution.cc io.cc log.cc mesh.cc rng.cc
+  PUBLIC Eigen3::Eigen fmt::fmt
+  PRIVATE yaml-cpp spdlog::spdlog)
+if(CAD2SKILL_TESTS)
+  cad2skill_test(core_test
+    SOURCES test/config_test.cc test/rng_test.cc test/mesh_test.cc test/io_test.cc
+    LIBS cad2skill_core)
+endif()

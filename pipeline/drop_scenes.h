@@ -1,0 +1,35 @@
+// The drop stage: N scenes of settled object poses, one JSON file per scene.
+#pragma once
+
+#include <filesystem>
+#include <string>
+
+#include <nlohmann/json_fwd.hpp>
+
+#include "pipeline/project_config.h"
+
+namespace cad2skill::pipeline {
+
+struct DropRunOptions {
+  int scenes = 1;
+  int first_scene = 0;
+  int jobs = 1;  // worker threads; results do not depend on it
+  std::filesystem::path out;
+};
+
+struct DropRunSummary {
+  int written = 0;
+  int skipped = 0;  // already present with the same config hash (resumed run)
+  int not_at_rest = 0;
+  double max_penetration_m = 0;
+};
+
+// File name of scene `index` in a drop folder: scene_0000.json.
+std::string SceneFileName(int index);
+
+// Drops scenes [first_scene, first_scene + scenes) and writes OUT/scene_NNNN.json for each,
+// plus the resolved config and manifest. A scene's file already there with the same config hash
+// is kept (an interrupted run resumes). Results depend only on (seed, scene index).
+DropRunSummary RunDrop(const ProjectConfig& config, const DropRunOptions& options);
+
+}  // namespace cad2skill::pipeline

@@ -1,0 +1,83 @@
+#include "scene/scene_config.h"
+
+#include <set>
+
+#include <fmt/format.h>
+
+#include "core/error.h"
+#include "core/log.h"
+
+namespace cad2skill::scene {
+
+SceneSpec ReadSceneSpec(ConfigNode& root) {
+  SceneSpec spec;
+  std::set<std::string> names;
+  auto objects = root.Sequence("objects");
+  if (!root.Has("objects")) root.Fail("objects", "required: a list of objects (name, mesh, ...)");
+  for (auto& node : objects) {
+    ObjectSpec o;
+    node.Read("name", &o.name);
+    if (o.name.empty()) node.Fail("name", "required: the class name");
+    if (!o.name.empty() && !names.insert(o.name).second) {
+      node.Fail("name", fmt::format("duplicate class name '{}'", o.name));
+    }
+    node.ReadPath("mesh", &o.mesh);
+    if (o.mesh.empty()) node.Fail("mesh", "required: the path of a mesh or CAD file");
+    std::string unit = "mm";
+    node.Read("unit", &unit, {"mm", "cm", "m", "in"});
+    o.load.unit = assets::ParseUnit(unit == "" ? "mm" : unit);
+    node.Read("recenter", &o.load.recenter);
+    node.Read("cad_linear_deflection_m", &o.load.linear_deflection_m, Range::Positive());
+    node.Read("cad_angular_deflection_rad", &o.load.angular_deflection_rad,
+              Range{0.0, 3.14159, true});
+    std::vector<double> color(o.color.begin(), o.color.end());
+    node.Read("color", &color, 3, Range::Closed(0, 1));
+    std::copy(color.begin(), color.end(), o.color.begin());
+    node.Read("instances", &o.instances, Range::Closed(0, 1000));
+    if (o.instances.kind() != Distribution::Kind::kConstant &&
+        o.instances.kind() != Distribution::Kind::kIntegers &&
+        o.instances.kind() != Distribution::Kind::kChoice) {
+      node.Fail("instances", "must be an integer, {integers: [lo, hi]} or {choice: [...]}");
+    }
+    std::string collision = "auto";
+    node.Read("collision", &collision, {"auto", "hull", "decomposition"});
+    o.collision = collision == "hull"            ? CollisionMode::kHull
+                  : collision == "decomposition" ? CollisionMode::kDecomposition
+                                                 : CollisionMode::kAuto;
+    node.Finish();
+    spec.objects.push_back(std::move(o));
+  }
+  auto room = root.Map("room");
+  room.Read("half_extent_m", &spec.room.half_extent_m, Range{0.05, 100, false});
+  room.Read("wall_height_m", &spec.room.wall_height_m, Range{0.05, 100, false});
+  room.Read("light_height_m", &spec.room.light_height_m, Range{0.05, 1000, false});
+  room.Finish();
+  return spec;
+}
+
+std::vector<LoadedObject> LoadObjects(const SceneSpec& spec) {
+  std::vector<LoadedObject> out;
+  for (const auto& o : spec.objects) {
+    LoadedObject lo;
+    lo.spec = o;
+    try {
+      lo.mesh = assets::LoadMesh(o.mesh, o.load, &lo.report);
+    } catch (const Error& e) {
+      throw Error(fmt::format("object '{}': {}", o.name, e.what()));
+    }
+    log::Debug("object '{}': {} triangles, bounds {:.4f} x {:.4f} x {:.4f} m", o.name,
+               lo.mesh.NumTriangles(), Bounds(lo.mesh).Size().x(), Bounds(lo.mesh).Size().y(),
+               Bounds(lo.mesh).Size().z());
+    out.push_back(std::move(lo));
+  }
+  return out;
+}
+
+int FindClass(const SceneSpec& spec, std::string_view name) {
+  for (std::size_t i = 0; i < spec.objects.size(); ++i) {
+    if (spec.objects[i].name == name) return static_cast<int>(i);
+  }
+  return -1;
+}
+
+}  // namespace cad2skill::scene

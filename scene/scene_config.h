@@ -1,0 +1,58 @@
+// The objects of a run and the room they are dropped into, as read from a config.
+#pragma once
+
+#include <array>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "assets/mesh_loader.h"
+#include "core/config.h"
+#include "core/distribution.h"
+#include "core/mesh.h"
+
+namespace cad2skill::scene {
+
+enum class CollisionMode { kAuto, kHull, kDecomposition };
+
+// One CAD object (a class). Instances of it in a scene share its mesh.
+struct ObjectSpec {
+  std::string name;                  // class name, as in the dataset's `names`
+  std::filesystem::path mesh;        // resolved against the config file's folder
+  assets::LoadOptions load;          // unit, recentring, CAD tessellation
+  std::array<double, 3> color = {0.7, 0.7, 0.7};  // linear RGB base colour
+  Distribution instances = Distribution::Constant(1);  // instances per scene
+  CollisionMode collision = CollisionMode::kAuto;
+};
+
+// The room of BlenderProc's BOP-challenge recipe: a square floor at z = 0 centred on the
+// origin, four walls, a ceiling light plane above.
+struct RoomSpec {
+  double half_extent_m = 2.0;  // floor from -h to h in x and y
+  double wall_height_m = 4.0;
+  double light_height_m = 10.0;
+};
+
+struct SceneSpec {
+  std::vector<ObjectSpec> objects;
+  RoomSpec room;
+};
+
+// Reads `objects:` and `room:` from the root of a config. Violations are recorded in the
+// document (nothing is thrown here); the caller calls ThrowIfErrors.
+SceneSpec ReadSceneSpec(ConfigNode& root);
+
+// An object with its mesh loaded.
+struct LoadedObject {
+  ObjectSpec spec;
+  Mesh mesh;
+  assets::LoadReport report;
+};
+
+// Loads every object's mesh; throws Error naming the object and file on failure.
+std::vector<LoadedObject> LoadObjects(const SceneSpec& spec);
+
+// Index of the class called `name`, or -1.
+int FindClass(const SceneSpec& spec, std::string_view name);
+
+}  // namespace cad2skill::scene

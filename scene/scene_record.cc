@@ -1,0 +1,131 @@
+#include "scene/scene_record.h"
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "core/error.h"
+#include "core/io.h"
+
+namespace cad2skill::scene {
+
+using nlohmann::ordered_json;
+
+std::string SceneToJson(const SceneRecord& s) {
+  ordered_json j;
+  j["format"] = "cad2skill.scene/1";
+  j["scene"] = s.index;
+  j["seed"] = s.seed;
+  j["config_hash"] = s.config_hash;
+  j["room"] = {{"half_extent_m", s.room.half_extent_m},
+               {"wall_height_m", s.room.wall_height_m},
+               {"light_height_m", s.room.light_height_m}};
+  j["objects"] = ordered_json::array();
+  for (const auto& o : s.objects) {
+    j["objects"].push_back({{"name", o.name},
+                            {"mesh", o.mesh.string()},
+                            {"unit", std::string(assets::UnitName(o.load.unit))},
+                            {"recenter", o.load.recenter},
+                            {"cad_linear_deflection_m", o.load.linear_deflection_m},
+                            {"cad_angular_deflection_rad", o.load.angular_deflection_rad},
+                            {"color", o.color}});
+  }
+  j["instances"] = ordered_json::array();
+  for (std::size_t i = 0; i < s.instances.size(); ++i) {
+    const auto& inst = s.instances[i];
+    j["instances"].push_back({{"id", i},
+                              {"class_id", inst.object},
+                              {"class", s.objects.at(static_cast<std::size_t>(inst.object)).name},
+                              {"world_from_object", ToRowMajor(inst.world_from_object)},
+                              {"at_rest", inst.at_rest},
+                              {"left_room", inst.left_room}});
+  }
+  const auto& d = s.diagnostics;
+  j["diagnostics"] = {{"simulated_time_s", d.simulated_time_s},
+                      {"all_at_rest", d.all_at_rest},
+                      {"max_penetration_m", d.max_penetration_m},
+                      {"left_room", d.left_room},
+                      {"not_placed", d.not_placed},
+                      {"spawn_tries", d.spawn_tries}};
+  return j.dump(2) + "\n";
+}
+
+namespace {
+
+template <typename T>
+T Get(const ordered_json& j, const char* key, const std::string& where) {
+  if (!j.is_object() || !j.contains(key)) {
+    throw Error(fmt::format("{}: missing key '{}'", where, key));
+  }
+  try {
+    return j.at(key).get<T>();
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(fmt::format("{}: key '{}': {}", where, key, e.what()));
+  }
+}
+
+}  // namespace
+
+SceneRecord SceneFromJson(const std::string& text, const std::string& source) {
+  ordered_json j;
+  try {
+    j = ordered_json::parse(text);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw Error(fmt::format("{}: not valid JSON: {}", source, e.what()));
+  }
+  SceneRecord s;
+  const std::string format = Get<std::string>(j, "format", source);
+  if (format != "cad2skill.scene/1") {
+    throw Error(fmt::format("{}: unknown format '{}' (expected cad2skill.scene/1)", source, format));
+  }
+  s.index = Get<int>(j, "scene", source);
+  s.seed = Get<std::uint64_t>(j, "seed", source);
+  s.config_hash = Get<std::string>(j, "config_hash", source);
+  const auto room = Get<ordered_json>(j, "room", source);
+  s.room.half_extent_m = Get<double>(room, "half_extent_m", source + ": room");
+  s.room.wall_height_m = Get<double>(room, "wall_height_m", source + ": room");
+  s.room.light_height_m = Get<double>(room, "light_height_m", source + ": room");
+  const auto objects = Get<ordered_json>(j, "objects", source);
+  for (std::size_t i = 0; i < objects.size(); ++i) {
+    const std::string where = fmt::format("{}: objects[{}]", source, i);
+    const auto& o = objects[i];
+    ObjectSpec spec;
+    spec.name = Get<std::string>(o, "name", where);
+    spec.mesh = Get<std::string>(o, "mesh", where);
+    spec.load.unit = assets::ParseUnit(Get<std::string>(o, "unit", where));
+    spec.load.recenter = Get<bool>(o, "recenter", where);
+    spec.load.linear_deflection_m = Get<double>(o, "cad_linear_deflection_m", where);
+    spec.load.angular_deflection_rad = Get<double>(o, "cad_angular_deflection_rad", where);
+    spec.color = Get<std::array<double, 3>>(o, "color", where);
+    s.objects.push_back(std::move(spec));
+  }
+  const auto instances = Get<ordered_json>(j, "instances", source);
+  for (std::size_t i = 0; i < instances.size(); ++i) {
+    const std::string where = fmt::format("{}: instances[{}]", source, i);
+    const auto& in = instances[i];
+    PlacedInstance p;
+    p.object = Get<int>(in, "class_id", where);
+    if (p.object < 0 || p.object >= static_cast<int>(s.objects.size())) {
+      throw Error(fmt::format("{}: class_id {} out of range ({} objects)", where, p.object,
+                              s.objects.size()));
+    }
+    p.world_from_object = FromRowMajor(Get<std::array<double, 16>>(in, "world_from_object", where));
+    p.at_rest = Get<bool>(in, "at_rest", where);
+    p.left_room = Get<bool>(in, "left_room", where);
+    s.instances.push_back(p);
+  }
+  const auto d = Get<ordered_json>(j, "diagnostics", source);
+  const std::string dw = source + ": diagnostics";
+  s.diagnostics.simulated_time_s = Get<double>(d, "simulated_time_s", dw);
+  s.diagnostics.all_at_rest = Get<bool>(d, "all_at_rest", dw);
+  s.diagnostics.max_penetration_m = Get<double>(d, "max_penetration_m", dw);
+  s.diagnostics.left_room = Get<std::vector<int>>(d, "left_room", dw);
+  s.diagnostics.not_placed = Get<int>(d, "not_placed", dw);
+  s.diagnostics.spawn_tries = Get<int>(d, "spawn_tries", dw);
+  return s;
+}
+
+SceneRecord ReadSceneFile(const std::filesystem::path& file) {
+  return SceneFromJson(ReadFile(file), file.string());
+}
+
+}  // namespace cad2skill::scene

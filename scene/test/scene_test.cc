@@ -1,0 +1,104 @@
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "core/config.h"
+#include "scene/scene_config.h"
+#include "scene/scene_record.h"
+
+namespace cad2skill::scene {
+namespace {
+
+using ::testing::ElementsAre;
+using ::testing::HasSubstr;
+
+std::vector<std::string> Issues(const std::string& yaml) {
+  try {
+    auto doc = ConfigDocument::LoadString(yaml, "s.yaml");
+    auto root = doc.Root();
+    ReadSceneSpec(root);
+    root.Finish();
+    doc.ThrowIfErrors();
+  } catch (const ConfigError& e) {
+    return e.issues();
+  }
+  return {};
+}
+
+TEST(SceneSpec, ReadsObjectsWithDefaults) {
+  auto doc = ConfigDocument::LoadString(
+      "objects:\n"
+      "  - {name: a, mesh: /m/a.stl}\n"
+      "  - {name: b, mesh: b.obj, unit: cm, color: [0.1, 0.2, 0.3], instances: {integers: [2, 3]}}\n",
+      "s.yaml");
+  auto root = doc.Root();
+  const SceneSpec spec = ReadSceneSpec(root);
+  doc.ThrowIfErrors();
+  ASSERT_EQ(spec.objects.size(), 2u);
+  EXPECT_EQ(spec.objects[0].load.unit, assets::Unit::kMillimetre);
+  EXPECT_EQ(spec.objects[0].mesh, "/m/a.stl");
+  EXPECT_EQ(spec.objects[1].load.unit, assets::Unit::kCentimetre);
+  EXPECT_TRUE(spec.objects[1].mesh.is_absolute());  // resolved against the config's folder
+  EXPECT_EQ(spec.objects[1].instances.kind(), Distribution::Kind::kIntegers);
+  EXPECT_EQ(FindClass(spec, "b"), 1);
+  EXPECT_EQ(FindClass(spec, "zzz"), -1);
+  EXPECT_EQ(spec.room.half_extent_m, 2.0);
+}
+
+TEST(SceneSpec, ErrorsArePinned) {
+  EXPECT_THAT(Issues("objects:\n  - {name: a, mesh: a.obj, unit: feet}\n  - {name: a}\n"),
+              ElementsAre("s.yaml:2:34: objects[0].unit: 'feet' is not one of: mm, cm, m, in",
+                          "s.yaml:3:12: objects[1].name: duplicate class name 'a'",
+                          "s.yaml:3:5: objects[1].mesh: required: the path of a mesh or CAD file"));
+  EXPECT_THAT(Issues("room: {half_extent_m: -1}\n"),
+              ElementsAre("s.yaml:1:1: objects: required: a list of objects (name, mesh, ...)",
+                          "s.yaml:1:23: room.half_extent_m: -1 is out of range [0.05, 100]"));
+  EXPECT_THAT(Issues("objects:\n  - {name: a, mesh: a.obj, instances: {uniform: [1, 2]}}\n"),
+              ElementsAre("s.yaml:2:39: objects[0].instances: must be an integer, "
+                          "{integers: [lo, hi]} or {choice: [...]}"));
+}
+
+TEST(SceneRecord, JsonRoundTrip) {
+  SceneRecord s;
+  s.index = 3;
+  s.seed = 99;
+  s.config_hash = "abc";
+  ObjectSpec o;
+  o.name = "cuboid";
+  o.mesh = "/x/cuboid.obj";
+  o.load.unit = assets::Unit::kCentimetre;
+  o.color = {0.1, 0.2, 0.3};
+  s.objects = {o};
+  PlacedInstance p;
+  p.object = 0;
+  p.world_from_object = Pose(Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitZ()));
+  p.world_from_object.translation() = Eigen::Vector3d(0.1, -0.2, 1.0 / 3.0);
+  p.at_rest = true;
+  s.instances = {p, p};
+  s.diagnostics.simulated_time_s = 3.5;
+  s.diagnostics.left_room = {1};
+  const std::string json = SceneToJson(s);
+  const SceneRecord r = SceneFromJson(json, "mem");
+  EXPECT_EQ(r.index, 3);
+  EXPECT_EQ(r.objects[0].load.unit, assets::Unit::kCentimetre);
+  EXPECT_EQ(ToRowMajor(r.instances[1].world_from_object), ToRowMajor(p.world_from_object));
+  EXPECT_EQ(r.diagnostics.left_room, std::vector<int>{1});
+  EXPECT_EQ(SceneToJson(r), json);
+}
+
+TEST(SceneRecord, MalformedFilesNameTheKey) {
+  try {
+    SceneFromJson("{\"format\": \"cad2skill.scene/1\", \"scene\": 1}", "x.json");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_STREQ(e.what(), "x.json: missing key 'seed'");
+  }
+  try {
+    SceneFromJson("{not json", "y.json");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("y.json: not valid JSON"));
+  }
+}
+
+}  // namespace
+}  // namespace cad2skill::scene
