@@ -12,9 +12,9 @@
 namespace cad2skill::assets {
 
 struct BuiltinObject {
-  std::string name;        // class name in configs/paper.yaml
-  std::string file;        // file name under assets/objects/
-  Mesh mesh_mm;            // millimetres, as a CAD export would be
+  std::string name;  // class name in configs/paper.yaml
+  std::string file;  // file name under assets/objects/
+  Mesh mesh_mm;      // millimetres, as a CAD export would be
   std::array<double, 3> color;
 };
 

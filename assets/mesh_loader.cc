@@ -4,10 +4,10 @@
 #include <cctype>
 #include <cmath>
 
-#include <assimp/Importer.hpp>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
 #include <fmt/format.h>
+#include <assimp/Importer.hpp>
 
 #include "assets/occt_import.h"
 #include "core/error.h"
@@ -68,7 +68,8 @@ void AppendNode(const aiScene& scene, const aiNode& node, const aiMatrix4x4& par
 Mesh LoadWithAssimp(const std::filesystem::path& file, std::size_t* meshes) {
   Assimp::Importer importer;
   // Keep lines and points out; keep the file's normals (none are generated here).
-  importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE, aiPrimitiveType_POINT | aiPrimitiveType_LINE);
+  importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE,
+                              aiPrimitiveType_POINT | aiPrimitiveType_LINE);
   const aiScene* scene = importer.ReadFile(file.string(), 0);
   if (!scene || !scene->mRootNode) {
     throw Error(fmt::format("{}: assimp: {}", file.string(), importer.GetErrorString()));
@@ -106,28 +107,36 @@ Unit ParseUnit(std::string_view name) {
 
 std::string_view UnitName(Unit unit) {
   switch (unit) {
-    case Unit::kMillimetre: return "mm";
-    case Unit::kCentimetre: return "cm";
-    case Unit::kMetre: return "m";
-    case Unit::kInch: return "in";
+    case Unit::kMillimetre:
+      return "mm";
+    case Unit::kCentimetre:
+      return "cm";
+    case Unit::kMetre:
+      return "m";
+    case Unit::kInch:
+      return "in";
   }
   return "?";
 }
 
 double MetresPerUnit(Unit unit) {
   switch (unit) {
-    case Unit::kMillimetre: return 0.001;
-    case Unit::kCentimetre: return 0.01;
-    case Unit::kMetre: return 1.0;
-    case Unit::kInch: return 0.0254;
+    case Unit::kMillimetre:
+      return 0.001;
+    case Unit::kCentimetre:
+      return 0.01;
+    case Unit::kMetre:
+      return 1.0;
+    case Unit::kInch:
+      return 0.0254;
   }
   return 1.0;
 }
 
 const std::vector<std::string>& SupportedExtensions() {
-  static const std::vector<std::string> kExtensions = {
-      ".obj", ".stl", ".ply", ".gltf", ".glb", ".fbx", ".dae",
-      ".3mf", ".off", ".step", ".stp", ".iges", ".igs"};
+  static const std::vector<std::string> kExtensions = {".obj", ".stl",  ".ply", ".gltf", ".glb",
+                                                       ".fbx", ".dae",  ".3mf", ".off",  ".step",
+                                                       ".stp", ".iges", ".igs"};
   return kExtensions;
 }
 
@@ -188,9 +197,10 @@ Mesh LoadMesh(const std::filesystem::path& file, const LoadOptions& options, Loa
   const double size = Bounds(mesh).Size().maxCoeff();
   r.boundary_edges = CountBoundaryEdges(WeldVertices(mesh, std::max(1e-9, size * 1e-6)));
   if (r.boundary_edges > 0) {
-    log::Warn("{}: mesh is not closed ({} boundary or non-manifold edge(s)); volume and "
-              "collision shapes may be approximate",
-              file.string(), r.boundary_edges);
+    log::Warn(
+        "{}: mesh is not closed ({} boundary or non-manifold edge(s)); volume and "
+        "collision shapes may be approximate",
+        file.string(), r.boundary_edges);
   }
   log::Debug("{}: {} triangles from {} mesh(es), {} format", file.string(), mesh.NumTriangles(),
              r.source_meshes, r.format);

@@ -29,10 +29,10 @@ struct LoadOptions {
 };
 
 struct LoadReport {
-  std::string format;                // "obj", "stl", "step", ...
-  std::size_t source_meshes = 0;     // meshes (or faces, for STEP) merged into one
+  std::string format;             // "obj", "stl", "step", ...
+  std::size_t source_meshes = 0;  // meshes (or faces, for STEP) merged into one
   std::size_t degenerate_removed = 0;
-  std::size_t boundary_edges = 0;    // after welding; 0 for a closed mesh
+  std::size_t boundary_edges = 0;  // after welding; 0 for a closed mesh
 };
 
 // File extensions LoadMesh reads, lower case with the dot.

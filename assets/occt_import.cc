@@ -1,13 +1,14 @@
 #include "assets/occt_import.h"
 
+#include <fmt/format.h>
 #include <BRepMesh_IncrementalMesh.hxx>
 #include <BRep_Tool.hxx>
 #include <IFSelect_ReturnStatus.hxx>
 #include <IGESControl_Reader.hxx>
+#include <Interface_Static.hxx>
 #include <Message.hxx>
 #include <Message_Messenger.hxx>
 #include <Message_PrinterOStream.hxx>
-#include <Interface_Static.hxx>
 #include <Poly_Triangulation.hxx>
 #include <STEPControl_Reader.hxx>
 #include <Standard_Failure.hxx>
@@ -15,7 +16,6 @@
 #include <TopoDS.hxx>
 #include <TopoDS_Face.hxx>
 #include <TopoDS_Shape.hxx>
-#include <fmt/format.h>
 
 #include "core/error.h"
 
@@ -26,12 +26,12 @@ template <typename Reader>
 TopoDS_Shape ReadShape(Reader& reader, const std::filesystem::path& file, const char* name) {
   const IFSelect_ReturnStatus status = reader.ReadFile(file.c_str());
   if (status != IFSelect_RetDone) {
-    throw Error(fmt::format("{}: OpenCASCADE could not read the {} file (status {})",
-                            file.string(), name, static_cast<int>(status)));
+    throw Error(fmt::format("{}: OpenCASCADE could not read the {} file (status {})", file.string(),
+                            name, static_cast<int>(status)));
   }
   if (reader.TransferRoots() == 0) {
-    throw Error(fmt::format("{}: no shapes could be transferred from the {} file", file.string(),
-                            name));
+    throw Error(
+        fmt::format("{}: no shapes could be transferred from the {} file", file.string(), name));
   }
   return reader.OneShape();
 }

@@ -48,8 +48,8 @@ void AddQuad(Mesh& m, const Eigen::Vector3d& a, const Eigen::Vector3d& b, const 
 
 Mesh MakeBox(const Eigen::Vector3d& size) {
   const Eigen::Vector2d h = size.head<2>() / 2;
-  std::vector<Eigen::Vector2d> rect = {{-h.x(), -h.y()}, {h.x(), -h.y()}, {h.x(), h.y()},
-                                       {-h.x(), h.y()}};
+  std::vector<Eigen::Vector2d> rect = {
+      {-h.x(), -h.y()}, {h.x(), -h.y()}, {h.x(), h.y()}, {-h.x(), h.y()}};
   Mesh m = MakePrism(rect, size.z());
   for (auto& p : m.positions) p.z() -= static_cast<float>(size.z() / 2);
   return m;
@@ -58,7 +58,8 @@ Mesh MakeBox(const Eigen::Vector3d& size) {
 Mesh MakePrism(const std::vector<Eigen::Vector2d>& polygon, double height) {
   Mesh m;
   std::vector<Eigen::Vector3d> bottom, top;
-  for (auto it = polygon.rbegin(); it != polygon.rend(); ++it) bottom.emplace_back(it->x(), it->y(), 0);
+  for (auto it = polygon.rbegin(); it != polygon.rend(); ++it)
+    bottom.emplace_back(it->x(), it->y(), 0);
   for (const auto& p : polygon) top.emplace_back(p.x(), p.y(), height);
   AddFace(m, bottom);
   AddFace(m, top);

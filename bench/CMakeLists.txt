@@ -1,1 +1,4 @@
-
+add_executable(bench_drop bench_drop.cc)
+target_compile_options(bench_drop PRIVATE ${CAD2SKILL_WARNINGS})
+target_link_libraries(bench_drop PRIVATE cad2skill_pipeline)
+target_compile_definitions(bench_drop PRIVATE CAD2SKILL_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

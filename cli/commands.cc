@@ -56,15 +56,16 @@ Command MeshInfoCommand() {
               assets::LoadReport report;
               const Mesh mesh = assets::LoadMesh(*file, options, &report);
               const AxisBox box = Bounds(mesh);
-              fmt::print("file: {}\nformat: {}\nmeshes merged: {}\ntriangles: {}\nvertices: {}\n"
-                         "size_m: [{:.6g}, {:.6g}, {:.6g}]\nmin_m: [{:.6g}, {:.6g}, {:.6g}]\n"
-                         "closed: {}\nboundary_edges: {}\ndegenerate_removed: {}\n"
-                         "volume_m3: {:.6g}\nnormals: {}\nuvs: {}\n",
-                         *file, report.format, report.source_meshes, mesh.NumTriangles(),
-                         mesh.positions.size(), box.Size().x(), box.Size().y(), box.Size().z(),
-                         box.min.x(), box.min.y(), box.min.z(), report.boundary_edges == 0,
-                         report.boundary_edges, report.degenerate_removed, SignedVolume(mesh),
-                         !mesh.normals.empty(), !mesh.uvs.empty());
+              fmt::print(
+                  "file: {}\nformat: {}\nmeshes merged: {}\ntriangles: {}\nvertices: {}\n"
+                  "size_m: [{:.6g}, {:.6g}, {:.6g}]\nmin_m: [{:.6g}, {:.6g}, {:.6g}]\n"
+                  "closed: {}\nboundary_edges: {}\ndegenerate_removed: {}\n"
+                  "volume_m3: {:.6g}\nnormals: {}\nuvs: {}\n",
+                  *file, report.format, report.source_meshes, mesh.NumTriangles(),
+                  mesh.positions.size(), box.Size().x(), box.Size().y(), box.Size().z(),
+                  box.min.x(), box.min.y(), box.min.z(), report.boundary_edges == 0,
+                  report.boundary_edges, report.degenerate_removed, SignedVolume(mesh),
+                  !mesh.normals.empty(), !mesh.uvs.empty());
             };
           }};
 }
@@ -79,24 +80,24 @@ Command DropCommand() {
             app.add_option("--scenes", options->scenes, "number of scenes")->capture_default_str();
             app.add_option("--first-scene", options->first_scene, "index of the first scene")
                 ->capture_default_str();
-            app.add_option("--jobs,-j", options->jobs, "worker threads (results do not depend "
-                                                       "on it)")
+            app.add_option("--jobs,-j", options->jobs,
+                           "worker threads (results do not depend "
+                           "on it)")
                 ->capture_default_str();
             app.add_option("--out", options->out, "output folder")->required();
             return [=] {
               const auto config = pipeline::LoadProjectConfig(flags->file, flags->overrides);
               const auto summary = pipeline::RunDrop(config, *options);
               std::printf("%d scene(s) in %s (%d written, %d already there)\n",
-                          summary.written + summary.skipped, options->out.c_str(),
-                          summary.written, summary.skipped);
+                          summary.written + summary.skipped, options->out.c_str(), summary.written,
+                          summary.skipped);
             };
           }};
 }
 
 Command VersionCommand() {
-  return {"version", "print the version", [](CLI::App&) {
-            return [] { std::printf("cad2skill %s\n", kVersion); };
-          }};
+  return {"version", "print the version",
+          [](CLI::App&) { return [] { std::printf("cad2skill %s\n", kVersion); }; }};
 }
 
 }  // namespace cad2skill::cli

@@ -12,13 +12,13 @@
 
 int main(int argc, char** argv) {
   using namespace cad2skill;
-  CLI::App app{"cad2skill: synthetic data from CAD, a detector, and robot skills from one "
-               "demonstration"};
+  CLI::App app{
+      "cad2skill: synthetic data from CAD, a detector, and robot skills from one "
+      "demonstration"};
   app.require_subcommand(1);
   app.set_version_flag("--version", kVersion);
   std::string level = "info";
-  app.add_option("--log-level", level, "debug, info, warn, error or off")
-      ->capture_default_str();
+  app.add_option("--log-level", level, "debug, info, warn, error or off")->capture_default_str();
 
   const std::vector<cli::Command> commands = {
       cli::ValidateConfigCommand(),

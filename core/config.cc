@@ -2,9 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
-#include <optional>
 #include <fstream>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 
@@ -113,9 +113,7 @@ struct ConfigNode::Impl {
     return Child(key);
   }
 
-  void Record(std::string_view key, const std::string& text) {
-    resolved[std::string(key)] = text;
-  }
+  void Record(std::string_view key, const std::string& text) { resolved[std::string(key)] = text; }
 };
 
 ConfigNode::ConfigNode(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
@@ -151,8 +149,8 @@ void ConfigNode::Read(std::string_view key, int* out, Range range) {
     long long x = 0;
     if (!v.IsScalar() || !YAML::convert<long long>::decode(v, x)) {
       impl_->Fail(key, v, "expected an integer, got " + Describe(v));
-    } else if (!range.Contains(static_cast<double>(x)) ||
-               x > std::numeric_limits<int>::max() || x < std::numeric_limits<int>::min()) {
+    } else if (!range.Contains(static_cast<double>(x)) || x > std::numeric_limits<int>::max() ||
+               x < std::numeric_limits<int>::min()) {
       impl_->Fail(key, v, fmt::format("{} is out of range {}", v.Scalar(), range.ToString()));
     } else {
       *out = static_cast<int>(x);
@@ -196,8 +194,7 @@ void ConfigNode::Read(std::string_view key, std::string* out,
       impl_->Fail(key, v, "expected a string, got " + Describe(v));
     } else if (!choices.empty() &&
                std::find(choices.begin(), choices.end(), v.Scalar()) == choices.end()) {
-      impl_->Fail(key, v,
-                  fmt::format("'{}' is not one of: {}", v.Scalar(), Join(choices, ", ")));
+      impl_->Fail(key, v, fmt::format("'{}' is not one of: {}", v.Scalar(), Join(choices, ", ")));
     } else {
       *out = v.Scalar();
     }
@@ -222,8 +219,8 @@ void ConfigNode::Read(std::string_view key, std::vector<double>* out, std::size_
       bool in_range = true;
       for (double x : values) {
         if (!range.Contains(x)) {
-          impl_->Fail(key, v, fmt::format("{} is out of range {}", FormatNumber(x),
-                                          range.ToString()));
+          impl_->Fail(key, v,
+                      fmt::format("{} is out of range {}", FormatNumber(x), range.ToString()));
           in_range = false;
           break;
         }
@@ -262,18 +259,25 @@ void ConfigNode::Read(std::string_view key, Distribution* out, Range range) {
         impl_->Fail(key, v, fmt::format("{}: expected {}, got {}", kind, what, Describe(args)));
       };
       if (kind == "uniform") {
-        if (!ok || nums.size() != 2 || nums[0] > nums[1]) bad("[lo, hi] with lo <= hi");
-        else parsed = Distribution::Uniform(nums[0], nums[1]);
+        if (!ok || nums.size() != 2 || nums[0] > nums[1])
+          bad("[lo, hi] with lo <= hi");
+        else
+          parsed = Distribution::Uniform(nums[0], nums[1]);
       } else if (kind == "normal") {
-        if (!ok || nums.size() != 2 || nums[1] < 0) bad("[mean, stddev] with stddev >= 0");
-        else parsed = Distribution::Normal(nums[0], nums[1], range.lo, range.hi);
+        if (!ok || nums.size() != 2 || nums[1] < 0)
+          bad("[mean, stddev] with stddev >= 0");
+        else
+          parsed = Distribution::Normal(nums[0], nums[1], range.lo, range.hi);
       } else if (kind == "choice") {
-        if (!ok || nums.empty()) bad("a non-empty list of numbers");
-        else parsed = Distribution::Choice(nums);
+        if (!ok || nums.empty())
+          bad("a non-empty list of numbers");
+        else
+          parsed = Distribution::Choice(nums);
       } else if (kind == "integers") {
         const bool ints = ok && nums.size() == 2 && nums[0] == std::floor(nums[0]) &&
                           nums[1] == std::floor(nums[1]) && nums[0] <= nums[1];
-        if (!ints) bad("[lo, hi], integers with lo <= hi");
+        if (!ints)
+          bad("[lo, hi], integers with lo <= hi");
         else
           parsed = Distribution::Integers(static_cast<std::int64_t>(nums[0]),
                                           static_cast<std::int64_t>(nums[1]));
@@ -426,8 +430,9 @@ void ApplyOverride(ConfigDocument::State& state, const std::string& text) {
     const bool last = i + 1 == segments.size();
     if (cur.IsSequence()) {
       if (!IsIndex(seg) || std::stoul(seg) >= cur.size()) {
-        state.issues.push_back(fmt::format("{}: '{}' is not an index of the list at '{}' ({} items)",
-                                           where, seg, reported, cur.size()));
+        state.issues.push_back(
+            fmt::format("{}: '{}' is not an index of the list at '{}' ({} items)", where, seg,
+                        reported, cur.size()));
         return;
       }
       reported += "[" + seg + "]";

@@ -18,7 +18,8 @@ Distribution Distribution::Constant(double value) {
 }
 
 Distribution Distribution::Uniform(double lo, double hi) {
-  if (!(lo <= hi)) throw Error(fmt::format("uniform: lower bound {} is above upper bound {}", lo, hi));
+  if (!(lo <= hi))
+    throw Error(fmt::format("uniform: lower bound {} is above upper bound {}", lo, hi));
   Distribution d;
   d.kind_ = Kind::kUniform;
   d.params_ = {lo, hi};
@@ -60,8 +61,7 @@ double Distribution::Sample(Rng& rng) const {
     case Kind::kUniform:
       return params_[0] + (params_[1] - params_[0]) * u1;
     case Kind::kNormal: {
-      const double z =
-          std::sqrt(-2.0 * std::log(1.0 - u1)) * std::cos(2.0 * std::numbers::pi * u2);
+      const double z = std::sqrt(-2.0 * std::log(1.0 - u1)) * std::cos(2.0 * std::numbers::pi * u2);
       return std::clamp(params_[0] + params_[1] * z, params_[2], params_[3]);
     }
     case Kind::kChoice: {

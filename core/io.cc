@@ -19,8 +19,8 @@ void WriteFileAtomic(const std::filesystem::path& path, std::string_view bytes) 
   if (path.has_parent_path()) {
     std::filesystem::create_directories(path.parent_path(), ec);
     if (ec) {
-      throw Error(fmt::format("{}: cannot create folder: {}", path.parent_path().string(),
-                              ec.message()));
+      throw Error(
+          fmt::format("{}: cannot create folder: {}", path.parent_path().string(), ec.message()));
     }
   }
   const std::filesystem::path tmp = path.string() + fmt::format(".tmp-{}", ::getpid());

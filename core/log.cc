@@ -40,11 +40,20 @@ Level GetLevel() { return g_level; }
 
 void Write(Level level, std::string_view message) {
   switch (level) {
-    case Level::kDebug: Logger().debug(message); break;
-    case Level::kInfo: Logger().info(message); break;
-    case Level::kWarn: Logger().warn(message); break;
-    case Level::kError: Logger().error(message); break;
-    case Level::kOff: break;
+    case Level::kDebug:
+      Logger().debug(message);
+      break;
+    case Level::kInfo:
+      Logger().info(message);
+      break;
+    case Level::kWarn:
+      Logger().warn(message);
+      break;
+    case Level::kError:
+      Logger().error(message);
+      break;
+    case Level::kOff:
+      break;
   }
 }
 

@@ -41,8 +41,8 @@ MassProperties ComputeMassProperties(const Mesh& mesh, double mass_kg) {
     const Eigen::Vector3d s = a + b + c;
     volume += det / 6.0;
     first += det / 24.0 * s;
-    second += det / 120.0 * (a * a.transpose() + b * b.transpose() + c * c.transpose() +
-                             s * s.transpose());
+    second += det / 120.0 *
+              (a * a.transpose() + b * b.transpose() + c * c.transpose() + s * s.transpose());
   }
   MassProperties mp;
   mp.volume = volume;
@@ -51,8 +51,7 @@ MassProperties ComputeMassProperties(const Mesh& mesh, double mass_kg) {
   const Eigen::Matrix3d second_com = second - volume * com * com.transpose();
   const double density = mass_kg / volume;
   mp.center_of_mass = com + ref;
-  mp.inertia_about_com =
-      density * (second_com.trace() * Eigen::Matrix3d::Identity() - second_com);
+  mp.inertia_about_com = density * (second_com.trace() * Eigen::Matrix3d::Identity() - second_com);
   return mp;
 }
 
@@ -101,7 +100,8 @@ Mesh WeldVertices(const Mesh& mesh, double tolerance_m) {
     remap[i] = it->second;
   }
   out.triangles.reserve(mesh.triangles.size());
-  for (const auto& t : mesh.triangles) out.triangles.emplace_back(remap[t[0]], remap[t[1]], remap[t[2]]);
+  for (const auto& t : mesh.triangles)
+    out.triangles.emplace_back(remap[t[0]], remap[t[1]], remap[t[2]]);
   return out;
 }
 
@@ -122,7 +122,8 @@ void AppendMesh(Mesh& mesh, const Mesh& other) {
   } else {
     mesh.uvs.clear();
   }
-  for (const auto& t : other.triangles) mesh.triangles.push_back(t + Eigen::Vector3i::Constant(offset));
+  for (const auto& t : other.triangles)
+    mesh.triangles.push_back(t + Eigen::Vector3i::Constant(offset));
 }
 
 void ComputeVertexNormals(Mesh& mesh) {
@@ -137,7 +138,8 @@ void ComputeVertexNormals(Mesh& mesh) {
   mesh.normals.resize(mesh.positions.size());
   for (std::size_t i = 0; i < acc.size(); ++i) {
     const double len = acc[i].norm();
-    mesh.normals[i] = len > 0 ? Eigen::Vector3f((acc[i] / len).cast<float>()) : Eigen::Vector3f::UnitZ();
+    mesh.normals[i] =
+        len > 0 ? Eigen::Vector3f((acc[i] / len).cast<float>()) : Eigen::Vector3f::UnitZ();
   }
 }
 

@@ -2,9 +2,56 @@
 
 #include <hacdHACD.h>
 
+#include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
+
 #include "core/error.h"
 
 namespace cad2skill::physics_drop {
+namespace {
+
+// Distance along `dir` from `origin` to the nearest triangle of `mesh` beyond `min_t`, or -1.
+double RayDistance(const Mesh& mesh, const Eigen::Vector3d& origin, const Eigen::Vector3d& dir,
+                   double min_t) {
+  double best = -1;
+  for (const auto& t : mesh.triangles) {
+    const Eigen::Vector3d a = mesh.positions[t[0]].cast<double>();
+    const Eigen::Vector3d e1 = mesh.positions[t[1]].cast<double>() - a;
+    const Eigen::Vector3d e2 = mesh.positions[t[2]].cast<double>() - a;
+    const Eigen::Vector3d p = dir.cross(e2);
+    const double det = e1.dot(p);
+    if (std::abs(det) < 1e-18) continue;
+    const Eigen::Vector3d s = origin - a;
+    const double u = s.dot(p) / det;
+    if (u < 0 || u > 1) continue;
+    const Eigen::Vector3d q = s.cross(e1);
+    const double v = dir.dot(q) / det;
+    if (v < 0 || u + v > 1) continue;
+    const double dist = e2.dot(q) / det;
+    if (dist > min_t && (best < 0 || dist < best)) best = dist;
+  }
+  return best;
+}
+
+// Smallest extent of a point set over its principal directions.
+double Thickness(const std::vector<Eigen::Vector3d>& points) {
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const auto& p : points) mean += p;
+  mean /= static_cast<double>(points.size());
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  for (const auto& p : points) cov += (p - mean) * (p - mean).transpose();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
+  const Eigen::Vector3d axis = eig.eigenvectors().col(0);
+  double lo = 0, hi = 0;
+  for (const auto& p : points) {
+    const double d = (p - mean).dot(axis);
+    lo = std::min(lo, d);
+    hi = std::max(hi, d);
+  }
+  return hi - lo;
+}
+
+}  // namespace
 
 std::vector<std::vector<Eigen::Vector3d>> DecomposeConvex(const Mesh& input) {
   const double size = Bounds(input).Size().maxCoeff();
@@ -29,6 +76,10 @@ std::vector<std::vector<Eigen::Vector3d>> DecomposeConvex(const Mesh& input) {
   hacd.SetAddFacesPoints(true);
   if (!hacd.Compute()) throw Error("convex decomposition (HACD) failed");
 
+  // HACD clusters surface triangles, so a thin wall can come back as a flat part (the outer
+  // bottom of a box, say). Such a part is given back its thickness: it is extruded into the
+  // solid, opposite its outward normal, as far as the surface behind it.
+  const long* partition = hacd.GetPartition();
   std::vector<std::vector<Eigen::Vector3d>> parts;
   for (std::size_t c = 0; c < hacd.GetNClusters(); ++c) {
     const std::size_t np = hacd.GetNPointsCH(c);
@@ -38,6 +89,29 @@ std::vector<std::vector<Eigen::Vector3d>> DecomposeConvex(const Mesh& input) {
     hacd.GetCH(c, ch_points.data(), ch_triangles.data());
     std::vector<Eigen::Vector3d> part;
     for (const auto& p : ch_points) part.emplace_back(p.X(), p.Y(), p.Z());
+    if (part.size() < 3) continue;
+    if (Thickness(part) < 1e-4 * size && partition != nullptr) {
+      Eigen::Vector3d normal = Eigen::Vector3d::Zero(), center = Eigen::Vector3d::Zero();
+      double area = 0;
+      for (std::size_t t = 0; t < mesh.triangles.size(); ++t) {
+        if (partition[t] != static_cast<long>(c)) continue;
+        const auto& tri = mesh.triangles[t];
+        const Eigen::Vector3d a = mesh.positions[tri[0]].cast<double>();
+        const Eigen::Vector3d b = mesh.positions[tri[1]].cast<double>();
+        const Eigen::Vector3d d = mesh.positions[tri[2]].cast<double>();
+        const Eigen::Vector3d n = (b - a).cross(d - a);
+        normal += n;
+        center += 0.5 * n.norm() * (a + b + d) / 3.0;
+        area += 0.5 * n.norm();
+      }
+      if (area <= 0 || normal.norm() <= 0) continue;
+      normal.normalize();
+      center /= area;
+      const double depth = RayDistance(mesh, center, -normal, 1e-6 * size);
+      if (depth <= 0) continue;
+      const std::size_t n = part.size();
+      for (std::size_t i = 0; i < n; ++i) part.push_back(part[i] - depth * normal);
+    }
     if (part.size() >= 4) parts.push_back(std::move(part));
   }
   if (parts.empty()) throw Error("convex decomposition (HACD) produced no parts");

@@ -4,12 +4,12 @@
 #include <cmath>
 #include <limits>
 
-#include <Eigen/Eigenvalues>
-#include <btBulletCollisionCommon.h>
-#include <btBulletDynamicsCommon.h>
 #include <BulletCollision/CollisionShapes/btConvexPolyhedron.h>
 #include <LinearMath/btConvexHullComputer.h>
+#include <btBulletCollisionCommon.h>
+#include <btBulletDynamicsCommon.h>
 #include <fmt/format.h>
+#include <Eigen/Eigenvalues>
 
 #include "core/error.h"
 #include "core/log.h"
@@ -73,8 +73,8 @@ std::vector<Eigen::Vector3d> Simplify(const std::vector<Eigen::Vector3d>& v, int
   for (std::size_t i = 0; i < v.size(); ++i) dist[i] = (v[i] - centroid).squaredNorm();
   std::vector<Eigen::Vector3d> out;
   for (int k = 0; k < n; ++k) {
-    const auto best = static_cast<std::size_t>(
-        std::max_element(dist.begin(), dist.end()) - dist.begin());
+    const auto best =
+        static_cast<std::size_t>(std::max_element(dist.begin(), dist.end()) - dist.begin());
     out.push_back(v[best]);
     for (std::size_t i = 0; i < v.size(); ++i) {
       dist[i] = std::min(dist[i], (v[i] - v[best]).squaredNorm());
@@ -157,6 +157,8 @@ DropConfig ReadDropConfig(ConfigNode& root) {
   n.Read("linear_damping", &c.linear_damping, Range::Closed(0, 1));
   n.Read("angular_damping", &c.angular_damping, Range::Closed(0, 1));
   n.Read("margin_m", &c.margin_m, Range{0, 0.05, true});
+  n.Read("sleep_linear_mps", &c.sleep_linear_mps, Range::NonNegative());
+  n.Read("sleep_angular_radps", &c.sleep_angular_radps, Range::NonNegative());
   std::vector<double> lo(c.spawn_min.data(), c.spawn_min.data() + 3);
   std::vector<double> hi(c.spawn_max.data(), c.spawn_max.data() + 3);
   n.Read("spawn_min", &lo, 3, Range::Any());
@@ -280,7 +282,9 @@ const CollisionInfo& Dropper::collision_info(int object) const {
 // put into it.
 class Dropper::World {
  public:
-  World(const Dropper::Impl& impl) : impl_(impl), dispatcher_(&collision_config_),
+  World(const Dropper::Impl& impl)
+      : impl_(impl),
+        dispatcher_(&collision_config_),
         world_(&dispatcher_, &broadphase_, &solver_, &collision_config_) {
     const DropConfig& cfg = impl.config;
     world_.setGravity(btVector3(0, 0, -9.81f));
@@ -310,8 +314,8 @@ class Dropper::World {
     info.m_friction = static_cast<btScalar>(cfg.friction);
     info.m_linearDamping = static_cast<btScalar>(cfg.linear_damping);
     info.m_angularDamping = static_cast<btScalar>(cfg.angular_damping);
-    info.m_linearSleepingThreshold = 0.005f;
-    info.m_angularSleepingThreshold = 0.02f;
+    info.m_linearSleepingThreshold = static_cast<btScalar>(cfg.sleep_linear_mps);
+    info.m_angularSleepingThreshold = static_cast<btScalar>(cfg.sleep_angular_radps);
     return std::make_unique<btRigidBody>(info);
   }
 
@@ -352,6 +356,14 @@ class Dropper::World {
         const btQuaternion dq = now.getRotation() * last[i].getRotation().inverse();
         const double turned = 2.0 * std::acos(std::min(1.0, std::abs(double(dq.getW()))));
         still[i] = moved <= cfg.rest_position_m && turned <= cfg.rest_rotation_rad;
+        if (!still[i] && step + steps_per_check > max_steps) {
+          log::Debug(
+              "drop: '{}' still moving after {:.1f} s: {:.2f} mm and {:.3f} rad in the "
+              "last {:.1f} s, at z = {:.3f} m, {}",
+              impl_.names[static_cast<std::size_t>(objects_[i])],
+              static_cast<double>(step) / cfg.step_hz, 1000 * moved, turned, cfg.check_interval_s,
+              now.getOrigin().z(), bodies_[i]->isActive() ? "awake" : "asleep");
+        }
         all_still = all_still && still[i];
         last[i] = now;
       }
@@ -429,9 +441,10 @@ DropResult Dropper::Drop(const std::vector<int>& object_of_instance, Rng& rng) c
     }
     if (!placed) {
       ++result.diagnostics.not_placed;
-      log::Warn("drop: no collision-free spawn pose for an instance of '{}' after {} tries; "
-                "skipped",
-                impl_->names[static_cast<std::size_t>(object)], cfg.max_spawn_tries);
+      log::Warn(
+          "drop: no collision-free spawn pose for an instance of '{}' after {} tries; "
+          "skipped",
+          impl_->names[static_cast<std::size_t>(object)], cfg.max_spawn_tries);
       continue;
     }
     world.Add(std::move(body), object);

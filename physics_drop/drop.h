@@ -18,22 +18,25 @@
 namespace cad2skill::physics_drop {
 
 struct DropConfig {
-  double step_hz = 480;            // fixed simulation rate
+  double step_hz = 480;  // fixed simulation rate
   int solver_iterations = 20;
-  double min_time_s = 3;           // simulate at least this long
-  double max_time_s = 10;          // and at most this long
-  double check_interval_s = 1;     // "at rest" compares poses this far apart
-  double rest_position_m = 0.002;  // largest position change over one interval at rest
-  double rest_rotation_rad = 0.02; // largest rotation change over one interval at rest
+  double min_time_s = 3;            // simulate at least this long
+  double max_time_s = 10;           // and at most this long
+  double check_interval_s = 1;      // "at rest" compares poses this far apart
+  double rest_position_m = 0.002;   // largest position change over one interval at rest
+  double rest_rotation_rad = 0.02;  // largest rotation change over one interval at rest
   double mass_kg = 1.0;
   double friction = 1.0;
   double linear_damping = 0.99;
   double angular_damping = 0.99;
-  double margin_m = 0.0005;        // collision margin (hulls are shrunk by it)
+  double margin_m = 0.001;  // collision margin (hulls are shrunk by it)
+  // A body slower than these for two seconds is put to sleep (frozen until hit).
+  double sleep_linear_mps = 0.01;
+  double sleep_angular_radps = 0.05;
   Eigen::Vector3d spawn_min{-0.2, -0.2, 0.05};  // spawn box (world frame, metres)
   Eigen::Vector3d spawn_max{0.2, 0.2, 0.6};
-  int max_spawn_tries = 100;       // per instance; an instance that cannot be placed is skipped
-  int max_hull_vertices = 40;      // convex hulls are simplified to this many vertices
+  int max_spawn_tries = 100;   // per instance; an instance that cannot be placed is skipped
+  int max_hull_vertices = 40;  // convex hulls are simplified to this many vertices
   // An object whose volume is below this fraction of its convex hull's counts as concave and
   // collides as a convex decomposition (collision: auto).
   double concavity_threshold = 0.8;
@@ -51,7 +54,7 @@ struct DropResult {
 struct CollisionInfo {
   bool decomposed = false;
   int parts = 1;
-  int vertices = 0;  // total over parts
+  int vertices = 0;         // total over parts
   double volume_ratio = 1;  // mesh volume / convex hull volume
 };
 

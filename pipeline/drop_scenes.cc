@@ -96,10 +96,11 @@ DropRunSummary RunDrop(const ProjectConfig& config, const DropRunOptions& option
   worker();
   for (auto& t : threads) t.join();
   if (failure) std::rethrow_exception(failure);
-  log::Info("drop: {} scene(s) written, {} already done, {} not at rest, deepest penetration "
-            "{:.2f} mm -> {}",
-            summary.written, summary.skipped, summary.not_at_rest,
-            1000 * summary.max_penetration_m, options.out.string());
+  log::Info(
+      "drop: {} scene(s) written, {} already done, {} not at rest, deepest penetration "
+      "{:.2f} mm -> {}",
+      summary.written, summary.skipped, summary.not_at_rest, 1000 * summary.max_penetration_m,
+      options.out.string());
   return summary;
 }
 

@@ -17,10 +17,10 @@ enum class CollisionMode { kAuto, kHull, kDecomposition };
 
 // One CAD object (a class). Instances of it in a scene share its mesh.
 struct ObjectSpec {
-  std::string name;                  // class name, as in the dataset's `names`
-  std::filesystem::path mesh;        // resolved against the config file's folder
-  assets::LoadOptions load;          // unit, recentring, CAD tessellation
-  std::array<double, 3> color = {0.7, 0.7, 0.7};  // linear RGB base colour
+  std::string name;                                    // class name, as in the dataset's `names`
+  std::filesystem::path mesh;                          // resolved against the config file's folder
+  assets::LoadOptions load;                            // unit, recentring, CAD tessellation
+  std::array<double, 3> color = {0.7, 0.7, 0.7};       // linear RGB base colour
   Distribution instances = Distribution::Constant(1);  // instances per scene
   CollisionMode collision = CollisionMode::kAuto;
 };

@@ -75,7 +75,8 @@ SceneRecord SceneFromJson(const std::string& text, const std::string& source) {
   SceneRecord s;
   const std::string format = Get<std::string>(j, "format", source);
   if (format != "cad2skill.scene/1") {
-    throw Error(fmt::format("{}: unknown format '{}' (expected cad2skill.scene/1)", source, format));
+    throw Error(
+        fmt::format("{}: unknown format '{}' (expected cad2skill.scene/1)", source, format));
   }
   s.index = Get<int>(j, "scene", source);
   s.seed = Get<std::uint64_t>(j, "seed", source);

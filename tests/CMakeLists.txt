@@ -1,1 +1,16 @@
+# Repository checks: the layer graph, formatting, every config in configs/.
+cad2skill_test(repo_test SOURCES repo/layering_test.cc repo/configs_test.cc
+  LIBS cad2skill_pipeline)
 
+find_program(CLANG_FORMAT NAMES clang-format clang-format-14)
+if(CLANG_FORMAT)
+  add_test(NAME format.clang_format
+    COMMAND ${PROJECT_SOURCE_DIR}/scripts/check-format.sh ${CLANG_FORMAT}
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(format.clang_format PROPERTIES LABELS unit)
+endif()
+
+# End-to-end runs of the `cad2skill` binary.
+cad2skill_test(e2e_test SOURCES e2e/cli_test.cc LIBS cad2skill_pipeline LABEL e2e)
+target_compile_definitions(e2e_test PRIVATE CAD2SKILL_BINARY="$<TARGET_FILE:cad2skill>")
+add_dependencies(e2e_test cad2skill)

@@ -11,8 +11,8 @@ TEST(BuiltinObjects, CommittedFilesMatchTheirDimensions) {
   const std::filesystem::path dir = std::filesystem::path(CAD2SKILL_SOURCE_DIR) / "assets/objects";
   const auto objects = BuiltinObjects();
   ASSERT_EQ(objects.size(), 6u);
-  const std::vector<std::string> names = {"grayBox", "blueBox", "cuboid",
-                                          "parallelogram", "star", "octagon"};
+  const std::vector<std::string> names = {"grayBox",       "blueBox", "cuboid",
+                                          "parallelogram", "star",    "octagon"};
   for (std::size_t i = 0; i < objects.size(); ++i) {
     SCOPED_TRACE(objects[i].name);
     EXPECT_EQ(objects[i].name, names[i]);

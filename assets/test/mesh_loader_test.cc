@@ -1,16 +1,16 @@
 #include "assets/mesh_loader.h"
 
-#include <assimp/Exporter.hpp>
-#include <assimp/Importer.hpp>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
 #include <BRepPrimAPI_MakeBox.hxx>
 #include <BRepPrimAPI_MakeCylinder.hxx>
 #include <IGESControl_Controller.hxx>
 #include <IGESControl_Writer.hxx>
 #include <STEPControl_Writer.hxx>
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
+#include <assimp/Exporter.hpp>
+#include <assimp/Importer.hpp>
 
 #include <numbers>
 
@@ -27,9 +27,8 @@ class MeshLoaderTest : public ::testing::Test {
  protected:
   void SetUp() override {
     dir_ = std::filesystem::temp_directory_path() /
-           ("cad2skill_loader_" + std::string(::testing::UnitTest::GetInstance()
-                                                   ->current_test_info()
-                                                   ->name()));
+           ("cad2skill_loader_" +
+            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
     std::filesystem::remove_all(dir_);
     std::filesystem::create_directories(dir_);
     // A 20 x 30 x 40 (mm) box as OBJ: the source every other format is exported from.
@@ -62,9 +61,8 @@ void ExpectBox(const Mesh& m, double sx, double sy, double sz) {
 
 TEST_F(MeshLoaderTest, EveryAssimpFormatLoadsTheSameBoxInMetres) {
   const std::vector<std::pair<std::string, std::string>> formats = {
-      {"stl", "stl"},        {"stlb", "stl"}, {"ply", "ply"},      {"plyb", "ply"},
-      {"gltf2", "gltf"},     {"glb2", "glb"}, {"fbxa", "fbx"},      {"collada", "dae"},
-      {"3mf", "3mf"},
+      {"stl", "stl"},  {"stlb", "stl"}, {"ply", "ply"},     {"plyb", "ply"}, {"gltf2", "gltf"},
+      {"glb2", "glb"}, {"fbxa", "fbx"}, {"collada", "dae"}, {"3mf", "3mf"},
   };
   {
     LoadReport report;
@@ -200,7 +198,8 @@ TEST_F(MeshLoaderTest, DegenerateTrianglesAreDroppedAndOpenMeshesCounted) {
   std::string obj = ReadFile(box_obj_);
   obj += "v 0 0 0\nv 1 0 0\nv 2 0 0\n";
   const int n = 25;  // the box has 24 vertices; the three new ones are 25, 26, 27
-  obj += "f " + std::to_string(n) + " " + std::to_string(n + 1) + " " + std::to_string(n + 2) + "\n";
+  obj +=
+      "f " + std::to_string(n) + " " + std::to_string(n + 1) + " " + std::to_string(n + 2) + "\n";
   WriteFileAtomic(dir_ / "degenerate.obj", obj);
   LoadReport report;
   const Mesh m = LoadMesh(dir_ / "degenerate.obj", {}, &report);

@@ -87,8 +87,7 @@ TEST(Config, UnknownTopLevelKeyAndWrongTypes) {
 }
 
 TEST(Config, Distributions) {
-  auto doc = ConfigDocument::LoadString(
-      "light: {strength: {normal: [5, 20]}}\n", "test.yaml");
+  auto doc = ConfigDocument::LoadString("light: {strength: {normal: [5, 20]}}\n", "test.yaml");
   const Sample s = Load(doc);
   doc.ThrowIfErrors();
   ASSERT_EQ(s.strength.kind(), Distribution::Kind::kNormal);

@@ -9,7 +9,8 @@ namespace {
 Mesh Cube(double s = 1.0) {
   Mesh m;
   for (int i = 0; i < 8; ++i) {
-    m.positions.emplace_back(float(s * (i & 1)), float(s * ((i >> 1) & 1)), float(s * ((i >> 2) & 1)));
+    m.positions.emplace_back(float(s * (i & 1)), float(s * ((i >> 1) & 1)),
+                             float(s * ((i >> 2) & 1)));
   }
   const int f[12][3] = {{0, 2, 1}, {1, 2, 3}, {4, 5, 6}, {5, 7, 6}, {0, 1, 4}, {1, 5, 4},
                         {2, 6, 3}, {3, 6, 7}, {0, 4, 2}, {2, 4, 6}, {1, 3, 5}, {3, 7, 5}};

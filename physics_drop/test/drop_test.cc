@@ -27,7 +27,8 @@ Mesh InMetres(Mesh m, bool recenter = true) {
 
 std::vector<scene::LoadedObject> PaperObjects() {
   std::vector<scene::LoadedObject> out;
-  for (const auto& b : assets::BuiltinObjects()) out.push_back(FromMesh(b.name, InMetres(b.mesh_mm)));
+  for (const auto& b : assets::BuiltinObjects())
+    out.push_back(FromMesh(b.name, InMetres(b.mesh_mm)));
   return out;
 }
 
@@ -47,9 +48,9 @@ TEST(Drop, BoxRestsOnTheFloorAtHalfItsHeight) {
     double half_height = 0;
     for (int k = 0; k < 3; ++k) half_height += 0.5 * std::abs(R(2, k)) * size[k];
     // It rests on a face: its height is one of the box's sizes.
-    const double off_face = std::min({std::abs(2 * half_height - size[0]),
-                                      std::abs(2 * half_height - size[1]),
-                                      std::abs(2 * half_height - size[2])});
+    const double off_face =
+        std::min({std::abs(2 * half_height - size[0]), std::abs(2 * half_height - size[1]),
+                  std::abs(2 * half_height - size[2])});
     EXPECT_LT(off_face, 1e-3) << "seed " << seed;
     EXPECT_NEAR(pose.translation().z(), half_height, 1e-3) << "seed " << seed;
   }

@@ -28,7 +28,8 @@ TEST(SceneSpec, ReadsObjectsWithDefaults) {
   auto doc = ConfigDocument::LoadString(
       "objects:\n"
       "  - {name: a, mesh: /m/a.stl}\n"
-      "  - {name: b, mesh: b.obj, unit: cm, color: [0.1, 0.2, 0.3], instances: {integers: [2, 3]}}\n",
+      "  - {name: b, mesh: b.obj, unit: cm, color: [0.1, 0.2, 0.3], instances: {integers: [2, "
+      "3]}}\n",
       "s.yaml");
   auto root = doc.Root();
   const SceneSpec spec = ReadSceneSpec(root);

@@ -1,0 +1,49 @@
+# cad2skill: the two commands of a fresh Debian 12 machine are `make run` and `make test`.
+# Both install what is missing (scripts/install-deps.sh), configure and build first.
+
+PRESET ?= default
+BUILD_DIR := build
+JOBS ?= $(shell nproc)
+RUN_OUT ?= out/paper
+RUN_SCENES ?= 8
+
+.PHONY: all deps configure build run test test-unit asan bench format clean
+
+all: build
+
+deps:
+	@scripts/install-deps.sh
+
+configure: deps
+	@cmake --preset $(PRESET) >/dev/null
+
+build: configure
+	@cmake --build --preset $(PRESET) -j $(JOBS)
+
+# The main job on the built-in default objects (the paper's six).
+run: build
+	./$(BUILD_DIR)/cad2skill drop --config configs/paper.yaml --scenes $(RUN_SCENES) --out $(RUN_OUT)/drop
+	@echo "Scenes with settled poses are in $(RUN_OUT)/drop (one scene_NNNN.json per scene)."
+	@echo "Scale up with: ./$(BUILD_DIR)/cad2skill drop --config configs/paper.yaml --scenes 750 --out $(RUN_OUT)/drop"
+
+# Every test: unit, end-to-end and repository checks.
+test: build
+	@cd $(BUILD_DIR) && ctest -j $(JOBS) --output-on-failure
+
+test-unit: build
+	@cd $(BUILD_DIR) && ctest -j $(JOBS) --output-on-failure -L unit
+
+# Address + undefined-behaviour sanitizer build of the unit tests.
+asan: deps
+	@cmake --preset asan >/dev/null
+	@cmake --build --preset asan -j $(JOBS)
+	@cd build-asan && ctest -j $(JOBS) --output-on-failure -L unit
+
+bench: build
+	./$(BUILD_DIR)/bench/bench_drop
+
+format:
+	@scripts/check-format.sh clang-format --fix
+
+clean:
+	rm -rf $(BUILD_DIR) build-asan

@@ -1,0 +1,159 @@
+// End-to-end runs of the `cad2skill` binary as a user types it.
+#include <sys/wait.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <fmt/format.h>
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "core/io.h"
+#include "scene/scene_record.h"
+
+namespace cad2skill {
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+
+struct Result {
+  int code = -1;
+  std::string out, err;
+};
+
+class Cli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("cad2skill_e2e_" +
+            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  Result Run(const std::string& args) {
+    const auto out = dir_ / "stdout.txt", err = dir_ / "stderr.txt";
+    const std::string cmd = std::string(CAD2SKILL_BINARY) + " " + args + " >" + out.string() +
+                            " 2>" + err.string() + " </dev/null";
+    const int status = std::system(cmd.c_str());
+    Result r;
+    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    r.out = ReadFile(out);
+    r.err = ReadFile(err);
+    return r;
+  }
+
+  static std::string Paper() { return std::string(CAD2SKILL_SOURCE_DIR) + "/configs/paper.yaml"; }
+
+  fs::path dir_;
+};
+
+TEST_F(Cli, HelpAndUsageExitCodes) {
+  EXPECT_EQ(Run("--help").code, 0);
+  for (const char* sub : {"validate-config", "mesh-info", "drop", "version"}) {
+    const Result r = Run(std::string(sub) + " --help");
+    EXPECT_EQ(r.code, 0) << sub;
+    EXPECT_THAT(r.out, HasSubstr("Usage")) << sub;
+  }
+  EXPECT_EQ(Run("").code, 2);                 // no subcommand
+  EXPECT_EQ(Run("frobnicate").code, 2);       // unknown subcommand
+  EXPECT_EQ(Run("drop --scenes 2").code, 2);  // missing required flags
+  const Result bad_level = Run("--log-level loud version");
+  EXPECT_EQ(bad_level.code, 2);
+  EXPECT_THAT(bad_level.err, HasSubstr("unknown log level 'loud'"));
+  EXPECT_THAT(Run("version").out, HasSubstr("cad2skill 0.1.0"));
+}
+
+TEST_F(Cli, ValidateConfigReportsEveryProblemWithItsLocation) {
+  EXPECT_EQ(Run("validate-config -q " + Paper()).code, 0);
+  WriteFileAtomic(dir_ / "bad.yaml",
+                  "seed: -3\n"
+                  "objects:\n"
+                  "  - {name: a, mesh: a.obj, unit: furlong}\n"
+                  "drop:\n"
+                  "  step_hz: 0\n"
+                  "  solver_iters: 10\n");
+  const Result r = Run("validate-config " + (dir_ / "bad.yaml").string());
+  EXPECT_EQ(r.code, 1);
+  const std::string f = (dir_ / "bad.yaml").string();
+  EXPECT_THAT(r.err, HasSubstr("invalid config (4 problems)"));
+  EXPECT_THAT(r.err, HasSubstr(f + ":1:7: seed: expected a non-negative integer, got '-3'"));
+  EXPECT_THAT(r.err,
+              HasSubstr(f + ":3:34: objects[0].unit: 'furlong' is not one of: mm, cm, m, in"));
+  EXPECT_THAT(r.err, HasSubstr(f + ":5:12: drop.step_hz: 0 is out of range [30, 100000]"));
+  EXPECT_THAT(r.err, HasSubstr(f + ":6:3: drop.solver_iters: unknown key (valid keys: "));
+  const Result o = Run("validate-config -q " + Paper() + " --set drop.step_hz=fast");
+  EXPECT_EQ(o.code, 1);
+  EXPECT_THAT(o.err,
+              HasSubstr("--set drop.step_hz=fast: drop.step_hz: expected a number, got 'fast'"));
+  const Result missing = Run("validate-config " + (dir_ / "none.yaml").string());
+  EXPECT_EQ(missing.code, 1);
+  EXPECT_THAT(missing.err, HasSubstr("none.yaml: cannot open config file (no such file)"));
+}
+
+TEST_F(Cli, MeshInfo) {
+  const Result r =
+      Run("mesh-info " + std::string(CAD2SKILL_SOURCE_DIR) + "/assets/objects/blue_box.obj");
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("size_m: [0.2, 0.15, 0.08]"));
+  EXPECT_THAT(r.out, HasSubstr("closed: true"));
+  const Result missing = Run("mesh-info /nonexistent/part.stl");
+  EXPECT_EQ(missing.code, 1);
+  EXPECT_THAT(missing.err, HasSubstr("/nonexistent/part.stl: mesh file not found"));
+}
+
+TEST_F(Cli, DropWritesScenesAndResumesAndIsIndependentOfJobsAndSplits) {
+  const auto a = dir_ / "a", b = dir_ / "b", c = dir_ / "c";
+  const std::string common = "drop --config " + Paper() + " --set drop.max_time_s=4 ";
+  Result r = Run(common + "--scenes 3 -j 1 --out " + a.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("3 scene(s)"));
+  for (int i = 0; i < 3; ++i) {
+    const auto s = scene::ReadSceneFile(a / fmt::format("scene_{:04d}.json", i));
+    EXPECT_EQ(s.index, i);
+    EXPECT_GE(s.instances.size(), 18u);
+    EXPECT_EQ(s.objects.size(), 6u);
+  }
+  EXPECT_TRUE(fs::exists(a / "config.resolved.yaml"));
+  EXPECT_THAT(ReadFile(a / "manifest.json"), HasSubstr("\"config_hash\""));
+
+  // Two threads, and the same scenes as two separate runs, give the same bytes.
+  ASSERT_EQ(Run(common + "--scenes 3 -j 2 --out " + b.string()).code, 0);
+  ASSERT_EQ(Run(common + "--scenes 1 --first-scene 2 --out " + c.string()).code, 0);
+  ASSERT_EQ(Run(common + "--scenes 2 --first-scene 0 --out " + c.string()).code, 0);
+  for (int i = 0; i < 3; ++i) {
+    const std::string name = fmt::format("scene_{:04d}.json", i);
+    EXPECT_EQ(ReadFile(a / name), ReadFile(b / name)) << name;
+    EXPECT_EQ(ReadFile(a / name), ReadFile(c / name)) << name;
+  }
+
+  // An interrupted run resumes: finished scenes are kept, missing ones are made again.
+  fs::remove(a / "scene_0001.json");
+  const auto kept = fs::last_write_time(a / "scene_0000.json");
+  r = Run(common + "--scenes 3 --out " + a.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("(1 written, 2 already there)"));
+  EXPECT_EQ(fs::last_write_time(a / "scene_0000.json"), kept);
+  EXPECT_EQ(ReadFile(a / "scene_0001.json"), ReadFile(b / "scene_0001.json"));
+
+  // A different config does not reuse the scenes.
+  r = Run("drop --config " + Paper() + " --set drop.max_time_s=4 --set seed=2 --scenes 1 --out " +
+          a.string());
+  EXPECT_THAT(r.out, HasSubstr("(1 written, 0 already there)"));
+}
+
+TEST_F(Cli, DropFailsClearlyOnABrokenMesh) {
+  WriteFileAtomic(dir_ / "broken.stl", "solid x\nfacet nonsense\n");
+  WriteFileAtomic(dir_ / "c.yaml", "objects:\n  - {name: part, mesh: broken.stl}\n");
+  const Result r = Run("drop --config " + (dir_ / "c.yaml").string() + " --scenes 1 --out " +
+                       (dir_ / "out").string());
+  EXPECT_EQ(r.code, 1);
+  EXPECT_THAT(r.err, HasSubstr("object 'part': " + (dir_ / "broken.stl").string()));
+}
+
+}  // namespace
+}  // namespace cad2skill

@@ -1,0 +1,43 @@
+// Every file in configs/ loads strictly and its objects' meshes load.
+#include <filesystem>
+
+#include <gtest/gtest.h>
+
+#include "pipeline/project_config.h"
+
+namespace cad2skill {
+namespace {
+
+TEST(Configs, EveryConfigLoads) {
+  const std::filesystem::path dir = std::filesystem::path(CAD2SKILL_SOURCE_DIR) / "configs";
+  int n = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(dir)) {
+    if (entry.path().extension() != ".yaml") continue;
+    SCOPED_TRACE(entry.path().string());
+    ++n;
+    try {
+      const auto config = pipeline::LoadProjectConfig(entry.path());
+      EXPECT_FALSE(config.scene.objects.empty());
+      const auto objects = scene::LoadObjects(config.scene);
+      EXPECT_EQ(objects.size(), config.scene.objects.size());
+    } catch (const std::exception& e) {
+      ADD_FAILURE() << e.what();
+    }
+  }
+  EXPECT_GE(n, 1);
+}
+
+TEST(Configs, PaperConfigNamesTheSixClassesInOrder) {
+  const auto config = pipeline::LoadProjectConfig(std::filesystem::path(CAD2SKILL_SOURCE_DIR) /
+                                                  "configs/paper.yaml");
+  const std::vector<std::string> expected = {"grayBox",       "blueBox", "cuboid",
+                                             "parallelogram", "star",    "octagon"};
+  ASSERT_EQ(config.scene.objects.size(), expected.size());
+  for (std::size_t i = 0; i < expected.size(); ++i) {
+    EXPECT_EQ(config.scene.objects[i].name, expected[i]);
+    EXPECT_EQ(config.scene.objects[i].load.unit, assets::Unit::kMillimetre);
+  }
+}
+
+}  // namespace
+}  // namespace cad2skill
