@@ -97,6 +97,29 @@ Mesh MakeOpenBox(const Eigen::Vector3d& outer, double wall, double floor) {
   return m;
 }
 
+Mesh MakeSphere(double radius, int rings, int segments) {
+  Mesh m;
+  for (int r = 0; r <= rings; ++r) {
+    const double theta = std::numbers::pi * r / rings;
+    for (int s = 0; s <= segments; ++s) {
+      const double phi = 2.0 * std::numbers::pi * s / segments;
+      const Eigen::Vector3d n(std::sin(theta) * std::cos(phi), std::sin(theta) * std::sin(phi),
+                              std::cos(theta));
+      m.positions.push_back((radius * n).cast<float>());
+      m.normals.push_back(n.cast<float>());
+    }
+  }
+  const int row = segments + 1;
+  for (int r = 0; r < rings; ++r) {
+    for (int s = 0; s < segments; ++s) {
+      const int a = r * row + s, b = a + row;
+      if (r > 0) m.triangles.emplace_back(a, b, a + 1);
+      if (r < rings - 1) m.triangles.emplace_back(a + 1, b, b + 1);
+    }
+  }
+  return m;
+}
+
 std::vector<Eigen::Vector2d> RegularPolygon(int n, double r, double phase_rad) {
   std::vector<Eigen::Vector2d> out;
   for (int i = 0; i < n; ++i) {

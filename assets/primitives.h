@@ -22,6 +22,9 @@ Mesh MakePrism(const std::vector<Eigen::Vector2d>& polygon, double height);
 // Open-top container: outer size, wall and floor thickness; bottom at z = 0, centred in x, y.
 Mesh MakeOpenBox(const Eigen::Vector3d& outer_size, double wall, double floor);
 
+// UV sphere centred on the origin with smooth normals.
+Mesh MakeSphere(double radius, int rings = 32, int segments = 64);
+
 // Regular n-gon of circumradius r; a star of `points` tips with outer and inner radii;
 // a parallelogram with sides a (along x) and b at angle `angle_rad`. All centred on the origin.
 std::vector<Eigen::Vector2d> RegularPolygon(int n, double r, double phase_rad = 0);

@@ -1,7 +1,7 @@
 cad2skill_library(cad2skill_core
-  SOURCES config.cc distribution.cc io.cc log.cc mesh.cc rng.cc
+  SOURCES camera.cc config.cc distribution.cc io.cc log.cc mesh.cc rng.cc
   PUBLIC Eigen3::Eigen fmt::fmt
-  PRIVATE yaml-cpp spdlog::spdlog)
+  PRIVATE yaml-cpp spdlog::spdlog nlohmann_json::nlohmann_json)
 if(CAD2SKILL_TESTS)
   cad2skill_test(core_test
     SOURCES test/config_test.cc test/rng_test.cc test/mesh_test.cc test/io_test.cc

@@ -202,6 +202,35 @@ void ConfigNode::Read(std::string_view key, std::string* out,
   impl_->Record(key, *out);
 }
 
+void ConfigNode::Read(std::string_view key, std::vector<std::string>* out,
+                      const std::vector<std::string>& choices) {
+  const YAML::Node v = impl_->Lookup(key);
+  if (v.IsDefined() && !v.IsNull()) {
+    std::vector<std::string> values;
+    bool ok = v.IsSequence() && v.size() > 0;
+    for (std::size_t i = 0; ok && i < v.size(); ++i) {
+      ok = v[i].IsScalar();
+      if (ok) values.push_back(v[i].Scalar());
+    }
+    if (!ok) {
+      impl_->Fail(key, v, "expected a non-empty list of strings, got " + Describe(v));
+    } else {
+      bool valid = true;
+      for (const auto& x : values) {
+        if (!choices.empty() && std::find(choices.begin(), choices.end(), x) == choices.end()) {
+          impl_->Fail(key, v, fmt::format("'{}' is not one of: {}", x, Join(choices, ", ")));
+          valid = false;
+        }
+      }
+      if (valid) *out = values;
+    }
+  }
+  YAML::Node list(YAML::NodeType::Sequence);
+  for (const auto& x : *out) list.push_back(x);
+  list.SetStyle(YAML::EmitterStyle::Flow);
+  impl_->resolved[std::string(key)] = list;
+}
+
 void ConfigNode::Read(std::string_view key, std::vector<double>* out, std::size_t size,
                       Range range) {
   const YAML::Node v = impl_->Lookup(key);

@@ -61,6 +61,9 @@ class ConfigNode {
   void Read(std::string_view key, bool* out);
   // With `choices` non-empty the value must be one of them.
   void Read(std::string_view key, std::string* out, const std::vector<std::string>& choices = {});
+  // A non-empty list of strings, each one of `choices` when given.
+  void Read(std::string_view key, std::vector<std::string>* out,
+            const std::vector<std::string>& choices);
   // A fixed-size list of numbers, e.g. a colour [r, g, b].
   void Read(std::string_view key, std::vector<double>* out, std::size_t size, Range range);
   // A distribution whose every possible sample lies in `range`.

@@ -1,0 +1,119 @@
+// The surface model: Lambertian diffuse plus GGX microfacet specular, blended by metallic as in
+// a principled BSDF. Directions are in the local shading frame (normal along +z), pointing
+// away from the surface.
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include <Eigen/Core>
+
+namespace cad2skill::render {
+
+struct BsdfParams {
+  Eigen::Vector3f base_color{0.8f, 0.8f, 0.8f};
+  float roughness = 0.5f;  // perceptual; GGX alpha = roughness^2
+  float metallic = 0.0f;
+  float specular = 0.5f;  // dielectric F0 = 0.08 * specular (Blender's convention)
+};
+
+inline float Luminance(const Eigen::Vector3f& c) {
+  return 0.2126f * c.x() + 0.7152f * c.y() + 0.0722f * c.z();
+}
+
+class Bsdf {
+ public:
+  explicit Bsdf(const BsdfParams& p) : p_(p) {
+    alpha_ = std::max(1e-3f, p.roughness * p.roughness);
+    const Eigen::Vector3f dielectric = Eigen::Vector3f::Constant(0.08f * p.specular);
+    f0_ = dielectric * (1 - p.metallic) + p.base_color * p.metallic;
+  }
+
+  // Weight of the diffuse lobe: what the specular reflection at this view angle leaves over.
+  float DiffuseWeight(const Eigen::Vector3f& wo) const {
+    const float f = SchlickScalar(0.08f * p_.specular, std::abs(wo.z()));
+    return (1 - p_.metallic) * (1 - f);
+  }
+
+  // f(wo, wi): BSDF value (without the cosine).
+  Eigen::Vector3f Eval(const Eigen::Vector3f& wo, const Eigen::Vector3f& wi) const {
+    if (wo.z() <= 0 || wi.z() <= 0) return Eigen::Vector3f::Zero();
+    Eigen::Vector3f f = DiffuseWeight(wo) * p_.base_color / std::numbers::pi_v<float>;
+    const Eigen::Vector3f h = (wo + wi).normalized();
+    const float d = D(h.z());
+    const float g = G1(wo.z()) * G1(wi.z());
+    const Eigen::Vector3f fr = Schlick(wo.dot(h));
+    f += fr * (d * g / (4 * wo.z() * wi.z()));
+    return f;
+  }
+
+  float Pdf(const Eigen::Vector3f& wo, const Eigen::Vector3f& wi) const {
+    if (wo.z() <= 0 || wi.z() <= 0) return 0;
+    const float ps = SpecularProbability(wo);
+    const Eigen::Vector3f h = (wo + wi).normalized();
+    const float pdf_spec = D(h.z()) * h.z() / (4 * std::abs(wo.dot(h)));
+    const float pdf_diff = wi.z() / std::numbers::pi_v<float>;
+    return ps * pdf_spec + (1 - ps) * pdf_diff;
+  }
+
+  // Samples wi from (u0, u1, u2); returns false when the sample is below the surface.
+  bool Sample(const Eigen::Vector3f& wo, float u0, float u1, float u2, Eigen::Vector3f* wi,
+              float* pdf) const {
+    if (wo.z() <= 0) return false;
+    const float ps = SpecularProbability(wo);
+    if (u0 < ps) {
+      const float a2 = alpha_ * alpha_;
+      const float cos2 = (1 - u1) / (1 + (a2 - 1) * u1);
+      const float cos_t = std::sqrt(std::max(0.f, cos2));
+      const float sin_t = std::sqrt(std::max(0.f, 1 - cos2));
+      const float phi = 2 * std::numbers::pi_v<float> * u2;
+      const Eigen::Vector3f h(sin_t * std::cos(phi), sin_t * std::sin(phi), cos_t);
+      *wi = 2 * wo.dot(h) * h - wo;
+    } else {
+      const float r = std::sqrt(u1), phi = 2 * std::numbers::pi_v<float> * u2;
+      *wi = Eigen::Vector3f(r * std::cos(phi), r * std::sin(phi), std::sqrt(std::max(0.f, 1 - u1)));
+    }
+    if (wi->z() <= 0) return false;
+    *pdf = Pdf(wo, *wi);
+    return *pdf > 0;
+  }
+
+  const BsdfParams& params() const { return p_; }
+
+ private:
+  float SpecularProbability(const Eigen::Vector3f& wo) const {
+    const float spec = Luminance(Schlick(std::abs(wo.z())));
+    if (spec <= 0) return 0.f;  // no specular lobe: pure Lambertian
+    const float diff = DiffuseWeight(wo) * Luminance(p_.base_color);
+    return std::clamp(spec / std::max(1e-6f, spec + diff), 0.05f, 0.95f);
+  }
+  float D(float cos_h) const {
+    const float a2 = alpha_ * alpha_;
+    const float t = cos_h * cos_h * (a2 - 1) + 1;
+    return a2 / (std::numbers::pi_v<float> * t * t);
+  }
+  float G1(float cos_v) const {
+    const float a2 = alpha_ * alpha_;
+    return 2 * cos_v / (cos_v + std::sqrt(a2 + (1 - a2) * cos_v * cos_v));
+  }
+  // Schlick's Fresnel with the grazing value F90 = min(1, 50 F0), so that specular = 0 means no
+  // specular lobe at all (a pure Lambertian surface).
+  static float SchlickScalar(float f0, float cos_t) {
+    const float m = std::clamp(1 - cos_t, 0.f, 1.f);
+    const float f90 = std::min(1.f, 50.f * f0);
+    return f0 + (f90 - f0) * m * m * m * m * m;
+  }
+  Eigen::Vector3f Schlick(float cos_t) const {
+    const float m = std::clamp(1 - cos_t, 0.f, 1.f);
+    const float m5 = m * m * m * m * m;
+    const float f90 = std::min(1.f, 50.f * Luminance(f0_));
+    return f0_ + (Eigen::Vector3f::Constant(f90) - f0_) * m5;
+  }
+
+  BsdfParams p_;
+  float alpha_;
+  Eigen::Vector3f f0_;
+};
+
+}  // namespace cad2skill::render

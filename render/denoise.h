@@ -1,0 +1,28 @@
+// An edge-avoiding a-trous wavelet denoiser (Dammertz et al. 2010, with the variance guidance of
+// SVGF): the noisy colour is divided by the albedo, filtered over five levels of a 5x5 B3-spline
+// kernel whose weights stop at edges in normal, depth, albedo, instance id and, scaled by each
+// pixel's variance, in luminance, then multiplied by the albedo again.
+#pragma once
+
+#include "core/image.h"
+#include "render/path_tracer.h"
+
+namespace cad2skill::render {
+
+struct DenoiseConfig {
+  int levels = 5;
+  float sigma_luminance = 4.0f;  // in standard deviations of the pixel's noise
+  float sigma_normal = 64.0f;    // exponent on the normals' cosine
+  float sigma_depth = 0.02f;     // relative depth difference per level step
+  float sigma_albedo = 0.1f;
+};
+
+// Returns the denoised linear colour (3 channels). Needs color, variance, normal, depth, albedo
+// and instance from the same render.
+Image<float> Denoise(const RenderResult& r, const DenoiseConfig& config = {});
+
+// Peak signal-to-noise ratio (dB) between two linear images after the display transform, over
+// all channels.
+double Psnr(const Image<float>& a, const Image<float>& b);
+
+}  // namespace cad2skill::render

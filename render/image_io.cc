@@ -1,0 +1,130 @@
+#include "render/image_io.h"
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include <fmt/format.h>
+#include <opencv2/imgcodecs.hpp>
+
+#include "core/error.h"
+#include "core/io.h"
+
+namespace cad2skill::render {
+namespace {
+
+float SrgbOetf(float v) {
+  v = std::clamp(v, 0.f, 1.f);
+  return v <= 0.0031308f ? 12.92f * v : 1.055f * std::pow(v, 1.f / 2.4f) - 0.055f;
+}
+
+void Encode(const cv::Mat& m, const std::filesystem::path& file, std::vector<int> params = {}) {
+  std::vector<uchar> bytes;
+  std::string ext = file.extension().string();
+  if (!cv::imencode(ext, m, bytes, params)) {
+    throw Error(fmt::format("{}: cannot encode image as '{}'", file.string(), ext));
+  }
+  WriteFileAtomic(file,
+                  std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
+}
+
+cv::Mat Decode(const std::filesystem::path& file, int flags) {
+  const std::string bytes = ReadFile(file);
+  const cv::Mat buf(1, static_cast<int>(bytes.size()), CV_8U, const_cast<char*>(bytes.data()));
+  cv::Mat m = cv::imdecode(buf, flags);
+  if (m.empty()) throw Error(fmt::format("{}: cannot decode image", file.string()));
+  return m;
+}
+
+}  // namespace
+
+float DisplayValue(float x) {
+  x = std::max(0.f, x);
+  const float mapped = (x * (2.51f * x + 0.03f)) / (x * (2.43f * x + 0.59f) + 0.14f);
+  return SrgbOetf(mapped);
+}
+
+void WriteColor(const Image<float>& rgb, const std::filesystem::path& file, int jpeg_quality) {
+  cv::Mat m(rgb.height(), rgb.width(), CV_8UC3);
+  for (int y = 0; y < rgb.height(); ++y) {
+    auto* row = m.ptr<std::uint8_t>(y);
+    for (int x = 0; x < rgb.width(); ++x) {
+      for (int c = 0; c < 3; ++c) {
+        row[3 * x + (2 - c)] =
+            static_cast<std::uint8_t>(std::lround(255.f * DisplayValue(rgb.at(x, y, c))));
+      }
+    }
+  }
+  Encode(m, file, {cv::IMWRITE_JPEG_QUALITY, jpeg_quality});
+}
+
+void WriteDepth(const Image<float>& depth, const std::filesystem::path& file, double scale_m) {
+  cv::Mat m(depth.height(), depth.width(), CV_16UC1);
+  for (int y = 0; y < depth.height(); ++y) {
+    auto* row = m.ptr<std::uint16_t>(y);
+    for (int x = 0; x < depth.width(); ++x) {
+      const double v = std::round(depth.at(x, y) / scale_m);
+      row[x] = static_cast<std::uint16_t>(std::clamp(v, 0.0, 65535.0));
+    }
+  }
+  Encode(m, file);
+}
+
+void WriteMask(const Image<std::uint8_t>& mask, const std::filesystem::path& file) {
+  const cv::Mat m(mask.height(), mask.width(), CV_8UC1, const_cast<std::uint8_t*>(mask.data()));
+  Encode(m, file);
+}
+
+void WriteU16(const Image<std::uint16_t>& image, const std::filesystem::path& file) {
+  const cv::Mat m(image.height(), image.width(), CV_16UC1,
+                  const_cast<std::uint16_t*>(image.data()));
+  Encode(m, file);
+}
+
+void WriteNormal(const Image<float>& n, const std::filesystem::path& file) {
+  cv::Mat m(n.height(), n.width(), CV_8UC3);
+  for (int y = 0; y < n.height(); ++y) {
+    auto* row = m.ptr<std::uint8_t>(y);
+    for (int x = 0; x < n.width(); ++x) {
+      for (int c = 0; c < 3; ++c) {
+        row[3 * x + (2 - c)] = static_cast<std::uint8_t>(
+            std::lround(255.f * std::clamp(0.5f * (n.at(x, y, c) + 1.f), 0.f, 1.f)));
+      }
+    }
+  }
+  Encode(m, file);
+}
+
+void WriteLinear(const Image<float>& rgb, const std::filesystem::path& file) {
+  cv::Mat m(rgb.height(), rgb.width(), CV_8UC3);
+  for (int y = 0; y < rgb.height(); ++y) {
+    auto* row = m.ptr<std::uint8_t>(y);
+    for (int x = 0; x < rgb.width(); ++x) {
+      for (int c = 0; c < 3; ++c) {
+        row[3 * x + (2 - c)] =
+            static_cast<std::uint8_t>(std::lround(255.f * SrgbOetf(rgb.at(x, y, c))));
+      }
+    }
+  }
+  Encode(m, file);
+}
+
+Image<std::uint16_t> ReadU16(const std::filesystem::path& file) {
+  const cv::Mat m = Decode(file, cv::IMREAD_UNCHANGED);
+  if (m.type() != CV_16UC1)
+    throw Error(fmt::format("{}: expected a 16-bit single-channel PNG", file.string()));
+  Image<std::uint16_t> img(m.cols, m.rows);
+  for (int y = 0; y < m.rows; ++y)
+    for (int x = 0; x < m.cols; ++x) img.at(x, y) = m.ptr<std::uint16_t>(y)[x];
+  return img;
+}
+
+Image<std::uint8_t> ReadMask(const std::filesystem::path& file) {
+  const cv::Mat m = Decode(file, cv::IMREAD_GRAYSCALE);
+  Image<std::uint8_t> img(m.cols, m.rows);
+  for (int y = 0; y < m.rows; ++y)
+    for (int x = 0; x < m.cols; ++x) img.at(x, y) = m.ptr<std::uint8_t>(y)[x];
+  return img;
+}
+
+}  // namespace cad2skill::render

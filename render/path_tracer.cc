@@ -1,0 +1,724 @@
+#include "render/path_tracer.h"
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <thread>
+
+#include <embree3/rtcore.h>
+#include <fmt/format.h>
+
+#include "core/error.h"
+#include "core/rng.h"
+
+namespace cad2skill::render {
+namespace {
+
+using Vec3 = Eigen::Vector3f;
+constexpr float kInf = std::numeric_limits<float>::infinity();
+constexpr float kPi = std::numbers::pi_v<float>;
+constexpr int kTile = 16;
+
+// Geometry ids in the top-level scene: the room first, then one instance per object.
+enum RoomPart : int {
+  kFloor = 0,
+  kWallXPos,
+  kWallXNeg,
+  kWallYPos,
+  kWallYNeg,
+  kCeiling,
+  kRoomParts
+};
+
+void Basis(const Vec3& n, Vec3* t, Vec3* b) {
+  // Duff et al. 2017, branchless orthonormal basis.
+  const float sign = std::copysign(1.0f, n.z());
+  const float a = -1.0f / (sign + n.z());
+  const float bb = n.x() * n.y() * a;
+  *t = Vec3(1.0f + sign * n.x() * n.x() * a, sign * bb, -sign * n.x());
+  *b = Vec3(bb, sign + n.y() * n.y() * a, -n.y());
+}
+
+float PowerHeuristic(float a, float b) {
+  const float a2 = a * a, b2 = b * b;
+  return a2 + b2 > 0 ? a2 / (a2 + b2) : 0.f;
+}
+
+// Tent filter importance sampling: maps u in [0, 1) to an offset in (-1, 1).
+float Tent(float u) { return u < 0.5f ? std::sqrt(2.f * u) - 1.f : 1.f - std::sqrt(2.f - 2.f * u); }
+
+float U(Rng& rng) { return static_cast<float>(rng.Uniform()); }
+
+struct Hit {
+  float t = kInf;
+  Vec3 p, ng, ns;      // position, geometric and shading normal (facing the incoming ray)
+  Eigen::Vector2f uv;  // surface coordinates in metres (room) for patterns
+  int instance = -1;   // object instance, or -1
+  int room_part = -1;  // RoomPart, or -1
+  bool Valid() const { return t < kInf; }
+};
+
+}  // namespace
+
+struct PathTracer::Impl {
+  RTCDevice device = nullptr;
+  std::vector<RTCScene> mesh_scenes;
+  std::vector<const Mesh*> meshes;
+  RTCScene top = nullptr;
+  RenderScene scene;
+  std::vector<int> geom_to_instance;  // top-level geomID -> instance index (or -1)
+  SurfaceMaterial ceiling_material;   // what camera rays see on the light plane
+
+  ~Impl() {
+    if (top) rtcReleaseScene(top);
+    for (auto s : mesh_scenes) rtcReleaseScene(s);
+    if (device) rtcReleaseDevice(device);
+  }
+
+  RTCScene BuildMeshScene(const Mesh& mesh) const {
+    RTCScene s = rtcNewScene(device);
+    rtcSetSceneBuildQuality(s, RTC_BUILD_QUALITY_HIGH);
+    RTCGeometry g = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
+    auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(
+        g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), mesh.positions.size()));
+    for (std::size_t i = 0; i < mesh.positions.size(); ++i) {
+      v[3 * i] = mesh.positions[i].x();
+      v[3 * i + 1] = mesh.positions[i].y();
+      v[3 * i + 2] = mesh.positions[i].z();
+    }
+    auto* idx = static_cast<unsigned*>(
+        rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned),
+                                mesh.triangles.size()));
+    for (std::size_t i = 0; i < mesh.triangles.size(); ++i) {
+      for (int k = 0; k < 3; ++k) idx[3 * i + k] = static_cast<unsigned>(mesh.triangles[i][k]);
+    }
+    rtcCommitGeometry(g);
+    rtcAttachGeometry(s, g);
+    rtcReleaseGeometry(g);
+    rtcCommitScene(s);
+    return s;
+  }
+
+  void AddQuad(RTCScene s, const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d,
+               unsigned id) const {
+    RTCGeometry g = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
+    auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0,
+                                                          RTC_FORMAT_FLOAT3, 3 * sizeof(float), 4));
+    const Vec3 pts[4] = {a, b, c, d};
+    for (int i = 0; i < 4; ++i)
+      for (int k = 0; k < 3; ++k) v[3 * i + k] = pts[i][k];
+    auto* idx = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
+        g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), 2));
+    const unsigned tri[6] = {0, 1, 2, 0, 2, 3};
+    std::copy(tri, tri + 6, idx);
+    rtcCommitGeometry(g);
+    rtcAttachGeometryByID(s, g, id);
+    rtcReleaseGeometry(g);
+  }
+
+  void AttachInstance(RTCScene s, const RenderInstance& inst, unsigned id) const {
+    RTCGeometry g = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_INSTANCE);
+    rtcSetGeometryInstancedScene(g, mesh_scenes.at(static_cast<std::size_t>(inst.mesh)));
+    rtcSetGeometryTimeStepCount(g, 1);
+    float xfm[12];
+    const Eigen::Matrix4d m = inst.world_from_object.matrix();
+    for (int c = 0; c < 4; ++c)
+      for (int r = 0; r < 3; ++r) xfm[3 * c + r] = static_cast<float>(m(r, c));
+    rtcSetGeometryTransform(g, 0, RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR, xfm);
+    rtcCommitGeometry(g);
+    rtcAttachGeometryByID(s, g, id);
+    rtcReleaseGeometry(g);
+  }
+
+  Hit Intersect(RTCScene s, const Vec3& o, const Vec3& d, float tnear, float tfar) const {
+    RTCIntersectContext ctx;
+    rtcInitIntersectContext(&ctx);
+    RTCRayHit rh;
+    rh.ray.org_x = o.x();
+    rh.ray.org_y = o.y();
+    rh.ray.org_z = o.z();
+    rh.ray.dir_x = d.x();
+    rh.ray.dir_y = d.y();
+    rh.ray.dir_z = d.z();
+    rh.ray.tnear = tnear;
+    rh.ray.tfar = tfar;
+    rh.ray.mask = 0xffffffffu;
+    rh.ray.flags = 0;
+    rh.ray.time = 0;
+    rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+    rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+    rtcIntersect1(s, &ctx, &rh);
+    Hit h;
+    if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return h;
+    h.t = rh.ray.tfar;
+    h.p = o + h.t * d;
+    if (rh.hit.instID[0] != RTC_INVALID_GEOMETRY_ID) {
+      const int inst = geom_to_instance.at(rh.hit.instID[0]);
+      h.instance = inst;
+      const RenderInstance& ri = scene.instances[static_cast<std::size_t>(inst)];
+      const Mesh& mesh = *meshes[static_cast<std::size_t>(ri.mesh)];
+      const Eigen::Vector3i tri = mesh.triangles[rh.hit.primID];
+      const Eigen::Matrix3f rot = ri.world_from_object.linear().cast<float>();
+      const Vec3 a = mesh.positions[tri[0]], b = mesh.positions[tri[1]], c = mesh.positions[tri[2]];
+      h.ng = (rot * (b - a).cross(c - a)).normalized();
+      if (mesh.normals.size() == mesh.positions.size()) {
+        const float u = rh.hit.u, v = rh.hit.v;
+        const Vec3 n = (1 - u - v) * mesh.normals[tri[0]] + u * mesh.normals[tri[1]] +
+                       v * mesh.normals[tri[2]];
+        h.ns = n.squaredNorm() > 0 ? Vec3((rot * n).normalized()) : h.ng;
+      } else {
+        h.ns = h.ng;
+      }
+      h.uv = Eigen::Vector2f(h.p.x(), h.p.y());
+    } else {
+      h.room_part = static_cast<int>(rh.hit.geomID);
+      switch (h.room_part) {
+        case kFloor:
+          h.ng = Vec3(0, 0, 1);
+          h.uv = {h.p.x(), h.p.y()};
+          break;
+        case kWallXPos:
+          h.ng = Vec3(-1, 0, 0);
+          h.uv = {h.p.y(), h.p.z()};
+          break;
+        case kWallXNeg:
+          h.ng = Vec3(1, 0, 0);
+          h.uv = {h.p.y(), h.p.z()};
+          break;
+        case kWallYPos:
+          h.ng = Vec3(0, -1, 0);
+          h.uv = {h.p.x(), h.p.z()};
+          break;
+        case kWallYNeg:
+          h.ng = Vec3(0, 1, 0);
+          h.uv = {h.p.x(), h.p.z()};
+          break;
+        default:
+          h.ng = Vec3(0, 0, -1);
+          h.uv = {h.p.x(), h.p.y()};
+          break;
+      }
+      h.ns = h.ng;
+    }
+    // Two-sided: normals face the incoming ray.
+    if (h.ng.dot(d) > 0) h.ng = -h.ng;
+    if (h.ns.dot(h.ng) < 0) h.ns = -h.ns;
+    return h;
+  }
+
+  bool Occluded(const Vec3& o, const Vec3& d, float tnear, float tfar) const {
+    RTCIntersectContext ctx;
+    rtcInitIntersectContext(&ctx);
+    RTCRay r;
+    r.org_x = o.x();
+    r.org_y = o.y();
+    r.org_z = o.z();
+    r.dir_x = d.x();
+    r.dir_y = d.y();
+    r.dir_z = d.z();
+    r.tnear = tnear;
+    r.tfar = tfar;
+    r.mask = 0xffffffffu;
+    r.flags = 0;
+    r.time = 0;
+    rtcOccluded1(top, &ctx, &r);
+    return r.tfar < 0;
+  }
+
+  // Distance along a unit ray to the point light's sphere, or infinity.
+  float SphereDistance(const Vec3& o, const Vec3& d) const {
+    if (!scene.point_light) return kInf;
+    const Vec3 oc = o - scene.lights.point_position;
+    const float b = oc.dot(d);
+    const float c = oc.squaredNorm() - scene.lights.point_radius_m * scene.lights.point_radius_m;
+    const float disc = b * b - c;
+    if (disc < 0) return kInf;
+    const float s = std::sqrt(disc);
+    const float t0 = -b - s, t1 = -b + s;
+    if (t0 > 1e-4f) return t0;
+    if (t1 > 1e-4f) return t1;
+    return kInf;
+  }
+
+  Vec3 SphereRadiance() const {
+    const float r = scene.lights.point_radius_m;
+    return scene.lights.point_intensity / (kPi * r * r);
+  }
+
+  // Solid-angle pdf of sampling the sphere's cone from p.
+  float SpherePdf(const Vec3& p) const {
+    const double d2 = (scene.lights.point_position - p).squaredNorm();
+    const double r2 =
+        static_cast<double>(scene.lights.point_radius_m) * scene.lights.point_radius_m;
+    if (d2 <= r2) return 0;
+    const double cos_max = std::sqrt(std::max(0.0, 1.0 - r2 / d2));
+    return static_cast<float>(1.0 / (2.0 * std::numbers::pi * (1.0 - cos_max)));
+  }
+
+  float CeilingArea() const {
+    const float a = scene.lights.ceiling_half_extent_m;
+    return 4 * a * a;
+  }
+
+  const SurfaceMaterial& MaterialOf(const Hit& h) const {
+    if (h.instance >= 0) return scene.instances[static_cast<std::size_t>(h.instance)].material;
+    if (h.room_part == kCeiling) return ceiling_material;
+    return scene.room_material;
+  }
+
+  // Radiance along a camera ray. Counts rays into *rays.
+  Vec3 Li(Vec3 o, Vec3 d, const RenderSettings& settings, Rng& rng, std::uint64_t* rays) const {
+    Vec3 L = Vec3::Zero(), beta = Vec3::Ones();
+    float prev_pdf = 0;  // BSDF pdf of the direction that led here (0: camera ray)
+    for (int depth = 0;; ++depth) {
+      const Hit h = Intersect(top, o, d, depth == 0 ? 0.f : 1e-4f, kInf);
+      ++*rays;
+      const float t_light = depth > 0 ? SphereDistance(o, d) : kInf;
+      if (t_light < h.t) {
+        const float w = PowerHeuristic(prev_pdf, SpherePdf(o));
+        L += beta.cwiseProduct(SphereRadiance()) * w;
+        break;
+      }
+      if (!h.Valid()) {
+        L += beta.cwiseProduct(scene.lights.background);
+        break;
+      }
+      if (h.room_part == kCeiling && (depth > 0 || scene.lights.ceiling_visible_to_camera)) {
+        if (scene.ceiling_light && d.z() > 0) {
+          const float cos_l = d.z();
+          const float pdf_light = h.t * h.t / (CeilingArea() * cos_l);
+          const float w = depth == 0 ? 1.f : PowerHeuristic(prev_pdf, pdf_light);
+          L += beta.cwiseProduct(scene.lights.ceiling_radiance) * w;
+        }
+        break;
+      }
+
+      // Shading frame, with the material's normal perturbation.
+      const SurfacePoint sp = Evaluate(MaterialOf(h), h.uv);
+      Vec3 t, b;
+      Basis(h.ns, &t, &b);
+      Vec3 n =
+          (t * sp.normal_tangent.x() + b * sp.normal_tangent.y() + h.ns * sp.normal_tangent.z())
+              .normalized();
+      if (n.dot(-d) <= 0) n = h.ns;
+      if (n.dot(-d) <= 0) n = h.ng;  // seen from behind its shading normal: use the facet's
+      Basis(n, &t, &b);
+      const auto to_local = [&](const Vec3& v) { return Vec3(v.dot(t), v.dot(b), v.dot(n)); };
+      const Vec3 wo = to_local(-d);
+      const Bsdf bsdf(sp.bsdf);
+      const Vec3 origin = h.p + h.ng * 1e-4f;
+
+      // Next-event estimation: the point light's sphere and the ceiling plane.
+      if (scene.point_light) {
+        const Vec3 to_c = scene.lights.point_position - h.p;
+        const double dist = to_c.norm();
+        const float pdf = SpherePdf(h.p);
+        if (pdf > 0) {
+          const double r = scene.lights.point_radius_m;
+          const double cos_max = std::sqrt(std::max(0.0, 1.0 - r * r / (dist * dist)));
+          const double cos_t = 1.0 - U(rng) * (1.0 - cos_max);
+          const double sin_t = std::sqrt(std::max(0.0, 1.0 - cos_t * cos_t));
+          const double phi = 2.0 * std::numbers::pi * U(rng);
+          Vec3 ct, cb;
+          const Vec3 axis = (to_c / static_cast<float>(dist));
+          Basis(axis, &ct, &cb);
+          const Vec3 wi =
+              (ct * static_cast<float>(sin_t * std::cos(phi)) +
+               cb * static_cast<float>(sin_t * std::sin(phi)) + axis * static_cast<float>(cos_t))
+                  .normalized();
+          const Vec3 wi_l = to_local(wi);
+          if (wi_l.z() > 0 && wi.dot(h.ng) > 0) {
+            const float t_s = SphereDistance(h.p, wi);
+            ++*rays;
+            if (t_s < kInf && !Occluded(origin, wi, 1e-4f, t_s * 0.999f)) {
+              const Vec3 f = bsdf.Eval(wo, wi_l);
+              const float w = PowerHeuristic(pdf, bsdf.Pdf(wo, wi_l));
+              L += beta.cwiseProduct(f).cwiseProduct(SphereRadiance()) * (wi_l.z() * w / pdf);
+            }
+          }
+        }
+      }
+      if (scene.ceiling_light) {
+        const float a = scene.lights.ceiling_half_extent_m;
+        const Vec3 q(a * (2 * U(rng) - 1), a * (2 * U(rng) - 1), scene.lights.ceiling_height_m);
+        Vec3 wi = q - h.p;
+        const float dist2 = wi.squaredNorm();
+        const float dist = std::sqrt(dist2);
+        wi /= dist;
+        const float cos_l = wi.z();
+        const Vec3 wi_l = to_local(wi);
+        if (cos_l > 0 && wi_l.z() > 0 && wi.dot(h.ng) > 0) {
+          ++*rays;
+          if (!Occluded(origin, wi, 1e-4f, dist * 0.999f)) {
+            const float pdf = dist2 / (CeilingArea() * cos_l);
+            const Vec3 f = bsdf.Eval(wo, wi_l);
+            const float w = PowerHeuristic(pdf, bsdf.Pdf(wo, wi_l));
+            L += beta.cwiseProduct(f).cwiseProduct(scene.lights.ceiling_radiance) *
+                 (wi_l.z() * w / pdf);
+          }
+        }
+      }
+
+      if (depth >= settings.max_bounces) break;
+      Vec3 wi_l;
+      float pdf = 0;
+      if (!bsdf.Sample(wo, U(rng), U(rng), U(rng), &wi_l, &pdf)) break;
+      const Vec3 f = bsdf.Eval(wo, wi_l);
+      beta = beta.cwiseProduct(f) * (wi_l.z() / pdf);
+      d = (t * wi_l.x() + b * wi_l.y() + n * wi_l.z()).normalized();
+      // A smooth shading normal can send the ray below the faceted surface; mirror it back
+      // above the geometric plane rather than lose its energy.
+      if (d.dot(h.ng) <= 0) d = (d - 2 * d.dot(h.ng) * h.ng).normalized();
+      o = origin;
+      prev_pdf = pdf;
+      if (settings.russian_roulette && depth >= 2) {
+        const float p = std::min(0.95f, beta.maxCoeff());
+        if (U(rng) >= p) break;
+        beta /= p;
+      }
+    }
+    return L.allFinite() ? L : Vec3::Zero();
+  }
+};
+
+PathTracer::PathTracer(const std::vector<const Mesh*>& meshes) : impl_(std::make_unique<Impl>()) {
+  impl_->device = rtcNewDevice(nullptr);
+  if (!impl_->device) {
+    throw Error(fmt::format("Embree: cannot create a device (error {})",
+                            static_cast<int>(rtcGetDeviceError(nullptr))));
+  }
+  impl_->meshes = meshes;
+  for (const Mesh* m : meshes) impl_->mesh_scenes.push_back(impl_->BuildMeshScene(*m));
+  impl_->ceiling_material.color_a = Vec3(0.5f, 0.5f, 0.5f);
+  impl_->ceiling_material.roughness_a = 1.0f;
+  impl_->ceiling_material.specular = 0.0f;
+}
+
+PathTracer::~PathTracer() = default;
+
+void PathTracer::SetScene(const RenderScene& scene) {
+  Impl& im = *impl_;
+  for (const auto& inst : scene.instances) {
+    if (inst.mesh < 0 || inst.mesh >= static_cast<int>(im.meshes.size())) {
+      throw Error(fmt::format("render: mesh index {} out of range ({} meshes)", inst.mesh,
+                              im.meshes.size()));
+    }
+  }
+  if (im.top) rtcReleaseScene(im.top);
+  im.scene = scene;
+  im.top = rtcNewScene(im.device);
+  rtcSetSceneBuildQuality(im.top, RTC_BUILD_QUALITY_LOW);
+  if (scene.room) {
+    const float h = scene.room_half_extent_m, z = scene.room_wall_height_m;
+    im.AddQuad(im.top, {-h, -h, 0}, {h, -h, 0}, {h, h, 0}, {-h, h, 0}, kFloor);
+    im.AddQuad(im.top, {h, -h, 0}, {h, h, 0}, {h, h, z}, {h, -h, z}, kWallXPos);
+    im.AddQuad(im.top, {-h, -h, 0}, {-h, h, 0}, {-h, h, z}, {-h, -h, z}, kWallXNeg);
+    im.AddQuad(im.top, {-h, h, 0}, {h, h, 0}, {h, h, z}, {-h, h, z}, kWallYPos);
+    im.AddQuad(im.top, {-h, -h, 0}, {h, -h, 0}, {h, -h, z}, {-h, -h, z}, kWallYNeg);
+  }
+  if (scene.ceiling_light) {
+    const float a = scene.lights.ceiling_half_extent_m, z = scene.lights.ceiling_height_m;
+    im.AddQuad(im.top, {-a, -a, z}, {a, -a, z}, {a, a, z}, {-a, a, z}, kCeiling);
+  }
+  im.geom_to_instance.assign(kRoomParts + scene.instances.size(), -1);
+  for (std::size_t i = 0; i < scene.instances.size(); ++i) {
+    const unsigned id = kRoomParts + static_cast<unsigned>(i);
+    im.AttachInstance(im.top, scene.instances[i], id);
+    im.geom_to_instance[id] = static_cast<int>(i);
+  }
+  rtcCommitScene(im.top);
+}
+
+namespace {
+
+// Runs fn(x0, y0, x1, y1) over 16x16 tiles on `threads` threads.
+template <typename Fn>
+void ForEachTile(int width, int height, int threads, Fn&& fn) {
+  const int tx = (width + kTile - 1) / kTile, ty = (height + kTile - 1) / kTile;
+  const int n = tx * ty;
+  std::atomic<int> next{0};
+  const auto worker = [&] {
+    for (int k = next++; k < n; k = next++) {
+      const int x0 = (k % tx) * kTile, y0 = (k / tx) * kTile;
+      fn(x0, y0, std::min(width, x0 + kTile), std::min(height, y0 + kTile));
+    }
+  };
+  if (threads <= 0) threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  threads = std::min(threads, n);
+  std::vector<std::thread> pool;
+  for (int i = 1; i < threads; ++i) pool.emplace_back(worker);
+  worker();
+  for (auto& t : pool) t.join();
+}
+
+Vec3 CameraRay(const CameraIntrinsics& cam, const Eigen::Matrix3f& world_from_camera_rot, float u,
+               float v) {
+  const Vec3 d(static_cast<float>((u - cam.cx) / cam.fx), static_cast<float>((v - cam.cy) / cam.fy),
+               1.f);
+  return (world_from_camera_rot * d).normalized();
+}
+
+}  // namespace
+
+RenderResult PathTracer::RenderIds(const CameraIntrinsics& camera, const Pose& world_from_camera,
+                                   int threads) const {
+  if (!impl_->top) throw Error("render: no scene set");
+  RenderResult r;
+  const int w = camera.width, hgt = camera.height;
+  r.depth = Image<float>(w, hgt, 1, 0.f);
+  r.instance = Image<std::uint16_t>(w, hgt, 1, 0);
+  r.normal = Image<float>(w, hgt, 3, 0.f);
+  r.albedo = Image<float>(w, hgt, 3, 0.f);
+  const Eigen::Matrix3f rot = world_from_camera.linear().cast<float>();
+  const Vec3 o = world_from_camera.translation().cast<float>();
+  const Vec3 forward = rot.col(2);
+  ForEachTile(w, hgt, threads, [&](int x0, int y0, int x1, int y1) {
+    for (int y = y0; y < y1; ++y) {
+      for (int x = x0; x < x1; ++x) {
+        const Vec3 d = CameraRay(camera, rot, static_cast<float>(x), static_cast<float>(y));
+        const Hit h = impl_->Intersect(impl_->top, o, d, 0.f, kInf);
+        if (!h.Valid()) continue;
+        r.depth.at(x, y) = h.t * d.dot(forward);
+        r.instance.at(x, y) = static_cast<std::uint16_t>(h.instance + 1);
+        const SurfacePoint sp = Evaluate(impl_->MaterialOf(h), h.uv);
+        for (int c = 0; c < 3; ++c) {
+          r.normal.at(x, y, c) = h.ns[c];
+          r.albedo.at(x, y, c) = sp.bsdf.base_color[c];
+        }
+      }
+    }
+  });
+  r.rays = static_cast<std::uint64_t>(w) * hgt;
+  return r;
+}
+
+RenderResult PathTracer::Render(const CameraIntrinsics& camera, const Pose& world_from_camera,
+                                const RenderSettings& settings) const {
+  if (settings.spp < 1) throw Error(fmt::format("render: spp must be >= 1, got {}", settings.spp));
+  RenderResult r = RenderIds(camera, world_from_camera, settings.threads);
+  const int w = camera.width, hgt = camera.height;
+  r.color = Image<float>(w, hgt, 3, 0.f);
+  r.variance = Image<float>(w, hgt, 1, 0.f);
+  const Eigen::Matrix3f rot = world_from_camera.linear().cast<float>();
+  const Vec3 o = world_from_camera.translation().cast<float>();
+  const int spp = settings.spp;
+  int sx = static_cast<int>(std::sqrt(static_cast<double>(spp)));
+  while (spp % sx) --sx;
+  const int sy = spp / sx;
+  std::atomic<std::uint64_t> rays{r.rays};
+  ForEachTile(w, hgt, settings.threads, [&](int x0, int y0, int x1, int y1) {
+    std::uint64_t tile_rays = 0;
+    for (int y = y0; y < y1; ++y) {
+      for (int x = x0; x < x1; ++x) {
+        Rng rng(Mix64(settings.seed ^ Mix64(static_cast<std::uint64_t>(y) * w + x)));
+        Vec3 sum = Vec3::Zero();
+        double lum = 0, lum2 = 0;
+        for (int s = 0; s < spp; ++s) {
+          const float jx = ((s % sx) + U(rng)) / sx, jy = ((s / sx) + U(rng)) / sy;
+          const float u = x + Tent(jx), v = y + Tent(jy);
+          const Vec3 L = impl_->Li(o, CameraRay(camera, rot, u, v), settings, rng, &tile_rays);
+          sum += L;
+          const double l = Luminance(L);
+          lum += l;
+          lum2 += l * l;
+        }
+        const Vec3 mean = sum / static_cast<float>(spp);
+        for (int c = 0; c < 3; ++c) r.color.at(x, y, c) = mean[c];
+        const double m = lum / spp;
+        r.variance.at(x, y) =
+            spp > 1 ? static_cast<float>(std::max(0.0, (lum2 / spp - m * m)) / (spp - 1)) : 0.f;
+      }
+    }
+    rays += tile_rays;
+  });
+  r.rays = rays;
+  return r;
+}
+
+Image<std::uint8_t> PathTracer::RenderAmodalMask(int instance, const CameraIntrinsics& camera,
+                                                 const Pose& world_from_camera) const {
+  const Impl& im = *impl_;
+  if (instance < 0 || instance >= static_cast<int>(im.scene.instances.size())) {
+    throw Error(fmt::format("render: instance {} out of range", instance));
+  }
+  RTCScene alone = rtcNewScene(im.device);
+  im.AttachInstance(alone, im.scene.instances[static_cast<std::size_t>(instance)], 0);
+  rtcCommitScene(alone);
+  Image<std::uint8_t> mask(camera.width, camera.height, 1, 0);
+  // Only pixels inside the projection of the instance's bounding box can be hit.
+  const RenderInstance& ri = im.scene.instances[static_cast<std::size_t>(instance)];
+  const AxisBox box = Bounds(*im.meshes[static_cast<std::size_t>(ri.mesh)]);
+  const Pose camera_from_object = world_from_camera.inverse() * ri.world_from_object;
+  int u0 = 0, v0 = 0, u1 = camera.width - 1, v1 = camera.height - 1;
+  bool all_in_front = true;
+  double umin = 1e30, umax = -1e30, vmin = 1e30, vmax = -1e30;
+  for (int k = 0; k < 8; ++k) {
+    const Eigen::Vector3d corner((k & 1) ? box.max.x() : box.min.x(),
+                                 (k & 2) ? box.max.y() : box.min.y(),
+                                 (k & 4) ? box.max.z() : box.min.z());
+    const auto px = camera.Project(camera_from_object * corner);
+    if (!px) {
+      all_in_front = false;
+      break;
+    }
+    umin = std::min(umin, px->x());
+    umax = std::max(umax, px->x());
+    vmin = std::min(vmin, px->y());
+    vmax = std::max(vmax, px->y());
+  }
+  if (all_in_front) {
+    u0 = std::max(0, static_cast<int>(std::floor(umin)));
+    v0 = std::max(0, static_cast<int>(std::floor(vmin)));
+    u1 = std::min(camera.width - 1, static_cast<int>(std::ceil(umax)));
+    v1 = std::min(camera.height - 1, static_cast<int>(std::ceil(vmax)));
+  }
+  const Eigen::Matrix3f rot = world_from_camera.linear().cast<float>();
+  const Vec3 o = world_from_camera.translation().cast<float>();
+  for (int y = v0; y <= v1; ++y) {
+    for (int x = u0; x <= u1; ++x) {
+      const Vec3 d = CameraRay(camera, rot, static_cast<float>(x), static_cast<float>(y));
+      RTCIntersectContext ctx;
+      rtcInitIntersectContext(&ctx);
+      RTCRay ray;
+      ray.org_x = o.x();
+      ray.org_y = o.y();
+      ray.org_z = o.z();
+      ray.dir_x = d.x();
+      ray.dir_y = d.y();
+      ray.dir_z = d.z();
+      ray.tnear = 0;
+      ray.tfar = kInf;
+      ray.mask = 0xffffffffu;
+      ray.flags = 0;
+      ray.time = 0;
+      rtcOccluded1(alone, &ctx, &ray);
+      if (ray.tfar < 0) mask.at(x, y) = 255;
+    }
+  }
+  rtcReleaseScene(alone);
+  return mask;
+}
+
+float PathTracer::Distance(const Eigen::Vector3f& origin, const Eigen::Vector3f& direction) const {
+  if (!impl_->top) throw Error("render: no scene set");
+  return impl_->Intersect(impl_->top, origin, direction.normalized(), 0.f, kInf).t;
+}
+
+RayThroughput MeasureRayThroughput(const PathTracer& tracer, const CameraIntrinsics& camera,
+                                   const Pose& world_from_camera, int threads) {
+  const PathTracer::Impl& im = *tracer.impl_;
+  const int w = camera.width, h = camera.height;
+  const std::size_t n = static_cast<std::size_t>(w) * h;
+  const Eigen::Matrix3f rot = world_from_camera.linear().cast<float>();
+  const Vec3 o = world_from_camera.translation().cast<float>();
+  // Ray sets: primary rays through pixel centres; from their hits, cosine-distributed bounce
+  // rays and shadow rays towards the point light.
+  std::vector<Vec3> p_org(n, o), p_dir(n), b_org(n), b_dir(n), s_org(n), s_dir(n);
+  std::vector<float> s_len(n, 0.f);
+  Rng rng(1);
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      const std::size_t i = static_cast<std::size_t>(y) * w + x;
+      p_dir[i] = CameraRay(camera, rot, static_cast<float>(x), static_cast<float>(y));
+      const Hit hit = im.Intersect(im.top, o, p_dir[i], 0.f, kInf);
+      const Vec3 base = hit.Valid() ? Vec3(hit.p + hit.ng * 1e-4f) : o;
+      const Vec3 n_hit = hit.Valid() ? hit.ng : Vec3(0, 0, 1);
+      Vec3 t, b;
+      Basis(n_hit, &t, &b);
+      const float r = std::sqrt(U(rng)), phi = 2 * kPi * U(rng);
+      b_org[i] = base;
+      b_dir[i] = (t * r * std::cos(phi) + b * r * std::sin(phi) +
+                  n_hit * std::sqrt(std::max(0.f, 1 - r * r)))
+                     .normalized();
+      s_org[i] = base;
+      const Vec3 to_l = im.scene.lights.point_position - base;
+      s_len[i] = to_l.norm();
+      s_dir[i] = to_l / s_len[i];
+    }
+  }
+  if (threads <= 0) threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const auto timed = [&](auto&& body) {
+    const auto t0 = std::chrono::steady_clock::now();
+    std::atomic<std::size_t> next{0};
+    const auto worker = [&] {
+      for (std::size_t k = next.fetch_add(4096); k < n; k = next.fetch_add(4096)) {
+        body(k, std::min(n, k + 4096));
+      }
+    };
+    std::vector<std::thread> pool;
+    for (int i = 1; i < threads; ++i) pool.emplace_back(worker);
+    worker();
+    for (auto& t : pool) t.join();
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return static_cast<double>(n) / s;
+  };
+  const auto single = [&](const std::vector<Vec3>& org, const std::vector<Vec3>& dir,
+                          const std::vector<float>* len) {
+    return timed([&](std::size_t a, std::size_t e) {
+      RTCIntersectContext ctx;
+      rtcInitIntersectContext(&ctx);
+      for (std::size_t i = a; i < e; ++i) {
+        if (len) {
+          RTCRay r{org[i].x(), org[i].y(), org[i].z(), 1e-4f,       dir[i].x(), dir[i].y(),
+                   dir[i].z(), 0.f,        (*len)[i],  0xffffffffu, 0,          0};
+          rtcOccluded1(im.top, &ctx, &r);
+        } else {
+          RTCRayHit rh;
+          rh.ray = RTCRay{org[i].x(), org[i].y(), org[i].z(), 0.f,         dir[i].x(), dir[i].y(),
+                          dir[i].z(), 0.f,        kInf,       0xffffffffu, 0,          0};
+          rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+          rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+          rtcIntersect1(im.top, &ctx, &rh);
+        }
+      }
+    });
+  };
+  const auto packet = [&](const std::vector<Vec3>& org, const std::vector<Vec3>& dir,
+                          const std::vector<float>* len) {
+    return timed([&](std::size_t a, std::size_t e) {
+      RTCIntersectContext ctx;
+      rtcInitIntersectContext(&ctx);
+      alignas(64) RTCRayHit16 rh;
+      alignas(64) RTCRay16 ray;
+      alignas(64) int valid[16];
+      for (std::size_t i = a; i < e; i += 16) {
+        for (int k = 0; k < 16; ++k) {
+          const std::size_t j = i + k;
+          valid[k] = j < e ? -1 : 0;
+          const std::size_t s = j < e ? j : a;
+          RTCRay16& rr = len ? ray : rh.ray;
+          rr.org_x[k] = org[s].x();
+          rr.org_y[k] = org[s].y();
+          rr.org_z[k] = org[s].z();
+          rr.dir_x[k] = dir[s].x();
+          rr.dir_y[k] = dir[s].y();
+          rr.dir_z[k] = dir[s].z();
+          rr.tnear[k] = len ? 1e-4f : 0.f;
+          rr.tfar[k] = len ? (*len)[s] : kInf;
+          rr.mask[k] = 0xffffffffu;
+          rr.time[k] = 0;
+          rr.flags[k] = 0;
+          rr.id[k] = 0;
+          rh.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
+          rh.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
+        }
+        if (len) {
+          rtcOccluded16(valid, im.top, &ctx, &ray);
+        } else {
+          rtcIntersect16(valid, im.top, &ctx, &rh);
+        }
+      }
+    });
+  };
+  RayThroughput t;
+  t.primary_single = single(p_org, p_dir, nullptr);
+  t.bounce_single = single(b_org, b_dir, nullptr);
+  t.shadow_single = single(s_org, s_dir, &s_len);
+  t.primary_packet = packet(p_org, p_dir, nullptr);
+  t.bounce_packet = packet(b_org, b_dir, nullptr);
+  t.shadow_packet = packet(s_org, s_dir, &s_len);
+  return t;
+}
+
+}  // namespace cad2skill::render
