@@ -1,15 +1,18 @@
 #include "cli/commands.h"
 
 #include <cstdio>
+#include <sstream>
 #include <thread>
 
 #include <fmt/format.h>
 
 #include "assets/mesh_loader.h"
+#include "core/error.h"
 #include "core/log.h"
 #include "core/version.h"
 #include "pipeline/drop_scenes.h"
 #include "pipeline/project_config.h"
+#include "pipeline/render_scenes.h"
 
 namespace cad2skill::cli {
 
@@ -93,6 +96,45 @@ Command DropCommand() {
                           summary.skipped);
             };
           }};
+}
+
+Command RenderCommand() {
+  return {
+      "render", "path-trace dropped scenes: images, depth and masks in the BOP layout",
+      [](CLI::App& app) {
+        auto flags = std::make_shared<ConfigFlags>();
+        auto options = std::make_shared<pipeline::RenderRunOptions>();
+        auto size = std::make_shared<std::string>();
+        flags->Add(app, false);
+        app.add_option("--scene", options->scenes, "scene_NNNN.json file(s) from `drop`")
+            ->required()
+            ->check(CLI::ExistingFile);
+        app.add_option("--out", options->out, "output folder")->required();
+        app.add_option("--views", options->views, "camera views per scene (default: config)");
+        app.add_option("--spp", options->spp, "samples per pixel (default: config)");
+        app.add_option("--size", *size, "image size WxH, e.g. 640x480 (default: config)");
+        return [=] {
+          if (!size->empty()) {
+            int w = 0, h = 0;
+            char x = 0;
+            std::istringstream in(*size);
+            if (!(in >> w >> x >> h) || x != 'x' || w <= 0 || h <= 0 || !in.eof()) {
+              throw UsageError("--size: expected WxH with positive integers, got '" + *size + "'");
+            }
+            options->width = w;
+            options->height = h;
+          }
+          render::RenderSetup setup;
+          if (!flags->file.empty()) {
+            setup = pipeline::LoadProjectConfig(flags->file, flags->overrides).render;
+          } else if (!flags->overrides.empty()) {
+            throw UsageError("--set needs --config");
+          }
+          const auto summary = pipeline::RunRender(setup, *options);
+          std::printf("%d image(s) of %d scene(s) in %s (%d scene(s) already there)\n",
+                      summary.images, summary.scenes, options->out.c_str(), summary.skipped);
+        };
+      }};
 }
 
 Command VersionCommand() {

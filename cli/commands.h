@@ -19,6 +19,7 @@ struct Command {
 Command ValidateConfigCommand();
 Command MeshInfoCommand();
 Command DropCommand();
+Command RenderCommand();
 Command VersionCommand();
 
 // Adds `--config FILE` and repeated `--set key.path=value` to a subcommand.

@@ -21,10 +21,8 @@ int main(int argc, char** argv) {
   app.add_option("--log-level", level, "debug, info, warn, error or off")->capture_default_str();
 
   const std::vector<cli::Command> commands = {
-      cli::ValidateConfigCommand(),
-      cli::MeshInfoCommand(),
-      cli::DropCommand(),
-      cli::VersionCommand(),
+      cli::ValidateConfigCommand(), cli::MeshInfoCommand(), cli::DropCommand(),
+      cli::RenderCommand(),         cli::VersionCommand(),
   };
   std::function<void()> action;
   std::vector<std::pair<CLI::App*, std::function<void()>>> actions;

@@ -15,6 +15,7 @@ ProjectConfig Read(ConfigDocument doc) {
   root.Read("seed", &c.seed);
   c.scene = scene::ReadSceneSpec(root);
   c.drop = physics_drop::ReadDropConfig(root);
+  c.render = render::ReadRenderSetup(root);
   root.Finish();
   doc.ThrowIfErrors();
   c.source = doc.name();

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "physics_drop/drop.h"
+#include "render/render_config.h"
 #include "scene/scene_config.h"
 
 namespace cad2skill::pipeline {
@@ -15,6 +16,7 @@ struct ProjectConfig {
   std::uint64_t seed = 0;
   scene::SceneSpec scene;
   physics_drop::DropConfig drop;
+  render::RenderSetup render;  // render:, lights:, materials:, camera:
 
   std::string source;         // the file it came from
   std::string resolved_yaml;  // every value as used, defaults included

@@ -48,6 +48,22 @@ class Bsdf {
     return f;
   }
 
+  // f(wo, wi) and the sampling pdf of wi together (one half vector, one D term).
+  Eigen::Vector3f EvalPdf(const Eigen::Vector3f& wo, const Eigen::Vector3f& wi, float* pdf) const {
+    if (wo.z() <= 0 || wi.z() <= 0) {
+      *pdf = 0;
+      return Eigen::Vector3f::Zero();
+    }
+    const Eigen::Vector3f h = (wo + wi).normalized();
+    const float d = D(h.z());
+    const float o_h = std::abs(wo.dot(h));
+    const float ps = SpecularProbability(wo);
+    *pdf = ps * d * h.z() / (4 * o_h) + (1 - ps) * wi.z() / std::numbers::pi_v<float>;
+    Eigen::Vector3f f = DiffuseWeight(wo) * p_.base_color / std::numbers::pi_v<float>;
+    f += Schlick(o_h) * (d * G1(wo.z()) * G1(wi.z()) / (4 * wo.z() * wi.z()));
+    return f;
+  }
+
   float Pdf(const Eigen::Vector3f& wo, const Eigen::Vector3f& wi) const {
     if (wo.z() <= 0 || wi.z() <= 0) return 0;
     const float ps = SpecularProbability(wo);
@@ -57,9 +73,18 @@ class Bsdf {
     return ps * pdf_spec + (1 - ps) * pdf_diff;
   }
 
-  // Samples wi from (u0, u1, u2); returns false when the sample is below the surface.
+  // Samples wi from (u0, u1, u2); returns false when the sample is below the surface. The pdf
+  // of the sample is Pdf(wo, wi) (or EvalPdf's); *pdf is set to it.
   bool Sample(const Eigen::Vector3f& wo, float u0, float u1, float u2, Eigen::Vector3f* wi,
               float* pdf) const {
+    if (!SampleDirection(wo, u0, u1, u2, wi)) return false;
+    *pdf = Pdf(wo, *wi);
+    return *pdf > 0;
+  }
+
+  // The direction of Sample without its pdf (for callers that get it from EvalPdf).
+  bool SampleDirection(const Eigen::Vector3f& wo, float u0, float u1, float u2,
+                       Eigen::Vector3f* wi) const {
     if (wo.z() <= 0) return false;
     const float ps = SpecularProbability(wo);
     if (u0 < ps) {
@@ -74,9 +99,7 @@ class Bsdf {
       const float r = std::sqrt(u1), phi = 2 * std::numbers::pi_v<float> * u2;
       *wi = Eigen::Vector3f(r * std::cos(phi), r * std::sin(phi), std::sqrt(std::max(0.f, 1 - u1)));
     }
-    if (wi->z() <= 0) return false;
-    *pdf = Pdf(wo, *wi);
-    return *pdf > 0;
+    return wi->z() > 0;
   }
 
   const BsdfParams& params() const { return p_; }

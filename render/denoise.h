@@ -10,11 +10,12 @@
 namespace cad2skill::render {
 
 struct DenoiseConfig {
-  int levels = 5;
-  float sigma_luminance = 4.0f;  // in standard deviations of the pixel's noise
+  int levels = 4;
+  float sigma_luminance = 1.5f;  // in standard deviations of the pixel's noise
   float sigma_normal = 64.0f;    // exponent on the normals' cosine
   float sigma_depth = 0.02f;     // relative depth difference per level step
   float sigma_albedo = 0.1f;
+  float firefly_sigmas = 2.0f;  // 0 turns the firefly clamp off
 };
 
 // Returns the denoised linear colour (3 channels). Needs color, variance, normal, depth, albedo

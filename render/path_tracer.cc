@@ -50,6 +50,14 @@ float Tent(float u) { return u < 0.5f ? std::sqrt(2.f * u) - 1.f : 1.f - std::sq
 
 float U(Rng& rng) { return static_cast<float>(rng.Uniform()); }
 
+// Stratified samples for the first path vertex of one camera sample: the point light's cone,
+// the ceiling's area, and the BSDF (lobe choice and direction). Each 2D pair comes from its own
+// shuffled stratum of a sx x sy grid over the pixel's samples, so pairs are not correlated.
+struct FirstVertexSamples {
+  float point[2], ceiling[2], bsdf[3];
+  bool valid = false;
+};
+
 struct Hit {
   float t = kInf;
   Vec3 p, ng, ns;      // position, geometric and shading normal (facing the incoming ray)
@@ -268,12 +276,14 @@ struct PathTracer::Impl {
   }
 
   // Radiance along a camera ray. Counts rays into *rays.
-  Vec3 Li(Vec3 o, Vec3 d, const RenderSettings& settings, Rng& rng, std::uint64_t* rays) const {
+  Vec3 Li(Vec3 o, Vec3 d, const RenderSettings& settings, Rng& rng, std::uint64_t* rays,
+          Vec3* first_albedo, const FirstVertexSamples& first) const {
+    // rays[0]: camera, rays[1]: bounce, rays[2]: shadow.
     Vec3 L = Vec3::Zero(), beta = Vec3::Ones();
     float prev_pdf = 0;  // BSDF pdf of the direction that led here (0: camera ray)
     for (int depth = 0;; ++depth) {
       const Hit h = Intersect(top, o, d, depth == 0 ? 0.f : 1e-4f, kInf);
-      ++*rays;
+      ++rays[depth == 0 ? 0 : 1];
       const float t_light = depth > 0 ? SphereDistance(o, d) : kInf;
       if (t_light < h.t) {
         const float w = PowerHeuristic(prev_pdf, SpherePdf(o));
@@ -282,9 +292,11 @@ struct PathTracer::Impl {
       }
       if (!h.Valid()) {
         L += beta.cwiseProduct(scene.lights.background);
+        if (depth == 0) *first_albedo = Vec3::Ones();
         break;
       }
       if (h.room_part == kCeiling && (depth > 0 || scene.lights.ceiling_visible_to_camera)) {
+        if (depth == 0) *first_albedo = Vec3::Ones();
         if (scene.ceiling_light && d.z() > 0) {
           const float cos_l = d.z();
           const float pdf_light = h.t * h.t / (CeilingArea() * cos_l);
@@ -296,6 +308,7 @@ struct PathTracer::Impl {
 
       // Shading frame, with the material's normal perturbation.
       const SurfacePoint sp = Evaluate(MaterialOf(h), h.uv);
+      if (depth == 0) *first_albedo = sp.bsdf.base_color;
       Vec3 t, b;
       Basis(h.ns, &t, &b);
       Vec3 n =
@@ -317,9 +330,10 @@ struct PathTracer::Impl {
         if (pdf > 0) {
           const double r = scene.lights.point_radius_m;
           const double cos_max = std::sqrt(std::max(0.0, 1.0 - r * r / (dist * dist)));
-          const double cos_t = 1.0 - U(rng) * (1.0 - cos_max);
+          const bool strat = depth == 0 && first.valid;
+          const double cos_t = 1.0 - (strat ? first.point[0] : U(rng)) * (1.0 - cos_max);
           const double sin_t = std::sqrt(std::max(0.0, 1.0 - cos_t * cos_t));
-          const double phi = 2.0 * std::numbers::pi * U(rng);
+          const double phi = 2.0 * std::numbers::pi * (strat ? first.point[1] : U(rng));
           Vec3 ct, cb;
           const Vec3 axis = (to_c / static_cast<float>(dist));
           Basis(axis, &ct, &cb);
@@ -330,10 +344,11 @@ struct PathTracer::Impl {
           const Vec3 wi_l = to_local(wi);
           if (wi_l.z() > 0 && wi.dot(h.ng) > 0) {
             const float t_s = SphereDistance(h.p, wi);
-            ++*rays;
+            ++rays[2];
             if (t_s < kInf && !Occluded(origin, wi, 1e-4f, t_s * 0.999f)) {
-              const Vec3 f = bsdf.Eval(wo, wi_l);
-              const float w = PowerHeuristic(pdf, bsdf.Pdf(wo, wi_l));
+              float bsdf_pdf;
+              const Vec3 f = bsdf.EvalPdf(wo, wi_l, &bsdf_pdf);
+              const float w = PowerHeuristic(pdf, bsdf_pdf);
               L += beta.cwiseProduct(f).cwiseProduct(SphereRadiance()) * (wi_l.z() * w / pdf);
             }
           }
@@ -341,7 +356,10 @@ struct PathTracer::Impl {
       }
       if (scene.ceiling_light) {
         const float a = scene.lights.ceiling_half_extent_m;
-        const Vec3 q(a * (2 * U(rng) - 1), a * (2 * U(rng) - 1), scene.lights.ceiling_height_m);
+        const bool strat = depth == 0 && first.valid;
+        const float cu = strat ? first.ceiling[0] : U(rng);
+        const float cv = strat ? first.ceiling[1] : U(rng);
+        const Vec3 q(a * (2 * cu - 1), a * (2 * cv - 1), scene.lights.ceiling_height_m);
         Vec3 wi = q - h.p;
         const float dist2 = wi.squaredNorm();
         const float dist = std::sqrt(dist2);
@@ -349,11 +367,12 @@ struct PathTracer::Impl {
         const float cos_l = wi.z();
         const Vec3 wi_l = to_local(wi);
         if (cos_l > 0 && wi_l.z() > 0 && wi.dot(h.ng) > 0) {
-          ++*rays;
+          ++rays[2];
           if (!Occluded(origin, wi, 1e-4f, dist * 0.999f)) {
             const float pdf = dist2 / (CeilingArea() * cos_l);
-            const Vec3 f = bsdf.Eval(wo, wi_l);
-            const float w = PowerHeuristic(pdf, bsdf.Pdf(wo, wi_l));
+            float bsdf_pdf;
+            const Vec3 f = bsdf.EvalPdf(wo, wi_l, &bsdf_pdf);
+            const float w = PowerHeuristic(pdf, bsdf_pdf);
             L += beta.cwiseProduct(f).cwiseProduct(scene.lights.ceiling_radiance) *
                  (wi_l.z() * w / pdf);
           }
@@ -363,8 +382,13 @@ struct PathTracer::Impl {
       if (depth >= settings.max_bounces) break;
       Vec3 wi_l;
       float pdf = 0;
-      if (!bsdf.Sample(wo, U(rng), U(rng), U(rng), &wi_l, &pdf)) break;
-      const Vec3 f = bsdf.Eval(wo, wi_l);
+      const bool strat = depth == 0 && first.valid;
+      const float u0 = strat ? first.bsdf[0] : U(rng);
+      const float u1 = strat ? first.bsdf[1] : U(rng);
+      const float u2 = strat ? first.bsdf[2] : U(rng);
+      if (!bsdf.SampleDirection(wo, u0, u1, u2, &wi_l)) break;
+      const Vec3 f = bsdf.EvalPdf(wo, wi_l, &pdf);
+      if (!(pdf > 0)) break;
       beta = beta.cwiseProduct(f) * (wi_l.z() / pdf);
       d = (t * wi_l.x() + b * wi_l.y() + n * wi_l.z()).normalized();
       // A smooth shading normal can send the ray below the faceted surface; mirror it back
@@ -500,39 +524,67 @@ RenderResult PathTracer::Render(const CameraIntrinsics& camera, const Pose& worl
   const int w = camera.width, hgt = camera.height;
   r.color = Image<float>(w, hgt, 3, 0.f);
   r.variance = Image<float>(w, hgt, 1, 0.f);
+  r.sample_albedo = Image<float>(w, hgt, 3, 0.f);
   const Eigen::Matrix3f rot = world_from_camera.linear().cast<float>();
   const Vec3 o = world_from_camera.translation().cast<float>();
   const int spp = settings.spp;
   int sx = static_cast<int>(std::sqrt(static_cast<double>(spp)));
   while (spp % sx) --sx;
   const int sy = spp / sx;
-  std::atomic<std::uint64_t> rays{r.rays};
+  std::atomic<std::uint64_t> counts[3] = {0, 0, 0};
   ForEachTile(w, hgt, settings.threads, [&](int x0, int y0, int x1, int y1) {
-    std::uint64_t tile_rays = 0;
+    std::uint64_t tile_rays[3] = {0, 0, 0};
+    std::vector<int> perm_point(spp), perm_ceiling(spp), perm_bsdf(spp), perm_lobe(spp);
     for (int y = y0; y < y1; ++y) {
       for (int x = x0; x < x1; ++x) {
         Rng rng(Mix64(settings.seed ^ Mix64(static_cast<std::uint64_t>(y) * w + x)));
-        Vec3 sum = Vec3::Zero();
+        Vec3 sum = Vec3::Zero(), albedo_sum = Vec3::Zero();
         double lum = 0, lum2 = 0;
+        // One shuffled stratum order per sample dimension pair (plus a 1D one for the lobe).
+        for (auto* perm : {&perm_point, &perm_ceiling, &perm_bsdf, &perm_lobe}) {
+          for (int k = 0; k < spp; ++k) (*perm)[k] = k;
+          for (int k = spp - 1; k > 0; --k) {
+            std::swap((*perm)[k], (*perm)[static_cast<std::size_t>(rng.UniformInt(0, k))]);
+          }
+        }
+        const auto strat2 = [&](int stratum, float* out) {
+          out[0] = ((stratum % sx) + U(rng)) / sx;
+          out[1] = ((stratum / sx) + U(rng)) / sy;
+        };
         for (int s = 0; s < spp; ++s) {
           const float jx = ((s % sx) + U(rng)) / sx, jy = ((s / sx) + U(rng)) / sy;
+          FirstVertexSamples first;
+          first.valid = true;
+          strat2(perm_point[s], first.point);
+          strat2(perm_ceiling[s], first.ceiling);
+          strat2(perm_bsdf[s], first.bsdf + 1);
+          first.bsdf[0] = (perm_lobe[s] + U(rng)) / spp;
           const float u = x + Tent(jx), v = y + Tent(jy);
-          const Vec3 L = impl_->Li(o, CameraRay(camera, rot, u, v), settings, rng, &tile_rays);
+          Vec3 albedo = Vec3::Ones();
+          const Vec3 L =
+              impl_->Li(o, CameraRay(camera, rot, u, v), settings, rng, tile_rays, &albedo, first);
           sum += L;
+          albedo_sum += albedo;
           const double l = Luminance(L);
           lum += l;
           lum2 += l * l;
         }
         const Vec3 mean = sum / static_cast<float>(spp);
-        for (int c = 0; c < 3; ++c) r.color.at(x, y, c) = mean[c];
+        for (int c = 0; c < 3; ++c) {
+          r.color.at(x, y, c) = mean[c];
+          r.sample_albedo.at(x, y, c) = albedo_sum[c] / static_cast<float>(spp);
+        }
         const double m = lum / spp;
         r.variance.at(x, y) =
             spp > 1 ? static_cast<float>(std::max(0.0, (lum2 / spp - m * m)) / (spp - 1)) : 0.f;
       }
     }
-    rays += tile_rays;
+    for (int k = 0; k < 3; ++k) counts[k] += tile_rays[k];
   });
-  r.rays = rays;
+  r.camera_rays = counts[0] + r.rays;  // with the AOV rays through the pixel centres
+  r.bounce_rays = counts[1];
+  r.shadow_rays = counts[2];
+  r.rays = r.camera_rays + r.bounce_rays + r.shadow_rays;
   return r;
 }
 

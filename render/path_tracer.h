@@ -67,7 +67,11 @@ struct RenderResult {
   Image<std::uint16_t> instance;  // 0: room or nothing; k + 1: instance k
   Image<float> normal;            // world-space shading normal, 3 channels
   Image<float> albedo;            // base colour, 3 channels
-  std::uint64_t rays = 0;         // rays traced (intersection and occlusion)
+  // First-hit base colour averaged over the same samples (and filter) as `color`: what the
+  // denoiser divides by, so that texture edges inside a pixel cancel.
+  Image<float> sample_albedo;
+  std::uint64_t rays = 0;  // rays traced (intersection and occlusion), all kinds
+  std::uint64_t camera_rays = 0, bounce_rays = 0, shadow_rays = 0;
 };
 
 // Raw Embree throughput on the current scene, for benchmarks: rays per second for primary rays,

@@ -1,0 +1,138 @@
+// Renderer benchmark, all in one run on this machine:
+//  1. Embree's raw ray throughput on a dropped scene of the six built-in objects (primary,
+//     diffuse-bounce and shadow rays; single rays and 16-wide packets);
+//  2. the path tracer's own rays per second, as a fraction of the single-ray ceiling for the
+//     same mix of rays;
+//  3. seconds per 640x480 image at 16 samples plus denoising;
+//  4. PSNR of 16, 64 and 256 samples, with and without the denoiser, against 1024 samples
+//     (at --psnr-size, 320x240 by default, to keep the reference affordable).
+//
+//   bench_render [--threads N] [--psnr-size WxH] [--no-psnr]
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <string>
+#include <thread>
+
+#include "core/rng.h"
+#include "physics_drop/drop.h"
+#include "pipeline/project_config.h"
+#include "render/denoise.h"
+#include "render/path_tracer.h"
+#include "render/randomize.h"
+
+using namespace cad2skill;
+using Clock = std::chrono::steady_clock;
+
+static double Seconds(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+int main(int argc, char** argv) {
+  int threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  int psnr_w = 320, psnr_h = 240;
+  bool psnr = true;
+  for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "--threads") && i + 1 < argc) threads = std::atoi(argv[++i]);
+    if (!std::strcmp(argv[i], "--psnr-size") && i + 1 < argc) {
+      std::sscanf(argv[++i], "%dx%d", &psnr_w, &psnr_h);
+    }
+    if (!std::strcmp(argv[i], "--no-psnr")) psnr = false;
+  }
+  try {
+    const auto config =
+        pipeline::LoadProjectConfig(std::string(CAD2SKILL_SOURCE_DIR) + "/configs/paper.yaml");
+    const auto objects = scene::LoadObjects(config.scene);
+    const physics_drop::Dropper dropper(objects, config.scene.room, config.drop);
+    Rng drop_rng(DeriveSeed(config.seed, RngStream::kDrop, {0}));
+    const auto dropped =
+        dropper.Drop(physics_drop::SampleInstances(config.scene.objects, drop_rng), drop_rng);
+    scene::SceneRecord record;
+    record.seed = config.seed;
+    record.room = config.scene.room;
+    record.objects = config.scene.objects;
+    record.instances = dropped.instances;
+    std::vector<const Mesh*> meshes;
+    std::size_t triangles = 0;
+    for (const auto& o : objects) {
+      meshes.push_back(&o.mesh);
+      triangles += o.mesh.NumTriangles();
+    }
+    const auto t_build = Clock::now();
+    render::PathTracer tracer(meshes);
+    const double build_s = Seconds(t_build);
+    Rng rng(DeriveSeed(config.seed, RngStream::kMaterials, {0}));
+    const auto randomized = render::RandomizeScene(record, config.render, nullptr, rng);
+    const auto t_top = Clock::now();
+    tracer.SetScene(randomized.scene);
+    const double top_s = Seconds(t_top);
+    Rng cam_rng(DeriveSeed(config.seed, RngStream::kCameras, {0, 0}));
+    const CameraIntrinsics cam = config.render.camera.intrinsics;
+    const auto view = render::SampleView(tracer, randomized, config.render.camera, cam, cam_rng);
+    std::printf("scene: %zu instances, %zu mesh triangles, room material %s\n",
+                randomized.scene.instances.size(), triangles, randomized.room_material.c_str());
+    std::printf("BVH builds: meshes %.2f ms (once), top level %.3f ms (per scene)\n\n",
+                1000 * build_s, 1000 * top_s);
+
+    const auto tp = render::MeasureRayThroughput(tracer, cam, view.world_from_camera, threads);
+    std::printf("Embree ceiling, %d thread(s), Mrays/s   single   16-packet\n", threads);
+    std::printf("  primary                          %7.2f   %7.2f\n", tp.primary_single / 1e6,
+                tp.primary_packet / 1e6);
+    std::printf("  diffuse bounce                   %7.2f   %7.2f\n", tp.bounce_single / 1e6,
+                tp.bounce_packet / 1e6);
+    std::printf("  shadow                           %7.2f   %7.2f\n\n", tp.shadow_single / 1e6,
+                tp.shadow_packet / 1e6);
+
+    render::RenderSettings settings;
+    settings.spp = 16;
+    settings.threads = threads;
+    settings.seed = 1;
+    tracer.Render(cam, view.world_from_camera, settings);  // warm-up
+    const auto t0 = Clock::now();
+    const auto result = tracer.Render(cam, view.world_from_camera, settings);
+    const double render_s = Seconds(t0);
+    const auto t1 = Clock::now();
+    const auto denoised = render::Denoise(result, config.render.render.denoiser);
+    const double denoise_s = Seconds(t1);
+    const double ceiling_s = result.camera_rays / tp.primary_single +
+                             result.bounce_rays / tp.bounce_single +
+                             result.shadow_rays / tp.shadow_single;
+    std::printf("path tracer, %dx%d, 16 spp, %d bounces, %d thread(s)\n", cam.width, cam.height,
+                settings.max_bounces, threads);
+    std::printf("  rays: %.2f M camera, %.2f M bounce, %.2f M shadow\n", result.camera_rays / 1e6,
+                result.bounce_rays / 1e6, result.shadow_rays / 1e6);
+    std::printf(
+        "  render %.2f s (%.2f Mrays/s), denoise %.2f s, total %.2f s per image "
+        "(goal <= 2.5 s)\n",
+        render_s, result.rays / render_s / 1e6, denoise_s, render_s + denoise_s);
+    std::printf(
+        "  the same rays at Embree's single-ray ceiling: %.2f s; ratio %.2f (goal >= "
+        "0.8)\n\n",
+        ceiling_s, ceiling_s / render_s);
+
+    if (psnr) {
+      const CameraIntrinsics small = cam.Resized(psnr_w, psnr_h);
+      settings.seed = 7;
+      settings.spp = 1024;
+      const auto tr = Clock::now();
+      const auto reference = tracer.Render(small, view.world_from_camera, settings);
+      std::printf(
+          "PSNR (dB, after the display transform) against 1024 spp at %dx%d (reference "
+          "%.1f s)\n",
+          psnr_w, psnr_h, Seconds(tr));
+      std::printf("  spp   raw     denoised\n");
+      for (int spp : {16, 64, 256}) {
+        settings.spp = spp;
+        settings.seed = 100 + static_cast<std::uint64_t>(spp);
+        const auto r = tracer.Render(small, view.world_from_camera, settings);
+        const auto d = render::Denoise(r, config.render.render.denoiser);
+        std::printf("  %4d  %6.2f  %6.2f\n", spp, render::Psnr(r.color, reference.color),
+                    render::Psnr(d, reference.color));
+      }
+    }
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "bench_render: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}

@@ -1,0 +1,231 @@
+#include "pipeline/render_scenes.h"
+
+#include <chrono>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "core/error.h"
+#include "core/io.h"
+#include "core/log.h"
+#include "core/rng.h"
+#include "render/denoise.h"
+#include "render/image_io.h"
+#include "render/path_tracer.h"
+#include "render/randomize.h"
+#include "scene/scene_record.h"
+
+namespace cad2skill::pipeline {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double Since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+std::string Id(int i) { return fmt::format("{:06d}", i); }
+
+nlohmann::json Rotation(const Eigen::Matrix3d& r) {
+  nlohmann::json j = nlohmann::json::array();
+  for (int a = 0; a < 3; ++a)
+    for (int b = 0; b < 3; ++b) j.push_back(r(a, b));
+  return j;
+}
+
+nlohmann::json TranslationMm(const Eigen::Vector3d& t) {
+  return {1000 * t.x(), 1000 * t.y(), 1000 * t.z()};
+}
+
+// [x, y, w, h] of the set pixels, or [-1, -1, -1, -1] (BOP's value for none).
+template <typename Pred>
+nlohmann::json BBox(int w, int h, Pred&& set) {
+  int x0 = w, y0 = h, x1 = -1, y1 = -1;
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      if (!set(x, y)) continue;
+      x0 = std::min(x0, x);
+      y0 = std::min(y0, y);
+      x1 = std::max(x1, x);
+      y1 = std::max(y1, y);
+    }
+  }
+  if (x1 < 0) return {-1, -1, -1, -1};
+  return {x0, y0, x1 - x0 + 1, y1 - y0 + 1};
+}
+
+}  // namespace
+
+std::string SceneFolderName(int index) { return Id(index); }
+
+RenderRunSummary RunRender(const render::RenderSetup& setup, const RenderRunOptions& options) {
+  if ((options.width > 0) != (options.height > 0)) {
+    throw UsageError("--size needs both a width and a height (WxH)");
+  }
+  RenderRunSummary summary;
+  const int views = options.views > 0 ? options.views : setup.render.views;
+  CameraIntrinsics intrinsics = setup.camera.intrinsics;
+  if (options.width > 0) intrinsics = intrinsics.Resized(options.width, options.height);
+  std::unique_ptr<render::TextureLibrary> textures;
+  if (!setup.materials.textures_dir.empty()) {
+    textures = std::make_unique<render::TextureLibrary>(setup.materials.textures_dir);
+  }
+  render::RenderSettings settings;
+  settings.spp = options.spp > 0 ? options.spp : setup.render.spp;
+  settings.max_bounces = setup.render.max_bounces;
+  settings.threads = setup.render.threads;
+  const std::string ext = setup.render.image_format == "png" ? ".png" : ".jpg";
+
+  for (const auto& scene_file : options.scenes) {
+    const scene::SceneRecord record = scene::ReadSceneFile(scene_file);
+    const auto dir = options.out / SceneFolderName(record.index);
+    const auto done_marker = dir / "scene_gt_info.json";
+    if (std::filesystem::exists(done_marker)) {
+      ++summary.skipped;
+      continue;
+    }
+    auto t0 = Clock::now();
+    scene::SceneSpec spec;
+    spec.objects = record.objects;
+    spec.room = record.room;
+    const auto objects = scene::LoadObjects(spec);
+    std::vector<const Mesh*> meshes;
+    for (const auto& o : objects) meshes.push_back(&o.mesh);
+    render::PathTracer tracer(meshes);
+    Rng scene_rng(
+        DeriveSeed(record.seed, RngStream::kMaterials, {static_cast<std::uint64_t>(record.index)}));
+    const render::RandomizedScene randomized =
+        render::RandomizeScene(record, setup, textures.get(), scene_rng);
+    tracer.SetScene(randomized.scene);
+    // gt index -> record instance index (instances that left the room are not drawn).
+    std::vector<int> drawn;
+    for (std::size_t i = 0; i < record.instances.size(); ++i) {
+      if (!record.instances[i].left_room) drawn.push_back(static_cast<int>(i));
+    }
+    summary.times.setup += Since(t0);
+
+    nlohmann::ordered_json cameras, gts, infos;
+    for (int v = 0; v < views; ++v) {
+      t0 = Clock::now();
+      Rng cam_rng(
+          DeriveSeed(record.seed, RngStream::kCameras,
+                     {static_cast<std::uint64_t>(record.index), static_cast<std::uint64_t>(v)}));
+      render::View view;
+      try {
+        view = render::SampleView(tracer, randomized, setup.camera, intrinsics, cam_rng);
+      } catch (const Error& e) {
+        throw Error(fmt::format("{}: view {}: {}", scene_file.string(), v, e.what()));
+      }
+      summary.times.cameras += Since(t0);
+
+      t0 = Clock::now();
+      settings.seed =
+          DeriveSeed(record.seed, RngStream::kRender,
+                     {static_cast<std::uint64_t>(record.index), static_cast<std::uint64_t>(v)});
+      render::RenderResult result = tracer.Render(intrinsics, view.world_from_camera, settings);
+      summary.rays += static_cast<double>(result.rays);
+      summary.times.render += Since(t0);
+
+      t0 = Clock::now();
+      const Image<float> color =
+          setup.render.denoise ? render::Denoise(result, setup.render.denoiser) : result.color;
+      summary.times.denoise += Since(t0);
+
+      t0 = Clock::now();
+      std::vector<Image<std::uint8_t>> amodal;
+      if (setup.render.amodal_masks) {
+        for (std::size_t k = 0; k < drawn.size(); ++k) {
+          amodal.push_back(
+              tracer.RenderAmodalMask(static_cast<int>(k), intrinsics, view.world_from_camera));
+        }
+      }
+      summary.times.masks += Since(t0);
+
+      t0 = Clock::now();
+      const std::string id = Id(v);
+      render::WriteColor(color, dir / "rgb" / (id + ext), setup.render.jpeg_quality);
+      render::WriteDepth(result.depth, dir / "depth" / (id + ".png"), setup.render.depth_scale_m);
+      if (setup.render.aovs) {
+        render::WriteU16(result.instance, dir / "instance" / (id + ".png"));
+        render::WriteNormal(result.normal, dir / "normal" / (id + ".png"));
+        render::WriteLinear(result.albedo, dir / "albedo" / (id + ".png"));
+      }
+      const Pose camera_from_world = view.world_from_camera.inverse();
+      const int w = intrinsics.width, h = intrinsics.height;
+      nlohmann::ordered_json gt = nlohmann::ordered_json::array();
+      nlohmann::ordered_json info = nlohmann::ordered_json::array();
+      for (std::size_t k = 0; k < drawn.size(); ++k) {
+        const auto& inst = record.instances[static_cast<std::size_t>(drawn[k])];
+        const Pose camera_from_object = camera_from_world * inst.world_from_object;
+        gt.push_back({{"cam_R_m2c", Rotation(camera_from_object.linear())},
+                      {"cam_t_m2c", TranslationMm(camera_from_object.translation())},
+                      {"obj_id", inst.object + 1},
+                      {"instance_id", drawn[k]}});
+        const auto visible_id = static_cast<std::uint16_t>(k + 1);
+        Image<std::uint8_t> visib(w, h, 1, 0);
+        int px_visib = 0;
+        for (int y = 0; y < h; ++y) {
+          for (int x = 0; x < w; ++x) {
+            if (result.instance.at(x, y) == visible_id) {
+              visib.at(x, y) = 255;
+              ++px_visib;
+            }
+          }
+        }
+        render::WriteMask(visib, dir / "mask_visib" / fmt::format("{}_{}.png", id, Id(int(k))));
+        nlohmann::ordered_json entry;
+        entry["bbox_visib"] = BBox(w, h, [&](int x, int y) { return visib.at(x, y) > 0; });
+        entry["px_count_visib"] = px_visib;
+        if (setup.render.amodal_masks) {
+          const auto& full = amodal[k];
+          int px_all = 0;
+          for (std::size_t p = 0; p < full.size(); ++p) px_all += full.data()[p] > 0;
+          render::WriteMask(full, dir / "mask" / fmt::format("{}_{}.png", id, Id(int(k))));
+          entry["bbox_obj"] = BBox(w, h, [&](int x, int y) { return full.at(x, y) > 0; });
+          entry["px_count_all"] = px_all;
+          entry["px_count_valid"] = px_all;
+          entry["visib_fract"] = px_all > 0 ? static_cast<double>(px_visib) / px_all : 0.0;
+        }
+        info.push_back(entry);
+      }
+      const Eigen::Matrix3d rcw = camera_from_world.linear();
+      cameras[std::to_string(v)] = {
+          {"cam_K",
+           {intrinsics.fx, 0.0, intrinsics.cx, 0.0, intrinsics.fy, intrinsics.cy, 0.0, 0.0, 1.0}},
+          {"cam_R_w2c", Rotation(rcw)},
+          {"cam_t_w2c", TranslationMm(camera_from_world.translation())},
+          {"depth_scale", setup.render.depth_scale_m * 1000.0},
+          {"width", w},
+          {"height", h}};
+      gts[std::to_string(v)] = gt;
+      infos[std::to_string(v)] = info;
+      summary.times.encode += Since(t0);
+      ++summary.images;
+      log::Debug("scene {} view {}: {} tries, {} instances visible, {:.1f} Mrays", record.index, v,
+                 view.tries, view.visible_instances, static_cast<double>(result.rays) / 1e6);
+    }
+    t0 = Clock::now();
+    nlohmann::ordered_json meta;
+    meta["scene"] = record.index;
+    meta["room_material"] = randomized.room_material;
+    meta["point_of_interest"] = {randomized.point_of_interest.x(), randomized.point_of_interest.y(),
+                                 randomized.point_of_interest.z()};
+    meta["classes"] = nlohmann::ordered_json::array();
+    for (const auto& o : record.objects) meta["classes"].push_back(o.name);
+    WriteFileAtomic(dir / "scene_meta.json", meta.dump(2) + "\n");
+    WriteFileAtomic(dir / "scene_camera.json", cameras.dump(2) + "\n");
+    WriteFileAtomic(dir / "scene_gt.json", gts.dump(2) + "\n");
+    // Written last: its presence marks the scene as complete.
+    WriteFileAtomic(done_marker, infos.dump(2) + "\n");
+    summary.times.encode += Since(t0);
+    ++summary.scenes;
+  }
+  const StageTimes& t = summary.times;
+  log::Info(
+      "render: {} image(s) in {} scene(s) ({} already done) -> {}; seconds: setup {:.2f}, "
+      "cameras {:.2f}, render {:.2f}, denoise {:.2f}, masks {:.2f}, encode {:.2f}",
+      summary.images, summary.scenes, summary.skipped, options.out.string(), t.setup, t.cameras,
+      t.render, t.denoise, t.masks, t.encode);
+  return summary;
+}
+
+}  // namespace cad2skill::pipeline

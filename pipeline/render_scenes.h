@@ -1,0 +1,45 @@
+// The render stage: dropped scenes to photorealistic images with exact depth and masks, in the
+// BOP layout (rgb/, depth/, mask/, mask_visib/, scene_camera.json, scene_gt.json,
+// scene_gt_info.json), one folder per scene.
+#pragma once
+
+#include <filesystem>
+#include <vector>
+
+#include "render/render_config.h"
+
+namespace cad2skill::pipeline {
+
+struct RenderRunOptions {
+  std::vector<std::filesystem::path> scenes;  // scene_NNNN.json files from `drop`
+  std::filesystem::path out;
+  int views = 0;  // 0: render.views from the config
+  int spp = 0;    // 0: render.spp
+  int width = 0;  // 0: camera.width / height (intrinsics scaled to a new size)
+  int height = 0;
+};
+
+// Seconds spent per stage, summed over the images.
+struct StageTimes {
+  double setup = 0;    // meshes, BVHs, randomization
+  double cameras = 0;  // view sampling
+  double render = 0;   // path tracing and exact AOVs
+  double denoise = 0;
+  double masks = 0;   // amodal masks
+  double encode = 0;  // image and JSON writing
+};
+
+struct RenderRunSummary {
+  int scenes = 0;
+  int skipped = 0;  // already complete (resumed run)
+  int images = 0;
+  double rays = 0;
+  StageTimes times;
+};
+
+// Folder of scene `index` in the output: 000003.
+std::string SceneFolderName(int index);
+
+RenderRunSummary RunRender(const render::RenderSetup& setup, const RenderRunOptions& options);
+
+}  // namespace cad2skill::pipeline
