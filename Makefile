@@ -5,7 +5,8 @@ PRESET ?= default
 BUILD_DIR := build
 JOBS ?= $(shell nproc)
 RUN_OUT ?= out/paper
-RUN_SCENES ?= 8
+RUN_SCENES ?= 4
+RUN_VIEWS ?= 5
 
 .PHONY: all deps configure build run test test-unit asan bench format clean
 
@@ -23,8 +24,9 @@ build: configure
 # The main job on the built-in default objects (the paper's six).
 run: build
 	./$(BUILD_DIR)/cad2skill drop --config configs/paper.yaml --scenes $(RUN_SCENES) --out $(RUN_OUT)/drop
-	@echo "Scenes with settled poses are in $(RUN_OUT)/drop (one scene_NNNN.json per scene)."
-	@echo "Scale up with: ./$(BUILD_DIR)/cad2skill drop --config configs/paper.yaml --scenes 750 --out $(RUN_OUT)/drop"
+	./$(BUILD_DIR)/cad2skill render --config configs/paper.yaml --views $(RUN_VIEWS) --scene $(RUN_OUT)/drop --out $(RUN_OUT)/render
+	@echo "Settled poses: $(RUN_OUT)/drop (scene_NNNN.json). Images, depth, masks: $(RUN_OUT)/render (BOP layout)."
+	@echo "Scale up: make run RUN_SCENES=750 RUN_VIEWS=25"
 
 # Every test: unit, end-to-end and repository checks.
 test: build
@@ -41,6 +43,7 @@ asan: deps
 
 bench: build
 	./$(BUILD_DIR)/bench/bench_drop
+	./$(BUILD_DIR)/bench/bench_render
 
 format:
 	@scripts/check-format.sh clang-format --fix

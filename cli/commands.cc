@@ -106,9 +106,10 @@ Command RenderCommand() {
         auto options = std::make_shared<pipeline::RenderRunOptions>();
         auto size = std::make_shared<std::string>();
         flags->Add(app, false);
-        app.add_option("--scene", options->scenes, "scene_NNNN.json file(s) from `drop`")
+        app.add_option("--scene", options->scenes,
+                       "scene_NNNN.json file(s) from `drop`, or folder(s) of them")
             ->required()
-            ->check(CLI::ExistingFile);
+            ->check(CLI::ExistingPath);
         app.add_option("--out", options->out, "output folder")->required();
         app.add_option("--views", options->views, "camera views per scene (default: config)");
         app.add_option("--spp", options->spp, "samples per pixel (default: config)");

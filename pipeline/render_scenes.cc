@@ -1,5 +1,6 @@
 #include "pipeline/render_scenes.h"
 
+#include <algorithm>
 #include <chrono>
 
 #include <fmt/format.h>
@@ -75,7 +76,23 @@ RenderRunSummary RunRender(const render::RenderSetup& setup, const RenderRunOpti
   settings.threads = setup.render.threads;
   const std::string ext = setup.render.image_format == "png" ? ".png" : ".jpg";
 
-  for (const auto& scene_file : options.scenes) {
+  // Folders stand for the scene_*.json files in them, in name order.
+  std::vector<std::filesystem::path> scene_files;
+  for (const auto& p : options.scenes) {
+    if (!std::filesystem::is_directory(p)) {
+      scene_files.push_back(p);
+      continue;
+    }
+    std::vector<std::filesystem::path> found;
+    for (const auto& e : std::filesystem::directory_iterator(p)) {
+      const std::string name = e.path().filename().string();
+      if (name.starts_with("scene_") && e.path().extension() == ".json") found.push_back(e.path());
+    }
+    if (found.empty()) throw Error(fmt::format("{}: no scene_*.json files in folder", p.string()));
+    std::sort(found.begin(), found.end());
+    scene_files.insert(scene_files.end(), found.begin(), found.end());
+  }
+  for (const auto& scene_file : scene_files) {
     const scene::SceneRecord record = scene::ReadSceneFile(scene_file);
     const auto dir = options.out / SceneFolderName(record.index);
     const auto done_marker = dir / "scene_gt_info.json";
