@@ -39,7 +39,7 @@ test-unit: build
 asan: deps
 	@cmake --preset asan >/dev/null
 	@cmake --build --preset asan -j $(JOBS)
-	@cd build-asan && ctest -j $(JOBS) --output-on-failure -L unit
+	@ctest --preset asan -j $(JOBS)
 
 bench: build
 	./$(BUILD_DIR)/bench/bench_drop

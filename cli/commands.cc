@@ -11,8 +11,10 @@
 #include "core/log.h"
 #include "core/version.h"
 #include "pipeline/drop_scenes.h"
+#include "pipeline/generate.h"
 #include "pipeline/project_config.h"
 #include "pipeline/render_scenes.h"
+#include "train_export/yolo_dataset.h"
 
 namespace cad2skill::cli {
 
@@ -136,6 +138,110 @@ Command RenderCommand() {
                       summary.images, summary.scenes, options->out.c_str(), summary.skipped);
         };
       }};
+}
+
+namespace {
+
+// "WxH" into width and height; throws UsageError.
+void ParseSize(const std::string& size, int* w, int* h) {
+  char x = 0;
+  std::istringstream in(size);
+  if (!(in >> *w >> x >> *h) || x != 'x' || *w <= 0 || *h <= 0 || !in.eof()) {
+    throw UsageError("--size: expected WxH with positive integers, got '" + size + "'");
+  }
+}
+
+}  // namespace
+
+Command GenerateCommand() {
+  return {"generate", "CAD objects to an Ultralytics YOLO-OBB dataset (drop, render, label)",
+          [](CLI::App& app) {
+            auto flags = std::make_shared<ConfigFlags>();
+            auto options = std::make_shared<pipeline::GenerateOptions>();
+            auto size = std::make_shared<std::string>();
+            auto shard = std::make_shared<std::string>();
+            auto shard_count = std::make_shared<int>(0);
+            flags->Add(app);
+            app.add_option("--out", options->out, "dataset folder")->required();
+            app.add_option("--scenes", options->scenes, "number of scenes (rooms)")->required();
+            app.add_option("--views", options->views, "camera views per scene (default: config)");
+            app.add_option("--spp", options->spp, "samples per pixel (default: config)");
+            app.add_option("--size", *size, "image size WxH (default: config)");
+            app.add_option("--shard", *shard,
+                           "this process's share I/N (default: from SLURM_ARRAY_TASK_ID, "
+                           "JOB_COMPLETION_INDEX or AWS_BATCH_JOB_ARRAY_INDEX, else 0/1)");
+            app.add_option("--shard-count", *shard_count,
+                           "N for a Kubernetes Indexed Job (JOB_COMPLETION_INDEX)");
+            return [=] {
+              if (!size->empty()) ParseSize(*size, &options->width, &options->height);
+              options->shard = pipeline::ResolveShard(*shard, *shard_count);
+              options->progress = true;
+              const auto config = pipeline::LoadProjectConfig(flags->file, flags->overrides);
+              const auto s = pipeline::RunGenerate(config, *options);
+              std::printf("%d image(s) from %d scene(s) (%d already done) in %s\n", s.images,
+                          s.scenes_done, s.scenes_skipped, options->out.c_str());
+              if (s.finalized) {
+                std::printf("dataset: %s/data.yaml\n", options->out.c_str());
+              } else {
+                std::printf("shard %d/%d done; run `cad2skill finalize %s` after the last one\n",
+                            options->shard.index, options->shard.count, options->out.c_str());
+              }
+            };
+          }};
+}
+
+Command FinalizeCommand() {
+  return {"finalize", "write data.yaml and the report once every shard of `generate` is done",
+          [](CLI::App& app) {
+            auto out = std::make_shared<std::filesystem::path>();
+            app.add_option("OUT", *out, "the dataset folder of `generate`")->required();
+            return [=] {
+              const auto s = pipeline::FinalizeGenerated(*out);
+              std::printf("%d scene(s): %d train and %d val image(s); %s/data.yaml\n", s.scenes,
+                          s.train_images, s.val_images, out->c_str());
+            };
+          }};
+}
+
+Command ExportCommand() {
+  return {"export", "convert a BOP dataset (e.g. BlenderProc's) to the YOLO-OBB layout",
+          [](CLI::App& app) {
+            auto from = std::make_shared<std::vector<std::string>>();
+            auto out = std::make_shared<std::filesystem::path>();
+            auto names = std::make_shared<std::string>();
+            auto config = std::make_shared<train_export::LabelConfig>();
+            auto seed = std::make_shared<std::uint64_t>(0);
+            auto source = std::make_shared<std::string>("visible");
+            app.add_option("--from", *from, "input format and folder: bop BOP_DIR")
+                ->expected(2)
+                ->required();
+            app.add_option("--out", *out, "dataset folder")->required();
+            app.add_option("--names", *names,
+                           "class names by obj_id (1, 2, ...), comma-separated (default: "
+                           "obj_NNNNNN)");
+            app.add_option("--val-fraction", config->val_fraction, "share of scenes for val")
+                ->capture_default_str();
+            app.add_option("--seed", *seed, "seed of the scene split")->capture_default_str();
+            app.add_option("--obb-source", *source, "visible or full (mask)")
+                ->check(CLI::IsMember({"visible", "full"}));
+            app.add_flag("--dota", config->dota, "also write DOTA labels");
+            return [=] {
+              const std::string format = from->at(0), dir = from->at(1);
+              if (format != "bop") {
+                throw UsageError("--from: only 'bop' is supported, got '" + format + "'");
+              }
+              config->source = *source == "full" ? train_export::ObbSource::kFullMask
+                                                 : train_export::ObbSource::kVisibleMask;
+              std::vector<std::string> list;
+              std::stringstream ss(*names);
+              for (std::string n; std::getline(ss, n, ',');) {
+                if (!n.empty()) list.push_back(n);
+              }
+              const auto s = train_export::ExportFromBop(dir, *out, list, *config, *seed);
+              std::printf("%d scene(s): %d train and %d val image(s); %s/data.yaml\n", s.scenes,
+                          s.train_images, s.val_images, out->c_str());
+            };
+          }};
 }
 
 Command VersionCommand() {

@@ -20,6 +20,9 @@ Command ValidateConfigCommand();
 Command MeshInfoCommand();
 Command DropCommand();
 Command RenderCommand();
+Command GenerateCommand();
+Command FinalizeCommand();
+Command ExportCommand();
 Command VersionCommand();
 
 // Adds `--config FILE` and repeated `--set key.path=value` to a subcommand.

@@ -1,4 +1,5 @@
 cad2skill_library(cad2skill_pipeline
-  SOURCES project_config.cc drop_scenes.cc render_scenes.cc
-  PUBLIC cad2skill_physics_drop cad2skill_render cad2skill_scene nlohmann_json::nlohmann_json
+  SOURCES project_config.cc drop_scenes.cc render_scenes.cc generate.cc
+  PUBLIC cad2skill_physics_drop cad2skill_render cad2skill_train_export cad2skill_scene
+    nlohmann_json::nlohmann_json
   PRIVATE Threads::Threads)

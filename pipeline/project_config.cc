@@ -16,6 +16,7 @@ ProjectConfig Read(ConfigDocument doc) {
   c.scene = scene::ReadSceneSpec(root);
   c.drop = physics_drop::ReadDropConfig(root);
   c.render = render::ReadRenderSetup(root);
+  c.dataset = train_export::ReadLabelConfig(root);
   root.Finish();
   doc.ThrowIfErrors();
   c.source = doc.name();

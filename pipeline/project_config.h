@@ -9,6 +9,7 @@
 #include "physics_drop/drop.h"
 #include "render/render_config.h"
 #include "scene/scene_config.h"
+#include "train_export/yolo_dataset.h"
 
 namespace cad2skill::pipeline {
 
@@ -17,6 +18,7 @@ struct ProjectConfig {
   scene::SceneSpec scene;
   physics_drop::DropConfig drop;
   render::RenderSetup render;  // render:, lights:, materials:, camera:
+  train_export::LabelConfig dataset;
 
   std::string source;         // the file it came from
   std::string resolved_yaml;  // every value as used, defaults included

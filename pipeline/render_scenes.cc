@@ -58,24 +58,184 @@ nlohmann::json BBox(int w, int h, Pred&& set) {
 
 std::string SceneFolderName(int index) { return Id(index); }
 
-RenderRunSummary RunRender(const render::RenderSetup& setup, const RenderRunOptions& options) {
+struct BopSceneRenderer::Impl {
+  render::RenderSetup setup;
+  std::unique_ptr<render::TextureLibrary> textures;
+  render::PathTracer tracer;
+  CameraIntrinsics intrinsics;
+  render::RenderSettings settings;
+  int views = 0;
+  std::string ext;
+
+  Impl(const render::RenderSetup& s, const std::vector<const Mesh*>& meshes,
+       const RenderRunOptions& options)
+      : setup(s), tracer(meshes) {
+    views = options.views > 0 ? options.views : setup.render.views;
+    intrinsics = setup.camera.intrinsics;
+    if (options.width > 0) intrinsics = intrinsics.Resized(options.width, options.height);
+    if (!setup.materials.textures_dir.empty()) {
+      textures = std::make_unique<render::TextureLibrary>(setup.materials.textures_dir);
+    }
+    settings.spp = options.spp > 0 ? options.spp : setup.render.spp;
+    settings.max_bounces = setup.render.max_bounces;
+    settings.threads = setup.render.threads;
+    ext = setup.render.image_format == "png" ? ".png" : ".jpg";
+  }
+};
+
+BopSceneRenderer::BopSceneRenderer(const render::RenderSetup& setup,
+                                   const std::vector<const Mesh*>& meshes,
+                                   const RenderRunOptions& options)
+    : impl_(std::make_unique<Impl>(setup, meshes, options)) {
   if ((options.width > 0) != (options.height > 0)) {
     throw UsageError("--size needs both a width and a height (WxH)");
   }
-  RenderRunSummary summary;
-  const int views = options.views > 0 ? options.views : setup.render.views;
-  CameraIntrinsics intrinsics = setup.camera.intrinsics;
-  if (options.width > 0) intrinsics = intrinsics.Resized(options.width, options.height);
-  std::unique_ptr<render::TextureLibrary> textures;
-  if (!setup.materials.textures_dir.empty()) {
-    textures = std::make_unique<render::TextureLibrary>(setup.materials.textures_dir);
-  }
-  render::RenderSettings settings;
-  settings.spp = options.spp > 0 ? options.spp : setup.render.spp;
-  settings.max_bounces = setup.render.max_bounces;
-  settings.threads = setup.render.threads;
-  const std::string ext = setup.render.image_format == "png" ? ".png" : ".jpg";
+}
 
+BopSceneRenderer::~BopSceneRenderer() = default;
+
+void BopSceneRenderer::Render(const scene::SceneRecord& record, const std::filesystem::path& dir,
+                              RenderRunSummary* summary) {
+  const render::RenderSetup& setup = impl_->setup;
+  render::PathTracer& tracer = impl_->tracer;
+  const CameraIntrinsics& intrinsics = impl_->intrinsics;
+  render::RenderSettings settings = impl_->settings;
+  const int views = impl_->views;
+  const std::string& ext = impl_->ext;
+  const auto done_marker = dir / "scene_gt_info.json";
+  auto t0 = Clock::now();
+  Rng scene_rng(
+      DeriveSeed(record.seed, RngStream::kMaterials, {static_cast<std::uint64_t>(record.index)}));
+  const render::RandomizedScene randomized =
+      render::RandomizeScene(record, setup, impl_->textures.get(), scene_rng);
+  tracer.SetScene(randomized.scene);
+  // gt index -> record instance index (instances that left the room are not drawn).
+  std::vector<int> drawn;
+  for (std::size_t i = 0; i < record.instances.size(); ++i) {
+    if (!record.instances[i].left_room) drawn.push_back(static_cast<int>(i));
+  }
+  summary->times.setup += Since(t0);
+
+  nlohmann::ordered_json cameras, gts, infos;
+  for (int v = 0; v < views; ++v) {
+    t0 = Clock::now();
+    Rng cam_rng(
+        DeriveSeed(record.seed, RngStream::kCameras,
+                   {static_cast<std::uint64_t>(record.index), static_cast<std::uint64_t>(v)}));
+    render::View view;
+    try {
+      view = render::SampleView(tracer, randomized, setup.camera, intrinsics, cam_rng);
+    } catch (const Error& e) {
+      throw Error(
+          fmt::format("{}: view {}: {}", fmt::format("scene {}", record.index), v, e.what()));
+    }
+    summary->times.cameras += Since(t0);
+
+    t0 = Clock::now();
+    settings.seed =
+        DeriveSeed(record.seed, RngStream::kRender,
+                   {static_cast<std::uint64_t>(record.index), static_cast<std::uint64_t>(v)});
+    render::RenderResult result = tracer.Render(intrinsics, view.world_from_camera, settings);
+    summary->rays += static_cast<double>(result.rays);
+    summary->times.render += Since(t0);
+
+    t0 = Clock::now();
+    const Image<float> color =
+        setup.render.denoise ? render::Denoise(result, setup.render.denoiser) : result.color;
+    summary->times.denoise += Since(t0);
+
+    t0 = Clock::now();
+    std::vector<Image<std::uint8_t>> amodal;
+    if (setup.render.amodal_masks) {
+      for (std::size_t k = 0; k < drawn.size(); ++k) {
+        amodal.push_back(
+            tracer.RenderAmodalMask(static_cast<int>(k), intrinsics, view.world_from_camera));
+      }
+    }
+    summary->times.masks += Since(t0);
+
+    t0 = Clock::now();
+    const std::string id = Id(v);
+    render::WriteColor(color, dir / "rgb" / (id + ext), setup.render.jpeg_quality);
+    render::WriteDepth(result.depth, dir / "depth" / (id + ".png"), setup.render.depth_scale_m);
+    if (setup.render.aovs) {
+      render::WriteU16(result.instance, dir / "instance" / (id + ".png"));
+      render::WriteNormal(result.normal, dir / "normal" / (id + ".png"));
+      render::WriteLinear(result.albedo, dir / "albedo" / (id + ".png"));
+    }
+    const Pose camera_from_world = view.world_from_camera.inverse();
+    const int w = intrinsics.width, h = intrinsics.height;
+    nlohmann::ordered_json gt = nlohmann::ordered_json::array();
+    nlohmann::ordered_json info = nlohmann::ordered_json::array();
+    for (std::size_t k = 0; k < drawn.size(); ++k) {
+      const auto& inst = record.instances[static_cast<std::size_t>(drawn[k])];
+      const Pose camera_from_object = camera_from_world * inst.world_from_object;
+      gt.push_back({{"cam_R_m2c", Rotation(camera_from_object.linear())},
+                    {"cam_t_m2c", TranslationMm(camera_from_object.translation())},
+                    {"obj_id", inst.object + 1},
+                    {"instance_id", drawn[k]}});
+      const auto visible_id = static_cast<std::uint16_t>(k + 1);
+      Image<std::uint8_t> visib(w, h, 1, 0);
+      int px_visib = 0;
+      for (int y = 0; y < h; ++y) {
+        for (int x = 0; x < w; ++x) {
+          if (result.instance.at(x, y) == visible_id) {
+            visib.at(x, y) = 255;
+            ++px_visib;
+          }
+        }
+      }
+      render::WriteMask(visib, dir / "mask_visib" / fmt::format("{}_{}.png", id, Id(int(k))));
+      nlohmann::ordered_json entry;
+      entry["bbox_visib"] = BBox(w, h, [&](int x, int y) { return visib.at(x, y) > 0; });
+      entry["px_count_visib"] = px_visib;
+      if (setup.render.amodal_masks) {
+        const auto& full = amodal[k];
+        int px_all = 0;
+        for (std::size_t p = 0; p < full.size(); ++p) px_all += full.data()[p] > 0;
+        render::WriteMask(full, dir / "mask" / fmt::format("{}_{}.png", id, Id(int(k))));
+        entry["bbox_obj"] = BBox(w, h, [&](int x, int y) { return full.at(x, y) > 0; });
+        entry["px_count_all"] = px_all;
+        entry["px_count_valid"] = px_all;
+        entry["visib_fract"] = px_all > 0 ? static_cast<double>(px_visib) / px_all : 0.0;
+      }
+      info.push_back(entry);
+    }
+    const Eigen::Matrix3d rcw = camera_from_world.linear();
+    cameras[std::to_string(v)] = {
+        {"cam_K",
+         {intrinsics.fx, 0.0, intrinsics.cx, 0.0, intrinsics.fy, intrinsics.cy, 0.0, 0.0, 1.0}},
+        {"cam_R_w2c", Rotation(rcw)},
+        {"cam_t_w2c", TranslationMm(camera_from_world.translation())},
+        {"depth_scale", setup.render.depth_scale_m * 1000.0},
+        {"width", w},
+        {"height", h}};
+    gts[std::to_string(v)] = gt;
+    infos[std::to_string(v)] = info;
+    summary->times.encode += Since(t0);
+    ++summary->images;
+    log::Debug("scene {} view {}: {} tries, {} instances visible, {:.1f} Mrays", record.index, v,
+               view.tries, view.visible_instances, static_cast<double>(result.rays) / 1e6);
+  }
+  t0 = Clock::now();
+  nlohmann::ordered_json meta;
+  meta["scene"] = record.index;
+  meta["room_material"] = randomized.room_material;
+  meta["point_of_interest"] = {randomized.point_of_interest.x(), randomized.point_of_interest.y(),
+                               randomized.point_of_interest.z()};
+  meta["classes"] = nlohmann::ordered_json::array();
+  for (const auto& o : record.objects) meta["classes"].push_back(o.name);
+  WriteFileAtomic(dir / "scene_meta.json", meta.dump(2) + "\n");
+  WriteFileAtomic(dir / "scene_camera.json", cameras.dump(2) + "\n");
+  WriteFileAtomic(dir / "scene_gt.json", gts.dump(2) + "\n");
+  // Written last: its presence marks the scene as complete.
+  WriteFileAtomic(done_marker, infos.dump(2) + "\n");
+  summary->times.encode += Since(t0);
+  ++summary->scenes;
+}
+
+RenderRunSummary RunRender(const render::RenderSetup& setup, const RenderRunOptions& options) {
+  RenderRunSummary summary;
   // Folders stand for the scene_*.json files in them, in name order.
   std::vector<std::filesystem::path> scene_files;
   for (const auto& p : options.scenes) {
@@ -92,149 +252,42 @@ RenderRunSummary RunRender(const render::RenderSetup& setup, const RenderRunOpti
     std::sort(found.begin(), found.end());
     scene_files.insert(scene_files.end(), found.begin(), found.end());
   }
+  // Scenes of the same objects share one renderer (and its BVHs).
+  std::vector<scene::LoadedObject> objects;
+  std::vector<scene::ObjectSpec> specs_of_objects;
+  std::unique_ptr<BopSceneRenderer> renderer;
   for (const auto& scene_file : scene_files) {
     const scene::SceneRecord record = scene::ReadSceneFile(scene_file);
     const auto dir = options.out / SceneFolderName(record.index);
-    const auto done_marker = dir / "scene_gt_info.json";
-    if (std::filesystem::exists(done_marker)) {
+    if (std::filesystem::exists(dir / "scene_gt_info.json")) {
       ++summary.skipped;
       continue;
     }
-    auto t0 = Clock::now();
-    scene::SceneSpec spec;
-    spec.objects = record.objects;
-    spec.room = record.room;
-    const auto objects = scene::LoadObjects(spec);
-    std::vector<const Mesh*> meshes;
-    for (const auto& o : objects) meshes.push_back(&o.mesh);
-    render::PathTracer tracer(meshes);
-    Rng scene_rng(
-        DeriveSeed(record.seed, RngStream::kMaterials, {static_cast<std::uint64_t>(record.index)}));
-    const render::RandomizedScene randomized =
-        render::RandomizeScene(record, setup, textures.get(), scene_rng);
-    tracer.SetScene(randomized.scene);
-    // gt index -> record instance index (instances that left the room are not drawn).
-    std::vector<int> drawn;
-    for (std::size_t i = 0; i < record.instances.size(); ++i) {
-      if (!record.instances[i].left_room) drawn.push_back(static_cast<int>(i));
+    const auto t0 = Clock::now();
+    const bool same = renderer && specs_of_objects.size() == record.objects.size() &&
+                      std::equal(specs_of_objects.begin(), specs_of_objects.end(),
+                                 record.objects.begin(), [](const auto& a, const auto& b) {
+                                   return a.name == b.name && a.mesh == b.mesh &&
+                                          a.load.unit == b.load.unit &&
+                                          a.load.recenter == b.load.recenter;
+                                 });
+    if (!same) {
+      renderer.reset();
+      scene::SceneSpec spec;
+      spec.objects = record.objects;
+      spec.room = record.room;
+      objects = scene::LoadObjects(spec);
+      specs_of_objects = record.objects;
+      std::vector<const Mesh*> meshes;
+      for (const auto& o : objects) meshes.push_back(&o.mesh);
+      renderer = std::make_unique<BopSceneRenderer>(setup, meshes, options);
     }
     summary.times.setup += Since(t0);
-
-    nlohmann::ordered_json cameras, gts, infos;
-    for (int v = 0; v < views; ++v) {
-      t0 = Clock::now();
-      Rng cam_rng(
-          DeriveSeed(record.seed, RngStream::kCameras,
-                     {static_cast<std::uint64_t>(record.index), static_cast<std::uint64_t>(v)}));
-      render::View view;
-      try {
-        view = render::SampleView(tracer, randomized, setup.camera, intrinsics, cam_rng);
-      } catch (const Error& e) {
-        throw Error(fmt::format("{}: view {}: {}", scene_file.string(), v, e.what()));
-      }
-      summary.times.cameras += Since(t0);
-
-      t0 = Clock::now();
-      settings.seed =
-          DeriveSeed(record.seed, RngStream::kRender,
-                     {static_cast<std::uint64_t>(record.index), static_cast<std::uint64_t>(v)});
-      render::RenderResult result = tracer.Render(intrinsics, view.world_from_camera, settings);
-      summary.rays += static_cast<double>(result.rays);
-      summary.times.render += Since(t0);
-
-      t0 = Clock::now();
-      const Image<float> color =
-          setup.render.denoise ? render::Denoise(result, setup.render.denoiser) : result.color;
-      summary.times.denoise += Since(t0);
-
-      t0 = Clock::now();
-      std::vector<Image<std::uint8_t>> amodal;
-      if (setup.render.amodal_masks) {
-        for (std::size_t k = 0; k < drawn.size(); ++k) {
-          amodal.push_back(
-              tracer.RenderAmodalMask(static_cast<int>(k), intrinsics, view.world_from_camera));
-        }
-      }
-      summary.times.masks += Since(t0);
-
-      t0 = Clock::now();
-      const std::string id = Id(v);
-      render::WriteColor(color, dir / "rgb" / (id + ext), setup.render.jpeg_quality);
-      render::WriteDepth(result.depth, dir / "depth" / (id + ".png"), setup.render.depth_scale_m);
-      if (setup.render.aovs) {
-        render::WriteU16(result.instance, dir / "instance" / (id + ".png"));
-        render::WriteNormal(result.normal, dir / "normal" / (id + ".png"));
-        render::WriteLinear(result.albedo, dir / "albedo" / (id + ".png"));
-      }
-      const Pose camera_from_world = view.world_from_camera.inverse();
-      const int w = intrinsics.width, h = intrinsics.height;
-      nlohmann::ordered_json gt = nlohmann::ordered_json::array();
-      nlohmann::ordered_json info = nlohmann::ordered_json::array();
-      for (std::size_t k = 0; k < drawn.size(); ++k) {
-        const auto& inst = record.instances[static_cast<std::size_t>(drawn[k])];
-        const Pose camera_from_object = camera_from_world * inst.world_from_object;
-        gt.push_back({{"cam_R_m2c", Rotation(camera_from_object.linear())},
-                      {"cam_t_m2c", TranslationMm(camera_from_object.translation())},
-                      {"obj_id", inst.object + 1},
-                      {"instance_id", drawn[k]}});
-        const auto visible_id = static_cast<std::uint16_t>(k + 1);
-        Image<std::uint8_t> visib(w, h, 1, 0);
-        int px_visib = 0;
-        for (int y = 0; y < h; ++y) {
-          for (int x = 0; x < w; ++x) {
-            if (result.instance.at(x, y) == visible_id) {
-              visib.at(x, y) = 255;
-              ++px_visib;
-            }
-          }
-        }
-        render::WriteMask(visib, dir / "mask_visib" / fmt::format("{}_{}.png", id, Id(int(k))));
-        nlohmann::ordered_json entry;
-        entry["bbox_visib"] = BBox(w, h, [&](int x, int y) { return visib.at(x, y) > 0; });
-        entry["px_count_visib"] = px_visib;
-        if (setup.render.amodal_masks) {
-          const auto& full = amodal[k];
-          int px_all = 0;
-          for (std::size_t p = 0; p < full.size(); ++p) px_all += full.data()[p] > 0;
-          render::WriteMask(full, dir / "mask" / fmt::format("{}_{}.png", id, Id(int(k))));
-          entry["bbox_obj"] = BBox(w, h, [&](int x, int y) { return full.at(x, y) > 0; });
-          entry["px_count_all"] = px_all;
-          entry["px_count_valid"] = px_all;
-          entry["visib_fract"] = px_all > 0 ? static_cast<double>(px_visib) / px_all : 0.0;
-        }
-        info.push_back(entry);
-      }
-      const Eigen::Matrix3d rcw = camera_from_world.linear();
-      cameras[std::to_string(v)] = {
-          {"cam_K",
-           {intrinsics.fx, 0.0, intrinsics.cx, 0.0, intrinsics.fy, intrinsics.cy, 0.0, 0.0, 1.0}},
-          {"cam_R_w2c", Rotation(rcw)},
-          {"cam_t_w2c", TranslationMm(camera_from_world.translation())},
-          {"depth_scale", setup.render.depth_scale_m * 1000.0},
-          {"width", w},
-          {"height", h}};
-      gts[std::to_string(v)] = gt;
-      infos[std::to_string(v)] = info;
-      summary.times.encode += Since(t0);
-      ++summary.images;
-      log::Debug("scene {} view {}: {} tries, {} instances visible, {:.1f} Mrays", record.index, v,
-                 view.tries, view.visible_instances, static_cast<double>(result.rays) / 1e6);
+    try {
+      renderer->Render(record, dir, &summary);
+    } catch (const Error& e) {
+      throw Error(fmt::format("{}: {}", scene_file.string(), e.what()));
     }
-    t0 = Clock::now();
-    nlohmann::ordered_json meta;
-    meta["scene"] = record.index;
-    meta["room_material"] = randomized.room_material;
-    meta["point_of_interest"] = {randomized.point_of_interest.x(), randomized.point_of_interest.y(),
-                                 randomized.point_of_interest.z()};
-    meta["classes"] = nlohmann::ordered_json::array();
-    for (const auto& o : record.objects) meta["classes"].push_back(o.name);
-    WriteFileAtomic(dir / "scene_meta.json", meta.dump(2) + "\n");
-    WriteFileAtomic(dir / "scene_camera.json", cameras.dump(2) + "\n");
-    WriteFileAtomic(dir / "scene_gt.json", gts.dump(2) + "\n");
-    // Written last: its presence marks the scene as complete.
-    WriteFileAtomic(done_marker, infos.dump(2) + "\n");
-    summary.times.encode += Since(t0);
-    ++summary.scenes;
   }
   const StageTimes& t = summary.times;
   log::Info(

@@ -4,9 +4,12 @@
 #pragma once
 
 #include <filesystem>
+#include <memory>
 #include <vector>
 
+#include "core/mesh.h"
 #include "render/render_config.h"
+#include "scene/scene_record.h"
 
 namespace cad2skill::pipeline {
 
@@ -39,6 +42,23 @@ struct RenderRunSummary {
 
 // Folder of scene `index` in the output: 000003.
 std::string SceneFolderName(int index);
+
+// Renders scenes of one set of objects into BOP scene folders; the meshes' BVHs are built once.
+class BopSceneRenderer {
+ public:
+  // `meshes` are indexed by class id and must outlive the renderer.
+  BopSceneRenderer(const render::RenderSetup& setup, const std::vector<const Mesh*>& meshes,
+                   const RenderRunOptions& options);
+  ~BopSceneRenderer();
+  // Renders every view of `record` into `dir` (scene_gt_info.json written last). Adds to the
+  // summary's counts and stage times.
+  void Render(const scene::SceneRecord& record, const std::filesystem::path& dir,
+              RenderRunSummary* summary);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
 
 RenderRunSummary RunRender(const render::RenderSetup& setup, const RenderRunOptions& options);
 

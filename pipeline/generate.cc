@@ -1,0 +1,233 @@
+#include "pipeline/generate.h"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "core/error.h"
+#include "core/io.h"
+#include "core/log.h"
+#include "core/rng.h"
+#include "core/version.h"
+#include "physics_drop/drop.h"
+#include "pipeline/drop_scenes.h"
+#include "scene/scene_record.h"
+#include "train_export/yolo_dataset.h"
+
+namespace cad2skill::pipeline {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double Since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+int ParseNonNegative(const std::string& text, const std::string& what) {
+  std::size_t used = 0;
+  int v = -1;
+  try {
+    v = std::stoi(text, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != text.size() || v < 0) {
+    throw UsageError(fmt::format("{}: expected a non-negative integer, got '{}'", what, text));
+  }
+  return v;
+}
+
+Shard Checked(Shard s, const std::string& source) {
+  if (s.count < 1 || s.index < 0 || s.index >= s.count) {
+    throw UsageError(
+        fmt::format("{}: shard {} of {} is out of range (0 <= I < N)", source, s.index, s.count));
+  }
+  return s;
+}
+
+}  // namespace
+
+Shard ResolveShard(const std::string& flag, int shard_count,
+                   const std::function<const char*(const char*)>& getenv) {
+  if (!flag.empty()) {
+    const auto slash = flag.find('/');
+    if (slash == std::string::npos) throw UsageError("--shard: expected I/N, got '" + flag + "'");
+    return Checked({ParseNonNegative(flag.substr(0, slash), "--shard"),
+                    ParseNonNegative(flag.substr(slash + 1), "--shard")},
+                   "--shard " + flag);
+  }
+  const auto env = [&](const char* name) -> std::optional<int> {
+    const char* v = getenv(name);
+    if (!v || !*v) return std::nullopt;
+    return ParseNonNegative(v, name);
+  };
+  if (const auto id = env("SLURM_ARRAY_TASK_ID")) {
+    const auto count = env("SLURM_ARRAY_TASK_COUNT");
+    if (!count) throw UsageError("SLURM_ARRAY_TASK_ID is set but SLURM_ARRAY_TASK_COUNT is not");
+    // Slurm arrays may start at an offset (--array=1-8): make the index relative to it.
+    const auto min = env("SLURM_ARRAY_TASK_MIN");
+    return Checked({*id - min.value_or(0), *count}, "SLURM_ARRAY_TASK_ID");
+  }
+  if (const auto id = env("JOB_COMPLETION_INDEX")) {
+    if (shard_count < 1) {
+      throw UsageError("JOB_COMPLETION_INDEX is set: give the job's completions as --shard-count");
+    }
+    return Checked({*id, shard_count}, "JOB_COMPLETION_INDEX");
+  }
+  if (const auto id = env("AWS_BATCH_JOB_ARRAY_INDEX")) {
+    const auto size = env("AWS_BATCH_JOB_ARRAY_SIZE");
+    if (!size) {
+      throw UsageError("AWS_BATCH_JOB_ARRAY_INDEX is set but AWS_BATCH_JOB_ARRAY_SIZE is not");
+    }
+    return Checked({*id, *size}, "AWS_BATCH_JOB_ARRAY_INDEX");
+  }
+  return {0, 1};
+}
+
+GenerateSummary RunGenerate(const ProjectConfig& config, const GenerateOptions& options) {
+  if (options.scenes < 1) throw UsageError("--scenes must be at least 1");
+  const auto t_start = Clock::now();
+  GenerateSummary summary;
+  const auto objects = scene::LoadObjects(config.scene);
+  std::vector<std::string> names;
+  std::vector<const Mesh*> meshes;
+  for (const auto& o : objects) {
+    names.push_back(o.spec.name);
+    meshes.push_back(&o.mesh);
+  }
+  const physics_drop::Dropper dropper(objects, config.scene.room, config.drop);
+  RenderRunOptions render_options;
+  render_options.views = options.views;
+  render_options.spp = options.spp;
+  render_options.width = options.width;
+  render_options.height = options.height;
+  BopSceneRenderer renderer(config.render, meshes, render_options);
+  const int views = options.views > 0 ? options.views : config.render.render.views;
+
+  // The run record: the same bytes from every shard.
+  WriteFileAtomic(options.out / "config.resolved.yaml", config.resolved_yaml);
+  nlohmann::ordered_json manifest;
+  manifest["tool"] = "cad2skill";
+  manifest["version"] = kVersion;
+  manifest["command"] = "generate";
+  manifest["seed"] = config.seed;
+  manifest["config_hash"] = config.hash;
+  manifest["scenes"] = options.scenes;
+  manifest["views"] = views;
+  manifest["spp"] = options.spp > 0 ? options.spp : config.render.render.spp;
+  manifest["size"] = {options.width, options.height};
+  manifest["names"] = names;
+  WriteFileAtomic(options.out / "manifest.json", manifest.dump(2) + "\n");
+
+  std::map<int, int> class_of_obj_id;
+  for (int c = 0; c < static_cast<int>(names.size()); ++c) class_of_obj_id[c + 1] = c;
+  std::vector<int> mine;
+  for (int s = options.shard.index; s < options.scenes; s += options.shard.count) mine.push_back(s);
+  const bool tty = options.progress && ::isatty(2);
+  int done = 0;
+  for (int scene_index : mine) {
+    if (std::filesystem::exists(train_export::MetaFile(options.out, scene_index))) {
+      ++summary.scenes_skipped;
+      ++done;
+      continue;
+    }
+    // Drop (kept when its file exists with the same config).
+    auto t0 = Clock::now();
+    const auto scene_file = options.out / "scenes" / SceneFileName(scene_index);
+    scene::SceneRecord record;
+    bool have = false;
+    if (std::filesystem::exists(scene_file)) {
+      try {
+        record = scene::ReadSceneFile(scene_file);
+        have = record.config_hash == config.hash;
+      } catch (const Error&) {
+        have = false;
+      }
+    }
+    if (!have) {
+      Rng rng(DeriveSeed(config.seed, RngStream::kDrop, {static_cast<std::uint64_t>(scene_index)}));
+      auto result = dropper.Drop(physics_drop::SampleInstances(config.scene.objects, rng), rng);
+      record = scene::SceneRecord{};
+      record.index = scene_index;
+      record.seed = config.seed;
+      record.config_hash = config.hash;
+      record.room = config.scene.room;
+      record.objects = config.scene.objects;
+      for (auto& o : record.objects) o.mesh = std::filesystem::absolute(o.mesh);
+      record.instances = std::move(result.instances);
+      record.diagnostics = result.diagnostics;
+      WriteFileAtomic(scene_file, scene::SceneToJson(record));
+    }
+    summary.physics_s += Since(t0);
+    // Render (a scene folder with scene_gt_info.json is complete).
+    const auto bop_dir = options.out / "bop" / SceneFolderName(scene_index);
+    RenderRunSummary rs;
+    if (!std::filesystem::exists(bop_dir / "scene_gt_info.json")) {
+      try {
+        renderer.Render(record, bop_dir, &rs);
+      } catch (const Error& e) {
+        throw Error(fmt::format("scene {}: {}", scene_index, e.what()));
+      }
+    }
+    summary.render.setup += rs.times.setup;
+    summary.render.cameras += rs.times.cameras;
+    summary.render.render += rs.times.render;
+    summary.render.denoise += rs.times.denoise;
+    summary.render.masks += rs.times.masks;
+    summary.render.encode += rs.times.encode;
+    // Labels, then the meta file that marks the scene as done.
+    t0 = Clock::now();
+    const std::string split = train_export::IsValScene(config.seed, scene_index, options.scenes,
+                                                       config.dataset.val_fraction)
+                                  ? "val"
+                                  : "train";
+    const auto labels = train_export::ConvertBopScene(bop_dir, scene_index, split, class_of_obj_id,
+                                                      config.dataset, options.out, &meshes);
+    summary.annotate_s += Since(t0);
+    summary.images += labels.images;
+    ++summary.scenes_done;
+    ++done;
+    if (tty) {
+      const double elapsed = Since(t_start);
+      const double rate = summary.images / std::max(1e-9, elapsed);
+      const int left = static_cast<int>(mine.size()) - done;
+      std::fprintf(stderr, "\rgenerate: %d/%zu scenes, %d images, %.2f images/s, ETA %.0f s   ",
+                   done, mine.size(), summary.images, rate, rate > 0 ? left * views / rate : 0.0);
+    }
+  }
+  if (tty) std::fprintf(stderr, "\n");
+  summary.total_s = Since(t_start);
+  log::Info(
+      "generate: shard {}/{}: {} scene(s) made, {} already done, {} images in {:.1f} s "
+      "(physics {:.1f} s, render {:.1f} s, denoise {:.1f} s, masks {:.1f} s, annotate "
+      "{:.1f} s, encode {:.1f} s)",
+      options.shard.index, options.shard.count, summary.scenes_done, summary.scenes_skipped,
+      summary.images, summary.total_s, summary.physics_s,
+      summary.render.render + summary.render.cameras + summary.render.setup, summary.render.denoise,
+      summary.render.masks, summary.annotate_s, summary.render.encode);
+  if (options.finalize && options.shard.count == 1) {
+    train_export::Finalize(options.out, names, options.scenes);
+    summary.finalized = true;
+  }
+  return summary;
+}
+
+train_export::FinalizeSummary FinalizeGenerated(const std::filesystem::path& out) {
+  const auto file = out / "manifest.json";
+  nlohmann::json m;
+  try {
+    m = nlohmann::json::parse(ReadFile(file));
+  } catch (const nlohmann::json::parse_error& e) {
+    throw Error(fmt::format("{}: not valid JSON: {}", file.string(), e.what()));
+  }
+  if (!m.contains("names") || !m.contains("scenes")) {
+    throw Error(fmt::format("{}: not a `generate` manifest (no names or scenes)", file.string()));
+  }
+  return train_export::Finalize(out, m["names"].get<std::vector<std::string>>(),
+                                m["scenes"].get<int>());
+}
+
+}  // namespace cad2skill::pipeline

@@ -1,0 +1,192 @@
+// End-to-end: `generate`, sharded runs, a killed and resumed run, `finalize`, `export`.
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <map>
+#include <thread>
+
+#include <fmt/format.h>
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "core/error.h"
+#include "core/io.h"
+#include "pipeline/generate.h"
+
+namespace cad2skill {
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+
+struct Result {
+  int code = -1;
+  std::string out, err;
+};
+
+class GenerateCli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           fmt::format("cad2skill_gen_{}_{}", ::getpid(),
+                       ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  Result Run(const std::string& args) {
+    const auto out = dir_ / "stdout.txt", err = dir_ / "stderr.txt";
+    const std::string cmd = std::string(CAD2SKILL_BINARY) + " " + args + " >" + out.string() +
+                            " 2>" + err.string() + " </dev/null";
+    const int status = std::system(cmd.c_str());
+    Result r;
+    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    r.out = ReadFile(out);
+    r.err = ReadFile(err);
+    return r;
+  }
+  static std::string Tiny(int scenes) {
+    return fmt::format(
+        "generate --config {}/configs/paper.yaml --set drop.max_time_s=4 "
+        "--set camera.min_visible_instances=1 --scenes {} --views 2 --spp 2 "
+        "--size 80x60 ",
+        CAD2SKILL_SOURCE_DIR, scenes);
+  }
+  // Every file under `root` (relative path -> bytes).
+  static std::map<std::string, std::string> Tree(const fs::path& root) {
+    std::map<std::string, std::string> files;
+    for (const auto& e : fs::recursive_directory_iterator(root)) {
+      if (e.is_regular_file()) files[fs::relative(e.path(), root).string()] = ReadFile(e.path());
+    }
+    return files;
+  }
+  static void ExpectSameTree(const fs::path& a, const fs::path& b) {
+    const auto ta = Tree(a), tb = Tree(b);
+    ASSERT_EQ(ta.size(), tb.size());
+    for (const auto& [name, bytes] : ta) {
+      ASSERT_TRUE(tb.contains(name)) << name;
+      // Scene files name their meshes by absolute path and folders differ only in `out`.
+      EXPECT_TRUE(bytes == tb.at(name)) << name;
+    }
+  }
+
+  fs::path dir_;
+};
+
+TEST_F(GenerateCli, OneShardAndThreeShardsGiveTheSameDataset) {
+  const auto one = dir_ / "one", three = dir_ / "three";
+  Result r = Run(Tiny(4) + "--out " + one.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("dataset: " + one.string() + "/data.yaml"));
+  for (int i = 0; i < 3; ++i) {
+    r = Run(Tiny(4) + fmt::format("--shard {}/3 --out ", i) + three.string());
+    ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_THAT(r.out, HasSubstr(fmt::format("shard {}/3 done", i)));
+    if (i < 2) {
+      const Result early = Run("finalize " + three.string());
+      EXPECT_EQ(early.code, 1);
+      EXPECT_THAT(early.err, HasSubstr("scenes are not finished"));
+    }
+  }
+  ASSERT_EQ(Run("finalize " + three.string()).code, 0);
+  ExpectSameTree(one, three);
+  // The split keeps scenes whole: every image of a scene is in the split of its meta file.
+  int val = 0;
+  for (const auto& e : fs::directory_iterator(one / "images" / "val")) {
+    ++val;
+    const std::string scene = e.path().filename().string().substr(0, 6);
+    EXPECT_THAT(ReadFile(one / "meta" / (scene + ".json")), HasSubstr("\"split\": \"val\""));
+  }
+  EXPECT_EQ(val, 2);  // round(4 * 0.2) = 1 scene of 2 views
+}
+
+TEST_F(GenerateCli, AKilledRunResumesToTheSameDataset) {
+  const auto whole = dir_ / "whole", killed = dir_ / "killed";
+  ASSERT_EQ(Run(Tiny(3) + "--out " + whole.string()).code, 0);
+  // Start a run, kill it once the first scene is done, then run it again to the end.
+  const std::string cmd = std::string(CAD2SKILL_BINARY) + " " + Tiny(3) + "--out " +
+                          killed.string() + " >/dev/null 2>&1 & echo $! > " +
+                          (dir_ / "pid").string();
+  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  const int pid = std::stoi(ReadFile(dir_ / "pid"));
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (!fs::exists(killed / "meta" / "000000.json") &&
+         std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  ::kill(pid, SIGKILL);
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  EXPECT_FALSE(fs::exists(killed / "data.yaml"));
+  const Result r = Run(Tiny(3) + "--out " + killed.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  ExpectSameTree(whole, killed);
+}
+
+TEST_F(GenerateCli, ExportFromBopRecoversTheLabels) {
+  const auto gen = dir_ / "gen", exported = dir_ / "exported";
+  ASSERT_EQ(Run(Tiny(2) + "--out " + gen.string()).code, 0);
+  const Result r =
+      Run("export --from bop " + (gen / "bop").string() + " --out " + exported.string() +
+          " --names grayBox,blueBox,cuboid,parallelogram,star,octagon --seed 1");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(ReadFile(gen / "data.yaml"), ReadFile(exported / "data.yaml"));
+  for (const auto& e : fs::recursive_directory_iterator(gen / "labels")) {
+    if (!e.is_regular_file()) continue;
+    const auto rel = fs::relative(e.path(), gen);
+    EXPECT_EQ(ReadFile(e.path()), ReadFile(exported / rel)) << rel;
+  }
+}
+
+TEST_F(GenerateCli, BadInput) {
+  Result r = Run(Tiny(1) + "--out /proc/cad2skill_cannot_write");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_THAT(r.err, HasSubstr("/proc/cad2skill_cannot_write"));
+  r = Run(Tiny(1) + "--shard 3/2 --out " + (dir_ / "x").string());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_THAT(r.err, HasSubstr("shard 3 of 2 is out of range"));
+  r = Run("export --from coco " + dir_.string() + " --out " + (dir_ / "y").string());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_THAT(r.err, HasSubstr("only 'bop' is supported"));
+  r = Run("finalize " + (dir_ / "nothing").string());
+  EXPECT_EQ(r.code, 1);
+  EXPECT_THAT(r.err, HasSubstr("manifest.json: cannot open"));
+}
+
+TEST(Shards, FromFlagsAndSchedulers) {
+  const auto env = [](std::map<std::string, std::string> vars) {
+    return [vars](const char* name) -> const char* {
+      auto it = vars.find(name);
+      return it == vars.end() ? nullptr : it->second.c_str();
+    };
+  };
+  const auto none = env({});
+  EXPECT_EQ(pipeline::ResolveShard("", 0, none).count, 1);
+  const auto s = pipeline::ResolveShard("2/5", 0, none);
+  EXPECT_EQ(s.index, 2);
+  EXPECT_EQ(s.count, 5);
+  const auto slurm = pipeline::ResolveShard("", 0,
+                                            env({{"SLURM_ARRAY_TASK_ID", "4"},
+                                                 {"SLURM_ARRAY_TASK_COUNT", "4"},
+                                                 {"SLURM_ARRAY_TASK_MIN", "1"}}));
+  EXPECT_EQ(slurm.index, 3);
+  EXPECT_EQ(slurm.count, 4);
+  const auto k8s = pipeline::ResolveShard("", 6, env({{"JOB_COMPLETION_INDEX", "5"}}));
+  EXPECT_EQ(k8s.index, 5);
+  EXPECT_EQ(k8s.count, 6);
+  EXPECT_THROW(pipeline::ResolveShard("", 0, env({{"JOB_COMPLETION_INDEX", "5"}})), UsageError);
+  const auto aws = pipeline::ResolveShard(
+      "", 0, env({{"AWS_BATCH_JOB_ARRAY_INDEX", "0"}, {"AWS_BATCH_JOB_ARRAY_SIZE", "10"}}));
+  EXPECT_EQ(aws.count, 10);
+  EXPECT_THROW(pipeline::ResolveShard("1-3", 0, none), UsageError);
+  EXPECT_THROW(pipeline::ResolveShard(
+                   "", 0, env({{"SLURM_ARRAY_TASK_ID", "x"}, {"SLURM_ARRAY_TASK_COUNT", "2"}})),
+               UsageError);
+}
+
+}  // namespace
+}  // namespace cad2skill

@@ -1,0 +1,134 @@
+#include "train_export/yolo_dataset.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "annotate/obb.h"
+#include "core/error.h"
+#include "core/io.h"
+#include "render/image_io.h"
+
+namespace cad2skill::train_export {
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+
+TEST(Split, KeepsScenesWholeWithTheExactFraction) {
+  int val = 0;
+  for (int s = 0; s < 750; ++s) val += IsValScene(1, s, 750, 0.2);
+  EXPECT_EQ(val, 150);  // 3750 of 18750 images at 25 views
+  int other = 0;
+  for (int s = 0; s < 750; ++s) other += IsValScene(1, s, 750, 0.2) != IsValScene(2, s, 750, 0.2);
+  EXPECT_GT(other, 0);                     // the seed chooses which
+  EXPECT_FALSE(IsValScene(1, 0, 1, 0.2));  // round(0.2) = 0 validation scenes
+}
+
+class Bop : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("cad2skill_bop_" +
+            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+    fs::remove_all(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  // A BOP scene of one 64 x 48 view with two instances: a 10 x 5 block and one barely visible.
+  fs::path MakeScene(const std::string& name) {
+    const fs::path s = dir_ / "bop" / name;
+    render::WriteColor(Image<float>(64, 48, 3, 0.5f), s / "rgb" / "000000.jpg");
+    Image<std::uint8_t> a(64, 48, 1, 0), b(64, 48, 1, 0);
+    for (int y = 5; y < 10; ++y)
+      for (int x = 10; x < 20; ++x) a.at(x, y) = 255;
+    b.at(40, 40) = 255;
+    render::WriteMask(a, s / "mask_visib" / "000000_000000.png");
+    render::WriteMask(b, s / "mask_visib" / "000000_000001.png");
+    WriteFileAtomic(s / "scene_camera.json",
+                    R"({"0": {"cam_K": [100, 0, 32, 0, 100, 24, 0, 0, 1], "depth_scale": 0.1}})");
+    WriteFileAtomic(s / "scene_gt.json", R"({"0": [{"obj_id": 3}, {"obj_id": 1}]})");
+    WriteFileAtomic(s / "scene_gt_info.json",
+                    R"({"0": [{"px_count_visib": 50, "visib_fract": 0.9},)"
+                    R"( {"px_count_visib": 1, "visib_fract": 0.01}]})");
+    return s;
+  }
+  fs::path dir_;
+};
+
+TEST_F(Bop, ConvertsAScene) {
+  const fs::path scene = MakeScene("000000");
+  const fs::path out = dir_ / "yolo";
+  const auto r = ConvertBopScene(scene, 7, "val", {{1, 0}, {3, 2}}, LabelConfig{}, out);
+  EXPECT_EQ(r.images, 1);
+  EXPECT_EQ(r.labels, 1);
+  EXPECT_EQ(r.skipped_instances, 1);
+  EXPECT_TRUE(fs::exists(out / "images/val/000007_000000.jpg"));
+  const std::string labels = ReadFile(out / "labels/val/000007_000000.txt");
+  const auto l = annotate::ParseYoloObbLine(labels.substr(0, labels.find('\n')), "t");
+  EXPECT_EQ(l.class_id, 2);
+  double xmin = 1, xmax = 0;
+  for (const auto& c : l.corners) {
+    xmin = std::min(xmin, c.x());
+    xmax = std::max(xmax, c.x());
+  }
+  EXPECT_NEAR(xmin * 64, 10, 1e-3);
+  EXPECT_NEAR(xmax * 64, 20, 1e-3);
+  EXPECT_TRUE(fs::exists(MetaFile(out, 7)));
+}
+
+TEST_F(Bop, ExportWritesDataYamlAndAReport) {
+  MakeScene("000000");
+  MakeScene("000001");
+  MakeScene("000002");
+  const fs::path out = dir_ / "yolo";
+  LabelConfig cfg;
+  cfg.val_fraction = 0.34;
+  const auto s = ExportFromBop(dir_ / "bop", out, {"a", "b", "c"}, cfg, 1);
+  EXPECT_EQ(s.scenes, 3);
+  EXPECT_EQ(s.train_images + s.val_images, 3);
+  EXPECT_EQ(s.val_images, 1);
+  const std::string yaml = ReadFile(out / "data.yaml");
+  EXPECT_THAT(yaml, HasSubstr("train: images/train\nval: images/val\n"));
+  EXPECT_THAT(yaml, HasSubstr("names:\n  0: a\n  1: b\n  2: c\n"));
+  EXPECT_THAT(yaml, ::testing::Not(HasSubstr("path:")));
+  EXPECT_TRUE(fs::exists(out / "report/class_histogram.png"));
+  EXPECT_TRUE(fs::exists(out / "report/stats.json"));
+  EXPECT_EQ(s.instances_per_class, (std::vector<int>{0, 0, 3}));
+  // Default names from the obj_ids seen.
+  const auto s2 = ExportFromBop(dir_ / "bop", dir_ / "yolo2", {}, cfg, 1);
+  EXPECT_THAT(ReadFile(dir_ / "yolo2/data.yaml"), HasSubstr("0: obj_000001\n  1: obj_000003"));
+  EXPECT_EQ(s2.instances_per_class, (std::vector<int>{0, 3}));
+}
+
+TEST_F(Bop, ErrorsNameTheProblem) {
+  try {
+    ExportFromBop(dir_ / "none", dir_ / "o", {}, {}, 1);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("BOP folder not found"));
+  }
+  MakeScene("000000");
+  try {
+    ExportFromBop(dir_ / "bop", dir_ / "o", {"only_one"}, {}, 1);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("obj_id 3 has no name (1 names given)"));
+  }
+  WriteFileAtomic(dir_ / "bop/000000/scene_gt_info.json", "{\"0\": [");
+  try {
+    ExportFromBop(dir_ / "bop", dir_ / "o2", {}, {}, 1);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("scene_gt_info.json: not valid JSON"));
+  }
+  try {
+    Finalize(dir_ / "o3", {"a"}, 2);
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("2 of 2 scenes are not finished (e.g. 0, 1)"));
+  }
+}
+
+}  // namespace
+}  // namespace cad2skill::train_export
