@@ -23,10 +23,9 @@ build: configure
 
 # The main job on the built-in default objects (the paper's six).
 run: build
-	./$(BUILD_DIR)/cad2skill drop --config configs/paper.yaml --scenes $(RUN_SCENES) --out $(RUN_OUT)/drop
-	./$(BUILD_DIR)/cad2skill render --config configs/paper.yaml --views $(RUN_VIEWS) --scene $(RUN_OUT)/drop --out $(RUN_OUT)/render
-	@echo "Settled poses: $(RUN_OUT)/drop (scene_NNNN.json). Images, depth, masks: $(RUN_OUT)/render (BOP layout)."
-	@echo "Scale up: make run RUN_SCENES=750 RUN_VIEWS=25"
+	./$(BUILD_DIR)/cad2skill generate --config configs/paper.yaml --scenes $(RUN_SCENES) --views $(RUN_VIEWS) --out $(RUN_OUT)
+	@echo "Dataset: $(RUN_OUT)/data.yaml (images/, labels/, bop/ with depth and masks, report/)."
+	@echo "Paper scale: make run RUN_SCENES=750 RUN_VIEWS=25 (or shard it: docs/dataset.md)"
 
 # Every test: unit, end-to-end and repository checks.
 test: build
@@ -44,6 +43,7 @@ asan: deps
 bench: build
 	./$(BUILD_DIR)/bench/bench_drop
 	./$(BUILD_DIR)/bench/bench_render
+	./$(BUILD_DIR)/bench/bench_generate
 
 format:
 	@scripts/check-format.sh clang-format --fix

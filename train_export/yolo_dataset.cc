@@ -397,7 +397,8 @@ FinalizeSummary Finalize(const fs::path& out, const std::vector<std::string>& na
     }
   }
   for (const auto& p : stale) fs::remove(p, ec);
-  if (!stale.empty()) log::Info("finalize: removed {} temporary file(s) of killed runs", stale.size());
+  if (!stale.empty())
+    log::Info("finalize: removed {} temporary file(s) of killed runs", stale.size());
   std::vector<ordered_json> loaded;
   for (const auto& [i, p] : metas) {
     loaded.push_back(ReadJson(p));
