@@ -16,6 +16,7 @@
 
 #include "core/rng.h"
 #include "physics_drop/drop.h"
+#include "pipeline/drop_scenes.h"
 #include "pipeline/project_config.h"
 #include "render/denoise.h"
 #include "render/path_tracer.h"
@@ -44,14 +45,7 @@ int main(int argc, char** argv) {
         pipeline::LoadProjectConfig(std::string(CAD2SKILL_SOURCE_DIR) + "/configs/paper.yaml");
     const auto objects = scene::LoadObjects(config.scene);
     const physics_drop::Dropper dropper(objects, config.scene.room, config.drop);
-    Rng drop_rng(DeriveSeed(config.seed, RngStream::kDrop, {0}));
-    const auto dropped =
-        dropper.Drop(physics_drop::SampleInstances(config.scene.objects, drop_rng), drop_rng);
-    scene::SceneRecord record;
-    record.seed = config.seed;
-    record.room = config.scene.room;
-    record.objects = config.scene.objects;
-    record.instances = dropped.instances;
+    const scene::SceneRecord record = pipeline::DropScene(config, dropper, 0);
     std::vector<const Mesh*> meshes;
     std::size_t triangles = 0;
     for (const auto& o : objects) {

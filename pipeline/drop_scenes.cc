@@ -17,6 +17,23 @@ namespace cad2skill::pipeline {
 
 std::string SceneFileName(int index) { return fmt::format("scene_{:04d}.json", index); }
 
+scene::SceneRecord DropScene(const ProjectConfig& config, const physics_drop::Dropper& dropper,
+                             int index) {
+  Rng rng(DeriveSeed(config.seed, RngStream::kDrop, {static_cast<std::uint64_t>(index)}));
+  const std::vector<int> instances = physics_drop::SampleInstances(config.scene.objects, rng);
+  physics_drop::DropResult result = dropper.Drop(instances, rng);
+  scene::SceneRecord record;
+  record.index = index;
+  record.seed = config.seed;
+  record.config_hash = config.hash;
+  record.room = config.scene.room;
+  record.objects = config.scene.objects;
+  for (auto& o : record.objects) o.mesh = std::filesystem::absolute(o.mesh);
+  record.instances = std::move(result.instances);
+  record.diagnostics = result.diagnostics;
+  return record;
+}
+
 namespace {
 
 // A scene file counts as done when it parses and was made with the same config.
@@ -62,18 +79,7 @@ DropRunSummary RunDrop(const ProjectConfig& config, const DropRunOptions& option
           ++summary.skipped;
           continue;
         }
-        Rng rng(DeriveSeed(config.seed, RngStream::kDrop, {static_cast<std::uint64_t>(index)}));
-        const std::vector<int> instances = physics_drop::SampleInstances(config.scene.objects, rng);
-        physics_drop::DropResult result = dropper.Drop(instances, rng);
-        scene::SceneRecord record;
-        record.index = index;
-        record.seed = config.seed;
-        record.config_hash = config.hash;
-        record.room = config.scene.room;
-        record.objects = config.scene.objects;
-        for (auto& o : record.objects) o.mesh = std::filesystem::absolute(o.mesh);
-        record.instances = std::move(result.instances);
-        record.diagnostics = result.diagnostics;
+        const scene::SceneRecord record = DropScene(config, dropper, index);
         WriteFileAtomic(file, scene::SceneToJson(record));
         std::lock_guard lock(mutex);
         ++summary.written;

@@ -6,7 +6,9 @@
 
 #include <nlohmann/json_fwd.hpp>
 
+#include "physics_drop/drop.h"
 #include "pipeline/project_config.h"
+#include "scene/scene_record.h"
 
 namespace cad2skill::pipeline {
 
@@ -26,6 +28,11 @@ struct DropRunSummary {
 
 // File name of scene `index` in a drop folder: scene_0000.json.
 std::string SceneFileName(int index);
+
+// Drops scene `index` of a config: instance counts and poses from DeriveSeed(seed, kDrop, index),
+// as a self-contained record (object meshes by absolute path).
+scene::SceneRecord DropScene(const ProjectConfig& config, const physics_drop::Dropper& dropper,
+                             int index);
 
 // Drops scenes [first_scene, first_scene + scenes) and writes OUT/scene_NNNN.json for each,
 // plus the resolved config and manifest. A scene's file already there with the same config hash

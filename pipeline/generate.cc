@@ -148,17 +148,7 @@ GenerateSummary RunGenerate(const ProjectConfig& config, const GenerateOptions& 
       }
     }
     if (!have) {
-      Rng rng(DeriveSeed(config.seed, RngStream::kDrop, {static_cast<std::uint64_t>(scene_index)}));
-      auto result = dropper.Drop(physics_drop::SampleInstances(config.scene.objects, rng), rng);
-      record = scene::SceneRecord{};
-      record.index = scene_index;
-      record.seed = config.seed;
-      record.config_hash = config.hash;
-      record.room = config.scene.room;
-      record.objects = config.scene.objects;
-      for (auto& o : record.objects) o.mesh = std::filesystem::absolute(o.mesh);
-      record.instances = std::move(result.instances);
-      record.diagnostics = result.diagnostics;
+      record = DropScene(config, dropper, scene_index);
       WriteFileAtomic(scene_file, scene::SceneToJson(record));
     }
     summary.physics_s += Since(t0);

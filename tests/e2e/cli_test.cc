@@ -12,6 +12,7 @@
 
 #include "core/io.h"
 #include "scene/scene_record.h"
+#include "tests/support/cli_runner.h"
 
 namespace cad2skill {
 namespace {
@@ -19,10 +20,7 @@ namespace {
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 
-struct Result {
-  int code = -1;
-  std::string out, err;
-};
+using Result = testing::CliResult;
 
 class Cli : public ::testing::Test {
  protected:
@@ -35,17 +33,7 @@ class Cli : public ::testing::Test {
   }
   void TearDown() override { fs::remove_all(dir_); }
 
-  Result Run(const std::string& args) {
-    const auto out = dir_ / "stdout.txt", err = dir_ / "stderr.txt";
-    const std::string cmd = std::string(CAD2SKILL_BINARY) + " " + args + " >" + out.string() +
-                            " 2>" + err.string() + " </dev/null";
-    const int status = std::system(cmd.c_str());
-    Result r;
-    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    r.out = ReadFile(out);
-    r.err = ReadFile(err);
-    return r;
-  }
+  Result Run(const std::string& args) { return testing::RunCli(dir_, args); }
 
   static std::string Paper() { return std::string(CAD2SKILL_SOURCE_DIR) + "/configs/paper.yaml"; }
 

@@ -5,6 +5,7 @@
 
 #include "core/rng.h"
 #include "physics_drop/drop.h"
+#include "pipeline/drop_scenes.h"
 #include "pipeline/project_config.h"
 #include "render/denoise.h"
 #include "render/randomize.h"
@@ -17,14 +18,7 @@ TEST(DenoiseQuality, SixteenSamplesDenoisedBeatSixtyFourRaw) {
       pipeline::LoadProjectConfig(std::string(CAD2SKILL_SOURCE_DIR) + "/configs/paper.yaml");
   const auto objects = scene::LoadObjects(config.scene);
   const physics_drop::Dropper dropper(objects, config.scene.room, config.drop);
-  Rng drop_rng(DeriveSeed(config.seed, RngStream::kDrop, {0}));
-  const auto dropped =
-      dropper.Drop(physics_drop::SampleInstances(config.scene.objects, drop_rng), drop_rng);
-  scene::SceneRecord record;
-  record.seed = config.seed;
-  record.room = config.scene.room;
-  record.objects = config.scene.objects;
-  record.instances = dropped.instances;
+  const scene::SceneRecord record = pipeline::DropScene(config, dropper, 0);
   std::vector<const Mesh*> meshes;
   for (const auto& o : objects) meshes.push_back(&o.mesh);
   render::PathTracer tracer(meshes);

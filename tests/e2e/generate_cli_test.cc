@@ -15,6 +15,7 @@
 #include "core/error.h"
 #include "core/io.h"
 #include "pipeline/generate.h"
+#include "tests/support/cli_runner.h"
 
 namespace cad2skill {
 namespace {
@@ -22,10 +23,7 @@ namespace {
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 
-struct Result {
-  int code = -1;
-  std::string out, err;
-};
+using Result = testing::CliResult;
 
 class GenerateCli : public ::testing::Test {
  protected:
@@ -38,17 +36,7 @@ class GenerateCli : public ::testing::Test {
   }
   void TearDown() override { fs::remove_all(dir_); }
 
-  Result Run(const std::string& args) {
-    const auto out = dir_ / "stdout.txt", err = dir_ / "stderr.txt";
-    const std::string cmd = std::string(CAD2SKILL_BINARY) + " " + args + " >" + out.string() +
-                            " 2>" + err.string() + " </dev/null";
-    const int status = std::system(cmd.c_str());
-    Result r;
-    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    r.out = ReadFile(out);
-    r.err = ReadFile(err);
-    return r;
-  }
+  Result Run(const std::string& args) { return testing::RunCli(dir_, args); }
   static std::string Tiny(int scenes) {
     return fmt::format(
         "generate --config {}/configs/paper.yaml --set drop.max_time_s=4 "

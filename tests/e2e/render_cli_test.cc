@@ -13,6 +13,7 @@
 #include "core/io.h"
 #include "render/image_io.h"
 #include "scene/scene_record.h"
+#include "tests/support/cli_runner.h"
 
 namespace cad2skill {
 namespace {
@@ -20,10 +21,7 @@ namespace {
 namespace fs = std::filesystem;
 using ::testing::HasSubstr;
 
-struct Result {
-  int code = -1;
-  std::string out, err;
-};
+using Result = testing::CliResult;
 
 class RenderCli : public ::testing::Test {
  protected:
@@ -38,17 +36,7 @@ class RenderCli : public ::testing::Test {
   }
   static void TearDownTestSuite() { fs::remove_all(dir_); }
 
-  static Result Run(const std::string& args) {
-    const auto out = dir_ / "stdout.txt", err = dir_ / "stderr.txt";
-    const std::string cmd = std::string(CAD2SKILL_BINARY) + " " + args + " >" + out.string() +
-                            " 2>" + err.string() + " </dev/null";
-    const int status = std::system(cmd.c_str());
-    Result r;
-    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    r.out = ReadFile(out);
-    r.err = ReadFile(err);
-    return r;
-  }
+  static Result Run(const std::string& args) { return testing::RunCli(dir_, args); }
   static std::string Paper() { return std::string(CAD2SKILL_SOURCE_DIR) + "/configs/paper.yaml"; }
   static std::string Scene() { return (dir_ / "drop" / "scene_0000.json").string(); }
   static std::string Tiny() {
