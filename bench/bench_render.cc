@@ -7,7 +7,7 @@
 //  4. PSNR of 16, 64 and 256 samples, with and without the denoiser, against 1024 samples
 //     (at --psnr-size, 320x240 by default, to keep the reference affordable).
 //
-//   bench_render [--threads N] [--psnr-size WxH] [--no-psnr]
+//   bench_render [--threads N] [--psnr-size WxH] [--no-psnr] [--light-selection]
 #include <chrono>
 #include <cstdio>
 #include <cstring>
@@ -33,12 +33,14 @@ int main(int argc, char** argv) {
   int threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   int psnr_w = 320, psnr_h = 240;
   bool psnr = true;
+  bool light_selection = false;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--threads") && i + 1 < argc) threads = std::atoi(argv[++i]);
     if (!std::strcmp(argv[i], "--psnr-size") && i + 1 < argc) {
       std::sscanf(argv[++i], "%dx%d", &psnr_w, &psnr_h);
     }
     if (!std::strcmp(argv[i], "--no-psnr")) psnr = false;
+    if (!std::strcmp(argv[i], "--light-selection")) light_selection = true;
   }
   try {
     const auto config =
@@ -80,6 +82,7 @@ int main(int argc, char** argv) {
     render::RenderSettings settings;
     settings.spp = 16;
     settings.threads = threads;
+    settings.light_selection = light_selection;
     settings.seed = 1;
     tracer.Render(cam, view.world_from_camera, settings);  // warm-up
     const auto t0 = Clock::now();

@@ -78,6 +78,7 @@ struct BopSceneRenderer::Impl {
     }
     settings.spp = options.spp > 0 ? options.spp : setup.render.spp;
     settings.max_bounces = setup.render.max_bounces;
+    settings.light_selection = setup.render.light_selection;
     settings.threads = setup.render.threads;
     ext = setup.render.image_format == "png" ? ".png" : ".jpg";
   }

@@ -48,20 +48,60 @@ class Bsdf {
     return f;
   }
 
-  // f(wo, wi) and the sampling pdf of wi together (one half vector, one D term).
-  Eigen::Vector3f EvalPdf(const Eigen::Vector3f& wo, const Eigen::Vector3f& wi, float* pdf) const {
-    if (wo.z() <= 0 || wi.z() <= 0) {
-      *pdf = 0;
-      return Eigen::Vector3f::Zero();
+  // The BSDF seen from one outgoing direction: what depends only on wo is computed once, for the
+  // several evaluations (light samples, BSDF sample) of one path vertex.
+  class View {
+   public:
+    View(const Bsdf& bsdf, const Eigen::Vector3f& wo) : b_(bsdf), wo_(wo) {
+      if (wo.z() <= 0) return;
+      ps_ = bsdf.SpecularProbability(wo);
+      diffuse_ = bsdf.DiffuseWeight(wo) / std::numbers::pi_v<float> * bsdf.p_.base_color;
+      g1_o_ = bsdf.G1(wo.z());
     }
-    const Eigen::Vector3f h = (wo + wi).normalized();
-    const float d = D(h.z());
-    const float o_h = std::abs(wo.dot(h));
-    const float ps = SpecularProbability(wo);
-    *pdf = ps * d * h.z() / (4 * o_h) + (1 - ps) * wi.z() / std::numbers::pi_v<float>;
-    Eigen::Vector3f f = DiffuseWeight(wo) * p_.base_color / std::numbers::pi_v<float>;
-    f += Schlick(o_h) * (d * G1(wo.z()) * G1(wi.z()) / (4 * wo.z() * wi.z()));
-    return f;
+    bool valid() const { return wo_.z() > 0; }
+
+    // f(wo, wi) and the sampling pdf of wi together (one half vector, one D term).
+    Eigen::Vector3f EvalPdf(const Eigen::Vector3f& wi, float* pdf) const {
+      if (wo_.z() <= 0 || wi.z() <= 0) {
+        *pdf = 0;
+        return Eigen::Vector3f::Zero();
+      }
+      const Eigen::Vector3f h = (wo_ + wi).normalized();
+      const float d = b_.D(h.z());
+      const float o_h = std::abs(wo_.dot(h));
+      *pdf = ps_ * d * h.z() / (4 * o_h) + (1 - ps_) * wi.z() / std::numbers::pi_v<float>;
+      if (ps_ <= 0) return diffuse_;
+      return diffuse_ + b_.Schlick(o_h) * (d * g1_o_ * b_.G1(wi.z()) / (4 * wo_.z() * wi.z()));
+    }
+
+    bool SampleDirection(float u0, float u1, float u2, Eigen::Vector3f* wi) const {
+      if (wo_.z() <= 0) return false;
+      if (u0 < ps_) {
+        const float a2 = b_.alpha_ * b_.alpha_;
+        const float cos2 = (1 - u1) / (1 + (a2 - 1) * u1);
+        const float cos_t = std::sqrt(std::max(0.f, cos2));
+        const float sin_t = std::sqrt(std::max(0.f, 1 - cos2));
+        const float phi = 2 * std::numbers::pi_v<float> * u2;
+        const Eigen::Vector3f h(sin_t * std::cos(phi), sin_t * std::sin(phi), cos_t);
+        *wi = 2 * wo_.dot(h) * h - wo_;
+      } else {
+        const float r = std::sqrt(u1), phi = 2 * std::numbers::pi_v<float> * u2;
+        *wi =
+            Eigen::Vector3f(r * std::cos(phi), r * std::sin(phi), std::sqrt(std::max(0.f, 1 - u1)));
+      }
+      return wi->z() > 0;
+    }
+
+   private:
+    const Bsdf& b_;
+    Eigen::Vector3f wo_;
+    float ps_ = 0;
+    Eigen::Vector3f diffuse_ = Eigen::Vector3f::Zero();
+    float g1_o_ = 0;
+  };
+
+  Eigen::Vector3f EvalPdf(const Eigen::Vector3f& wo, const Eigen::Vector3f& wi, float* pdf) const {
+    return View(*this, wo).EvalPdf(wi, pdf);
   }
 
   float Pdf(const Eigen::Vector3f& wo, const Eigen::Vector3f& wi) const {
@@ -85,21 +125,7 @@ class Bsdf {
   // The direction of Sample without its pdf (for callers that get it from EvalPdf).
   bool SampleDirection(const Eigen::Vector3f& wo, float u0, float u1, float u2,
                        Eigen::Vector3f* wi) const {
-    if (wo.z() <= 0) return false;
-    const float ps = SpecularProbability(wo);
-    if (u0 < ps) {
-      const float a2 = alpha_ * alpha_;
-      const float cos2 = (1 - u1) / (1 + (a2 - 1) * u1);
-      const float cos_t = std::sqrt(std::max(0.f, cos2));
-      const float sin_t = std::sqrt(std::max(0.f, 1 - cos2));
-      const float phi = 2 * std::numbers::pi_v<float> * u2;
-      const Eigen::Vector3f h(sin_t * std::cos(phi), sin_t * std::sin(phi), cos_t);
-      *wi = 2 * wo.dot(h) * h - wo;
-    } else {
-      const float r = std::sqrt(u1), phi = 2 * std::numbers::pi_v<float> * u2;
-      *wi = Eigen::Vector3f(r * std::cos(phi), r * std::sin(phi), std::sqrt(std::max(0.f, 1 - u1)));
-    }
-    return wi->z() > 0;
+    return View(*this, wo).SampleDirection(u0, u1, u2, wi);
   }
 
   const BsdfParams& params() const { return p_; }

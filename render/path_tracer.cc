@@ -75,8 +75,9 @@ struct PathTracer::Impl {
   std::vector<const Mesh*> meshes;
   RTCScene top = nullptr;
   RenderScene scene;
-  std::vector<int> geom_to_instance;  // top-level geomID -> instance index (or -1)
-  SurfaceMaterial ceiling_material;   // what camera rays see on the light plane
+  std::vector<int> geom_to_instance;                  // top-level geomID -> instance index (or -1)
+  std::vector<Eigen::Matrix3f> rotation_of_instance;  // world_from_object rotations, as floats
+  SurfaceMaterial ceiling_material;                   // what camera rays see on the light plane
 
   ~Impl() {
     if (top) rtcReleaseScene(top);
@@ -167,7 +168,7 @@ struct PathTracer::Impl {
       const RenderInstance& ri = scene.instances[static_cast<std::size_t>(inst)];
       const Mesh& mesh = *meshes[static_cast<std::size_t>(ri.mesh)];
       const Eigen::Vector3i tri = mesh.triangles[rh.hit.primID];
-      const Eigen::Matrix3f rot = ri.world_from_object.linear().cast<float>();
+      const Eigen::Matrix3f& rot = rotation_of_instance[static_cast<std::size_t>(inst)];
       const Vec3 a = mesh.positions[tri[0]], b = mesh.positions[tri[1]], c = mesh.positions[tri[2]];
       h.ng = (rot * (b - a).cross(c - a)).normalized();
       if (mesh.normals.size() == mesh.positions.size()) {
@@ -255,13 +256,18 @@ struct PathTracer::Impl {
   }
 
   // Solid-angle pdf of sampling the sphere's cone from p.
-  float SpherePdf(const Vec3& p) const {
-    const double d2 = (scene.lights.point_position - p).squaredNorm();
-    const double r2 =
-        static_cast<double>(scene.lights.point_radius_m) * scene.lights.point_radius_m;
+  // 1 - cos(theta_max) of the cone the sphere subtends from p, without cancellation:
+  // sin^2 / (1 + cos). Zero when p is inside the sphere.
+  float SphereConeGap(const Vec3& p) const {
+    const float d2 = (scene.lights.point_position - p).squaredNorm();
+    const float r2 = scene.lights.point_radius_m * scene.lights.point_radius_m;
     if (d2 <= r2) return 0;
-    const double cos_max = std::sqrt(std::max(0.0, 1.0 - r2 / d2));
-    return static_cast<float>(1.0 / (2.0 * std::numbers::pi * (1.0 - cos_max)));
+    const float sin2 = r2 / d2;
+    return sin2 / (1 + std::sqrt(1 - sin2));
+  }
+  float SpherePdf(const Vec3& p) const {
+    const float gap = SphereConeGap(p);
+    return gap > 0 ? 1.f / (2 * kPi * gap) : 0.f;
   }
 
   float CeilingArea() const {
@@ -281,12 +287,15 @@ struct PathTracer::Impl {
     // rays[0]: camera, rays[1]: bounce, rays[2]: shadow.
     Vec3 L = Vec3::Zero(), beta = Vec3::Ones();
     float prev_pdf = 0;  // BSDF pdf of the direction that led here (0: camera ray)
+    // Probability that the previous vertex's next-event estimation sampled each light (both at
+    // the first vertex; one of the two, chosen by expected contribution, after it).
+    float prev_sel_point = 1, prev_sel_ceiling = 1;
     for (int depth = 0;; ++depth) {
       const Hit h = Intersect(top, o, d, depth == 0 ? 0.f : 1e-4f, kInf);
       ++rays[depth == 0 ? 0 : 1];
       const float t_light = depth > 0 ? SphereDistance(o, d) : kInf;
       if (t_light < h.t) {
-        const float w = PowerHeuristic(prev_pdf, SpherePdf(o));
+        const float w = PowerHeuristic(prev_pdf, prev_sel_point * SpherePdf(o));
         L += beta.cwiseProduct(SphereRadiance()) * w;
         break;
       }
@@ -300,7 +309,7 @@ struct PathTracer::Impl {
         if (scene.ceiling_light && d.z() > 0) {
           const float cos_l = d.z();
           const float pdf_light = h.t * h.t / (CeilingArea() * cos_l);
-          const float w = depth == 0 ? 1.f : PowerHeuristic(prev_pdf, pdf_light);
+          const float w = depth == 0 ? 1.f : PowerHeuristic(prev_pdf, prev_sel_ceiling * pdf_light);
           L += beta.cwiseProduct(scene.lights.ceiling_radiance) * w;
         }
         break;
@@ -319,27 +328,46 @@ struct PathTracer::Impl {
       Basis(n, &t, &b);
       const auto to_local = [&](const Vec3& v) { return Vec3(v.dot(t), v.dot(b), v.dot(n)); };
       const Vec3 wo = to_local(-d);
-      const Bsdf bsdf(sp.bsdf);
+      const Bsdf bsdf_model(sp.bsdf);
+      const Bsdf::View bsdf(bsdf_model, wo);
       const Vec3 origin = h.p + h.ng * 1e-4f;
 
-      // Next-event estimation: the point light's sphere and the ceiling plane.
-      if (scene.point_light) {
+      // Next-event estimation: the point light's sphere and the ceiling plane. The first vertex
+      // samples both; with light_selection later ones sample one of them, chosen by its expected
+      // unoccluded contribution (fewer shadow rays, more noise).
+      float sel_point = scene.point_light ? 1.f : 0.f;
+      float sel_ceiling = scene.ceiling_light ? 1.f : 0.f;
+      if (depth > 0 && settings.light_selection && scene.point_light && scene.ceiling_light) {
+        const float d2_point = std::max(1e-4f, (scene.lights.point_position - h.p).squaredNorm());
+        const float d_ceil = std::max(1e-2f, scene.lights.ceiling_height_m - h.p.z());
+        const float w_point = Luminance(scene.lights.point_intensity) / d2_point;
+        const float w_ceil =
+            Luminance(scene.lights.ceiling_radiance) * CeilingArea() / (d_ceil * d_ceil);
+        sel_point = std::clamp(w_point / std::max(1e-12f, w_point + w_ceil), 0.1f, 0.9f);
+        sel_ceiling = 1 - sel_point;
+        if (U(rng) < sel_point) {
+          sel_ceiling = -sel_ceiling;  // negative: not sampled at this vertex
+        } else {
+          sel_point = -sel_point;
+        }
+      }
+      if (sel_point > 0) {
         const Vec3 to_c = scene.lights.point_position - h.p;
-        const double dist = to_c.norm();
-        const float pdf = SpherePdf(h.p);
-        if (pdf > 0) {
-          const double r = scene.lights.point_radius_m;
-          const double cos_max = std::sqrt(std::max(0.0, 1.0 - r * r / (dist * dist)));
+        const float dist = to_c.norm();
+        const float gap = SphereConeGap(h.p);
+        if (gap > 0) {
+          const float pdf = 1.f / (2 * kPi * gap);
           const bool strat = depth == 0 && first.valid;
-          const double cos_t = 1.0 - (strat ? first.point[0] : U(rng)) * (1.0 - cos_max);
-          const double sin_t = std::sqrt(std::max(0.0, 1.0 - cos_t * cos_t));
-          const double phi = 2.0 * std::numbers::pi * (strat ? first.point[1] : U(rng));
+          // cos t = 1 - u gap; sin^2 t = u gap (2 - u gap), exact near the axis.
+          const float ug = (strat ? first.point[0] : U(rng)) * gap;
+          const float cos_t = 1 - ug;
+          const float sin_t = std::sqrt(std::max(0.f, ug * (2 - ug)));
+          const float phi = 2 * kPi * (strat ? first.point[1] : U(rng));
           Vec3 ct, cb;
-          const Vec3 axis = (to_c / static_cast<float>(dist));
+          const Vec3 axis = to_c / dist;
           Basis(axis, &ct, &cb);
           const Vec3 wi =
-              (ct * static_cast<float>(sin_t * std::cos(phi)) +
-               cb * static_cast<float>(sin_t * std::sin(phi)) + axis * static_cast<float>(cos_t))
+              (ct * (sin_t * std::cos(phi)) + cb * (sin_t * std::sin(phi)) + axis * cos_t)
                   .normalized();
           const Vec3 wi_l = to_local(wi);
           if (wi_l.z() > 0 && wi.dot(h.ng) > 0) {
@@ -347,14 +375,15 @@ struct PathTracer::Impl {
             ++rays[2];
             if (t_s < kInf && !Occluded(origin, wi, 1e-4f, t_s * 0.999f)) {
               float bsdf_pdf;
-              const Vec3 f = bsdf.EvalPdf(wo, wi_l, &bsdf_pdf);
-              const float w = PowerHeuristic(pdf, bsdf_pdf);
-              L += beta.cwiseProduct(f).cwiseProduct(SphereRadiance()) * (wi_l.z() * w / pdf);
+              const Vec3 f = bsdf.EvalPdf(wi_l, &bsdf_pdf);
+              const float w = PowerHeuristic(sel_point * pdf, bsdf_pdf);
+              L += beta.cwiseProduct(f).cwiseProduct(SphereRadiance()) *
+                   (wi_l.z() * w / (sel_point * pdf));
             }
           }
         }
       }
-      if (scene.ceiling_light) {
+      if (sel_ceiling > 0) {
         const float a = scene.lights.ceiling_half_extent_m;
         const bool strat = depth == 0 && first.valid;
         const float cu = strat ? first.ceiling[0] : U(rng);
@@ -371,10 +400,10 @@ struct PathTracer::Impl {
           if (!Occluded(origin, wi, 1e-4f, dist * 0.999f)) {
             const float pdf = dist2 / (CeilingArea() * cos_l);
             float bsdf_pdf;
-            const Vec3 f = bsdf.EvalPdf(wo, wi_l, &bsdf_pdf);
-            const float w = PowerHeuristic(pdf, bsdf_pdf);
+            const Vec3 f = bsdf.EvalPdf(wi_l, &bsdf_pdf);
+            const float w = PowerHeuristic(sel_ceiling * pdf, bsdf_pdf);
             L += beta.cwiseProduct(f).cwiseProduct(scene.lights.ceiling_radiance) *
-                 (wi_l.z() * w / pdf);
+                 (wi_l.z() * w / (sel_ceiling * pdf));
           }
         }
       }
@@ -386,8 +415,8 @@ struct PathTracer::Impl {
       const float u0 = strat ? first.bsdf[0] : U(rng);
       const float u1 = strat ? first.bsdf[1] : U(rng);
       const float u2 = strat ? first.bsdf[2] : U(rng);
-      if (!bsdf.SampleDirection(wo, u0, u1, u2, &wi_l)) break;
-      const Vec3 f = bsdf.EvalPdf(wo, wi_l, &pdf);
+      if (!bsdf.SampleDirection(u0, u1, u2, &wi_l)) break;
+      const Vec3 f = bsdf.EvalPdf(wi_l, &pdf);
       if (!(pdf > 0)) break;
       beta = beta.cwiseProduct(f) * (wi_l.z() / pdf);
       d = (t * wi_l.x() + b * wi_l.y() + n * wi_l.z()).normalized();
@@ -396,6 +425,8 @@ struct PathTracer::Impl {
       if (d.dot(h.ng) <= 0) d = (d - 2 * d.dot(h.ng) * h.ng).normalized();
       o = origin;
       prev_pdf = pdf;
+      prev_sel_point = std::abs(sel_point);
+      prev_sel_ceiling = std::abs(sel_ceiling);
       if (settings.russian_roulette && depth >= 2) {
         const float p = std::min(0.95f, beta.maxCoeff());
         if (U(rng) >= p) break;
@@ -446,6 +477,10 @@ void PathTracer::SetScene(const RenderScene& scene) {
     im.AddQuad(im.top, {-a, -a, z}, {a, -a, z}, {a, a, z}, {-a, a, z}, kCeiling);
   }
   im.geom_to_instance.assign(kRoomParts + scene.instances.size(), -1);
+  im.rotation_of_instance.clear();
+  for (const auto& inst : scene.instances) {
+    im.rotation_of_instance.push_back(inst.world_from_object.linear().cast<float>());
+  }
   for (std::size_t i = 0; i < scene.instances.size(); ++i) {
     const unsigned id = kRoomParts + static_cast<unsigned>(i);
     im.AttachInstance(im.top, scene.instances[i], id);

@@ -55,6 +55,9 @@ struct RenderSettings {
   int max_bounces = 3;
   int threads = 0;  // 0: all hardware threads
   bool russian_roulette = true;
+  // After the first vertex, sample one light per vertex instead of both: 30% fewer shadow rays,
+  // 5-10% faster here, about 1 dB lower PSNR at the same samples (docs/rendering.md).
+  bool light_selection = false;
   std::uint64_t seed = 0;
 };
 

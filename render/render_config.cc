@@ -15,6 +15,7 @@ RenderSetup ReadRenderSetup(ConfigNode& root) {
     n.Read("views", &r.views, Range::Closed(1, 100000));
     n.Read("spp", &r.spp, Range::Closed(1, 65536));
     n.Read("max_bounces", &r.max_bounces, Range::Closed(0, 64));
+    n.Read("light_selection", &r.light_selection);
     n.Read("denoise", &r.denoise);
     n.Read("image_format", &r.image_format, {"jpg", "png"});
     n.Read("jpeg_quality", &r.jpeg_quality, Range::Closed(1, 100));

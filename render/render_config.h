@@ -54,6 +54,7 @@ struct RenderConfig {
   int views = 25;  // camera views per scene
   int spp = 16;
   int max_bounces = 3;
+  bool light_selection = false;  // one light per vertex after the first (faster, noisier)
   bool denoise = true;
   std::string image_format = "jpg";  // jpg or png
   int jpeg_quality = 95;
