@@ -122,6 +122,8 @@ GenerateSummary RunGenerate(const ProjectConfig& config, const GenerateOptions& 
   manifest["names"] = names;
   WriteFileAtomic(options.out / "manifest.json", manifest.dump(2) + "\n");
 
+  train_export::LabelConfig label_config = config.dataset;
+  label_config.names = names;
   std::map<int, int> class_of_obj_id;
   for (int c = 0; c < static_cast<int>(names.size()); ++c) class_of_obj_id[c + 1] = c;
   std::vector<int> mine;
@@ -175,7 +177,7 @@ GenerateSummary RunGenerate(const ProjectConfig& config, const GenerateOptions& 
                                   ? "val"
                                   : "train";
     const auto labels = train_export::ConvertBopScene(bop_dir, scene_index, split, class_of_obj_id,
-                                                      config.dataset, options.out, &meshes);
+                                                      label_config, options.out, &meshes);
     summary.annotate_s += Since(t0);
     summary.images += labels.images;
     ++summary.scenes_done;

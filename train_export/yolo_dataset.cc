@@ -216,7 +216,9 @@ SceneLabels ConvertBopScene(const fs::path& bop_scene, int scene_index, const st
           if (config.dota) {
             for (const auto& c : box->Corners())
               dota += fmt::format("{:.2f} {:.2f} ", c.x(), c.y());
-            dota += fmt::format("{} 0\n", cls->second);
+            const auto c = static_cast<std::size_t>(cls->second);
+            dota += fmt::format("{} 0\n",
+                                c < config.names.size() ? config.names[c] : std::to_string(c));
           }
         }
       } else {
@@ -458,9 +460,12 @@ FinalizeSummary ExportFromBop(const fs::path& bop_dir, const fs::path& out,
     }
   }
   const int n = static_cast<int>(scenes.size());
+  LabelConfig with_names = config;
+  with_names.names = names;
   for (int i = 0; i < n; ++i) {
     const std::string split = IsValScene(seed, i, n, config.val_fraction) ? "val" : "train";
-    ConvertBopScene(scenes[static_cast<std::size_t>(i)], i, split, class_of_obj_id, config, out);
+    ConvertBopScene(scenes[static_cast<std::size_t>(i)], i, split, class_of_obj_id, with_names,
+                    out);
   }
   return Finalize(out, names, n);
 }

@@ -25,6 +25,9 @@ struct LabelConfig {
   int min_visible_pixels = 30;        // visible pixels; instances below are left out
   double val_fraction = 0.2;
   bool dota = false;  // also write DOTA labels (labels_dota/)
+  // Class names for the DOTA labels (set by the caller, not read from the config); without them
+  // DOTA lines carry the class index.
+  std::vector<std::string> names;
 };
 
 // Reads the `dataset:` section (obb_source: visible|full|mesh, min_visible_fraction,

@@ -95,6 +95,18 @@ TEST_F(Bop, ExportWritesDataYamlAndAReport) {
   EXPECT_TRUE(fs::exists(out / "report/class_histogram.png"));
   EXPECT_TRUE(fs::exists(out / "report/stats.json"));
   EXPECT_EQ(s.instances_per_class, (std::vector<int>{0, 0, 3}));
+  // DOTA: pixel corners, the class name, difficulty 0.
+  cfg.dota = true;
+  ExportFromBop(dir_ / "bop", dir_ / "dota", {"a", "b", "c"}, cfg, 1);
+  bool found = false;
+  for (const auto& e : fs::recursive_directory_iterator(dir_ / "dota" / "labels_dota")) {
+    if (!e.is_regular_file()) continue;
+    const std::string text = ReadFile(e.path());
+    EXPECT_THAT(text, ::testing::EndsWith(" c 0\n"));
+    EXPECT_THAT(text, ::testing::StartsWith("10.00 5.00 20.00 5.00 20.00 10.00 10.00 10.00"));
+    found = true;
+  }
+  EXPECT_TRUE(found);
   // Default names from the obj_ids seen.
   const auto s2 = ExportFromBop(dir_ / "bop", dir_ / "yolo2", {}, cfg, 1);
   EXPECT_THAT(ReadFile(dir_ / "yolo2/data.yaml"), HasSubstr("0: obj_000001\n  1: obj_000003"));
