@@ -413,6 +413,11 @@ FinalizeSummary Finalize(const fs::path& out, const std::vector<std::string>& na
       "train: images/train\nval: images/val\n";
   yaml += fmt::format("nc: {}\nnames:\n", names.size());
   for (std::size_t c = 0; c < names.size(); ++c) yaml += fmt::format("  {}: {}\n", c, names[c]);
+  // Both splits exist even when one has no scene (a tiny run), as data.yaml names them.
+  for (const char* split : {"train", "val"}) {
+    fs::create_directories(out / "images" / split, ec);
+    fs::create_directories(out / "labels" / split, ec);
+  }
   WriteFileAtomic(out / "data.yaml", yaml);
   WriteReport(out, loaded, names, summary);
   log::Info("dataset: {} scenes, {} train / {} val images -> {}", summary.scenes,
