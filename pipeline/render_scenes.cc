@@ -127,8 +127,7 @@ void BopSceneRenderer::Render(const scene::SceneRecord& record, const std::files
     try {
       view = render::SampleView(tracer, randomized, setup.camera, intrinsics, cam_rng);
     } catch (const Error& e) {
-      throw Error(
-          fmt::format("{}: view {}: {}", fmt::format("scene {}", record.index), v, e.what()));
+      throw Error(fmt::format("scene {}: view {}: {}", record.index, v, e.what()));
     }
     summary->times.cameras += Since(t0);
 

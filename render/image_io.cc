@@ -18,6 +18,22 @@ float SrgbOetf(float v) {
   return v <= 0.0031308f ? 12.92f * v : 1.055f * std::pow(v, 1.f / 2.4f) - 0.055f;
 }
 
+// Three float channels to an 8-bit BGR image, each value mapped to [0, 1] by `to_unit`.
+template <typename Fn>
+cv::Mat ToBgr8(const Image<float>& rgb, Fn&& to_unit) {
+  cv::Mat m(rgb.height(), rgb.width(), CV_8UC3);
+  for (int y = 0; y < rgb.height(); ++y) {
+    auto* row = m.ptr<std::uint8_t>(y);
+    for (int x = 0; x < rgb.width(); ++x) {
+      for (int c = 0; c < 3; ++c) {
+        row[3 * x + (2 - c)] =
+            static_cast<std::uint8_t>(std::lround(255.f * to_unit(rgb.at(x, y, c))));
+      }
+    }
+  }
+  return m;
+}
+
 void Encode(const cv::Mat& m, const std::filesystem::path& file, std::vector<int> params = {}) {
   std::vector<uchar> bytes;
   std::string ext = file.extension().string();
@@ -45,16 +61,7 @@ float DisplayValue(float x) {
 }
 
 void WriteColor(const Image<float>& rgb, const std::filesystem::path& file, int jpeg_quality) {
-  cv::Mat m(rgb.height(), rgb.width(), CV_8UC3);
-  for (int y = 0; y < rgb.height(); ++y) {
-    auto* row = m.ptr<std::uint8_t>(y);
-    for (int x = 0; x < rgb.width(); ++x) {
-      for (int c = 0; c < 3; ++c) {
-        row[3 * x + (2 - c)] =
-            static_cast<std::uint8_t>(std::lround(255.f * DisplayValue(rgb.at(x, y, c))));
-      }
-    }
-  }
+  const cv::Mat m = ToBgr8(rgb, DisplayValue);
   Encode(m, file, {cv::IMWRITE_JPEG_QUALITY, jpeg_quality});
 }
 
@@ -82,30 +89,12 @@ void WriteU16(const Image<std::uint16_t>& image, const std::filesystem::path& fi
 }
 
 void WriteNormal(const Image<float>& n, const std::filesystem::path& file) {
-  cv::Mat m(n.height(), n.width(), CV_8UC3);
-  for (int y = 0; y < n.height(); ++y) {
-    auto* row = m.ptr<std::uint8_t>(y);
-    for (int x = 0; x < n.width(); ++x) {
-      for (int c = 0; c < 3; ++c) {
-        row[3 * x + (2 - c)] = static_cast<std::uint8_t>(
-            std::lround(255.f * std::clamp(0.5f * (n.at(x, y, c) + 1.f), 0.f, 1.f)));
-      }
-    }
-  }
+  const cv::Mat m = ToBgr8(n, [](float v) { return std::clamp(0.5f * (v + 1.f), 0.f, 1.f); });
   Encode(m, file);
 }
 
 void WriteLinear(const Image<float>& rgb, const std::filesystem::path& file) {
-  cv::Mat m(rgb.height(), rgb.width(), CV_8UC3);
-  for (int y = 0; y < rgb.height(); ++y) {
-    auto* row = m.ptr<std::uint8_t>(y);
-    for (int x = 0; x < rgb.width(); ++x) {
-      for (int c = 0; c < 3; ++c) {
-        row[3 * x + (2 - c)] =
-            static_cast<std::uint8_t>(std::lround(255.f * SrgbOetf(rgb.at(x, y, c))));
-      }
-    }
-  }
+  const cv::Mat m = ToBgr8(rgb, SrgbOetf);
   Encode(m, file);
 }
 

@@ -217,6 +217,10 @@ struct PathTracer::Impl {
   }
 
   bool Occluded(const Vec3& o, const Vec3& d, float tnear, float tfar) const {
+    return OccludedIn(top, o, d, tnear, tfar);
+  }
+
+  bool OccludedIn(RTCScene s, const Vec3& o, const Vec3& d, float tnear, float tfar) const {
     RTCIntersectContext ctx;
     rtcInitIntersectContext(&ctx);
     RTCRay r;
@@ -231,7 +235,7 @@ struct PathTracer::Impl {
     r.mask = 0xffffffffu;
     r.flags = 0;
     r.time = 0;
-    rtcOccluded1(top, &ctx, &r);
+    rtcOccluded1(s, &ctx, &r);
     return r.tfar < 0;
   }
 
@@ -665,22 +669,7 @@ Image<std::uint8_t> PathTracer::RenderAmodalMask(int instance, const CameraIntri
   for (int y = v0; y <= v1; ++y) {
     for (int x = u0; x <= u1; ++x) {
       const Vec3 d = CameraRay(camera, rot, static_cast<float>(x), static_cast<float>(y));
-      RTCIntersectContext ctx;
-      rtcInitIntersectContext(&ctx);
-      RTCRay ray;
-      ray.org_x = o.x();
-      ray.org_y = o.y();
-      ray.org_z = o.z();
-      ray.dir_x = d.x();
-      ray.dir_y = d.y();
-      ray.dir_z = d.z();
-      ray.tnear = 0;
-      ray.tfar = kInf;
-      ray.mask = 0xffffffffu;
-      ray.flags = 0;
-      ray.time = 0;
-      rtcOccluded1(alone, &ctx, &ray);
-      if (ray.tfar < 0) mask.at(x, y) = 255;
+      if (im.OccludedIn(alone, o, d, 0.f, kInf)) mask.at(x, y) = 255;
     }
   }
   rtcReleaseScene(alone);
