@@ -36,6 +36,25 @@ Letterbox Letterbox::Compute(int w0, int h0, int W, int H) {
   return l;
 }
 
+Letterbox Letterbox::ComputeForValidation(int w0, int h0, int W, int H) {
+  const int S = std::min(W, H);
+  const double r0 = static_cast<double>(S) / std::max(w0, h0);
+  Letterbox l;
+  l.resized_width = w0;
+  l.resized_height = h0;
+  if (std::max(w0, h0) != S) {
+    l.resized_width = std::min(static_cast<int>(std::ceil(w0 * r0)), S);
+    l.resized_height = std::min(static_cast<int>(std::ceil(h0 * r0)), S);
+  }
+  l.scale = static_cast<double>(l.resized_height) / h0;
+  const double dw = (W - l.resized_width) / 2.0, dh = (H - l.resized_height) / 2.0;
+  l.pad_left = RoundHalfEven(dw - 0.1);
+  l.pad_right = RoundHalfEven(dw + 0.1);
+  l.pad_top = RoundHalfEven(dh - 0.1);
+  l.pad_bottom = RoundHalfEven(dh + 0.1);
+  return l;
+}
+
 Eigen::Vector2d Letterbox::ToImage(const Eigen::Vector2d& p) const {
   return {(p.x() - pad_left) / scale, (p.y() - pad_top) / scale};
 }
@@ -79,64 +98,137 @@ std::vector<int> FastNmsRotated(const std::vector<OrientedBox>& boxes,
   std::stable_sort(order.begin(), order.end(), [&](int i, int j) { return scores[i] > scores[j]; });
   std::vector<int> keep;
   for (std::size_t k = 0; k < order.size(); ++k) {
-    double max_iou = 0;
-    for (std::size_t m = 0; m < k; ++m) {
-      max_iou = std::max(max_iou, ProbIou(boxes[order[m]], boxes[order[k]]));
+    bool drop = false;
+    for (std::size_t m = 0; m < k && !drop; ++m) {
+      drop = ProbIou(boxes[order[m]], boxes[order[k]]) >= iou_threshold;
     }
-    if (max_iou < iou_threshold) keep.push_back(order[k]);
+    if (!drop) keep.push_back(order[k]);
   }
   return keep;
 }
 
-std::vector<Detection> DecodeObb(const float* out, int nc, int n, const Letterbox& letterbox,
-                                 const DecodeOptions& options) {
-  constexpr double kMaxWh = 7680;  // class offset for class-aware NMS, as Ultralytics
-  std::vector<OrientedBox> boxes, offset_boxes;
-  std::vector<float> scores;
-  std::vector<int> classes;
+namespace {
+
+double AxisAlignedIou(const OrientedBox& a, const OrientedBox& b) {
+  const double ax0 = a.center.x() - a.width / 2, ax1 = a.center.x() + a.width / 2;
+  const double ay0 = a.center.y() - a.height / 2, ay1 = a.center.y() + a.height / 2;
+  const double bx0 = b.center.x() - b.width / 2, bx1 = b.center.x() + b.width / 2;
+  const double by0 = b.center.y() - b.height / 2, by1 = b.center.y() + b.height / 2;
+  const double iw = std::max(0.0, std::min(ax1, bx1) - std::max(ax0, bx0));
+  const double ih = std::max(0.0, std::min(ay1, by1) - std::max(ay0, by0));
+  const double inter = iw * ih;
+  const double uni = a.width * a.height + b.width * b.height - inter;
+  return uni > 0 ? inter / uni : 0.0;
+}
+
+// Greedy NMS (torchvision.ops.nms): a box is dropped only by a kept, higher-scored box.
+std::vector<int> GreedyNms(const std::vector<OrientedBox>& boxes, const std::vector<float>& scores,
+                           double iou_threshold) {
+  std::vector<int> order(boxes.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(), [&](int i, int j) { return scores[i] > scores[j]; });
+  std::vector<int> keep;
+  for (int k : order) {
+    bool drop = false;
+    for (int m : keep) {
+      if (AxisAlignedIou(boxes[static_cast<std::size_t>(m)], boxes[static_cast<std::size_t>(k)]) >
+          iou_threshold) {
+        drop = true;
+        break;
+      }
+    }
+    if (!drop) keep.push_back(k);
+  }
+  return keep;
+}
+
+struct Candidate {
+  OrientedBox box;
+  float score;
+  int class_id;
+  int order;  // position in anchor/class order, for stable ties
+};
+
+std::vector<Detection> Decode(const float* out, int nc, int n, bool obb, const Letterbox& letterbox,
+                              const DecodeOptions& options) {
+  constexpr std::size_t kMaxNms = 30000;  // Ultralytics' cap on boxes entering NMS
+  std::vector<Candidate> cands;
   const auto at = [&](int row, int i) { return out[static_cast<std::size_t>(row) * n + i]; };
   for (int i = 0; i < n; ++i) {
     OrientedBox b;
     b.center = {at(0, i), at(1, i)};
     b.width = at(2, i);
     b.height = at(3, i);
-    b.angle_rad = at(4 + nc, i);
-    const auto add = [&](int c, float s) {
-      boxes.push_back(b);
-      OrientedBox shifted = b;
-      shifted.center += Eigen::Vector2d::Constant(c * kMaxWh);
-      offset_boxes.push_back(shifted);
-      scores.push_back(s);
-      classes.push_back(c);
-    };
+    b.angle_rad = obb ? at(4 + nc, i) : 0.0;
     if (options.multi_label) {
       for (int c = 0; c < nc; ++c) {
-        if (at(4 + c, i) > options.conf) add(c, at(4 + c, i));
+        if (at(4 + c, i) > options.conf)
+          cands.push_back({b, at(4 + c, i), c, static_cast<int>(cands.size())});
       }
     } else {
       int best = 0;
       for (int c = 1; c < nc; ++c) {
         if (at(4 + c, i) > at(4 + best, i)) best = c;
       }
-      if (nc > 0 && at(4 + best, i) > options.conf) add(best, at(4 + best, i));
+      if (nc > 0 && at(4 + best, i) > options.conf)
+        cands.push_back({b, at(4 + best, i), best, static_cast<int>(cands.size())});
     }
   }
-  std::vector<int> keep = FastNmsRotated(offset_boxes, scores, options.iou);
-  if (static_cast<int>(keep.size()) > options.max_det)
-    keep.resize(static_cast<std::size_t>(options.max_det));
+  if (cands.size() > kMaxNms) {
+    std::stable_sort(cands.begin(), cands.end(),
+                     [](const Candidate& a, const Candidate& b) { return a.score > b.score; });
+    cands.resize(kMaxNms);
+  }
+  // Class-aware NMS. Ultralytics shifts each class by 7680 px so classes never overlap; running
+  // NMS per class is the same computation without the O(n^2) cross-class pairs.
+  std::vector<std::vector<int>> by_class(static_cast<std::size_t>(std::max(nc, 1)));
+  for (std::size_t k = 0; k < cands.size(); ++k)
+    by_class[static_cast<std::size_t>(cands[k].class_id)].push_back(static_cast<int>(k));
+  std::vector<int> kept;
+  for (const auto& members : by_class) {
+    std::vector<OrientedBox> boxes;
+    std::vector<float> scores;
+    for (int k : members) {
+      boxes.push_back(cands[static_cast<std::size_t>(k)].box);
+      scores.push_back(cands[static_cast<std::size_t>(k)].score);
+    }
+    const auto keep =
+        obb ? FastNmsRotated(boxes, scores, options.iou) : GreedyNms(boxes, scores, options.iou);
+    for (int m : keep) kept.push_back(members[static_cast<std::size_t>(m)]);
+  }
+  std::stable_sort(kept.begin(), kept.end(), [&](int a, int b) {
+    const auto& ca = cands[static_cast<std::size_t>(a)];
+    const auto& cb = cands[static_cast<std::size_t>(b)];
+    return ca.score != cb.score ? ca.score > cb.score : ca.order < cb.order;
+  });
+  if (static_cast<int>(kept.size()) > options.max_det)
+    kept.resize(static_cast<std::size_t>(options.max_det));
   std::vector<Detection> dets;
-  for (int k : keep) {
+  for (int k : kept) {
+    const Candidate& c = cands[static_cast<std::size_t>(k)];
     Detection d;
-    OrientedBox b = Regularize(boxes[static_cast<std::size_t>(k)]);
+    OrientedBox b = obb ? Regularize(c.box) : c.box;
     b.center = letterbox.ToImage(b.center);
     b.width /= letterbox.scale;
     b.height /= letterbox.scale;
     d.box = b;
-    d.class_id = classes[static_cast<std::size_t>(k)];
-    d.confidence = scores[static_cast<std::size_t>(k)];
+    d.class_id = c.class_id;
+    d.confidence = c.score;
     dets.push_back(d);
   }
   return dets;
+}
+
+}  // namespace
+
+std::vector<Detection> DecodeObb(const float* out, int nc, int n, const Letterbox& letterbox,
+                                 const DecodeOptions& options) {
+  return Decode(out, nc, n, true, letterbox, options);
+}
+
+std::vector<Detection> DecodeAxisAligned(const float* out, int nc, int n,
+                                         const Letterbox& letterbox, const DecodeOptions& options) {
+  return Decode(out, nc, n, false, letterbox, options);
 }
 
 }  // namespace cad2skill::detect

@@ -19,6 +19,11 @@ struct Letterbox {
   int pad_left = 0, pad_top = 0, pad_right = 0, pad_bottom = 0;
 
   static Letterbox Compute(int image_width, int image_height, int input_width, int input_height);
+  // As `yolo val` prepares images: first the long side is resized to the input size with
+  // (min(ceil(w0 r0), S), min(ceil(h0 r0), S)), r0 = S / max(w0, h0), then letterboxed without
+  // upscaling; boxes map back with the height gain h1 / h0, as Ultralytics' scale_boxes does.
+  static Letterbox ComputeForValidation(int image_width, int image_height, int input_width,
+                                        int input_height);
   // Input pixels to original image pixels: subtract the padding, divide by r.
   Eigen::Vector2d ToImage(const Eigen::Vector2d& input_xy) const;
   Eigen::Vector2d ToInput(const Eigen::Vector2d& image_xy) const;
@@ -55,5 +60,10 @@ struct DecodeOptions {
 // through the letterbox.
 std::vector<Detection> DecodeObb(const float* output, int num_classes, int num_anchors,
                                  const Letterbox& letterbox, const DecodeOptions& options);
+
+// The plain detect contract (4 + nc, N): axis-aligned boxes, greedy NMS with box IoU
+// (torchvision.ops.nms, as Ultralytics uses for detect models); angle 0 in the result.
+std::vector<Detection> DecodeAxisAligned(const float* output, int num_classes, int num_anchors,
+                                         const Letterbox& letterbox, const DecodeOptions& options);
 
 }  // namespace cad2skill::detect
