@@ -10,6 +10,7 @@ packages=(
   libocct-data-exchange-dev libocct-foundation-dev libocct-modeling-data-dev
   libocct-modeling-algorithms-dev
   libembree-dev libtbb-dev libopencv-dev
+  libonnx-dev libprotobuf-dev protobuf-compiler
   nlohmann-json3-dev libyaml-cpp-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev libspdlog-dev libfmt-dev
 )
