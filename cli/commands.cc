@@ -10,6 +10,7 @@
 #include "core/error.h"
 #include "core/log.h"
 #include "core/version.h"
+#include "detect/run.h"
 #include "pipeline/drop_scenes.h"
 #include "pipeline/generate.h"
 #include "pipeline/project_config.h"
@@ -240,6 +241,110 @@ Command ExportCommand() {
               const auto s = train_export::ExportFromBop(dir, *out, list, *config, *seed);
               std::printf("%d scene(s): %d train and %d val image(s); %s/data.yaml\n", s.scenes,
                           s.train_images, s.val_images, out->c_str());
+            };
+          }};
+}
+
+namespace {
+
+std::vector<std::string> SplitNames(const std::string& csv) {
+  std::vector<std::string> names;
+  std::stringstream in(csv);
+  std::string name;
+  while (std::getline(in, name, ',')) {
+    if (!name.empty()) names.push_back(name);
+  }
+  return names;
+}
+
+}  // namespace
+
+Command DetectCommand() {
+  return {"detect", "run a YOLOv8(-OBB) ONNX model on images, folders, globs, videos or recordings",
+          [](CLI::App& app) {
+            auto o = std::make_shared<detect::DetectRunOptions>();
+            auto model = std::make_shared<std::string>();
+            auto out = std::make_shared<std::string>("runs/detect");
+            auto names = std::make_shared<std::string>();
+            auto data = std::make_shared<std::string>();
+            auto no_overlays = std::make_shared<bool>(false);
+            app.add_option("--model", *model, "ONNX model file")->required();
+            app.add_option("SOURCE", o->sources,
+                           "image, folder, glob ('dir/*.png'), video or recording folder")
+                ->required();
+            app.add_option("--out", *out, "output folder")->capture_default_str();
+            app.add_option("--conf", o->decode.conf, "confidence threshold (strictly above)")
+                ->capture_default_str();
+            app.add_option("--iou", o->decode.iou, "NMS IoU threshold (probiou)")
+                ->capture_default_str();
+            app.add_option("--max-det", o->decode.max_det, "detections per frame at most")
+                ->capture_default_str();
+            app.add_option("--names", *names, "class names a,b,c when the model has none");
+            app.add_option("--data", *data, "data.yaml to take class names from");
+            app.add_option("--threads", o->threads, "OpenCV threads (0: all cores)");
+            app.add_flag("--no-overlays", *no_overlays, "skip drawing overlay images/videos");
+            return [=] {
+              o->model = *model;
+              o->out = *out;
+              o->names = SplitNames(*names);
+              if (o->names.empty() && !data->empty())
+                o->names = detect::ReadNamesFromDataYaml(*data);
+              o->overlays = !*no_overlays;
+              const auto s = detect::RunDetect(*o);
+              fmt::print("{} frame(s), {} detection(s), {:.1f} ms/frame -> {}\n", s.frames,
+                         s.detections, s.ms_per_frame, *out);
+            };
+          }};
+}
+
+Command ValCommand() {
+  return {"val", "score a model (or saved predictions) on labelled frames like `yolo val`",
+          [](CLI::App& app) {
+            auto o = std::make_shared<detect::ValidateRunOptions>();
+            auto model = std::make_shared<std::string>();
+            auto data = std::make_shared<std::string>();
+            auto images = std::make_shared<std::string>();
+            auto labels = std::make_shared<std::string>();
+            auto predictions = std::make_shared<std::string>();
+            auto out = std::make_shared<std::string>("runs/val");
+            auto names = std::make_shared<std::string>();
+            auto iou_kind = std::make_shared<std::string>("probiou");
+            app.add_option("--model", *model, "ONNX model file");
+            app.add_option("--data", *data, "Ultralytics data.yaml");
+            app.add_option("--split", o->split, "split key of data.yaml")->capture_default_str();
+            app.add_option("--images", *images, "folder of images (with --labels)");
+            app.add_option("--labels", *labels, "folder of YOLO-OBB label files");
+            app.add_option("--predictions", *predictions,
+                           "folder of saved predictions (class x1 y1 ... x4 y4 conf) to score");
+            app.add_option("--out", *out, "output folder")->capture_default_str();
+            app.add_option("--names", *names, "class names a,b,c");
+            app.add_option("--conf", o->conf, "confidence threshold")->capture_default_str();
+            app.add_option("--nms-iou", o->iou, "NMS IoU threshold")->capture_default_str();
+            app.add_option("--max-det", o->max_det, "detections per image")->capture_default_str();
+            app.add_option("--iou", *iou_kind,
+                           "matching IoU: probiou (Ultralytics), or polygon to add DOTA-style "
+                           "polygon-IoU metrics")
+                ->check(CLI::IsMember({"probiou", "polygon"}))
+                ->capture_default_str();
+            app.add_flag("--save-predictions", o->save_predictions,
+                         "write each image's predictions as txt");
+            app.add_option("--threads", o->threads, "OpenCV threads (0: all cores)");
+            return [=] {
+              o->model = *model;
+              o->data_yaml = *data;
+              o->images = *images;
+              o->labels = *labels;
+              o->predictions = *predictions;
+              o->out = *out;
+              o->names = SplitNames(*names);
+              o->polygon = *iou_kind == "polygon";
+              const auto r = detect::RunValidation(*o);
+              std::fputs(r.table.c_str(), stdout);
+              if (r.polygon) {
+                std::fputs("polygon IoU:\n", stdout);
+                std::fputs(detect::FormatMetricsTable(*r.polygon).c_str(), stdout);
+              }
+              fmt::print("{:.1f} ms/image; results in {}\n", r.ms_per_image, *out);
             };
           }};
 }

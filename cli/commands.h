@@ -23,6 +23,8 @@ Command RenderCommand();
 Command GenerateCommand();
 Command FinalizeCommand();
 Command ExportCommand();
+Command DetectCommand();
+Command ValCommand();
 Command VersionCommand();
 
 // Adds `--config FILE` and repeated `--set key.path=value` to a subcommand.

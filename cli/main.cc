@@ -23,7 +23,8 @@ int main(int argc, char** argv) {
   const std::vector<cli::Command> commands = {
       cli::ValidateConfigCommand(), cli::MeshInfoCommand(), cli::DropCommand(),
       cli::RenderCommand(),         cli::GenerateCommand(), cli::FinalizeCommand(),
-      cli::ExportCommand(),         cli::VersionCommand(),
+      cli::ExportCommand(),         cli::DetectCommand(),   cli::ValCommand(),
+      cli::VersionCommand(),
   };
   std::function<void()> action;
   std::vector<std::pair<CLI::App*, std::function<void()>>> actions;

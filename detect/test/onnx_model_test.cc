@@ -15,6 +15,7 @@
 #include "core/error.h"
 #include "detect/detector.h"
 #include "detect/onnx_builder.h"
+#include "tests/support/onnx_models.h"
 
 namespace cad2skill::detect {
 namespace {
@@ -219,35 +220,11 @@ TEST(OnnxModelLoad, Errors) {
   std::filesystem::remove_all(dir);
 }
 
-// A model whose (1, C, N) output is `values` whatever the input: zero 1x1 convolutions per
-// stride, reshaped and concatenated, plus a full-shape constant.
 std::string ConstantOutputModel(int size, int channels, const std::vector<float>& values,
                                 const std::string& names, bool dynamic = false,
                                 int anchors_override = 0) {
-  OnnxGraphBuilder b;
-  b.Input("images", {1, 3, dynamic ? -1 : size, dynamic ? -1 : size});
-  std::vector<std::string> levels;
-  int n = 0;
-  for (int s : {8, 16, 32}) {
-    const std::int64_t g = size / s;
-    const std::string w =
-        b.Initializer(b.UniqueName("w"), {channels, 3, 1, 1},
-                      std::vector<float>(static_cast<std::size_t>(channels * 3), 0.0f));
-    const std::string c = b.Node("Conv", {"images", w},
-                                 {{"kernel_shape", std::vector<std::int64_t>{1, 1}},
-                                  {"strides", std::vector<std::int64_t>{s, s}}});
-    levels.push_back(
-        b.Node("Reshape", {c, b.InitializerInt64(b.UniqueName("s"), {3}, {1, channels, g * g})}));
-    n += static_cast<int>(g * g);
-  }
-  if (anchors_override) levels.pop_back(), n = anchors_override;
-  const std::string cat = b.Node("Concat", levels, {{"axis", std::int64_t{2}}});
-  b.Node("Add", {cat, b.Initializer("k", {1, channels, n}, values)}, {}, {"output0"});
-  b.Output("output0", {1, channels, n});
-  if (!names.empty()) b.Metadata("names", names);
-  b.Metadata("task", "obb");
-  b.Metadata("imgsz", "[" + std::to_string(size) + ", " + std::to_string(size) + "]");
-  return b.Serialize();
+  return cad2skill::testing::ConstantOutputModel(size, channels, values, names, "obb", dynamic,
+                                                 anchors_override);
 }
 
 TEST(Detector, KnownOutputTensorDecodesToKnownBoxes) {

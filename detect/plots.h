@@ -1,0 +1,33 @@
+// PNG plots of validation results, drawn with OpenCV: the precision-recall curve and the
+// confusion matrix, laid out like Ultralytics' PR_curve.png and confusion_matrix.png.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "detect/metrics.h"
+
+namespace cad2skill::detect {
+
+cv::Mat PlotPrCurve(const MetricsSummary& summary, const std::string& title);
+// Columns normalised (each true class sums to 1), counts printed in the cells.
+cv::Mat PlotConfusionMatrix(const std::vector<std::vector<int>>& matrix,
+                            const std::vector<std::string>& names);
+
+// A line chart of several series against x; shared by the training curves.
+struct Series {
+  std::string label;
+  std::vector<double> y;
+  cv::Scalar color;
+  int thickness = 2;
+};
+cv::Mat PlotLines(const std::vector<double>& x, const std::vector<Series>& series,
+                  const std::string& title, const std::string& x_label, const std::string& y_label,
+                  double y_min, double y_max);
+
+// Distinct colours for class ids (BGR).
+cv::Scalar ClassColor(int class_id);
+
+}  // namespace cad2skill::detect

@@ -1,0 +1,399 @@
+#include "detect/run.h"
+
+#include <fnmatch.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
+
+#include "core/error.h"
+#include "core/io.h"
+#include "core/log.h"
+#include "detect/dataset.h"
+#include "detect/plots.h"
+
+namespace cad2skill::detect {
+namespace fs = std::filesystem;
+using Json = nlohmann::ordered_json;
+namespace {
+
+bool IsVideoFile(const fs::path& p) {
+  std::string ext = p.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return std::tolower(c); });
+  return ext == ".mp4" || ext == ".avi" || ext == ".mov" || ext == ".mkv" || ext == ".webm" ||
+         ext == ".m4v";
+}
+
+bool HasGlob(const std::string& s) { return s.find_first_of("*?[") != std::string::npos; }
+
+void WriteImage(const fs::path& path, const cv::Mat& img) {
+  std::vector<unsigned char> buf;
+  const std::string ext = path.extension().string();
+  std::vector<int> params;
+  if (ext == ".jpg" || ext == ".jpeg") params = {cv::IMWRITE_JPEG_QUALITY, 92};
+  if (!cv::imencode(ext, img, buf, params)) throw Error("cannot encode " + path.string());
+  WriteFileAtomic(path, std::string_view(reinterpret_cast<const char*>(buf.data()), buf.size()));
+}
+
+Json DetectionJson(const Detection& d, const std::vector<std::string>& names) {
+  Json corners = Json::array();
+  for (const auto& c : d.box.Corners()) corners.push_back({c.x(), c.y()});
+  return {{"class_id", d.class_id},
+          {"class", d.class_id < static_cast<int>(names.size())
+                        ? names[static_cast<std::size_t>(d.class_id)]
+                        : ""},
+          {"confidence", d.confidence},
+          {"center", {d.box.center.x(), d.box.center.y()}},
+          {"size", {d.box.width, d.box.height}},
+          {"angle_rad", d.box.angle_rad},
+          {"corners", corners}};
+}
+
+Json SummaryJson(const MetricsSummary& s) {
+  Json classes = Json::array();
+  for (const auto& c : s.classes) {
+    classes.push_back({{"class_id", c.class_id},
+                       {"name", c.name},
+                       {"images", c.images},
+                       {"instances", c.instances},
+                       {"precision", c.precision},
+                       {"recall", c.recall},
+                       {"f1", c.f1},
+                       {"map50", c.Ap50()},
+                       {"map50_95", c.Ap50To95()},
+                       {"ap", c.ap}});
+  }
+  return {{"images", s.images},
+          {"instances", s.instances},
+          {"precision", s.precision},
+          {"recall", s.recall},
+          {"map50", s.map50},
+          {"map75", s.map75},
+          {"map50_95", s.map50_95},
+          {"fitness", s.Fitness()},
+          {"best_f1_confidence", s.best_confidence},
+          {"classes", classes}};
+}
+
+}  // namespace
+
+FrameSource::FrameSource(const std::vector<std::string>& sources) {
+  if (sources.empty()) throw UsageError("no SOURCE given: pass images, folders, globs or videos");
+  for (const auto& s : sources) {
+    const fs::path p = s;
+    if (HasGlob(s)) {
+      const fs::path dir = p.parent_path().empty() ? fs::path(".") : p.parent_path();
+      if (!fs::is_directory(dir)) throw Error("glob " + s + ": folder not found: " + dir.string());
+      std::vector<fs::path> matches;
+      for (const auto& e : fs::directory_iterator(dir))
+        if (e.is_regular_file() &&
+            ::fnmatch(p.filename().c_str(), e.path().filename().c_str(), 0) == 0)
+          matches.push_back(e.path());
+      std::sort(matches.begin(), matches.end());
+      if (matches.empty()) throw Error("glob " + s + " matches no file");
+      for (const auto& m : matches) items_.push_back({m, IsVideoFile(m)});
+    } else if (fs::is_directory(p)) {
+      // A recording folder reads its colour frames.
+      const fs::path folder = fs::is_directory(p / "color") ? p / "color" : p;
+      const auto images = ListImages(folder);
+      if (images.empty()) throw Error("no images in folder " + folder.string());
+      for (const auto& m : images) items_.push_back({m, false});
+    } else if (fs::is_regular_file(p)) {
+      if (!IsImageFile(p) && !IsVideoFile(p))
+        throw Error(
+            s + ": not an image (jpg, png, bmp, tif, webp) or video (mp4, avi, mov, mkv, webm)");
+      items_.push_back({p, IsVideoFile(p)});
+    } else {
+      throw Error("source not found: " + s);
+    }
+  }
+  for (const auto& item : items_) {
+    if (!item.video) {
+      ++total_;
+      continue;
+    }
+    cv::VideoCapture cap(item.path.string());
+    if (!cap.isOpened()) throw Error("cannot open video " + item.path.string());
+    total_ += std::max(0, static_cast<int>(cap.get(cv::CAP_PROP_FRAME_COUNT)));
+  }
+}
+
+FrameSource::~FrameSource() = default;
+
+std::string FrameSource::UniqueName(const std::string& stem) {
+  const int n = used_names_[stem]++;
+  return n == 0 ? stem : fmt::format("{}_{}", stem, n);
+}
+
+bool FrameSource::Next(Frame& frame) {
+  while (next_item_ < items_.size()) {
+    const Item& item = items_[next_item_];
+    if (!item.video) {
+      ++next_item_;
+      frame.source = item.path;
+      frame.index = 0;
+      frame.bgr = cv::imread(item.path.string(), cv::IMREAD_COLOR);
+      if (frame.bgr.empty()) throw Error("cannot read image " + item.path.string());
+      frame.name = UniqueName(item.path.stem().string());
+      return true;
+    }
+    if (!capture_) {
+      capture_ = std::make_unique<cv::VideoCapture>(item.path.string());
+      video_frame_ = 0;
+      if (!capture_->isOpened()) throw Error("cannot open video " + item.path.string());
+    }
+    cv::Mat img;
+    if (capture_->read(img) && !img.empty()) {
+      frame.source = item.path;
+      frame.index = video_frame_++;
+      frame.bgr = img;
+      frame.name = UniqueName(fmt::format("{}_{:06d}", item.path.stem().string(), frame.index));
+      return true;
+    }
+    capture_.reset();
+    ++next_item_;
+  }
+  return false;
+}
+
+std::vector<std::string> ReadNamesFromDataYaml(const fs::path& yaml) {
+  return ReadDataYaml(yaml, "").names;
+}
+
+std::string ObbTextLine(const Detection& d, int width, int height) {
+  std::string line = std::to_string(d.class_id);
+  for (const auto& c : d.box.Corners())
+    line += fmt::format(" {:.6g} {:.6g}", c.x() / width, c.y() / height);
+  return line + fmt::format(" {:.6g}", d.confidence);
+}
+
+void DrawDetections(cv::Mat& img, const std::vector<Detection>& dets,
+                    const std::vector<std::string>& names) {
+  const int thickness = std::max(1, static_cast<int>(std::lround((img.cols + img.rows) * 0.0015)));
+  for (const auto& d : dets) {
+    std::vector<cv::Point> pts;
+    for (const auto& c : d.box.Corners())
+      pts.emplace_back(static_cast<int>(std::lround(c.x())), static_cast<int>(std::lround(c.y())));
+    const cv::Scalar color = ClassColor(d.class_id);
+    cv::polylines(img, pts, true, color, thickness, cv::LINE_AA);
+    const std::string name = d.class_id < static_cast<int>(names.size())
+                                 ? names[static_cast<std::size_t>(d.class_id)]
+                                 : std::to_string(d.class_id);
+    const std::string label = fmt::format("{} {:.2f}", name, d.confidence);
+    const auto top =
+        *std::min_element(pts.begin(), pts.end(), [](auto a, auto b) { return a.y < b.y; });
+    int baseline = 0;
+    const double scale = std::max(0.4, thickness / 3.0);
+    const cv::Size sz = cv::getTextSize(label, cv::FONT_HERSHEY_SIMPLEX, scale, 1, &baseline);
+    const cv::Point org(std::clamp(top.x, 0, std::max(0, img.cols - sz.width)),
+                        std::max(sz.height + 2, top.y - 3));
+    cv::rectangle(img, {org.x, org.y - sz.height - 2}, {org.x + sz.width, org.y + baseline}, color,
+                  cv::FILLED);
+    cv::putText(img, label, org, cv::FONT_HERSHEY_SIMPLEX, scale, {255, 255, 255}, 1, cv::LINE_AA);
+  }
+}
+
+DetectRunSummary RunDetect(const DetectRunOptions& options) {
+  if (options.out.empty()) throw UsageError("detect needs --out");
+  DetectorOptions dopts;
+  dopts.names = options.names;
+  dopts.threads = options.threads;
+  Detector detector = Detector::Load(options.model, dopts);
+  FrameSource frames(options.sources);
+  const fs::path out = options.out;
+  fs::create_directories(out / "labels");
+  fs::create_directories(out / "json");
+  if (options.overlays) fs::create_directories(out / "overlays");
+  DetectRunSummary summary;
+  std::unique_ptr<cv::VideoWriter> writer;
+  fs::path writer_source;
+  Frame frame;
+  const auto start = std::chrono::steady_clock::now();
+  auto last_report = start;
+  while (frames.Next(frame)) {
+    const auto dets = detector.Detect(frame.bgr, options.decode);
+    const int w = frame.bgr.cols, h = frame.bgr.rows;
+    std::string txt;
+    Json list = Json::array();
+    for (const auto& d : dets) {
+      txt += ObbTextLine(d, w, h) + "\n";
+      list.push_back(DetectionJson(d, detector.names()));
+      ++summary.per_class[detector.names()[static_cast<std::size_t>(d.class_id)]];
+    }
+    WriteFileAtomic(out / "labels" / (frame.name + ".txt"), txt);
+    const Json j = {{"source", frame.source.string()},
+                    {"frame", frame.index},
+                    {"width", w},
+                    {"height", h},
+                    {"detections", list}};
+    WriteFileAtomic(out / "json" / (frame.name + ".json"), j.dump(2) + "\n");
+    if (options.overlays) {
+      cv::Mat overlay = frame.bgr.clone();
+      DrawDetections(overlay, dets, detector.names());
+      if (IsVideoFile(frame.source)) {
+        if (!writer || writer_source != frame.source) {
+          writer_source = frame.source;
+          const fs::path video_out = out / "overlays" / (frame.source.stem().string() + ".avi");
+          writer = std::make_unique<cv::VideoWriter>(video_out.string(),
+                                                     cv::VideoWriter::fourcc('M', 'J', 'P', 'G'),
+                                                     30.0, overlay.size());
+          if (!writer->isOpened()) throw Error("cannot write video " + video_out.string());
+        }
+        writer->write(overlay);
+      } else {
+        WriteImage(out / "overlays" / (frame.name + ".jpg"), overlay);
+      }
+    }
+    ++summary.frames;
+    summary.detections += static_cast<int>(dets.size());
+    const auto now = std::chrono::steady_clock::now();
+    if (now - last_report > std::chrono::seconds(5)) {
+      last_report = now;
+      const double s = std::chrono::duration<double>(now - start).count();
+      log::Info("detect: frame {}/{} ({:.1f} frames/s)", summary.frames, frames.total(),
+                summary.frames / s);
+    }
+  }
+  writer.reset();
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  summary.ms_per_frame = summary.frames ? 1000.0 * seconds / summary.frames : 0.0;
+  Json per_class = Json::object();
+  for (const auto& [name, n] : summary.per_class) per_class[name] = n;
+  const Json j = {{"model", options.model.string()},
+                  {"task", TaskName(detector.task())},
+                  {"names", detector.names()},
+                  {"frames", summary.frames},
+                  {"detections", summary.detections},
+                  {"per_class", per_class},
+                  {"ms_per_frame", summary.ms_per_frame},
+                  {"conf", options.decode.conf},
+                  {"iou", options.decode.iou}};
+  WriteFileAtomic(out / "summary.json", j.dump(2) + "\n");
+  log::Info("detect: {} frame(s), {} detection(s), {:.1f} ms/frame -> {}", summary.frames,
+            summary.detections, summary.ms_per_frame, out.string());
+  return summary;
+}
+
+std::string FormatMetricsTable(const MetricsSummary& s) {
+  std::string t = fmt::format("{:>22}{:>11}{:>11}{:>11}{:>11}{:>11}{:>11}\n", "Class", "Images",
+                              "Instances", "P", "R", "mAP50", "mAP50-95");
+  t += fmt::format("{:>22}{:>11}{:>11}{:>11.3g}{:>11.3g}{:>11.3g}{:>11.3g}\n", "all", s.images,
+                   s.instances, s.precision, s.recall, s.map50, s.map50_95);
+  for (const auto& c : s.classes)
+    t += fmt::format("{:>22}{:>11}{:>11}{:>11.3g}{:>11.3g}{:>11.3g}{:>11.3g}\n", c.name, c.images,
+                     c.instances, c.precision, c.recall, c.Ap50(), c.Ap50To95());
+  return t;
+}
+
+ValidationReport RunValidation(const ValidateRunOptions& o) {
+  if (o.out.empty()) throw UsageError("val needs --out");
+  LabelledSet set;
+  if (!o.data_yaml.empty()) {
+    set = ReadDataYaml(o.data_yaml, o.split);
+  } else if (!o.images.empty()) {
+    if (o.labels.empty()) throw UsageError("--images needs --labels");
+    set = ReadImageFolder(o.images, o.labels);
+  } else {
+    throw UsageError("val needs --data DATA.yaml or --images DIR --labels DIR");
+  }
+  if (set.images.empty()) throw Error("no images to validate on");
+  std::vector<std::string> names = !o.names.empty() ? o.names : set.names;
+  std::optional<Detector> detector;
+  if (o.predictions.empty()) {
+    if (o.model.empty()) throw UsageError("val needs --model M.onnx, or --predictions DIR");
+    DetectorOptions dopts;
+    dopts.names = names;
+    dopts.threads = o.threads;
+    detector.emplace(Detector::Load(o.model, dopts));
+    if (!names.empty() && names.size() != detector->names().size())
+      throw Error("class count mismatch: the dataset has " + std::to_string(names.size()) +
+                  " classes, the model " + o.model.string() + " has " +
+                  std::to_string(detector->names().size()));
+    names = detector->names();
+  } else if (!fs::is_directory(o.predictions)) {
+    throw Error("predictions folder not found: " + o.predictions.string());
+  }
+  if (names.empty()) throw UsageError("no class names: pass --names or --data");
+  DecodeOptions decode;
+  decode.conf = o.conf;
+  decode.iou = o.iou;
+  decode.max_det = o.max_det;
+  decode.multi_label = true;
+  DetectionMetrics metrics(names, IouKind::kProb);
+  std::optional<DetectionMetrics> polygon;
+  if (o.polygon) polygon.emplace(names, IouKind::kPolygon);
+  const int nc = static_cast<int>(names.size());
+  fs::create_directories(o.out);
+  if (o.save_predictions) fs::create_directories(o.out / "predictions");
+  const auto start = std::chrono::steady_clock::now();
+  auto last_report = start;
+  int done = 0;
+  for (const auto& item : set.images) {
+    const cv::Mat img = cv::imread(item.image.string(), cv::IMREAD_COLOR);
+    if (img.empty()) throw Error("cannot read image " + item.image.string());
+    const auto labels = ReadObbLabels(item.label, img.cols, img.rows, nc);
+    std::vector<Detection> preds;
+    if (detector) {
+      preds = detector->Detect(img, decode, PreprocessMode::kValidate);
+    } else {
+      fs::path p = o.predictions / item.image.filename();
+      p.replace_extension(".txt");
+      preds = ReadObbPredictions(p, img.cols, img.rows, nc);
+    }
+    if (o.save_predictions) {
+      std::string txt;
+      for (const auto& d : preds) txt += ObbTextLine(d, img.cols, img.rows) + "\n";
+      fs::path p = o.out / "predictions" / item.image.filename();
+      p.replace_extension(".txt");
+      WriteFileAtomic(p, txt);
+    }
+    if (polygon) polygon->AddImage(preds, labels);
+    metrics.AddImage(std::move(preds), labels);
+    ++done;
+    const auto now = std::chrono::steady_clock::now();
+    if (now - last_report > std::chrono::seconds(5)) {
+      last_report = now;
+      log::Info("val: image {}/{}", done, set.images.size());
+    }
+  }
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  ValidationReport report;
+  report.names = names;
+  report.metrics = metrics.Compute();
+  report.confusion = metrics.confusion();
+  report.ms_per_image = 1000.0 * seconds / static_cast<double>(set.images.size());
+  report.table = FormatMetricsTable(report.metrics);
+  if (polygon) report.polygon = polygon->Compute();
+  Json j = {
+      {"model", o.model.string()},
+      {"source", !o.data_yaml.empty() ? o.data_yaml.string() + ":" + o.split : o.images.string()},
+      {"iou_kind", "probiou"},
+      {"conf", o.conf},
+      {"iou", o.iou},
+      {"ms_per_image", report.ms_per_image},
+      {"metrics", SummaryJson(report.metrics)},
+      {"confusion_matrix", report.confusion}};
+  if (report.polygon) j["polygon_iou_metrics"] = SummaryJson(*report.polygon);
+  WriteFileAtomic(o.out / "metrics.json", j.dump(2) + "\n");
+  WriteFileAtomic(
+      o.out / "metrics.txt",
+      report.table +
+          (report.polygon ? "\npolygon IoU:\n" + FormatMetricsTable(*report.polygon) : ""));
+  WriteImage(o.out / "PR_curve.png", PlotPrCurve(report.metrics, "Precision-Recall (probiou 0.5)"));
+  if (report.polygon)
+    WriteImage(o.out / "PR_curve_polygon.png",
+               PlotPrCurve(*report.polygon, "Precision-Recall (polygon IoU 0.5)"));
+  WriteImage(o.out / "confusion_matrix.png", PlotConfusionMatrix(report.confusion, names));
+  return report;
+}
+
+}  // namespace cad2skill::detect
