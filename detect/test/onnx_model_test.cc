@@ -327,3 +327,60 @@ TEST(OnnxMetadata, ParsesUltralyticsLiterals) {
 
 }  // namespace
 }  // namespace cad2skill::detect
+
+namespace cad2skill::detect {
+namespace {
+
+TEST(Detector, PreprocessLetterboxesRgbOver255) {
+  const std::vector<float> zeros(7u * 84u, 0.0f);
+  Detector det = Detector::FromModel(OnnxModel::FromBytes(
+      cad2skill::testing::ConstantOutputModel(64, 7, zeros, "{0: 'a', 1: 'b'}"), "m"));
+  cv::Mat image(96, 128, CV_8UC3, cv::Scalar(0, 255, 0));      // green
+  image(cv::Rect(0, 0, 64, 96)).setTo(cv::Scalar(0, 0, 255));  // left half red (BGR)
+  Letterbox l;
+  const cv::Mat blob = det.Preprocess(image, PreprocessMode::kPredict, &l);
+  ASSERT_EQ(blob.dims, 4);
+  EXPECT_EQ(l.pad_top, 8);
+  EXPECT_EQ(l.pad_bottom, 8);
+  EXPECT_EQ(l.resized_width, 64);
+  const auto at = [&](int c, int y, int x) { return blob.ptr<float>(0, c)[y * 64 + x]; };
+  EXPECT_FLOAT_EQ(at(0, 2, 10), 114.0f / 255.0f);  // padding
+  EXPECT_FLOAT_EQ(at(0, 32, 10), 1.0f);            // R channel first
+  EXPECT_FLOAT_EQ(at(2, 32, 10), 0.0f);
+  EXPECT_FLOAT_EQ(at(1, 32, 50), 1.0f);  // green on the right
+  // Validation mode: the long side goes to 64 first, the other to ceil(w0 r0) (32 * 1.6 = 51.2).
+  const cv::Mat small(40, 32, CV_8UC3, cv::Scalar(1, 2, 3));
+  det.Preprocess(small, PreprocessMode::kValidate, &l);
+  EXPECT_EQ(l.resized_width, 52);
+  EXPECT_EQ(l.resized_height, 64);
+  // An image whose long side already is the input size is only padded; boxes map back 1:1.
+  const cv::Mat exact(64, 48, CV_8UC3, cv::Scalar(1, 2, 3));
+  det.Preprocess(exact, PreprocessMode::kValidate, &l);
+  EXPECT_DOUBLE_EQ(l.scale, 1.0);
+  EXPECT_EQ(l.pad_left, 8);
+}
+
+TEST(Detector, PlainDetectContractDecodesAxisAlignedBoxes) {
+  const int n = NumAnchors(64);
+  std::vector<float> v(6u * static_cast<std::size_t>(n), 0.0f);
+  const auto set = [&](int a, std::array<float, 6> row) {
+    for (int r = 0; r < 6; ++r)
+      v[static_cast<std::size_t>(r * n + a)] = row[static_cast<std::size_t>(r)];
+  };
+  set(0, {20, 20, 10, 10, 0.9f, 0.0f});
+  set(1, {22, 20, 10, 10, 0.8f, 0.0f});  // box IoU 0.67 < 0.7: kept by greedy NMS
+  set(2, {21, 20, 10, 10, 0.7f, 0.0f});  // IoU 0.82 with the first: dropped
+  set(3, {40, 40, 6, 6, 0.0f, 0.5f});
+  Detector det = Detector::FromModel(OnnxModel::FromBytes(
+      cad2skill::testing::ConstantOutputModel(64, 6, v, "{0: 'hand', 1: 'cup'}", "detect"), "m"));
+  EXPECT_EQ(det.task(), ModelTask::kDetect);
+  const auto dets = det.Detect(cv::Mat(64, 64, CV_8UC3, cv::Scalar(0, 0, 0)));
+  ASSERT_EQ(dets.size(), 3u);
+  EXPECT_FLOAT_EQ(dets[0].confidence, 0.9f);
+  EXPECT_FLOAT_EQ(dets[1].confidence, 0.8f);
+  EXPECT_EQ(dets[2].class_id, 1);
+  EXPECT_EQ(dets[0].box.angle_rad, 0.0);
+}
+
+}  // namespace
+}  // namespace cad2skill::detect
