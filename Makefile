@@ -44,6 +44,7 @@ bench: build
 	./$(BUILD_DIR)/bench/bench_drop
 	./$(BUILD_DIR)/bench/bench_render
 	./$(BUILD_DIR)/bench/bench_generate
+	./$(BUILD_DIR)/bench/bench_detect
 
 format:
 	@scripts/check-format.sh clang-format --fix
