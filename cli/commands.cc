@@ -15,6 +15,7 @@
 #include "pipeline/generate.h"
 #include "pipeline/project_config.h"
 #include "pipeline/render_scenes.h"
+#include "train_export/trainer.h"
 #include "train_export/yolo_dataset.h"
 
 namespace cad2skill::cli {
@@ -205,18 +206,21 @@ Command FinalizeCommand() {
 }
 
 Command ExportCommand() {
-  return {"export", "convert a BOP dataset (e.g. BlenderProc's) to the YOLO-OBB layout",
+  return {"export",
+          "export a trained checkpoint as ONNX (--weights), or convert a BOP dataset to the "
+          "YOLO-OBB layout (--from bop)",
           [](CLI::App& app) {
             auto from = std::make_shared<std::vector<std::string>>();
+            auto weights = std::make_shared<std::filesystem::path>();
             auto out = std::make_shared<std::filesystem::path>();
             auto names = std::make_shared<std::string>();
             auto config = std::make_shared<train_export::LabelConfig>();
             auto seed = std::make_shared<std::uint64_t>(0);
             auto source = std::make_shared<std::string>("visible");
-            app.add_option("--from", *from, "input format and folder: bop BOP_DIR")
-                ->expected(2)
+            app.add_option("--weights", *weights, "checkpoint (weights/best.pt) to write as ONNX");
+            app.add_option("--from", *from, "input format and folder: bop BOP_DIR")->expected(2);
+            app.add_option("--out", *out, "ONNX file (--weights) or dataset folder (--from)")
                 ->required();
-            app.add_option("--out", *out, "dataset folder")->required();
             app.add_option("--names", *names,
                            "class names by obj_id (1, 2, ...), comma-separated (default: "
                            "obj_NNNNNN)");
@@ -227,6 +231,13 @@ Command ExportCommand() {
                 ->check(CLI::IsMember({"visible", "full"}));
             app.add_flag("--dota", config->dota, "also write DOTA labels");
             return [=] {
+              if (!weights->empty()) {
+                if (!from->empty()) throw UsageError("give either --weights or --from, not both");
+                train_export::ExportCheckpoint(*weights, *out);
+                std::printf("%s\n", out->c_str());
+                return;
+              }
+              if (from->empty()) throw UsageError("export needs --weights CKPT or --from bop DIR");
               const std::string format = from->at(0), dir = from->at(1);
               if (format != "bop") {
                 throw UsageError("--from: only 'bop' is supported, got '" + format + "'");
@@ -243,6 +254,53 @@ Command ExportCommand() {
                           s.train_images, s.val_images, out->c_str());
             };
           }};
+}
+
+Command TrainCommand() {
+  return {
+      "train", "train a YOLOv8-OBB detector (libtorch, CPU) and export best.onnx",
+      [](CLI::App& app) {
+        auto o = std::make_shared<train_export::TrainOptions>();
+        auto data = std::make_shared<std::string>();
+        auto out = std::make_shared<std::string>();
+        auto weights = std::make_shared<std::string>();
+        app.add_option("--data", *data, "Ultralytics data.yaml")->required();
+        app.add_option("--out", *out, "run folder (runs/NAME)")->required();
+        app.add_option("--epochs", o->epochs, "epochs")->capture_default_str();
+        app.add_option("--imgsz", o->image_size, "square input size, a multiple of 32")
+            ->capture_default_str();
+        app.add_option("--batch", o->batch, "batch size")->capture_default_str();
+        app.add_option("--model", o->model, "size: n, s, m (t: tiny)")
+            ->check(CLI::IsMember({"n", "s", "m", "t"}))
+            ->capture_default_str();
+        app.add_option("--weights", *weights, "our checkpoint to fine-tune from");
+        app.add_flag("--resume", o->resume, "continue OUT/weights/last.pt");
+        app.add_option("--seed", o->seed, "seed")->capture_default_str();
+        app.add_option("--optimizer", o->optimizer, "auto, sgd or adamw")
+            ->check(CLI::IsMember({"auto", "sgd", "adamw"}))
+            ->capture_default_str();
+        app.add_option("--lr0", o->lr0, "initial learning rate (sgd/adamw)")->capture_default_str();
+        app.add_option("--close-mosaic", o->close_mosaic, "last epochs without mosaic")
+            ->capture_default_str();
+        app.add_option("--mosaic", o->augment.mosaic, "mosaic probability")->capture_default_str();
+        app.add_option("--degrees", o->augment.degrees, "random rotation (degrees)")
+            ->capture_default_str();
+        app.add_option("--fliplr", o->augment.fliplr, "horizontal flip probability")
+            ->capture_default_str();
+        app.add_option("--flipud", o->augment.flipud, "vertical flip probability")
+            ->capture_default_str();
+        app.add_option("--max-batches", o->max_batches, "batches per epoch at most (0: all)");
+        app.add_option("--threads", o->threads, "torch threads (0: all cores)");
+        return [=] {
+          o->data_yaml = *data;
+          o->out = *out;
+          o->weights = *weights;
+          const auto s = train_export::Train(*o);
+          const auto& e = s.epochs.empty() ? train_export::EpochRecord{} : s.epochs.back();
+          fmt::print("{} epoch(s); best epoch {}; last: mAP50 {:.3f} mAP50-95 {:.3f}; {}\n",
+                     s.epochs.size(), s.best_epoch + 1, e.map50, e.map50_95, s.best_onnx.string());
+        };
+      }};
 }
 
 namespace {

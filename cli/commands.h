@@ -23,6 +23,7 @@ Command RenderCommand();
 Command GenerateCommand();
 Command FinalizeCommand();
 Command ExportCommand();
+Command TrainCommand();
 Command DetectCommand();
 Command ValCommand();
 Command VersionCommand();

@@ -21,9 +21,11 @@ int main(int argc, char** argv) {
   app.add_option("--log-level", level, "debug, info, warn, error or off")->capture_default_str();
 
   const std::vector<cli::Command> commands = {
-      cli::ValidateConfigCommand(), cli::MeshInfoCommand(), cli::DropCommand(),
-      cli::RenderCommand(),         cli::GenerateCommand(), cli::FinalizeCommand(),
-      cli::ExportCommand(),         cli::DetectCommand(),   cli::ValCommand(),
+      cli::ValidateConfigCommand(), cli::MeshInfoCommand(),
+      cli::DropCommand(),           cli::RenderCommand(),
+      cli::GenerateCommand(),       cli::FinalizeCommand(),
+      cli::TrainCommand(),          cli::ExportCommand(),
+      cli::DetectCommand(),         cli::ValCommand(),
       cli::VersionCommand(),
   };
   std::function<void()> action;

@@ -155,27 +155,47 @@ class YoloWriter {
     return n > 1 ? std::max(static_cast<int>(std::lround(n * spec_.depth)), 1) : n;
   }
 
-  std::string Weights(std::int64_t c2, std::int64_t c1, std::int64_t k) {
-    const std::size_t count = static_cast<std::size_t>(c2 * c1 * k * k);
-    std::vector<float> w(count);
-    const double sd = std::sqrt(2.0 / static_cast<double>(c1 * k * k)) * 0.5;
-    for (auto& v : w) v = static_cast<float>(rng_.Normal() * sd);
-    const std::string name = b_.Initializer(b_.UniqueName("w"), {c2, c1, k, k}, w);
-    if (!spec_.identity_weights) return name;
+  // Names of the weight and bias initializers of the next convolution.
+  std::pair<std::string, std::string> Params(std::int64_t c2, std::int64_t c1, std::int64_t k,
+                                             float bias_fill) {
+    std::vector<float> w, bias;
+    if (!spec_.weights.empty()) {
+      if (next_weight_ >= spec_.weights.size())
+        throw Error("YOLO graph: more convolutions than the " +
+                    std::to_string(spec_.weights.size()) + " weights given");
+      const ConvWeights& cw = spec_.weights[next_weight_++];
+      const std::vector<std::int64_t> expected = {c2, c1, k, k};
+      if (cw.shape != expected || cw.bias.size() != static_cast<std::size_t>(c2) ||
+          cw.weight.size() != static_cast<std::size_t>(c2 * c1 * k * k))
+        throw Error("YOLO graph: weights " + std::to_string(next_weight_ - 1) +
+                    " do not have the shape (" + std::to_string(c2) + ", " + std::to_string(c1) +
+                    ", " + std::to_string(k) + ", " + std::to_string(k) + ")");
+      w = cw.weight;
+      bias = cw.bias;
+    } else {
+      w.resize(static_cast<std::size_t>(c2 * c1 * k * k));
+      const double sd = std::sqrt(2.0 / static_cast<double>(c1 * k * k)) * 0.5;
+      for (auto& v : w) v = static_cast<float>(rng_.Normal() * sd);
+      bias.resize(static_cast<std::size_t>(c2));
+      for (auto& v : bias)
+        v = std::isnan(bias_fill) ? static_cast<float>(rng_.Normal() * 0.05) : bias_fill;
+    }
+    std::string wname = b_.Initializer(b_.UniqueName("w"), {c2, c1, k, k}, w);
     // torch emits Identity for initializers it shares between two uses.
-    return b_.Node("Identity", {name});
+    if (spec_.identity_weights) wname = b_.Node("Identity", {wname});
+    return {wname, b_.Initializer(b_.UniqueName("b"), {c2}, bias)};
   }
-  std::string Bias(std::int64_t c, float value_or_nan = std::nanf("")) {
-    std::vector<float> bias(static_cast<std::size_t>(c));
-    for (auto& v : bias)
-      v = std::isnan(value_or_nan) ? static_cast<float>(rng_.Normal() * 0.05) : value_or_nan;
-    return b_.Initializer(b_.UniqueName("b"), {c}, bias);
+  void CheckAllWeightsUsed() const {
+    if (!spec_.weights.empty() && next_weight_ != spec_.weights.size())
+      throw Error("YOLO graph: " + std::to_string(spec_.weights.size()) + " weights given, " +
+                  std::to_string(next_weight_) + " convolutions written");
   }
 
   std::string Conv2d(const std::string& x, int c1, int c2, int k, int s,
                      float bias = std::nanf("")) {
     const std::int64_t p = k / 2;
-    return b_.Node("Conv", {x, Weights(c2, c1, k), Bias(c2, bias)},
+    const auto [w, b] = Params(c2, c1, k, bias);
+    return b_.Node("Conv", {x, w, b},
                    {{"kernel_shape", std::vector<std::int64_t>{k, k}},
                     {"strides", std::vector<std::int64_t>{s, s}},
                     {"pads", std::vector<std::int64_t>{p, p, p, p}},
@@ -398,6 +418,7 @@ class YoloWriter {
   const YoloGraphSpec& spec_;
   OnnxGraphBuilder& b_;
   Rng rng_;
+  std::size_t next_weight_ = 0;
 };
 
 }  // namespace
@@ -408,7 +429,9 @@ std::string BuildYoloGraph(const YoloGraphSpec& spec) {
                      std::to_string(spec.image_size));
   if (spec.num_classes < 1) throw UsageError("YOLO graph needs at least one class");
   OnnxGraphBuilder b("yolov8", 12);
-  YoloWriter(spec, b).Build();
+  YoloWriter writer(spec, b);
+  writer.Build();
+  writer.CheckAllWeightsUsed();
   std::string names = "{";
   for (int i = 0; i < spec.num_classes; ++i) {
     const std::string name = i < static_cast<int>(spec.names.size())

@@ -54,8 +54,14 @@ class OnnxGraphBuilder {
 
 // The YOLOv8 detector as `yolo export format=onnx opset=12 dynamic=False` writes it: C2f/CSP
 // backbone, SPPF, PAN neck, decoupled head with DFL box regression, for OBB an angle branch
-// ((sigmoid - 0.25) pi), and the box decode in the graph. Weights are a seeded random
-// initialisation (BN folded into the convolutions; class biases as Ultralytics initialises them).
+// ((sigmoid - 0.25) pi), and the box decode in the graph. Weights are given (a trained net,
+// batch norm folded) or a seeded random initialisation (class biases as Ultralytics sets them).
+// One convolution's parameters (batch norm folded in): weight (c2, c1, k, k) and bias (c2).
+struct ConvWeights {
+  std::vector<std::int64_t> shape;
+  std::vector<float> weight, bias;
+};
+
 struct YoloGraphSpec {
   int num_classes = 1;
   int image_size = 640;
@@ -65,6 +71,9 @@ struct YoloGraphSpec {
   bool obb = true;
   std::vector<std::string> names;  // metadata; class<i> when empty
   std::uint64_t seed = 1;
+  // Trained weights, one per convolution in the order the graph is written (backbone, neck,
+  // then per level the box, class and angle branches); empty: seeded random weights.
+  std::vector<ConvWeights> weights;
   // Export patterns that stock Ultralytics files contain and OpenCV 4.6 cannot run.
   bool stride_as_row = true;      // strides as a (1, N) constant multiplying (1, 4, N)
   bool chunk_as_slices = false;   // C2f's chunk() as Shape -> Gather -> Div -> Slice

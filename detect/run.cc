@@ -282,6 +282,36 @@ DetectRunSummary RunDetect(const DetectRunOptions& options) {
   return summary;
 }
 
+ValidationReport EvaluateDetector(Detector& detector, const LabelledSet& set,
+                                  const DecodeOptions& decode_in, bool polygon) {
+  DecodeOptions decode = decode_in;
+  decode.multi_label = true;
+  const auto& names = detector.names();
+  DetectionMetrics metrics(names, IouKind::kProb);
+  std::optional<DetectionMetrics> poly;
+  if (polygon) poly.emplace(names, IouKind::kPolygon);
+  const auto start = std::chrono::steady_clock::now();
+  for (const auto& item : set.images) {
+    const cv::Mat img = cv::imread(item.image.string(), cv::IMREAD_COLOR);
+    if (img.empty()) throw Error("cannot read image " + item.image.string());
+    const auto labels = ReadObbLabels(item.label, img.cols, img.rows, detector.num_classes());
+    auto preds = detector.Detect(img, decode, PreprocessMode::kValidate);
+    if (poly) poly->AddImage(preds, labels);
+    metrics.AddImage(std::move(preds), labels);
+  }
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  ValidationReport report;
+  report.names = names;
+  report.metrics = metrics.Compute();
+  report.confusion = metrics.confusion();
+  report.ms_per_image =
+      set.images.empty() ? 0.0 : 1000.0 * seconds / static_cast<double>(set.images.size());
+  report.table = FormatMetricsTable(report.metrics);
+  if (poly) report.polygon = poly->Compute();
+  return report;
+}
+
 std::string FormatMetricsTable(const MetricsSummary& s) {
   std::string t = fmt::format("{:>22}{:>11}{:>11}{:>11}{:>11}{:>11}{:>11}\n", "Class", "Images",
                               "Instances", "P", "R", "mAP50", "mAP50-95");

@@ -16,6 +16,7 @@ namespace cv {
 class VideoCapture;
 }
 
+#include "detect/dataset.h"
 #include "detect/detector.h"
 #include "detect/metrics.h"
 
@@ -106,6 +107,11 @@ struct ValidationReport {
 };
 
 ValidationReport RunValidation(const ValidateRunOptions& options);
+
+// The core of `val` without files: runs `detector` with validation preprocessing on every image
+// of `set` and scores it (the trainer's per-epoch validation calls this too).
+ValidationReport EvaluateDetector(Detector& detector, const LabelledSet& set,
+                                  const DecodeOptions& decode, bool polygon = false);
 
 // The table `yolo val` prints: Class, Images, Instances, P, R, mAP50, mAP50-95.
 std::string FormatMetricsTable(const MetricsSummary& metrics);

@@ -11,6 +11,7 @@ packages=(
   libocct-modeling-algorithms-dev
   libembree-dev libtbb-dev libopencv-dev
   libonnx-dev libprotobuf-dev protobuf-compiler
+  libtorch-dev libopenblas0-pthread
   nlohmann-json3-dev libyaml-cpp-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev libspdlog-dev libfmt-dev
 )

@@ -1,0 +1,215 @@
+#include "train_export/torch/loss.h"
+
+#include <numbers>
+
+namespace cad2skill::train_export {
+namespace F = torch::nn::functional;
+namespace {
+
+// Covariance terms (a, b, c) of the box Gaussians.
+void Covariance(const torch::Tensor& boxes, torch::Tensor& a, torch::Tensor& b, torch::Tensor& c) {
+  auto w2 = boxes.select(-1, 2).pow(2) / 12, h2 = boxes.select(-1, 3).pow(2) / 12;
+  auto r = boxes.select(-1, 4);
+  auto cs = r.cos(), sn = r.sin();
+  a = w2 * cs.pow(2) + h2 * sn.pow(2);
+  b = w2 * sn.pow(2) + h2 * cs.pow(2);
+  c = (w2 - h2) * cs * sn;
+}
+
+}  // namespace
+
+torch::Tensor ProbIouTorch(const torch::Tensor& o1, const torch::Tensor& o2, double eps) {
+  auto x1 = o1.select(-1, 0), y1 = o1.select(-1, 1), x2 = o2.select(-1, 0), y2 = o2.select(-1, 1);
+  torch::Tensor a1, b1, c1, a2, b2, c2;
+  Covariance(o1, a1, b1, c1);
+  Covariance(o2, a2, b2, c2);
+  auto den = (a1 + a2) * (b1 + b2) - (c1 + c2).pow(2) + eps;
+  auto t1 = ((a1 + a2) * (y1 - y2).pow(2) + (b1 + b2) * (x1 - x2).pow(2)) / den * 0.25;
+  auto t2 = ((c1 + c2) * (x2 - x1) * (y1 - y2)) / den * 0.5;
+  auto t3 =
+      (((a1 + a2) * (b1 + b2) - (c1 + c2).pow(2)) /
+           (4 * ((a1 * b1 - c1.pow(2)).clamp_min(0) * (a2 * b2 - c2.pow(2)).clamp_min(0)).sqrt() +
+            eps) +
+       eps)
+          .log() *
+      0.5;
+  auto bd = (t1 + t2 + t3).clamp(eps, 100.0);
+  auto hd = (1.0 - (-bd).exp() + eps).sqrt();
+  return 1 - hd;
+}
+
+torch::Tensor AnchorsInRotatedBoxes(const torch::Tensor& anchors, const torch::Tensor& gt) {
+  // Corners a, b, d of each box: centre -/+ half extents along the box axes.
+  auto cx = gt.select(-1, 0), cy = gt.select(-1, 1), w = gt.select(-1, 2), h = gt.select(-1, 3),
+       r = gt.select(-1, 4);
+  auto cs = r.cos(), sn = r.sin();
+  auto ux = cs * w / 2, uy = sn * w / 2, vx = -sn * h / 2, vy = cs * h / 2;
+  auto ax = cx - ux - vx, ay = cy - uy - vy;
+  auto abx = 2 * ux, aby = 2 * uy, adx = 2 * vx, ady = 2 * vy;  // (B, M)
+  auto px = anchors.select(1, 0).view({1, 1, -1}) - ax.unsqueeze(-1);
+  auto py = anchors.select(1, 1).view({1, 1, -1}) - ay.unsqueeze(-1);
+  auto ap_ab = px * abx.unsqueeze(-1) + py * aby.unsqueeze(-1);
+  auto ap_ad = px * adx.unsqueeze(-1) + py * ady.unsqueeze(-1);
+  auto n_ab = (abx * abx + aby * aby).unsqueeze(-1), n_ad = (adx * adx + ady * ady).unsqueeze(-1);
+  return (ap_ab >= 0) & (ap_ab <= n_ab) & (ap_ad >= 0) & (ap_ad <= n_ad);
+}
+
+AssignResult AssignTargets(const torch::Tensor& pd_scores, const torch::Tensor& pd_bboxes,
+                           const torch::Tensor& anchors, const torch::Tensor& gt_labels,
+                           const torch::Tensor& gt_bboxes, const torch::Tensor& mask_gt,
+                           int num_classes, int topk, double alpha, double beta) {
+  torch::NoGradGuard no_grad;
+  constexpr double kEps = 1e-9;
+  const int64_t bs = pd_scores.size(0), na = pd_scores.size(1), nm = gt_bboxes.size(1);
+  AssignResult r;
+  if (nm == 0) {
+    r.target_labels = torch::full({bs, na}, num_classes, torch::kLong);
+    r.target_bboxes = torch::zeros({bs, na, 5});
+    r.target_scores = torch::zeros({bs, na, num_classes});
+    r.fg_mask = torch::zeros({bs, na}, torch::kBool);
+    r.target_gt_idx = torch::zeros({bs, na}, torch::kLong);
+    return r;
+  }
+  auto mask_in = AnchorsInRotatedBoxes(anchors, gt_bboxes).to(torch::kFloat32);  // (B, M, N)
+  auto valid = (mask_in * mask_gt).to(torch::kBool);                             // (B, M, N)
+  // Box metrics: class score of the gt's class and probiou, where valid.
+  auto labels = gt_labels.squeeze(-1).to(torch::kLong).clamp_min(0);               // (B, M)
+  auto scores = pd_scores.permute({0, 2, 1});                                      // (B, nc, N)
+  auto bbox_scores = scores.gather(1, labels.unsqueeze(-1).expand({bs, nm, na}));  // (B, M, N)
+  auto pd = pd_bboxes.unsqueeze(1).expand({bs, nm, na, 5});
+  auto gtb = gt_bboxes.unsqueeze(2).expand({bs, nm, na, 5});
+  auto overlaps = ProbIouTorch(gtb, pd).clamp_min(0) * valid;
+  bbox_scores = bbox_scores * valid;
+  auto align = bbox_scores.pow(alpha) * overlaps.pow(beta);  // (B, M, N)
+  // Top-k candidates per gt (masked gts pick index 0, then discarded by counting > 1).
+  const int k = static_cast<int>(std::min<int64_t>(topk, na));
+  auto topk_idx = std::get<1>(align.topk(k, -1, true));  // (B, M, k)
+  auto topk_mask = mask_gt.expand({bs, nm, k}).to(torch::kBool);
+  topk_idx = topk_idx.masked_fill(~topk_mask, 0);
+  auto count = torch::zeros({bs, nm, na}, torch::kFloat32);
+  count.scatter_add_(-1, topk_idx, torch::ones({bs, nm, k}));
+  count.masked_fill_(count > 1, 0);
+  auto mask_pos = count * mask_in * mask_gt;  // (B, M, N)
+  // An anchor claimed by several gts keeps the one it overlaps most.
+  auto fg = mask_pos.sum(-2);  // (B, N)
+  if (fg.max().item<float>() > 1) {
+    auto multi = (fg.unsqueeze(1) > 1).expand({bs, nm, na});
+    auto best = overlaps.argmax(1);  // (B, N)
+    auto is_max = torch::zeros_like(mask_pos).scatter_(1, best.unsqueeze(1), 1.0);
+    mask_pos = torch::where(multi, is_max, mask_pos);
+    fg = mask_pos.sum(-2);
+  }
+  auto gt_idx = mask_pos.argmax(-2);  // (B, N)
+  auto flat_idx = gt_idx + torch::arange(bs, torch::kLong).unsqueeze(-1) * nm;
+  r.target_labels = labels.flatten().index({flat_idx});                         // (B, N)
+  r.target_bboxes = gt_bboxes.reshape({-1, 5}).index({flat_idx});               // (B, N, 5)
+  auto one_hot = F::one_hot(r.target_labels, num_classes).to(torch::kFloat32);  // (B, N, nc)
+  r.fg_mask = fg > 0;
+  r.target_scores = torch::where(r.fg_mask.unsqueeze(-1), one_hot, torch::zeros_like(one_hot));
+  // Scores scaled by the normalised alignment metric.
+  align = align * mask_pos;
+  auto pos_align = std::get<0>(align.max(-1, true));                    // (B, M, 1)
+  auto pos_overlap = std::get<0>((overlaps * mask_pos).max(-1, true));  // (B, M, 1)
+  auto norm =
+      std::get<0>((align * pos_overlap / (pos_align + kEps)).max(-2)).unsqueeze(-1);  // (B, N, 1)
+  r.target_scores = r.target_scores * norm;
+  r.target_gt_idx = gt_idx;
+  return r;
+}
+
+torch::Tensor DistributionFocalLoss(const torch::Tensor& logits, const torch::Tensor& target,
+                                    int reg_max) {
+  auto t = target.clamp(0, reg_max - 1 - 0.01);
+  auto tl = t.to(torch::kLong);
+  auto tr = tl + 1;
+  auto wl = tr.to(torch::kFloat32) - t, wr = 1 - wl;
+  auto opts = F::CrossEntropyFuncOptions().reduction(torch::kNone);
+  return F::cross_entropy(logits, tl.view(-1), opts).view(tl.sizes()) * wl +
+         F::cross_entropy(logits, tr.view(-1), opts).view(tl.sizes()) * wr;
+}
+
+LossValue ObbLoss(const YoloObbImpl& net, const HeadOutputs& out, const torch::Tensor& targets,
+                  int image_size, const LossGains& gains) {
+  const int nc = net.spec.num_classes, rm = net.spec.reg_max;
+  const int64_t bs = out.box[0].size(0);
+  std::vector<torch::Tensor> box, cls, ang;
+  for (std::size_t i = 0; i < 3; ++i) {
+    box.push_back(out.box[i].reshape({bs, 4 * rm, -1}));
+    cls.push_back(out.cls[i].reshape({bs, nc, -1}));
+    ang.push_back(out.angle[i].reshape({bs, 1, -1}));
+  }
+  auto pred_distri = torch::cat(box, 2).permute({0, 2, 1}).contiguous();  // (B, N, 64)
+  auto pred_scores = torch::cat(cls, 2).permute({0, 2, 1}).contiguous();  // (B, N, nc) logits
+  auto pred_angle =
+      (torch::cat(ang, 2).permute({0, 2, 1}).sigmoid() - 0.25) * std::numbers::pi;  // (B, N, 1)
+  const int64_t na = pred_distri.size(1);
+  torch::Tensor anchors, strides;
+  MakeAnchors(image_size, anchors, strides);
+  // Targets per image, padded: (B, M, 6) [class, x, y, w, h, r]; tiny boxes are dropped.
+  torch::Tensor t = targets;
+  if (t.numel()) t = t.index({(t.select(1, 4) >= 2) & (t.select(1, 5) >= 2)});
+  int64_t max_m = 0;
+  std::vector<int64_t> counts(static_cast<std::size_t>(bs), 0);
+  for (int64_t i = 0; i < t.size(0); ++i) {
+    const auto b = t[i][0].item<int64_t>();
+    max_m = std::max(max_m, ++counts[static_cast<std::size_t>(b)]);
+  }
+  auto gt = torch::zeros({bs, max_m, 6});
+  std::vector<int64_t> fill(static_cast<std::size_t>(bs), 0);
+  for (int64_t i = 0; i < t.size(0); ++i) {
+    const auto b = t[i][0].item<int64_t>();
+    gt[b][fill[static_cast<std::size_t>(b)]++] = t[i].slice(0, 1, 7);
+  }
+  auto gt_labels = gt.slice(2, 0, 1), gt_bboxes = gt.slice(2, 1, 6);
+  auto mask_gt = (gt_bboxes.sum(2, true) > 0).to(torch::kFloat32);
+  // Decode predictions: DFL expectation, rotated offsets, in grid units.
+  auto proj = torch::arange(rm, torch::kFloat32);
+  auto dist = pred_distri.view({bs, na, 4, rm}).softmax(3).matmul(proj);  // (B, N, 4)
+  auto lt = dist.slice(2, 0, 2), rb = dist.slice(2, 2, 4);
+  auto off = (rb - lt) / 2;
+  auto cs = pred_angle.cos(), sn = pred_angle.sin();
+  auto xf = off.slice(2, 0, 1), yf = off.slice(2, 1, 2);
+  auto xy = torch::cat({xf * cs - yf * sn, xf * sn + yf * cs}, 2) + anchors.unsqueeze(0);
+  auto pred_bboxes = torch::cat({xy, lt + rb, pred_angle}, 2);  // (B, N, 5) grid units
+  auto for_assigner = pred_bboxes.detach().clone();
+  for_assigner.slice(2, 0, 4).mul_(strides.unsqueeze(0));
+  auto assigned = AssignTargets(pred_scores.detach().sigmoid(), for_assigner, anchors * strides,
+                                gt_labels, gt_bboxes, mask_gt, nc);
+  const double score_sum = std::max(assigned.target_scores.sum().item<double>(), 1.0);
+  auto loss_cls = F::binary_cross_entropy_with_logits(
+                      pred_scores, assigned.target_scores,
+                      F::BinaryCrossEntropyWithLogitsFuncOptions().reduction(torch::kNone))
+                      .sum() /
+                  score_sum;
+  torch::Tensor loss_box = (pred_angle * 0).sum(), loss_dfl = torch::zeros({});
+  const auto fg = assigned.fg_mask;
+  if (fg.sum().item<int64_t>() > 0) {
+    auto target = assigned.target_bboxes.clone();
+    target.slice(2, 0, 4).div_(strides.unsqueeze(0));
+    auto weight = assigned.target_scores.sum(-1).index({fg}).unsqueeze(-1);  // (K, 1)
+    auto iou = ProbIouTorch(pred_bboxes.index({fg}), target.index({fg})).unsqueeze(-1);
+    loss_box = ((1.0 - iou) * weight).sum() / score_sum;
+    // DFL on the axis-aligned extents of the target around the anchor.
+    auto tx = target.select(2, 0), ty = target.select(2, 1), tw = target.select(2, 2),
+         th = target.select(2, 3);
+    auto ax = anchors.select(1, 0).unsqueeze(0), ay = anchors.select(1, 1).unsqueeze(0);
+    auto ltrb =
+        torch::stack(
+            {ax - (tx - tw / 2), ay - (ty - th / 2), (tx + tw / 2) - ax, (ty + th / 2) - ay}, 2)
+            .clamp(0, rm - 1 - 0.01);
+    auto dfl = DistributionFocalLoss(pred_distri.index({fg}).view({-1, rm}),
+                                     ltrb.index({fg}).view({-1}), rm)
+                   .view({-1, 4})
+                   .mean(-1, true);
+    loss_dfl = (dfl * weight).sum() / score_sum;
+  }
+  LossValue v;
+  auto lb = loss_box * gains.box, lc = loss_cls * gains.cls, ld = loss_dfl * gains.dfl;
+  v.total = (lb + lc + ld) * static_cast<double>(bs);
+  v.box = lb.item<double>();
+  v.cls = lc.item<double>();
+  v.dfl = ld.item<double>();
+  return v;
+}
+
+}  // namespace cad2skill::train_export

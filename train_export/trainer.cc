@@ -1,0 +1,524 @@
+#include "train_export/trainer.h"
+
+#include <torch/torch.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <thread>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include "core/error.h"
+#include "core/io.h"
+#include "core/log.h"
+#include "detect/onnx_builder.h"
+#include "detect/plots.h"
+#include "train_export/torch/loss.h"
+#include "train_export/torch/yolo_net.h"
+
+namespace cad2skill::train_export {
+namespace fs = std::filesystem;
+using Json = nlohmann::ordered_json;
+
+void ModelScale(const std::string& name, double& width, double& depth) {
+  if (name == "n") {
+    width = 0.25, depth = 0.33;
+  } else if (name == "s") {
+    width = 0.5, depth = 0.33;
+  } else if (name == "m") {
+    width = 0.75, depth = 0.67;
+  } else if (name == "t") {
+    width = 0.125, depth = 0.33;
+  } else {
+    throw UsageError("unknown model size '" + name + "': choose n, s, m (or t, tiny, for tests)");
+  }
+}
+
+namespace {
+
+struct Meta {
+  std::vector<std::string> names;
+  std::string model;
+  int image_size = 0;
+  int epoch = -1;  // last finished epoch
+  double best_fitness = -1;
+  int best_epoch = -1;
+  std::int64_t ema_updates = 0;
+  std::vector<EpochRecord> records;
+};
+
+Json RecordJson(const EpochRecord& r) {
+  return {{"epoch", r.epoch},
+          {"box_loss", r.box_loss},
+          {"cls_loss", r.cls_loss},
+          {"dfl_loss", r.dfl_loss},
+          {"precision", r.precision},
+          {"recall", r.recall},
+          {"map50", r.map50},
+          {"map50_95", r.map50_95},
+          {"lr", r.lr},
+          {"seconds", r.seconds},
+          {"images_per_second", r.images_per_second}};
+}
+
+EpochRecord RecordFromJson(const Json& j) {
+  EpochRecord r;
+  r.epoch = j.at("epoch");
+  r.box_loss = j.at("box_loss");
+  r.cls_loss = j.at("cls_loss");
+  r.dfl_loss = j.at("dfl_loss");
+  r.precision = j.at("precision");
+  r.recall = j.at("recall");
+  r.map50 = j.at("map50");
+  r.map50_95 = j.at("map50_95");
+  r.lr = j.at("lr");
+  r.seconds = j.at("seconds");
+  r.images_per_second = j.at("images_per_second");
+  return r;
+}
+
+std::string MetaJson(const Meta& m) {
+  Json records = Json::array();
+  for (const auto& r : m.records) records.push_back(RecordJson(r));
+  return Json{{"format", "cad2skill.checkpoint/1"},
+              {"names", m.names},
+              {"model", m.model},
+              {"image_size", m.image_size},
+              {"epoch", m.epoch},
+              {"best_fitness", m.best_fitness},
+              {"best_epoch", m.best_epoch},
+              {"ema_updates", m.ema_updates},
+              {"records", records}}
+      .dump();
+}
+
+Meta MetaFromJson(const std::string& text, const fs::path& source) {
+  Meta m;
+  try {
+    const Json j = Json::parse(text);
+    if (j.at("format") != "cad2skill.checkpoint/1") throw Error("unknown format");
+    m.names = j.at("names").get<std::vector<std::string>>();
+    m.model = j.at("model");
+    m.image_size = j.at("image_size");
+    m.epoch = j.at("epoch");
+    m.best_fitness = j.at("best_fitness");
+    m.best_epoch = j.at("best_epoch");
+    m.ema_updates = j.at("ema_updates");
+    for (const auto& r : j.at("records")) m.records.push_back(RecordFromJson(r));
+  } catch (const std::exception& e) {
+    throw Error(source.string() + ": not a cad2skill checkpoint (" + e.what() + ")");
+  }
+  return m;
+}
+
+YoloObb MakeNet(const std::string& model, int num_classes) {
+  NetSpec spec;
+  spec.num_classes = num_classes;
+  ModelScale(model, spec.width, spec.depth);
+  return YoloObb(spec);
+}
+
+void SaveCheckpoint(const fs::path& path, YoloObb& net, YoloObb& ema, torch::optim::Optimizer& opt,
+                    const Meta& meta) {
+  torch::serialize::OutputArchive archive, model_archive, ema_archive, opt_archive;
+  net->save(model_archive);
+  ema->save(ema_archive);
+  opt.save(opt_archive);
+  archive.write("model", model_archive);
+  archive.write("ema", ema_archive);
+  archive.write("optimizer", opt_archive);
+  archive.write("meta", c10::IValue(MetaJson(meta)));
+  const fs::path tmp = path.string() + ".tmp-" + std::to_string(::getpid());
+  archive.save_to(tmp.string());
+  fs::rename(tmp, path);
+}
+
+Meta ReadMeta(torch::serialize::InputArchive& archive, const fs::path& path) {
+  c10::IValue v;
+  if (!archive.try_read("meta", v) || !v.isString())
+    throw Error(path.string() + ": not a cad2skill checkpoint (no metadata)");
+  return MetaFromJson(v.toStringRef(), path);
+}
+
+torch::serialize::InputArchive OpenCheckpoint(const fs::path& path) {
+  if (!fs::exists(path)) throw Error("checkpoint not found: " + path.string());
+  torch::serialize::InputArchive archive;
+  try {
+    archive.load_from(path.string());
+  } catch (const c10::Error& e) {
+    throw Error(path.string() + ": not a cad2skill checkpoint (" + e.what_without_backtrace() +
+                ")");
+  }
+  return archive;
+}
+
+void LoadModule(torch::serialize::InputArchive& archive, const std::string& key,
+                torch::nn::Module& m, const fs::path& path) {
+  torch::serialize::InputArchive sub;
+  if (!archive.try_read(key, sub))
+    throw Error(path.string() + ": checkpoint has no '" + key + "' weights");
+  try {
+    m.load(sub);
+  } catch (const c10::Error& e) {
+    throw Error(path.string() + ": weights do not fit this model (" + e.what_without_backtrace() +
+                ")");
+  }
+}
+
+std::string ExportBytes(YoloObb& net, const std::vector<std::string>& names, int image_size) {
+  net->eval();
+  detect::YoloGraphSpec spec;
+  spec.num_classes = net->spec.num_classes;
+  spec.image_size = image_size;
+  spec.width = net->spec.width;
+  spec.depth = net->spec.depth;
+  spec.max_channels = net->spec.max_channels;
+  spec.names = names;
+  spec.stride_as_row = false;  // full-shape strides: what OpenCV 4.6 runs
+  spec.weights = FoldedConvsInGraphOrder(*net);
+  return detect::BuildYoloGraph(spec);
+}
+
+void EmaUpdate(YoloObb& ema, YoloObb& net, std::int64_t updates) {
+  torch::NoGradGuard no_grad;
+  const double d = 0.9999 * (1 - std::exp(-static_cast<double>(updates) / 2000.0));
+  auto ep = ema->named_parameters(), np = net->named_parameters();
+  for (auto& item : np) ep[item.key()].mul_(d).add_(item.value().detach(), 1 - d);
+  auto eb = ema->named_buffers(), nb = net->named_buffers();
+  for (auto& item : nb) {
+    if (item.value().is_floating_point()) {
+      eb[item.key()].mul_(d).add_(item.value(), 1 - d);
+    } else {
+      eb[item.key()].copy_(item.value());
+    }
+  }
+}
+
+void CopyWeights(YoloObb& dst, YoloObb& src) {
+  torch::NoGradGuard no_grad;
+  auto dp = dst->named_parameters(), sp = src->named_parameters();
+  for (auto& item : sp) dp[item.key()].copy_(item.value());
+  auto db = dst->named_buffers(), sb = src->named_buffers();
+  for (auto& item : sb) db[item.key()].copy_(item.value());
+}
+
+void WriteImage(const fs::path& path, const cv::Mat& img) {
+  std::vector<unsigned char> buf;
+  cv::imencode(".png", img, buf);
+  WriteFileAtomic(path, std::string_view(reinterpret_cast<const char*>(buf.data()), buf.size()));
+}
+
+void WriteResults(const fs::path& out, const std::vector<EpochRecord>& records) {
+  std::string csv =
+      "epoch,train/box_loss,train/cls_loss,train/dfl_loss,metrics/precision(B),"
+      "metrics/recall(B),metrics/mAP50(B),metrics/mAP50-95(B),lr,seconds,images_per_second\n";
+  std::vector<double> x, box, cls, dfl, p, r, m50, m5095;
+  for (const auto& e : records) {
+    csv += fmt::format("{},{:.5f},{:.5f},{:.5f},{:.5f},{:.5f},{:.5f},{:.5f},{:.6g},{:.1f},{:.2f}\n",
+                       e.epoch + 1, e.box_loss, e.cls_loss, e.dfl_loss, e.precision, e.recall,
+                       e.map50, e.map50_95, e.lr, e.seconds, e.images_per_second);
+    x.push_back(e.epoch + 1);
+    box.push_back(e.box_loss);
+    cls.push_back(e.cls_loss);
+    dfl.push_back(e.dfl_loss);
+    p.push_back(e.precision);
+    r.push_back(e.recall);
+    m50.push_back(e.map50);
+    m5095.push_back(e.map50_95);
+  }
+  WriteFileAtomic(out / "results.csv", csv);
+  double top = 0;
+  for (const auto* v : {&box, &cls, &dfl})
+    for (double y : *v) top = std::max(top, y);
+  WriteImage(out / "loss.png",
+             detect::PlotLines(x,
+                               {{"box", box, {255, 0, 0}, 2},
+                                {"cls", cls, {0, 0, 255}, 2},
+                                {"dfl", dfl, {0, 160, 0}, 2}},
+                               "Training loss", "epoch", "loss", 0, std::max(top * 1.05, 1e-3)));
+  WriteImage(out / "metrics.png", detect::PlotLines(x,
+                                                    {{"mAP50", m50, {255, 0, 0}, 2},
+                                                     {"mAP50-95", m5095, {0, 0, 255}, 2},
+                                                     {"precision", p, {0, 160, 0}, 1},
+                                                     {"recall", r, {0, 140, 255}, 1}},
+                                                    "Validation", "epoch", "value", 0, 1));
+}
+
+}  // namespace
+
+TrainSummary Train(const TrainOptions& o) {
+  if (o.data_yaml.empty()) throw UsageError("train needs --data DATA.yaml");
+  if (o.out.empty()) throw UsageError("train needs --out runs/NAME");
+  if (o.epochs < 1) throw UsageError("--epochs must be at least 1");
+  if (o.batch < 1) throw UsageError("--batch must be at least 1");
+  ::setenv("OMP_WAIT_POLICY", "PASSIVE", 0);
+  const int threads = o.threads > 0
+                          ? o.threads
+                          : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  torch::set_num_threads(threads);
+  torch::manual_seed(o.seed);
+  const auto train_set = detect::ReadDataYaml(o.data_yaml, "train");
+  detect::LabelledSet val_set;
+  if (o.validate) val_set = detect::ReadDataYaml(o.data_yaml, "val");
+  const auto names = train_set.names;
+  const int nc = static_cast<int>(names.size());
+  if (nc < 1) throw Error(o.data_yaml.string() + ": no class names");
+  TrainDataset data(train_set, o.image_size, nc);
+  fs::create_directories(o.out / "weights");
+
+  Meta meta;
+  meta.names = names;
+  meta.model = o.model;
+  meta.image_size = o.image_size;
+  YoloObb net = MakeNet(o.model, nc);
+  net->InitBiases(o.image_size);
+  YoloObb ema = MakeNet(o.model, nc);
+  const fs::path last = o.out / "weights/last.pt", best = o.out / "weights/best.pt";
+  std::unique_ptr<torch::serialize::InputArchive> resume_archive;
+  if (o.resume) {
+    resume_archive = std::make_unique<torch::serialize::InputArchive>(OpenCheckpoint(last));
+    const Meta m = ReadMeta(*resume_archive, last);
+    if (m.names != names || m.model != o.model || m.image_size != o.image_size)
+      throw Error(last.string() + ": was trained with model " + m.model + ", image size " +
+                  std::to_string(m.image_size) + " and " + std::to_string(m.names.size()) +
+                  " classes; resume with the same --model, --imgsz and data");
+    meta = m;
+    LoadModule(*resume_archive, "model", *net, last);
+    LoadModule(*resume_archive, "ema", *ema, last);
+    log::Info("train: resuming {} after epoch {}", last.string(), meta.epoch + 1);
+  } else if (!o.weights.empty()) {
+    auto archive = OpenCheckpoint(o.weights);
+    const Meta m = ReadMeta(archive, o.weights);
+    if (m.names.size() != names.size() || m.model != o.model)
+      throw Error(o.weights.string() + ": a " + m.model + " model with " +
+                  std::to_string(m.names.size()) + " classes cannot start a " + o.model +
+                  " model with " + std::to_string(nc) + " classes");
+    LoadModule(archive, "ema", *net, o.weights);
+    log::Info("train: starting from {}", o.weights.string());
+  }
+  if (!o.resume) CopyWeights(ema, net);
+
+  // Parameter groups as Ultralytics: weights with decay; batch-norm weights and biases without.
+  std::vector<torch::Tensor> g_decay, g_bn, g_bias;
+  for (auto& item : net->named_parameters()) {
+    const std::string& k = item.key();
+    if (k.size() >= 5 && k.compare(k.size() - 5, 5, ".bias") == 0) {
+      g_bias.push_back(item.value());
+    } else if (k.find(".bn.") != std::string::npos) {
+      g_bn.push_back(item.value());
+    } else {
+      g_decay.push_back(item.value());
+    }
+  }
+  const int batches_per_epoch = o.max_batches > 0
+                                    ? std::min(o.max_batches, (data.size() + o.batch - 1) / o.batch)
+                                    : (data.size() + o.batch - 1) / o.batch;
+  const int accumulate =
+      std::max(static_cast<int>(std::lround(static_cast<double>(o.nbs) / o.batch)), 1);
+  const double decay = o.weight_decay * o.batch * accumulate / o.nbs;
+  std::string optimizer = o.optimizer;
+  double lr0 = o.lr0, momentum = o.momentum, warmup_bias_lr = 0.1;
+  const auto iterations = static_cast<std::int64_t>(std::ceil(static_cast<double>(data.size()) /
+                                                              std::max(o.batch, o.nbs))) *
+                          o.epochs;
+  if (optimizer == "auto") {
+    optimizer = iterations > 10000 ? "sgd" : "adamw";
+    if (optimizer == "adamw") {
+      lr0 = std::round(0.002 * 5 / (4 + nc) * 1e6) / 1e6;
+      momentum = 0.9;
+    } else {
+      lr0 = 0.01;
+      momentum = 0.9;
+    }
+  }
+  if (optimizer == "adamw") warmup_bias_lr = 0.0;
+  std::unique_ptr<torch::optim::Optimizer> opt;
+  if (optimizer == "sgd") {
+    std::vector<torch::optim::OptimizerParamGroup> groups;
+    groups.emplace_back(g_bn, std::make_unique<torch::optim::SGDOptions>(
+                                  torch::optim::SGDOptions(lr0).momentum(momentum).nesterov(true)));
+    groups.emplace_back(
+        g_decay,
+        std::make_unique<torch::optim::SGDOptions>(
+            torch::optim::SGDOptions(lr0).momentum(momentum).nesterov(true).weight_decay(decay)));
+    groups.emplace_back(g_bias,
+                        std::make_unique<torch::optim::SGDOptions>(
+                            torch::optim::SGDOptions(lr0).momentum(momentum).nesterov(true)));
+    opt = std::make_unique<torch::optim::SGD>(
+        groups, torch::optim::SGDOptions(lr0).momentum(momentum).nesterov(true));
+  } else if (optimizer == "adamw") {
+    std::vector<torch::optim::OptimizerParamGroup> groups;
+    const auto betas = std::make_tuple(momentum, 0.999);
+    groups.emplace_back(g_bn, std::make_unique<torch::optim::AdamWOptions>(
+                                  torch::optim::AdamWOptions(lr0).betas(betas).weight_decay(0.0)));
+    groups.emplace_back(g_decay,
+                        std::make_unique<torch::optim::AdamWOptions>(
+                            torch::optim::AdamWOptions(lr0).betas(betas).weight_decay(decay)));
+    groups.emplace_back(g_bias,
+                        std::make_unique<torch::optim::AdamWOptions>(
+                            torch::optim::AdamWOptions(lr0).betas(betas).weight_decay(0.0)));
+    opt =
+        std::make_unique<torch::optim::AdamW>(groups, torch::optim::AdamWOptions(lr0).betas(betas));
+  } else {
+    throw UsageError("unknown optimizer '" + optimizer + "': choose auto, sgd or adamw");
+  }
+  if (resume_archive) {
+    torch::serialize::InputArchive sub;
+    if (resume_archive->try_read("optimizer", sub)) opt->load(sub);
+  }
+  log::Info(
+      "train: {} model ({} parameters), {} classes, {} train images ({} instances), {} val images, "
+      "imgsz {}, batch {}, optimizer {} lr0 {:.6g}, {} torch threads",
+      o.model,
+      [&] {
+        std::int64_t n = 0;
+        for (const auto& p : net->parameters()) n += p.numel();
+        return n;
+      }(),
+      nc, data.size(), data.instances(), val_set.images.size(), o.image_size, o.batch, optimizer,
+      lr0, threads);
+
+  const auto lf = [&](double epoch) { return (1 - epoch / o.epochs) * (1.0 - o.lrf) + o.lrf; };
+  const int warmup_iters =
+      o.warmup_epochs > 0
+          ? std::max(static_cast<int>(std::lround(o.warmup_epochs * batches_per_epoch)), 100)
+          : -1;
+  const auto interp = [](double x, double x0, double x1, double y0, double y1) {
+    if (x <= x0) return y0;
+    if (x >= x1) return y1;
+    return y0 + (y1 - y0) * (x - x0) / (x1 - x0);
+  };
+  TrainSummary summary;
+  summary.best_fitness = meta.best_fitness;
+  summary.best_epoch = meta.best_epoch;
+  summary.epochs = meta.records;
+  std::int64_t ema_updates = meta.ema_updates;
+  int last_step = -1;
+  for (int epoch = meta.epoch + 1; epoch < o.epochs; ++epoch) {
+    const auto t0 = std::chrono::steady_clock::now();
+    net->train();
+    const bool mosaic = epoch < o.epochs - o.close_mosaic;
+    BatchLoader loader(data, o.batch, o.seed, epoch, true, mosaic, o.augment);
+    Batch batch;
+    double sum_box = 0, sum_cls = 0, sum_dfl = 0, lr_now = 0;
+    int seen = 0, images = 0;
+    opt->zero_grad();
+    for (int bi = 0; bi < batches_per_epoch && loader.Next(batch); ++bi) {
+      const int ni = bi + batches_per_epoch * epoch;
+      int acc = accumulate;
+      if (ni <= warmup_iters) {
+        acc = std::max(1, static_cast<int>(std::lround(interp(
+                              ni, 0, warmup_iters, 1, static_cast<double>(o.nbs) / o.batch))));
+      }
+      auto& groups = opt->param_groups();
+      for (std::size_t g = 0; g < groups.size(); ++g) {
+        double lr = lr0 * lf(epoch);
+        if (ni <= warmup_iters)
+          lr = interp(ni, 0, warmup_iters, g == 2 ? warmup_bias_lr : 0.0, lr0 * lf(epoch));
+        groups[g].options().set_lr(lr);
+        if (optimizer == "sgd" && ni <= warmup_iters) {
+          static_cast<torch::optim::SGDOptions&>(groups[g].options())
+              .momentum(interp(ni, 0, warmup_iters, 0.8, momentum));
+        }
+        lr_now = lr;
+      }
+      const int S = o.image_size;
+      auto images_t = torch::from_blob(batch.images.data(), {batch.size, 3, S, S}, torch::kFloat32);
+      auto targets = torch::empty({static_cast<std::int64_t>(batch.targets.size()), 7});
+      for (std::size_t k = 0; k < batch.targets.size(); ++k)
+        for (int c = 0; c < 7; ++c)
+          targets[static_cast<std::int64_t>(k)][c] = batch.targets[k][static_cast<std::size_t>(c)];
+      const auto out = net->forward(images_t);
+      LossValue loss = ObbLoss(*net, out, targets, S);
+      loss.total.backward();
+      if (ni - last_step >= acc) {
+        torch::nn::utils::clip_grad_norm_(net->parameters(), 10.0);
+        opt->step();
+        opt->zero_grad();
+        EmaUpdate(ema, net, ++ema_updates);
+        last_step = ni;
+      }
+      sum_box += loss.box;
+      sum_cls += loss.cls;
+      sum_dfl += loss.dfl;
+      ++seen;
+      images += batch.size;
+      const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      log::Info(
+          "train: epoch {}/{} batch {}/{} box {:.4f} cls {:.4f} dfl {:.4f} instances {} lr {:.3g} "
+          "{:.1f} img/s",
+          epoch + 1, o.epochs, bi + 1, batches_per_epoch, sum_box / seen, sum_cls / seen,
+          sum_dfl / seen, batch.targets.size(), lr_now, images / s);
+    }
+    EpochRecord rec;
+    rec.epoch = epoch;
+    rec.box_loss = seen ? sum_box / seen : 0;
+    rec.cls_loss = seen ? sum_cls / seen : 0;
+    rec.dfl_loss = seen ? sum_dfl / seen : 0;
+    rec.lr = lr_now;
+    const double train_s =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    rec.images_per_second = images / std::max(train_s, 1e-9);
+    // Validation of the exported EMA weights, through the runtime (the same code as `val`).
+    const std::string onnx = ExportBytes(ema, names, o.image_size);
+    double fitness = 0;
+    if (o.validate && !val_set.images.empty()) {
+      detect::Detector det = detect::Detector::FromModel(
+          detect::OnnxModel::FromBytes(onnx, fmt::format("epoch {} EMA", epoch + 1)));
+      detect::DecodeOptions decode;
+      decode.conf = 0.01f;
+      decode.iou = 0.7;
+      const auto report = detect::EvaluateDetector(det, val_set, decode);
+      rec.precision = report.metrics.precision;
+      rec.recall = report.metrics.recall;
+      rec.map50 = report.metrics.map50;
+      rec.map50_95 = report.metrics.map50_95;
+      fitness = report.metrics.Fitness();
+    } else {
+      fitness = -rec.box_loss - rec.cls_loss - rec.dfl_loss;  // no val split: lowest training loss
+    }
+    rec.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    summary.epochs.push_back(rec);
+    meta.records = summary.epochs;
+    meta.epoch = epoch;
+    meta.ema_updates = ema_updates;
+    const bool is_best = fitness > summary.best_fitness;
+    if (is_best) {
+      summary.best_fitness = fitness;
+      summary.best_epoch = epoch;
+    }
+    meta.best_fitness = summary.best_fitness;
+    meta.best_epoch = summary.best_epoch;
+    SaveCheckpoint(last, net, ema, *opt, meta);
+    WriteFileAtomic(o.out / "last.onnx", onnx);
+    if (is_best) {
+      fs::copy_file(last, best, fs::copy_options::overwrite_existing);
+      WriteFileAtomic(o.out / "best.onnx", onnx);
+    }
+    WriteResults(o.out, summary.epochs);
+    log::Info(
+        "train: epoch {}/{} done in {:.1f} s ({:.1f} img/s): box {:.4f} cls {:.4f} dfl {:.4f} | "
+        "P {:.3f} R {:.3f} mAP50 {:.3f} mAP50-95 {:.3f}{}",
+        epoch + 1, o.epochs, rec.seconds, rec.images_per_second, rec.box_loss, rec.cls_loss,
+        rec.dfl_loss, rec.precision, rec.recall, rec.map50, rec.map50_95, is_best ? " (best)" : "");
+  }
+  summary.best_onnx = o.out / "best.onnx";
+  summary.last_checkpoint = last;
+  summary.best_checkpoint = best;
+  return summary;
+}
+
+void ExportCheckpoint(const fs::path& checkpoint, const fs::path& onnx) {
+  auto archive = OpenCheckpoint(checkpoint);
+  const Meta meta = ReadMeta(archive, checkpoint);
+  YoloObb net = MakeNet(meta.model, static_cast<int>(meta.names.size()));
+  LoadModule(archive, "ema", *net, checkpoint);
+  WriteFileAtomic(onnx, ExportBytes(net, meta.names, meta.image_size));
+  log::Info("export: {} ({} model, {} classes, {}x{}) -> {}", checkpoint.string(), meta.model,
+            meta.names.size(), meta.image_size, meta.image_size, onnx.string());
+}
+
+}  // namespace cad2skill::train_export
