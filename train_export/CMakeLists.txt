@@ -6,7 +6,7 @@ cad2skill_library(cad2skill_train_export
   PUBLIC cad2skill_annotate cad2skill_render cad2skill_detect cad2skill_core
   PRIVATE nlohmann_json::nlohmann_json opencv_core opencv_imgproc opencv_imgcodecs torch)
 if(CAD2SKILL_TESTS)
-  cad2skill_test(train_export_test SOURCES test/yolo_dataset_test.cc
+  cad2skill_test(train_export_test SOURCES test/yolo_dataset_test.cc test/train_data_test.cc
     LIBS cad2skill_train_export nlohmann_json::nlohmann_json)
   # Torch tests in their own binary: that translation unit is slow to compile.
   cad2skill_test(trainer_test SOURCES test/trainer_test.cc
