@@ -21,6 +21,15 @@ Cov Covariance(const OrientedBox& box) {
   return {a * cs * cs + b * sn * sn, a * sn * sn + b * cs * cs, (a - b) * cs * sn};
 }
 
+// Ultralytics' centred padding: round(d/2 - 0.1) before, round(d/2 + 0.1) after.
+void CentrePadding(Letterbox& l, int W, int H) {
+  const double dw = (W - l.resized_width) / 2.0, dh = (H - l.resized_height) / 2.0;
+  l.pad_left = RoundHalfEven(dw - 0.1);
+  l.pad_right = RoundHalfEven(dw + 0.1);
+  l.pad_top = RoundHalfEven(dh - 0.1);
+  l.pad_bottom = RoundHalfEven(dh + 0.1);
+}
+
 }  // namespace
 
 Letterbox Letterbox::Compute(int w0, int h0, int W, int H) {
@@ -28,11 +37,7 @@ Letterbox Letterbox::Compute(int w0, int h0, int W, int H) {
   l.scale = std::min(static_cast<double>(H) / h0, static_cast<double>(W) / w0);
   l.resized_width = RoundHalfEven(w0 * l.scale);
   l.resized_height = RoundHalfEven(h0 * l.scale);
-  const double dw = (W - l.resized_width) / 2.0, dh = (H - l.resized_height) / 2.0;
-  l.pad_left = RoundHalfEven(dw - 0.1);
-  l.pad_right = RoundHalfEven(dw + 0.1);
-  l.pad_top = RoundHalfEven(dh - 0.1);
-  l.pad_bottom = RoundHalfEven(dh + 0.1);
+  CentrePadding(l, W, H);
   return l;
 }
 
@@ -47,11 +52,7 @@ Letterbox Letterbox::ComputeForValidation(int w0, int h0, int W, int H) {
     l.resized_height = std::min(static_cast<int>(std::ceil(h0 * r0)), S);
   }
   l.scale = static_cast<double>(l.resized_height) / h0;
-  const double dw = (W - l.resized_width) / 2.0, dh = (H - l.resized_height) / 2.0;
-  l.pad_left = RoundHalfEven(dw - 0.1);
-  l.pad_right = RoundHalfEven(dw + 0.1);
-  l.pad_top = RoundHalfEven(dh - 0.1);
-  l.pad_bottom = RoundHalfEven(dh + 0.1);
+  CentrePadding(l, W, H);
   return l;
 }
 

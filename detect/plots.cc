@@ -4,7 +4,11 @@
 #include <cmath>
 
 #include <fmt/format.h>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+
+#include "core/error.h"
+#include "core/io.h"
 
 namespace cad2skill::detect {
 namespace {
@@ -17,6 +21,15 @@ void Text(cv::Mat& img, const std::string& s, cv::Point at, double scale = 0.5,
 }
 
 }  // namespace
+
+void WriteImageFile(const std::filesystem::path& path, const cv::Mat& img) {
+  std::vector<unsigned char> buf;
+  const std::string ext = path.extension().string();
+  std::vector<int> params;
+  if (ext == ".jpg" || ext == ".jpeg") params = {cv::IMWRITE_JPEG_QUALITY, 92};
+  if (!cv::imencode(ext, img, buf, params)) throw Error("cannot encode " + path.string());
+  WriteFileAtomic(path, std::string_view(reinterpret_cast<const char*>(buf.data()), buf.size()));
+}
 
 cv::Scalar ClassColor(int class_id) {
   static const cv::Scalar kColors[] = {

@@ -2,6 +2,7 @@
 // confusion matrix, laid out like Ultralytics' PR_curve.png and confusion_matrix.png.
 #pragma once
 
+#include <filesystem>
 #include <string>
 #include <vector>
 
@@ -26,6 +27,9 @@ struct Series {
 cv::Mat PlotLines(const std::vector<double>& x, const std::vector<Series>& series,
                   const std::string& title, const std::string& x_label, const std::string& y_label,
                   double y_min, double y_max);
+
+// Encodes an image by the file's extension (.png, .jpg at quality 92) and writes it atomically.
+void WriteImageFile(const std::filesystem::path& path, const cv::Mat& image);
 
 // Distinct colours for class ids (BGR).
 cv::Scalar ClassColor(int class_id);

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <functional>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -32,15 +33,6 @@ bool IsVideoFile(const fs::path& p) {
 }
 
 bool HasGlob(const std::string& s) { return s.find_first_of("*?[") != std::string::npos; }
-
-void WriteImage(const fs::path& path, const cv::Mat& img) {
-  std::vector<unsigned char> buf;
-  const std::string ext = path.extension().string();
-  std::vector<int> params;
-  if (ext == ".jpg" || ext == ".jpeg") params = {cv::IMWRITE_JPEG_QUALITY, 92};
-  if (!cv::imencode(ext, img, buf, params)) throw Error("cannot encode " + path.string());
-  WriteFileAtomic(path, std::string_view(reinterpret_cast<const char*>(buf.data()), buf.size()));
-}
 
 Json DetectionJson(const Detection& d, const std::vector<std::string>& names) {
   Json corners = Json::array();
@@ -248,7 +240,7 @@ DetectRunSummary RunDetect(const DetectRunOptions& options) {
         }
         writer->write(overlay);
       } else {
-        WriteImage(out / "overlays" / (frame.name + ".jpg"), overlay);
+        WriteImageFile(out / "overlays" / (frame.name + ".jpg"), overlay);
       }
     }
     ++summary.frames;
@@ -282,22 +274,32 @@ DetectRunSummary RunDetect(const DetectRunOptions& options) {
   return summary;
 }
 
-ValidationReport EvaluateDetector(Detector& detector, const LabelledSet& set,
-                                  const DecodeOptions& decode_in, bool polygon) {
-  DecodeOptions decode = decode_in;
-  decode.multi_label = true;
-  const auto& names = detector.names();
+namespace {
+
+// Scores `predict(image, item)` on every image of `set`.
+ValidationReport Score(
+    const LabelledSet& set, const std::vector<std::string>& names, bool polygon,
+    const std::function<std::vector<Detection>(const cv::Mat&, const LabelledImage&)>& predict) {
   DetectionMetrics metrics(names, IouKind::kProb);
   std::optional<DetectionMetrics> poly;
   if (polygon) poly.emplace(names, IouKind::kPolygon);
   const auto start = std::chrono::steady_clock::now();
+  auto last_report = start;
+  int done = 0;
   for (const auto& item : set.images) {
     const cv::Mat img = cv::imread(item.image.string(), cv::IMREAD_COLOR);
     if (img.empty()) throw Error("cannot read image " + item.image.string());
-    const auto labels = ReadObbLabels(item.label, img.cols, img.rows, detector.num_classes());
-    auto preds = detector.Detect(img, decode, PreprocessMode::kValidate);
+    const auto labels =
+        ReadObbLabels(item.label, img.cols, img.rows, static_cast<int>(names.size()));
+    auto preds = predict(img, item);
     if (poly) poly->AddImage(preds, labels);
     metrics.AddImage(std::move(preds), labels);
+    ++done;
+    const auto now = std::chrono::steady_clock::now();
+    if (now - last_report > std::chrono::seconds(5)) {
+      last_report = now;
+      log::Info("val: image {}/{}", done, set.images.size());
+    }
   }
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -310,6 +312,17 @@ ValidationReport EvaluateDetector(Detector& detector, const LabelledSet& set,
   report.table = FormatMetricsTable(report.metrics);
   if (poly) report.polygon = poly->Compute();
   return report;
+}
+
+}  // namespace
+
+ValidationReport EvaluateDetector(Detector& detector, const LabelledSet& set,
+                                  const DecodeOptions& decode_in, bool polygon) {
+  DecodeOptions decode = decode_in;
+  decode.multi_label = true;
+  return Score(set, detector.names(), polygon, [&](const cv::Mat& img, const LabelledImage&) {
+    return detector.Detect(img, decode, PreprocessMode::kValidate);
+  });
 }
 
 std::string FormatMetricsTable(const MetricsSummary& s) {
@@ -357,52 +370,28 @@ ValidationReport RunValidation(const ValidateRunOptions& o) {
   decode.iou = o.iou;
   decode.max_det = o.max_det;
   decode.multi_label = true;
-  DetectionMetrics metrics(names, IouKind::kProb);
-  std::optional<DetectionMetrics> polygon;
-  if (o.polygon) polygon.emplace(names, IouKind::kPolygon);
-  const int nc = static_cast<int>(names.size());
   fs::create_directories(o.out);
   if (o.save_predictions) fs::create_directories(o.out / "predictions");
-  const auto start = std::chrono::steady_clock::now();
-  auto last_report = start;
-  int done = 0;
-  for (const auto& item : set.images) {
-    const cv::Mat img = cv::imread(item.image.string(), cv::IMREAD_COLOR);
-    if (img.empty()) throw Error("cannot read image " + item.image.string());
-    const auto labels = ReadObbLabels(item.label, img.cols, img.rows, nc);
-    std::vector<Detection> preds;
-    if (detector) {
-      preds = detector->Detect(img, decode, PreprocessMode::kValidate);
-    } else {
-      fs::path p = o.predictions / item.image.filename();
-      p.replace_extension(".txt");
-      preds = ReadObbPredictions(p, img.cols, img.rows, nc);
-    }
-    if (o.save_predictions) {
-      std::string txt;
-      for (const auto& d : preds) txt += ObbTextLine(d, img.cols, img.rows) + "\n";
-      fs::path p = o.out / "predictions" / item.image.filename();
-      p.replace_extension(".txt");
-      WriteFileAtomic(p, txt);
-    }
-    if (polygon) polygon->AddImage(preds, labels);
-    metrics.AddImage(std::move(preds), labels);
-    ++done;
-    const auto now = std::chrono::steady_clock::now();
-    if (now - last_report > std::chrono::seconds(5)) {
-      last_report = now;
-      log::Info("val: image {}/{}", done, set.images.size());
-    }
-  }
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  ValidationReport report;
-  report.names = names;
-  report.metrics = metrics.Compute();
-  report.confusion = metrics.confusion();
-  report.ms_per_image = 1000.0 * seconds / static_cast<double>(set.images.size());
-  report.table = FormatMetricsTable(report.metrics);
-  if (polygon) report.polygon = polygon->Compute();
+  const int nc = static_cast<int>(names.size());
+  ValidationReport report =
+      Score(set, names, o.polygon, [&](const cv::Mat& img, const LabelledImage& item) {
+        std::vector<Detection> preds;
+        if (detector) {
+          preds = detector->Detect(img, decode, PreprocessMode::kValidate);
+        } else {
+          fs::path p = o.predictions / item.image.filename();
+          p.replace_extension(".txt");
+          preds = ReadObbPredictions(p, img.cols, img.rows, nc);
+        }
+        if (o.save_predictions) {
+          std::string txt;
+          for (const auto& d : preds) txt += ObbTextLine(d, img.cols, img.rows) + "\n";
+          fs::path p = o.out / "predictions" / item.image.filename();
+          p.replace_extension(".txt");
+          WriteFileAtomic(p, txt);
+        }
+        return preds;
+      });
   Json j = {
       {"model", o.model.string()},
       {"source", !o.data_yaml.empty() ? o.data_yaml.string() + ":" + o.split : o.images.string()},
@@ -418,11 +407,12 @@ ValidationReport RunValidation(const ValidateRunOptions& o) {
       o.out / "metrics.txt",
       report.table +
           (report.polygon ? "\npolygon IoU:\n" + FormatMetricsTable(*report.polygon) : ""));
-  WriteImage(o.out / "PR_curve.png", PlotPrCurve(report.metrics, "Precision-Recall (probiou 0.5)"));
+  WriteImageFile(o.out / "PR_curve.png",
+                 PlotPrCurve(report.metrics, "Precision-Recall (probiou 0.5)"));
   if (report.polygon)
-    WriteImage(o.out / "PR_curve_polygon.png",
-               PlotPrCurve(*report.polygon, "Precision-Recall (polygon IoU 0.5)"));
-  WriteImage(o.out / "confusion_matrix.png", PlotConfusionMatrix(report.confusion, names));
+    WriteImageFile(o.out / "PR_curve_polygon.png",
+                   PlotPrCurve(*report.polygon, "Precision-Recall (polygon IoU 0.5)"));
+  WriteImageFile(o.out / "confusion_matrix.png", PlotConfusionMatrix(report.confusion, names));
   return report;
 }
 

@@ -205,12 +205,6 @@ void CopyWeights(YoloObb& dst, YoloObb& src) {
   for (auto& item : sb) db[item.key()].copy_(item.value());
 }
 
-void WriteImage(const fs::path& path, const cv::Mat& img) {
-  std::vector<unsigned char> buf;
-  cv::imencode(".png", img, buf);
-  WriteFileAtomic(path, std::string_view(reinterpret_cast<const char*>(buf.data()), buf.size()));
-}
-
 void WriteResults(const fs::path& out, const std::vector<EpochRecord>& records) {
   std::string csv =
       "epoch,train/box_loss,train/cls_loss,train/dfl_loss,metrics/precision(B),"
@@ -233,18 +227,19 @@ void WriteResults(const fs::path& out, const std::vector<EpochRecord>& records) 
   double top = 0;
   for (const auto* v : {&box, &cls, &dfl})
     for (double y : *v) top = std::max(top, y);
-  WriteImage(out / "loss.png",
-             detect::PlotLines(x,
-                               {{"box", box, {255, 0, 0}, 2},
-                                {"cls", cls, {0, 0, 255}, 2},
-                                {"dfl", dfl, {0, 160, 0}, 2}},
-                               "Training loss", "epoch", "loss", 0, std::max(top * 1.05, 1e-3)));
-  WriteImage(out / "metrics.png", detect::PlotLines(x,
-                                                    {{"mAP50", m50, {255, 0, 0}, 2},
-                                                     {"mAP50-95", m5095, {0, 0, 255}, 2},
-                                                     {"precision", p, {0, 160, 0}, 1},
-                                                     {"recall", r, {0, 140, 255}, 1}},
-                                                    "Validation", "epoch", "value", 0, 1));
+  detect::WriteImageFile(out / "loss.png", detect::PlotLines(x,
+                                                             {{"box", box, {255, 0, 0}, 2},
+                                                              {"cls", cls, {0, 0, 255}, 2},
+                                                              {"dfl", dfl, {0, 160, 0}, 2}},
+                                                             "Training loss", "epoch", "loss", 0,
+                                                             std::max(top * 1.05, 1e-3)));
+  detect::WriteImageFile(out / "metrics.png",
+                         detect::PlotLines(x,
+                                           {{"mAP50", m50, {255, 0, 0}, 2},
+                                            {"mAP50-95", m5095, {0, 0, 255}, 2},
+                                            {"precision", p, {0, 160, 0}, 1},
+                                            {"recall", r, {0, 140, 255}, 1}},
+                                           "Validation", "epoch", "value", 0, 1));
 }
 
 }  // namespace
