@@ -1,6 +1,7 @@
 #include "train_export/trainer.h"
 
 #include <torch/torch.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <cmath>
@@ -401,7 +402,11 @@ TrainSummary Train(const TrainOptions& o) {
     double sum_box = 0, sum_cls = 0, sum_dfl = 0, lr_now = 0;
     int seen = 0, images = 0;
     opt->zero_grad();
-    for (int bi = 0; bi < batches_per_epoch && loader.Next(batch); ++bi) {
+    double wait_s = 0, loss_s = 0;
+    for (int bi = 0; bi < batches_per_epoch; ++bi) {
+      const auto w0 = std::chrono::steady_clock::now();
+      if (!loader.Next(batch)) break;
+      wait_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
       const int ni = bi + batches_per_epoch * epoch;
       int acc = accumulate;
       if (ni <= warmup_iters) {
@@ -427,7 +432,9 @@ TrainSummary Train(const TrainOptions& o) {
         for (int c = 0; c < 7; ++c)
           targets[static_cast<std::int64_t>(k)][c] = batch.targets[k][static_cast<std::size_t>(c)];
       const auto out = net->forward(images_t);
+      const auto l0 = std::chrono::steady_clock::now();
       LossValue loss = ObbLoss(*net, out, targets, S);
+      loss_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - l0).count();
       loss.total.backward();
       if (ni - last_step >= acc) {
         torch::nn::utils::clip_grad_norm_(net->parameters(), 10.0);
@@ -457,6 +464,11 @@ TrainSummary Train(const TrainOptions& o) {
     const double train_s =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     rec.images_per_second = images / std::max(train_s, 1e-9);
+    log::Info(
+        "train: epoch {} training {:.1f} s: waiting for data {:.1f} s, loss and assignment {:.1f} "
+        "s, "
+        "forward/backward/step {:.1f} s",
+        epoch + 1, train_s, wait_s, loss_s, train_s - wait_s - loss_s);
     // Validation of the exported EMA weights, through the runtime (the same code as `val`).
     const std::string onnx = ExportBytes(ema, names, o.image_size);
     double fitness = 0;
@@ -490,7 +502,9 @@ TrainSummary Train(const TrainOptions& o) {
     SaveCheckpoint(last, net, ema, *opt, meta);
     WriteFileAtomic(o.out / "last.onnx", onnx);
     if (is_best) {
-      fs::copy_file(last, best, fs::copy_options::overwrite_existing);
+      const fs::path tmp = best.string() + ".tmp-" + std::to_string(::getpid());
+      fs::copy_file(last, tmp, fs::copy_options::overwrite_existing);
+      fs::rename(tmp, best);
       WriteFileAtomic(o.out / "best.onnx", onnx);
     }
     WriteResults(o.out, summary.epochs);
