@@ -45,6 +45,7 @@ bench: build
 	./$(BUILD_DIR)/bench/bench_render
 	./$(BUILD_DIR)/bench/bench_generate
 	./$(BUILD_DIR)/bench/bench_detect
+	./$(BUILD_DIR)/bench/bench_raster
 
 format:
 	@scripts/check-format.sh clang-format --fix

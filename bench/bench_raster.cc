@@ -1,0 +1,72 @@
+// Frames per second of the EGL rasterizer on a dropped scene of the six built-in objects in the
+// randomized room, at 640x480 and 1280x720 (colour, ids and depth read back), beside the path
+// tracer's ids-and-depth pass on the same view.
+//
+//   bench_raster [--frames 30]
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <string>
+
+#include "core/rng.h"
+#include "physics_drop/drop.h"
+#include "pipeline/drop_scenes.h"
+#include "pipeline/project_config.h"
+#include "render/path_tracer.h"
+#include "render/randomize.h"
+#include "render/rasterizer.h"
+
+int main(int argc, char** argv) {
+  using namespace cad2skill;
+  using Clock = std::chrono::steady_clock;
+  int frames = 30;
+  for (int i = 1; i + 1 < argc; ++i)
+    if (!std::strcmp(argv[i], "--frames")) frames = std::atoi(argv[i + 1]);
+  try {
+    const auto config =
+        pipeline::LoadProjectConfig(std::string(CAD2SKILL_SOURCE_DIR) + "/configs/paper.yaml");
+    const auto objects = scene::LoadObjects(config.scene);
+    const physics_drop::Dropper dropper(objects, config.scene.room, config.drop);
+    const scene::SceneRecord record = pipeline::DropScene(config, dropper, 0);
+    std::vector<const Mesh*> meshes;
+    std::size_t triangles = 0;
+    for (const auto& o : objects) {
+      meshes.push_back(&o.mesh);
+      triangles += o.mesh.NumTriangles();
+    }
+    render::PathTracer tracer(meshes);
+    Rng rng(DeriveSeed(config.seed, RngStream::kMaterials, {0}));
+    const auto randomized = render::RandomizeScene(record, config.render, nullptr, rng);
+    tracer.SetScene(randomized.scene);
+    Rng cam_rng(DeriveSeed(config.seed, RngStream::kCameras, {0, 0}));
+    const CameraIntrinsics base = config.render.camera.intrinsics;
+    const auto view = render::SampleView(tracer, randomized, config.render.camera, base, cam_rng);
+    const auto t_init = Clock::now();
+    render::Rasterizer raster(meshes);
+    raster.SetScene(randomized.scene);
+    const double init_s = std::chrono::duration<double>(Clock::now() - t_init).count();
+    std::printf("scene: %zu instances, %zu mesh triangles; renderer %s; context + upload %.0f ms\n",
+                randomized.scene.instances.size(), triangles, raster.renderer_name().c_str(),
+                1000 * init_s);
+    for (const auto& [w, h] : {std::pair{640, 480}, std::pair{1280, 720}}) {
+      const CameraIntrinsics cam = base.Resized(w, h);
+      const auto t_first = Clock::now();
+      raster.Render(cam, view.world_from_camera);
+      const double first_s = std::chrono::duration<double>(Clock::now() - t_first).count();
+      const auto t0 = Clock::now();
+      for (int f = 0; f < frames; ++f) raster.Render(cam, view.world_from_camera);
+      const double s = std::chrono::duration<double>(Clock::now() - t0).count() / frames;
+      const auto t1 = Clock::now();
+      tracer.RenderIds(cam, view.world_from_camera);
+      const double ids_s = std::chrono::duration<double>(Clock::now() - t1).count();
+      std::printf(
+          "%4dx%-4d raster %.1f ms/frame (%.1f fps; first frame %.0f ms); path tracer ids+depth "
+          "%.1f ms\n",
+          w, h, 1000 * s, 1 / s, 1000 * first_s, 1000 * ids_s);
+    }
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "bench_raster: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}
