@@ -187,12 +187,12 @@ OrientedBox BoxFromCorners(const std::array<Eigen::Vector2d, 4>& corners) {
 
 namespace {
 
-OrientedBox CornersToBox(const std::vector<double>& v, int width, int height) {
+std::array<Eigen::Vector2d, 4> Corners(const std::vector<double>& v, int width, int height) {
   std::array<Eigen::Vector2d, 4> corners;
   for (int k = 0; k < 4; ++k)
     corners[static_cast<std::size_t>(k)] = {v[static_cast<std::size_t>(1 + 2 * k)] * width,
                                             v[static_cast<std::size_t>(2 + 2 * k)] * height};
-  return BoxFromCorners(corners);
+  return corners;
 }
 
 void CheckClass(double c, int num_classes, const fs::path& path, int no) {
@@ -204,14 +204,23 @@ void CheckClass(double c, int num_classes, const fs::path& path, int no) {
 
 }  // namespace
 
-std::vector<LabelBox> ReadObbLabels(const fs::path& path, int width, int height, int num_classes) {
-  std::vector<LabelBox> out;
+std::vector<LabelCorners> ReadObbCorners(const fs::path& path, int num_classes) {
+  std::vector<LabelCorners> out;
   if (!fs::exists(path)) return out;  // an image without objects
   ForEachLine(path, [&](const std::string& line, int no) {
     const auto v = ParseLine(line, path, no, 9, 9);
     CheckClass(v[0], num_classes, path, no);
-    out.push_back({CornersToBox(v, width, height), static_cast<int>(v[0])});
+    out.push_back({Corners(v, 1, 1), static_cast<int>(v[0])});
   });
+  return out;
+}
+
+std::vector<LabelBox> ReadObbLabels(const fs::path& path, int width, int height, int num_classes) {
+  std::vector<LabelBox> out;
+  for (auto& l : ReadObbCorners(path, num_classes)) {
+    for (auto& p : l.corners) p = {p.x() * width, p.y() * height};
+    out.push_back({BoxFromCorners(l.corners), l.class_id});
+  }
   return out;
 }
 
@@ -223,7 +232,7 @@ std::vector<Detection> ReadObbPredictions(const fs::path& path, int width, int h
     const auto v = ParseLine(line, path, no, 10, 10);
     CheckClass(v[0], num_classes, path, no);
     Detection d;
-    d.box = CornersToBox(v, width, height);
+    d.box = BoxFromCorners(Corners(v, width, height));
     d.class_id = static_cast<int>(v[0]);
     d.confidence = static_cast<float>(v[9]);
     out.push_back(d);

@@ -34,6 +34,13 @@ std::vector<std::filesystem::path> ListImages(const std::filesystem::path& folde
 // An oriented box from four corners, as Ultralytics' xyxyxyxy2xywhr (cv::minAreaRect).
 OrientedBox BoxFromCorners(const std::array<Eigen::Vector2d, 4>& corners);
 
+// One label line as written: its class and four corners, normalised.
+struct LabelCorners {
+  std::array<Eigen::Vector2d, 4> corners;
+  int class_id = 0;
+};
+std::vector<LabelCorners> ReadObbCorners(const std::filesystem::path& path, int num_classes);
+
 // `class x1 y1 x2 y2 x3 y3 x4 y4` per line, normalised; errors name the file and line. With
 // confidences (`... conf`, our detect output) the lines become detections.
 std::vector<LabelBox> ReadObbLabels(const std::filesystem::path& path, int width, int height,

@@ -503,10 +503,8 @@ std::vector<std::string> OnnxModel::PatchForOpenCv() {
                              ShapeText(out));
         node.set_input(k, name);
         shapes[name] = out;
+        init_index[name] = graph.initializer_size() - 1;
         ++n;
-        init_index.clear();
-        for (int i = 0; i < graph.initializer_size(); ++i)
-          init_index[graph.initializer(i).name()] = i;
       }
     }
     if (n)

@@ -2,9 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <numbers>
-#include <sstream>
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -23,23 +21,9 @@ TrainDataset::TrainDataset(const detect::LabelledSet& set, int image_size, int n
   for (const auto& li : set.images) {
     Item item;
     item.image = li.image;
-    // Corners normalised: read with a unit image size.
-    const auto boxes = detect::ReadObbLabels(li.label, 1, 1, num_classes);
-    (void)boxes;
-    if (fs::exists(li.label)) {
-      // Re-read the raw corners (ReadObbLabels validated the file).
-      std::ifstream in(li.label);
-      std::string line;
-      while (std::getline(in, line)) {
-        if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
-        std::istringstream s(line);
-        double c;
-        Corners k;
-        s >> c;
-        for (auto& p : k) s >> p.x() >> p.y();
-        item.classes.push_back(static_cast<int>(c));
-        item.corners.push_back(k);
-      }
+    for (const auto& l : detect::ReadObbCorners(li.label, num_classes)) {
+      item.corners.push_back(l.corners);
+      item.classes.push_back(l.class_id);
     }
     items_.push_back(std::move(item));
   }

@@ -427,10 +427,11 @@ TrainSummary Train(const TrainOptions& o) {
       }
       const int S = o.image_size;
       auto images_t = torch::from_blob(batch.images.data(), {batch.size, 3, S, S}, torch::kFloat32);
-      auto targets = torch::empty({static_cast<std::int64_t>(batch.targets.size()), 7});
-      for (std::size_t k = 0; k < batch.targets.size(); ++k)
-        for (int c = 0; c < 7; ++c)
-          targets[static_cast<std::int64_t>(k)][c] = batch.targets[k][static_cast<std::size_t>(c)];
+      // std::array<float, 7> rows are contiguous: one copy, not an indexed write per value.
+      const auto targets =
+          torch::from_blob(batch.targets.data(),
+                           {static_cast<std::int64_t>(batch.targets.size()), 7}, torch::kFloat32)
+              .clone();
       const auto out = net->forward(images_t);
       const auto l0 = std::chrono::steady_clock::now();
       LossValue loss = ObbLoss(*net, out, targets, S);

@@ -5,16 +5,13 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/support/oriented_boxes.h"
+
 namespace cad2skill::detect {
 namespace {
 
 OrientedBox Box(double cx, double cy, double w, double h, double angle = 0) {
-  OrientedBox b;
-  b.center = {cx, cy};
-  b.width = w;
-  b.height = h;
-  b.angle_rad = angle;
-  return b;
+  return cad2skill::testing::Obb(cx, cy, w, h, angle);
 }
 
 TEST(ProbIou, KnownPairs) {

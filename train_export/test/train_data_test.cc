@@ -11,18 +11,15 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "tests/support/oriented_boxes.h"
+
 namespace cad2skill::train_export {
 namespace {
 
 namespace fs = std::filesystem;
 
 std::array<Eigen::Vector2d, 4> Corners(double cx, double cy, double w, double h, double a) {
-  OrientedBox b;
-  b.center = {cx, cy};
-  b.width = w;
-  b.height = h;
-  b.angle_rad = a;
-  return b.Corners();
+  return cad2skill::testing::Obb(cx, cy, w, h, a).Corners();
 }
 
 TEST(TransformBoxes, AffineMovesAndRefitsCorners) {

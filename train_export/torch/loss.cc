@@ -148,18 +148,21 @@ LossValue ObbLoss(const YoloObbImpl& net, const HeadOutputs& out, const torch::T
   // Targets per image, padded: (B, M, 6) [class, x, y, w, h, r]; tiny boxes are dropped.
   torch::Tensor t = targets;
   if (t.numel()) t = t.index({(t.select(1, 4) >= 2) & (t.select(1, 5) >= 2)});
+  t = t.contiguous();
+  const auto rows = t.accessor<float, 2>();
   int64_t max_m = 0;
   std::vector<int64_t> counts(static_cast<std::size_t>(bs), 0);
-  for (int64_t i = 0; i < t.size(0); ++i) {
-    const auto b = t[i][0].item<int64_t>();
-    max_m = std::max(max_m, ++counts[static_cast<std::size_t>(b)]);
-  }
-  auto gt = torch::zeros({bs, max_m, 6});
+  for (int64_t i = 0; i < rows.size(0); ++i)
+    max_m = std::max(max_m, ++counts[static_cast<std::size_t>(rows[i][0])]);
+  // Filled on the CPU side in one pass, then wrapped (no per-target tensor indexing).
+  std::vector<float> padded(static_cast<std::size_t>(bs * max_m * 6), 0.0f);
   std::vector<int64_t> fill(static_cast<std::size_t>(bs), 0);
-  for (int64_t i = 0; i < t.size(0); ++i) {
-    const auto b = t[i][0].item<int64_t>();
-    gt[b][fill[static_cast<std::size_t>(b)]++] = t[i].slice(0, 1, 7);
+  for (int64_t i = 0; i < rows.size(0); ++i) {
+    const auto b = static_cast<std::size_t>(rows[i][0]);
+    float* dst = padded.data() + (static_cast<int64_t>(b) * max_m + fill[b]++) * 6;
+    for (int c = 0; c < 6; ++c) dst[c] = rows[i][c + 1];
   }
+  auto gt = torch::from_blob(padded.data(), {bs, max_m, 6}, torch::kFloat32).clone();
   auto gt_labels = gt.slice(2, 0, 1), gt_bboxes = gt.slice(2, 1, 6);
   auto mask_gt = (gt_bboxes.sum(2, true) > 0).to(torch::kFloat32);
   // Decode predictions: DFL expectation, rotated offsets, in grid units.
