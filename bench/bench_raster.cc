@@ -16,6 +16,8 @@
 #include "render/randomize.h"
 #include "render/rasterizer.h"
 
+#include "bench/bench_scene.h"
+
 int main(int argc, char** argv) {
   using namespace cad2skill;
   using Clock = std::chrono::steady_clock;
@@ -23,20 +25,11 @@ int main(int argc, char** argv) {
   for (int i = 1; i + 1 < argc; ++i)
     if (!std::strcmp(argv[i], "--frames")) frames = std::atoi(argv[i + 1]);
   try {
-    const auto config =
-        pipeline::LoadProjectConfig(std::string(CAD2SKILL_SOURCE_DIR) + "/configs/paper.yaml");
-    const auto objects = scene::LoadObjects(config.scene);
-    const physics_drop::Dropper dropper(objects, config.scene.room, config.drop);
-    const scene::SceneRecord record = pipeline::DropScene(config, dropper, 0);
-    std::vector<const Mesh*> meshes;
-    std::size_t triangles = 0;
-    for (const auto& o : objects) {
-      meshes.push_back(&o.mesh);
-      triangles += o.mesh.NumTriangles();
-    }
+    const bench::BenchScene bs = bench::LoadBenchScene();
+    const auto& config = bs.config;
+    const auto& randomized = bs.randomized;
+    const auto& meshes = bs.meshes;
     render::PathTracer tracer(meshes);
-    Rng rng(DeriveSeed(config.seed, RngStream::kMaterials, {0}));
-    const auto randomized = render::RandomizeScene(record, config.render, nullptr, rng);
     tracer.SetScene(randomized.scene);
     Rng cam_rng(DeriveSeed(config.seed, RngStream::kCameras, {0, 0}));
     const CameraIntrinsics base = config.render.camera.intrinsics;
@@ -46,7 +39,7 @@ int main(int argc, char** argv) {
     raster.SetScene(randomized.scene);
     const double init_s = std::chrono::duration<double>(Clock::now() - t_init).count();
     std::printf("scene: %zu instances, %zu mesh triangles; renderer %s; context + upload %.0f ms\n",
-                randomized.scene.instances.size(), triangles, raster.renderer_name().c_str(),
+                randomized.scene.instances.size(), bs.triangles, raster.renderer_name().c_str(),
                 1000 * init_s);
     for (const auto& [w, h] : {std::pair{640, 480}, std::pair{1280, 720}}) {
       const CameraIntrinsics cam = base.Resized(w, h);

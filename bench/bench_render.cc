@@ -22,6 +22,8 @@
 #include "render/path_tracer.h"
 #include "render/randomize.h"
 
+#include "bench/bench_scene.h"
+
 using namespace cad2skill;
 using Clock = std::chrono::steady_clock;
 
@@ -43,22 +45,12 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--light-selection")) light_selection = true;
   }
   try {
-    const auto config =
-        pipeline::LoadProjectConfig(std::string(CAD2SKILL_SOURCE_DIR) + "/configs/paper.yaml");
-    const auto objects = scene::LoadObjects(config.scene);
-    const physics_drop::Dropper dropper(objects, config.scene.room, config.drop);
-    const scene::SceneRecord record = pipeline::DropScene(config, dropper, 0);
-    std::vector<const Mesh*> meshes;
-    std::size_t triangles = 0;
-    for (const auto& o : objects) {
-      meshes.push_back(&o.mesh);
-      triangles += o.mesh.NumTriangles();
-    }
+    const bench::BenchScene bs = bench::LoadBenchScene();
+    const auto& config = bs.config;
+    const auto& randomized = bs.randomized;
     const auto t_build = Clock::now();
-    render::PathTracer tracer(meshes);
+    render::PathTracer tracer(bs.meshes);
     const double build_s = Seconds(t_build);
-    Rng rng(DeriveSeed(config.seed, RngStream::kMaterials, {0}));
-    const auto randomized = render::RandomizeScene(record, config.render, nullptr, rng);
     const auto t_top = Clock::now();
     tracer.SetScene(randomized.scene);
     const double top_s = Seconds(t_top);
@@ -66,7 +58,7 @@ int main(int argc, char** argv) {
     const CameraIntrinsics cam = config.render.camera.intrinsics;
     const auto view = render::SampleView(tracer, randomized, config.render.camera, cam, cam_rng);
     std::printf("scene: %zu instances, %zu mesh triangles, room material %s\n",
-                randomized.scene.instances.size(), triangles, randomized.room_material.c_str());
+                randomized.scene.instances.size(), bs.triangles, randomized.room_material.c_str());
     std::printf("BVH builds: meshes %.2f ms (once), top level %.3f ms (per scene)\n\n",
                 1000 * build_s, 1000 * top_s);
 
