@@ -104,7 +104,8 @@ Command DropCommand() {
 
 Command RenderCommand() {
   return {
-      "render", "path-trace dropped scenes: images, depth and masks in the BOP layout",
+      "render",
+      "render dropped scenes (path tracer or rasterizer): images, depth and masks, BOP layout",
       [](CLI::App& app) {
         auto flags = std::make_shared<ConfigFlags>();
         auto options = std::make_shared<pipeline::RenderRunOptions>();
@@ -117,6 +118,8 @@ Command RenderCommand() {
         app.add_option("--out", options->out, "output folder")->required();
         app.add_option("--views", options->views, "camera views per scene (default: config)");
         app.add_option("--spp", options->spp, "samples per pixel (default: config)");
+        app.add_option("--renderer", options->renderer, "pathtrace or raster (default: config)")
+            ->check(CLI::IsMember({"pathtrace", "raster"}));
         app.add_option("--size", *size, "image size WxH, e.g. 640x480 (default: config)");
         return [=] {
           if (!size->empty()) {
@@ -168,6 +171,9 @@ Command GenerateCommand() {
             app.add_option("--scenes", options->scenes, "number of scenes (rooms)")->required();
             app.add_option("--views", options->views, "camera views per scene (default: config)");
             app.add_option("--spp", options->spp, "samples per pixel (default: config)");
+            app.add_option("--renderer", options->renderer,
+                           "pathtrace or raster (default: config render.renderer)")
+                ->check(CLI::IsMember({"pathtrace", "raster"}));
             app.add_option("--size", *size, "image size WxH (default: config)");
             app.add_option("--shard", *shard,
                            "this process's share I/N (default: from SLURM_ARRAY_TASK_ID, "

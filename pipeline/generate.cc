@@ -102,6 +102,7 @@ GenerateSummary RunGenerate(const ProjectConfig& config, const GenerateOptions& 
   RenderRunOptions render_options;
   render_options.views = options.views;
   render_options.spp = options.spp;
+  render_options.renderer = options.renderer;
   render_options.width = options.width;
   render_options.height = options.height;
   BopSceneRenderer renderer(config.render, meshes, render_options);
@@ -118,6 +119,8 @@ GenerateSummary RunGenerate(const ProjectConfig& config, const GenerateOptions& 
   manifest["scenes"] = options.scenes;
   manifest["views"] = views;
   manifest["spp"] = options.spp > 0 ? options.spp : config.render.render.spp;
+  manifest["renderer"] =
+      options.renderer.empty() ? config.render.render.renderer : options.renderer;
   manifest["size"] = {options.width, options.height};
   manifest["names"] = names;
   WriteFileAtomic(options.out / "manifest.json", manifest.dump(2) + "\n");

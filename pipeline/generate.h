@@ -33,6 +33,7 @@ struct GenerateOptions {
   int scenes = 0;  // 0: the config's dataset size is not known, so this is required
   int views = 0;   // 0: render.views
   int spp = 0;
+  std::string renderer;  // "": render.renderer
   int width = 0, height = 0;
   Shard shard;
   bool finalize = true;  // after a single-shard run

@@ -14,6 +14,7 @@
 #include "render/image_io.h"
 #include "render/path_tracer.h"
 #include "render/randomize.h"
+#include "render/rasterizer.h"
 #include "scene/scene_record.h"
 
 namespace cad2skill::pipeline {
@@ -61,7 +62,8 @@ std::string SceneFolderName(int index) { return Id(index); }
 struct BopSceneRenderer::Impl {
   render::RenderSetup setup;
   std::unique_ptr<render::TextureLibrary> textures;
-  render::PathTracer tracer;
+  render::PathTracer tracer;  // view sampling always; images with renderer pathtrace
+  std::unique_ptr<render::Rasterizer> raster;  // images with renderer raster
   CameraIntrinsics intrinsics;
   render::RenderSettings settings;
   int views = 0;
@@ -81,6 +83,16 @@ struct BopSceneRenderer::Impl {
     settings.light_selection = setup.render.light_selection;
     settings.threads = setup.render.threads;
     ext = setup.render.image_format == "png" ? ".png" : ".jpg";
+    const std::string renderer =
+        options.renderer.empty() ? setup.render.renderer : options.renderer;
+    if (renderer == "raster") {
+      render::RasterSettings rs;
+      rs.shadows = setup.render.raster_shadows;
+      rs.ambient = static_cast<float>(setup.render.raster_ambient);
+      raster = std::make_unique<render::Rasterizer>(meshes, rs);
+    } else if (renderer != "pathtrace") {
+      throw UsageError("--renderer: expected pathtrace or raster, got '" + renderer + "'");
+    }
   }
 };
 
@@ -110,6 +122,8 @@ void BopSceneRenderer::Render(const scene::SceneRecord& record, const std::files
   const render::RandomizedScene randomized =
       render::RandomizeScene(record, setup, impl_->textures.get(), scene_rng);
   tracer.SetScene(randomized.scene);
+  render::Rasterizer* raster = impl_->raster.get();
+  if (raster) raster->SetScene(randomized.scene);
   // gt index -> record instance index (instances that left the room are not drawn).
   std::vector<int> drawn;
   for (std::size_t i = 0; i < record.instances.size(); ++i) {
@@ -135,13 +149,17 @@ void BopSceneRenderer::Render(const scene::SceneRecord& record, const std::files
     settings.seed =
         DeriveSeed(record.seed, RngStream::kRender,
                    {static_cast<std::uint64_t>(record.index), static_cast<std::uint64_t>(v)});
-    render::RenderResult result = tracer.Render(intrinsics, view.world_from_camera, settings);
+    render::RenderResult result = raster
+                                      ? raster->Render(intrinsics, view.world_from_camera)
+                                      : tracer.Render(intrinsics, view.world_from_camera, settings);
     summary->rays += static_cast<double>(result.rays);
     summary->times.render += Since(t0);
 
     t0 = Clock::now();
-    const Image<float> color =
-        setup.render.denoise ? render::Denoise(result, setup.render.denoiser) : result.color;
+    // The rasterizer's colour has no sampling noise to remove.
+    const Image<float> color = setup.render.denoise && !raster
+                                   ? render::Denoise(result, setup.render.denoiser)
+                                   : result.color;
     summary->times.denoise += Since(t0);
 
     t0 = Clock::now();
@@ -149,7 +167,9 @@ void BopSceneRenderer::Render(const scene::SceneRecord& record, const std::files
     if (setup.render.amodal_masks) {
       for (std::size_t k = 0; k < drawn.size(); ++k) {
         amodal.push_back(
-            tracer.RenderAmodalMask(static_cast<int>(k), intrinsics, view.world_from_camera));
+            raster
+                ? raster->RenderAmodalMask(static_cast<int>(k), intrinsics, view.world_from_camera)
+                : tracer.RenderAmodalMask(static_cast<int>(k), intrinsics, view.world_from_camera));
       }
     }
     summary->times.masks += Since(t0);
@@ -221,6 +241,7 @@ void BopSceneRenderer::Render(const scene::SceneRecord& record, const std::files
   nlohmann::ordered_json meta;
   meta["scene"] = record.index;
   meta["room_material"] = randomized.room_material;
+  meta["renderer"] = impl_->raster ? "raster" : "pathtrace";
   meta["point_of_interest"] = {randomized.point_of_interest.x(), randomized.point_of_interest.y(),
                                randomized.point_of_interest.z()};
   meta["classes"] = nlohmann::ordered_json::array();

@@ -16,9 +16,10 @@ namespace cad2skill::pipeline {
 struct RenderRunOptions {
   std::vector<std::filesystem::path> scenes;  // scene_NNNN.json files from `drop`
   std::filesystem::path out;
-  int views = 0;  // 0: render.views from the config
-  int spp = 0;    // 0: render.spp
-  int width = 0;  // 0: camera.width / height (intrinsics scaled to a new size)
+  int views = 0;         // 0: render.views from the config
+  int spp = 0;           // 0: render.spp
+  std::string renderer;  // "": render.renderer; pathtrace or raster
+  int width = 0;         // 0: camera.width / height (intrinsics scaled to a new size)
   int height = 0;
 };
 

@@ -73,6 +73,7 @@ struct RenderResult {
   // First-hit base colour averaged over the same samples (and filter) as `color`: what the
   // denoiser divides by, so that texture edges inside a pixel cancel.
   Image<float> sample_albedo;
+  Image<float> specular;   // rasterizer only: luminance of the lights' specular reflection
   std::uint64_t rays = 0;  // rays traced (intersection and occlusion), all kinds
   std::uint64_t camera_rays = 0, bounce_rays = 0, shadow_rays = 0;
 };

@@ -5,13 +5,16 @@
 #include <EGL/eglext.h>
 #include <GL/glcorearb.h>
 
+#include <algorithm>
 #include <array>
 #include <cstring>
 #include <string>
+#include <thread>
 
 #include <fmt/format.h>
 
 #include "core/error.h"
+#include "render/material.h"
 
 namespace cad2skill::render {
 namespace {
@@ -19,60 +22,172 @@ namespace {
 const char* kVertexShader = R"(#version 450 core
 layout(location = 0) in vec3 position;
 layout(location = 1) in vec3 normal;
+layout(location = 2) in vec2 uv;
 uniform mat4 camera_from_object;
 uniform mat4 clip_from_camera;
 uniform mat4 world_from_object;
 out vec3 world_position;
 out vec3 world_normal;
 out float camera_z;
+out vec2 surface_uv;
 void main() {
   vec4 c = camera_from_object * vec4(position, 1.0);
   camera_z = c.z;
   world_position = (world_from_object * vec4(position, 1.0)).xyz;
   world_normal = mat3(world_from_object) * normal;
+  surface_uv = uv;
   gl_Position = clip_from_camera * c;
 }
 )";
 
+// Diffuse plus GGX specular as render/bsdf.h (Schlick Fresnel, separable Smith masking), lit by
+// the point light (cube shadow map with PCF over the light's disc) and the ceiling's four
+// quadrants (one orthographic shadow map each).
 const char* kFragmentShader = R"(#version 450 core
 in vec3 world_position;
 in vec3 world_normal;
 in float camera_z;
+in vec2 surface_uv;
 uniform uint instance_id;
 uniform vec3 base_color;
+uniform float roughness;
+uniform float metallic;
+uniform float specular;
+uniform int use_texture;
+uniform sampler2D room_texture;
+uniform vec2 uv_origin;
+uniform vec2 uv_size;
 uniform vec3 camera_position;
+uniform int point_on;
 uniform vec3 point_position;
 uniform vec3 point_intensity;
-uniform int point_on;
-uniform vec3 ceiling_radiance;
-uniform float ceiling_height;
-uniform float ceiling_area;
+uniform float point_radius;
 uniform int ceiling_on;
+uniform vec3 ceiling_radiance;
+uniform vec3 ceiling_centers[4];
+uniform float ceiling_sub_area;
+uniform int shadows_on;
+uniform samplerCube point_shadow;
+uniform sampler2DArrayShadow ceiling_shadow;
+uniform mat4 ceiling_clip_from_world[4];
+uniform vec3 ambient;
 layout(location = 0) out vec4 color;
 layout(location = 1) out uint id;
 layout(location = 2) out float depth;
+layout(location = 3) out vec4 normal_out;
+layout(location = 4) out vec4 albedo_out;
+const float PI = 3.14159265;
+
+float SmithG1(float nx, float a2) { return 2.0 * nx / (nx + sqrt(a2 + (1.0 - a2) * nx * nx)); }
+
+// BSDF times cos(n, l); the specular part separately.
+vec3 Reflect(vec3 n, vec3 v, vec3 l, vec3 albedo, float rough, out vec3 spec) {
+  spec = vec3(0.0);
+  float nl = dot(n, l);
+  if (nl <= 0.0) return vec3(0.0);
+  float nv = max(dot(n, v), 1e-4);
+  vec3 h = normalize(v + l);
+  float nh = max(dot(n, h), 0.0), vh = max(dot(v, h), 0.0);
+  float a = max(1e-3, rough * rough), a2 = a * a;
+  float dd = nh * nh * (a2 - 1.0) + 1.0;
+  float D = a2 / (PI * dd * dd);
+  vec3 f0 = mix(vec3(0.08 * specular), albedo, metallic);
+  vec3 F = f0 + (1.0 - f0) * pow(1.0 - vh, 5.0);
+  spec = D * SmithG1(nv, a2) * SmithG1(nl, a2) * F / (4.0 * nv * nl) * nl;
+  float fd = 0.08 * specular + (1.0 - 0.08 * specular) * pow(1.0 - nv, 5.0);
+  vec3 diffuse = albedo / PI * (1.0 - metallic) * (1.0 - fd) * nl;
+  return diffuse + spec;
+}
+
+float PointVisibility(vec3 p, vec3 n) {
+  vec3 q = p + n * 0.004;
+  vec3 d = q - point_position;
+  float dist = length(d);
+  vec3 w = d / dist;
+  vec3 t = normalize(abs(w.z) < 0.9 ? cross(w, vec3(0, 0, 1)) : cross(w, vec3(1, 0, 0)));
+  vec3 b = cross(w, t);
+  float r = 0.5 * point_radius / max(dist, 1e-3);
+  float bias = 0.004 + 0.004 * dist;
+  float visible = 0.0;
+  const vec2 taps[8] = vec2[8](vec2(0.0, 0.0), vec2(0.7, 0.0), vec2(-0.7, 0.0), vec2(0.0, 0.7),
+                               vec2(0.0, -0.7), vec2(0.5, 0.5), vec2(-0.5, -0.5), vec2(0.5, -0.5));
+  for (int i = 0; i < 8; ++i) {
+    float stored = texture(point_shadow, w + r * (taps[i].x * t + taps[i].y * b)).r;
+    visible += dist - bias <= stored ? 1.0 : 0.0;
+  }
+  return visible / 8.0;
+}
+
+float CeilingVisibility(int k, vec3 p, vec3 n) {
+  vec4 c = ceiling_clip_from_world[k] * vec4(p + n * 0.003, 1.0);
+  vec3 s = c.xyz / c.w * 0.5 + 0.5;
+  if (s.x <= 0.0 || s.x >= 1.0 || s.y <= 0.0 || s.y >= 1.0 || s.z >= 1.0) return 1.0;
+  vec2 texel = 1.0 / vec2(textureSize(ceiling_shadow, 0).xy);
+  float v = 0.0;
+  for (int dy = -1; dy <= 1; ++dy)
+    for (int dx = -1; dx <= 1; ++dx)
+      v += texture(ceiling_shadow, vec4(s.xy + vec2(dx, dy) * texel, float(k), s.z - 0.002));
+  return v / 9.0;
+}
+
 void main() {
   vec3 n = normalize(world_normal);
-  if (dot(n, camera_position - world_position) < 0.0) n = -n;  // two-sided
-  vec3 radiance = vec3(0.0);
-  vec3 albedo_over_pi = base_color / 3.14159265;
+  vec3 v = normalize(camera_position - world_position);
+  if (dot(n, v) < 0.0) n = -n;  // two-sided
+  vec3 albedo = base_color;
+  float rough = roughness;
+  if (use_texture != 0) {
+    vec4 t = texture(room_texture, (surface_uv - uv_origin) / uv_size);
+    albedo = t.rgb;
+    rough = t.a;
+  }
+  vec3 radiance = ambient * albedo / PI;
+  vec3 spec_sum = vec3(0.0), spec;
   if (point_on != 0) {
     vec3 l = point_position - world_position;
     float d2 = max(dot(l, l), 1e-6);
-    radiance += albedo_over_pi * point_intensity * max(dot(n, l * inversesqrt(d2)), 0.0) / d2;
+    float vis = shadows_on != 0 ? PointVisibility(world_position, n) : 1.0;
+    vec3 f = Reflect(n, v, l * inversesqrt(d2), albedo, rough, spec) * point_intensity / d2 * vis;
+    radiance += f;
+    spec_sum += spec * point_intensity / d2 * vis;
   }
   if (ceiling_on != 0) {
-    // The ceiling as one small area light at its centre (cosines at both ends).
-    vec3 l = vec3(0.0, 0.0, ceiling_height) - world_position;
-    float d2 = max(dot(l, l), 1e-6);
-    vec3 dir = l * inversesqrt(d2);
-    radiance += albedo_over_pi * ceiling_radiance * ceiling_area * max(dot(n, dir), 0.0) *
-                max(dir.z, 0.0) / d2;
+    for (int k = 0; k < 4; ++k) {
+      vec3 l = ceiling_centers[k] - world_position;
+      float d2 = max(dot(l, l), 1e-6);
+      vec3 dir = l * inversesqrt(d2);
+      float vis = shadows_on != 0 ? CeilingVisibility(k, world_position, n) : 1.0;
+      vec3 e = ceiling_radiance * ceiling_sub_area * max(dir.z, 0.0) / d2 * vis;
+      radiance += Reflect(n, v, dir, albedo, rough, spec) * e;
+      spec_sum += spec * e;
+    }
   }
-  color = vec4(radiance, 1.0);
+  color = vec4(radiance, dot(spec_sum, vec3(0.2126, 0.7152, 0.0722)));
   id = instance_id;
   depth = camera_z;
+  normal_out = vec4(n, 0.0);
+  albedo_out = vec4(albedo, 1.0);
 }
+)";
+
+const char* kShadowVertexShader = R"(#version 450 core
+layout(location = 0) in vec3 position;
+uniform mat4 world_from_object;
+uniform mat4 clip_from_world;
+out vec3 world_position;
+void main() {
+  vec4 w = world_from_object * vec4(position, 1.0);
+  world_position = w.xyz;
+  gl_Position = clip_from_world * w;
+}
+)";
+
+// Distance from the point light, for its cube map; the ceiling's maps only need depth.
+const char* kShadowFragmentShader = R"(#version 450 core
+in vec3 world_position;
+uniform vec3 light_position;
+layout(location = 0) out float distance_out;
+void main() { distance_out = length(world_position - light_position); }
 )";
 
 GLuint Compile(GLenum type, const char* source) {
@@ -89,29 +204,137 @@ GLuint Compile(GLenum type, const char* source) {
   return s;
 }
 
+GLuint Link(const char* vs_source, const char* fs_source) {
+  const GLuint vs = Compile(GL_VERTEX_SHADER, vs_source);
+  const GLuint fs = Compile(GL_FRAGMENT_SHADER, fs_source);
+  const GLuint program = glCreateProgram();
+  glAttachShader(program, vs);
+  glAttachShader(program, fs);
+  glLinkProgram(program);
+  GLint ok = 0;
+  glGetProgramiv(program, GL_LINK_STATUS, &ok);
+  if (!ok) {
+    std::array<char, 4096> log{};
+    glGetProgramInfoLog(program, static_cast<GLsizei>(log.size()), nullptr, log.data());
+    throw Error(std::string("rasterizer: shader program does not link: ") + log.data());
+  }
+  glDeleteShader(vs);
+  glDeleteShader(fs);
+  return program;
+}
+
 struct GpuMesh {
   GLuint vao = 0, vbo = 0, ibo = 0;
   GLsizei count = 0;
+  float radius = 0;  // largest distance of a vertex from the mesh origin
 };
+
+// OpenGL view matrix (camera looks down -z) from eye, target and up.
+Eigen::Matrix4f GlLookAt(const Eigen::Vector3f& eye, const Eigen::Vector3f& target,
+                         const Eigen::Vector3f& up) {
+  const Eigen::Vector3f f = (target - eye).normalized();
+  const Eigen::Vector3f s = f.cross(up).normalized();
+  const Eigen::Vector3f u = s.cross(f);
+  Eigen::Matrix4f m = Eigen::Matrix4f::Identity();
+  m.block<1, 3>(0, 0) = s.transpose();
+  m.block<1, 3>(1, 0) = u.transpose();
+  m.block<1, 3>(2, 0) = -f.transpose();
+  m(0, 3) = -s.dot(eye);
+  m(1, 3) = -u.dot(eye);
+  m(2, 3) = f.dot(eye);
+  return m;
+}
+
+Eigen::Matrix4f GlPerspective90(float n, float f) {
+  Eigen::Matrix4f p = Eigen::Matrix4f::Zero();
+  p(0, 0) = 1;
+  p(1, 1) = 1;
+  p(2, 2) = -(f + n) / (f - n);
+  p(2, 3) = -2 * f * n / (f - n);
+  p(3, 2) = -1;
+  return p;
+}
+
+Eigen::Matrix4f GlOrtho(float half, float n, float f) {
+  Eigen::Matrix4f p = Eigen::Matrix4f::Identity();
+  p(0, 0) = 1 / half;
+  p(1, 1) = 1 / half;
+  p(2, 2) = -2 / (f - n);
+  p(2, 3) = -(f + n) / (f - n);
+  return p;
+}
+
+bool SameMaterial(const SurfaceMaterial& a, const SurfaceMaterial& b) {
+  return a.pattern == b.pattern && a.color_a == b.color_a && a.color_b == b.color_b &&
+         a.scale_m == b.scale_m && a.roughness_a == b.roughness_a &&
+         a.roughness_b == b.roughness_b && a.seed == b.seed && a.texture == b.texture;
+}
+
+// The room's parts as the path tracer names them: floor, then walls at +x, -x, +y, -y. Each has
+// its corners and the surface coordinates (metres) the path tracer evaluates materials at.
+struct RoomPart {
+  std::array<Eigen::Vector3f, 4> corners;
+  Eigen::Vector3f normal;
+  Eigen::Vector2f uv_origin, uv_size;
+  int uv_axes[2];
+};
+
+std::vector<RoomPart> RoomParts(float h, float z) {
+  std::vector<RoomPart> parts;
+  parts.push_back({{{{-h, -h, 0}, {h, -h, 0}, {h, h, 0}, {-h, h, 0}}},
+                   {0, 0, 1},
+                   {-h, -h},
+                   {2 * h, 2 * h},
+                   {0, 1}});
+  parts.push_back(
+      {{{{h, -h, 0}, {h, h, 0}, {h, h, z}, {h, -h, z}}}, {-1, 0, 0}, {-h, 0}, {2 * h, z}, {1, 2}});
+  parts.push_back({{{{-h, -h, 0}, {-h, h, 0}, {-h, h, z}, {-h, -h, z}}},
+                   {1, 0, 0},
+                   {-h, 0},
+                   {2 * h, z},
+                   {1, 2}});
+  parts.push_back(
+      {{{{-h, h, 0}, {h, h, 0}, {h, h, z}, {-h, h, z}}}, {0, -1, 0}, {-h, 0}, {2 * h, z}, {0, 2}});
+  parts.push_back({{{{-h, -h, 0}, {h, -h, 0}, {h, -h, z}, {-h, -h, z}}},
+                   {0, 1, 0},
+                   {-h, 0},
+                   {2 * h, z},
+                   {0, 2}});
+  return parts;
+}
 
 }  // namespace
 
 struct Rasterizer::Impl {
+  RasterSettings settings;
   EGLDisplay display = EGL_NO_DISPLAY;
   EGLContext context = EGL_NO_CONTEXT;
-  GLuint program = 0;
-  std::vector<GpuMesh> meshes;  // the scene's meshes, then the room
-  GpuMesh room;
+  GLuint program = 0, shadow_program = 0;
+  std::vector<GpuMesh> meshes;
+  std::vector<GpuMesh> room_parts;
+  std::vector<RoomPart> room_geometry;
+  std::vector<GLuint> room_textures;
+  SurfaceMaterial baked_material;
+  float baked_h = -1, baked_z = -1;
   RenderScene scene;
   bool has_scene = false;
   std::string name;
   int fb_width = 0, fb_height = 0;
-  GLuint fbo = 0, color_tex = 0, id_tex = 0, depth_tex = 0, depth_rb = 0;
+  GLuint fbo = 0, depth_rb = 0;
+  std::array<GLuint, 5> targets{};  // colour, id, depth, normal, albedo
+  // Shadow maps.
+  GLuint cube_tex = 0, cube_depth_rb = 0, cube_fbo = 0;
+  GLuint ceiling_tex = 0, ceiling_fbo = 0;
+  std::array<Eigen::Matrix4f, 4> ceiling_clip_from_world;
+  std::array<Eigen::Vector3f, 4> ceiling_centers;
+  GLuint dummy_cube = 0, dummy_array = 0;
 
   void MakeCurrent() const {
     if (!eglMakeCurrent(display, EGL_NO_SURFACE, EGL_NO_SURFACE, context))
       throw Error("rasterizer: eglMakeCurrent failed");
   }
+
+  GLint Loc(GLuint p, const char* n) const { return glGetUniformLocation(p, n); }
 
   GpuMesh Upload(const std::vector<float>& interleaved, const std::vector<unsigned>& indices) {
     GpuMesh m;
@@ -126,13 +349,20 @@ struct Rasterizer::Impl {
     glBufferData(GL_ELEMENT_ARRAY_BUFFER,
                  static_cast<GLsizeiptr>(indices.size() * sizeof(unsigned)), indices.data(),
                  GL_STATIC_DRAW);
+    constexpr GLsizei kStride = 8 * sizeof(float);
     glEnableVertexAttribArray(0);
-    glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, 6 * sizeof(float), nullptr);
+    glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, kStride, nullptr);
     glEnableVertexAttribArray(1);
-    glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, 6 * sizeof(float),
+    glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, kStride,
                           reinterpret_cast<void*>(3 * sizeof(float)));
+    glEnableVertexAttribArray(2);
+    glVertexAttribPointer(2, 2, GL_FLOAT, GL_FALSE, kStride,
+                          reinterpret_cast<void*>(6 * sizeof(float)));
     glBindVertexArray(0);
     m.count = static_cast<GLsizei>(indices.size());
+    for (std::size_t i = 0; i + 7 < interleaved.size(); i += 8)
+      m.radius = std::max(
+          m.radius, Eigen::Vector3f(interleaved[i], interleaved[i + 1], interleaved[i + 2]).norm());
     return m;
   }
 
@@ -140,7 +370,7 @@ struct Rasterizer::Impl {
   GpuMesh UploadMesh(const Mesh& mesh) {
     std::vector<float> v;
     std::vector<unsigned> idx;
-    v.reserve(mesh.triangles.size() * 18);
+    v.reserve(mesh.triangles.size() * 24);
     for (const auto& t : mesh.triangles) {
       const Eigen::Vector3f a = mesh.positions[static_cast<std::size_t>(t[0])];
       const Eigen::Vector3f b = mesh.positions[static_cast<std::size_t>(t[1])];
@@ -148,53 +378,205 @@ struct Rasterizer::Impl {
       Eigen::Vector3f n = (b - a).cross(c - a);
       if (n.squaredNorm() > 0) n.normalize();
       for (const auto* p : {&a, &b, &c}) {
-        v.insert(v.end(), {p->x(), p->y(), p->z(), n.x(), n.y(), n.z()});
+        v.insert(v.end(), {p->x(), p->y(), p->z(), n.x(), n.y(), n.z(), 0.f, 0.f});
         idx.push_back(static_cast<unsigned>(idx.size()));
       }
     }
     return Upload(v, idx);
   }
 
+  GpuMesh UploadRoomPart(const RoomPart& part) {
+    std::vector<float> v;
+    for (const auto& c : part.corners) {
+      v.insert(v.end(), {c.x(), c.y(), c.z(), part.normal.x(), part.normal.y(), part.normal.z(),
+                         c[part.uv_axes[0]], c[part.uv_axes[1]]});
+    }
+    return Upload(v, {0, 1, 2, 0, 2, 3});
+  }
+
+  // Albedo (rgb) and roughness (a) of the room material over one part, evaluated at texel
+  // centres by the path tracer's material code.
+  GLuint BakeRoomTexture(const SurfaceMaterial& m, const RoomPart& part, int size_along_floor) {
+    const bool constant = m.pattern == Pattern::kConstant;
+    const float texel_m = part.uv_size.x() / static_cast<float>(size_along_floor);
+    const int w = constant ? 1 : std::max(1, static_cast<int>(part.uv_size.x() / texel_m));
+    const int h = constant ? 1 : std::max(1, static_cast<int>(part.uv_size.y() / texel_m));
+    std::vector<float> texels(static_cast<std::size_t>(w) * h * 4);
+    const auto rows = [&](int y0, int y1) {
+      for (int y = y0; y < y1; ++y) {
+        for (int x = 0; x < w; ++x) {
+          const Eigen::Vector2f uv =
+              part.uv_origin +
+              Eigen::Vector2f((static_cast<float>(x) + 0.5f) / w * part.uv_size.x(),
+                              (static_cast<float>(y) + 0.5f) / h * part.uv_size.y());
+          const SurfacePoint sp = Evaluate(m, uv);
+          float* t = &texels[(static_cast<std::size_t>(y) * w + x) * 4];
+          t[0] = sp.bsdf.base_color.x();
+          t[1] = sp.bsdf.base_color.y();
+          t[2] = sp.bsdf.base_color.z();
+          t[3] = sp.bsdf.roughness;
+        }
+      }
+    };
+    std::thread half(rows, 0, h / 2);
+    rows(h / 2, h);
+    half.join();
+    GLuint tex = 0;
+    glGenTextures(1, &tex);
+    glBindTexture(GL_TEXTURE_2D, tex);
+    const int levels = 1 + static_cast<int>(std::floor(std::log2(std::max(w, h))));
+    glTexStorage2D(GL_TEXTURE_2D, levels, GL_RGBA32F, w, h);
+    glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, w, h, GL_RGBA, GL_FLOAT, texels.data());
+    glGenerateMipmap(GL_TEXTURE_2D);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_LINEAR);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+    return tex;
+  }
+
   void EnsureFramebuffer(int w, int h) {
     if (w == fb_width && h == fb_height && fbo) return;
     if (fbo) {
       glDeleteFramebuffers(1, &fbo);
-      glDeleteTextures(1, &color_tex);
-      glDeleteTextures(1, &id_tex);
-      glDeleteTextures(1, &depth_tex);
+      glDeleteTextures(static_cast<GLsizei>(targets.size()), targets.data());
       glDeleteRenderbuffers(1, &depth_rb);
     }
-    const auto tex = [&](GLenum internal) {
-      GLuint t = 0;
-      glGenTextures(1, &t);
-      glBindTexture(GL_TEXTURE_2D, t);
-      glTexStorage2D(GL_TEXTURE_2D, 1, internal, w, h);
-      return t;
-    };
-    color_tex = tex(GL_RGBA32F);
-    id_tex = tex(GL_R32UI);
-    depth_tex = tex(GL_R32F);
+    const GLenum formats[5] = {GL_RGBA32F, GL_R32UI, GL_R32F, GL_RGBA16F, GL_RGBA16F};
+    glGenTextures(static_cast<GLsizei>(targets.size()), targets.data());
+    glGenFramebuffers(1, &fbo);
+    glBindFramebuffer(GL_FRAMEBUFFER, fbo);
+    GLenum bufs[5];
+    for (int i = 0; i < 5; ++i) {
+      glBindTexture(GL_TEXTURE_2D, targets[static_cast<std::size_t>(i)]);
+      glTexStorage2D(GL_TEXTURE_2D, 1, formats[i], w, h);
+      bufs[i] = static_cast<GLenum>(GL_COLOR_ATTACHMENT0 + i);
+      glFramebufferTexture2D(GL_FRAMEBUFFER, bufs[i], GL_TEXTURE_2D,
+                             targets[static_cast<std::size_t>(i)], 0);
+    }
     glGenRenderbuffers(1, &depth_rb);
     glBindRenderbuffer(GL_RENDERBUFFER, depth_rb);
     glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT32F, w, h);
-    glGenFramebuffers(1, &fbo);
-    glBindFramebuffer(GL_FRAMEBUFFER, fbo);
-    glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0, GL_TEXTURE_2D, color_tex, 0);
-    glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT1, GL_TEXTURE_2D, id_tex, 0);
-    glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT2, GL_TEXTURE_2D, depth_tex, 0);
     glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, depth_rb);
-    const GLenum bufs[3] = {GL_COLOR_ATTACHMENT0, GL_COLOR_ATTACHMENT1, GL_COLOR_ATTACHMENT2};
-    glDrawBuffers(3, bufs);
+    glDrawBuffers(5, bufs);
     if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
       throw Error(fmt::format("rasterizer: framebuffer {}x{} is incomplete", w, h));
     fb_width = w;
     fb_height = h;
   }
 
+  void CreateShadowTargets() {
+    const int cs = settings.point_shadow_size;
+    glGenTextures(1, &cube_tex);
+    glBindTexture(GL_TEXTURE_CUBE_MAP, cube_tex);
+    glTexStorage2D(GL_TEXTURE_CUBE_MAP, 1, GL_R32F, cs, cs);
+    glTexParameteri(GL_TEXTURE_CUBE_MAP, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+    glTexParameteri(GL_TEXTURE_CUBE_MAP, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
+    for (GLenum p : {GL_TEXTURE_WRAP_S, GL_TEXTURE_WRAP_T, GL_TEXTURE_WRAP_R})
+      glTexParameteri(GL_TEXTURE_CUBE_MAP, p, GL_CLAMP_TO_EDGE);
+    glGenRenderbuffers(1, &cube_depth_rb);
+    glBindRenderbuffer(GL_RENDERBUFFER, cube_depth_rb);
+    glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT32F, cs, cs);
+    glGenFramebuffers(1, &cube_fbo);
+    glBindFramebuffer(GL_FRAMEBUFFER, cube_fbo);
+    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, cube_depth_rb);
+
+    const int ss = settings.ceiling_shadow_size;
+    glGenTextures(1, &ceiling_tex);
+    glBindTexture(GL_TEXTURE_2D_ARRAY, ceiling_tex);
+    glTexStorage3D(GL_TEXTURE_2D_ARRAY, 1, GL_DEPTH_COMPONENT32F, ss, ss, 4);
+    glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
+    glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+    glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_COMPARE_MODE, GL_COMPARE_REF_TO_TEXTURE);
+    glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_COMPARE_FUNC, GL_LEQUAL);
+    glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
+    glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
+    glGenFramebuffers(1, &ceiling_fbo);
+  }
+
+  // The instances only, for shadow passes: the room is convex, so it shadows nothing of
+  // itself from a light inside it (the ceiling's quadrants are treated the same).
+  void DrawGeometry(const Eigen::Matrix4f& clip_from_world) {
+    glUniformMatrix4fv(Loc(shadow_program, "clip_from_world"), 1, GL_FALSE, clip_from_world.data());
+    const GLint wfo = Loc(shadow_program, "world_from_object");
+    for (const auto& inst : scene.instances) {
+      const Eigen::Matrix4f m = inst.world_from_object.matrix().cast<float>();
+      glUniformMatrix4fv(wfo, 1, GL_FALSE, m.data());
+      const GpuMesh& g = meshes[static_cast<std::size_t>(inst.mesh)];
+      glBindVertexArray(g.vao);
+      glDrawElements(GL_TRIANGLES, g.count, GL_UNSIGNED_INT, nullptr);
+    }
+  }
+
+  void RenderShadows() {
+    glUseProgram(shadow_program);
+    glEnable(GL_DEPTH_TEST);
+    glDepthFunc(GL_LESS);
+    glDisable(GL_CULL_FACE);
+    const Lights& L = scene.lights;
+    if (scene.point_light) {
+      const int cs = settings.point_shadow_size;
+      glBindFramebuffer(GL_FRAMEBUFFER, cube_fbo);
+      glViewport(0, 0, cs, cs);
+      glUniform3fv(Loc(shadow_program, "light_position"), 1, L.point_position.data());
+      const Eigen::Vector3f dirs[6] = {{1, 0, 0},  {-1, 0, 0}, {0, 1, 0},
+                                       {0, -1, 0}, {0, 0, 1},  {0, 0, -1}};
+      const Eigen::Vector3f ups[6] = {{0, -1, 0}, {0, -1, 0}, {0, 0, 1},
+                                      {0, 0, -1}, {0, -1, 0}, {0, -1, 0}};
+      const Eigen::Matrix4f proj = GlPerspective90(0.01f, 50.f);
+      const GLenum draw = GL_COLOR_ATTACHMENT0;
+      for (int f = 0; f < 6; ++f) {
+        glFramebufferTexture2D(GL_FRAMEBUFFER, GL_COLOR_ATTACHMENT0,
+                               static_cast<GLenum>(GL_TEXTURE_CUBE_MAP_POSITIVE_X + f), cube_tex,
+                               0);
+        glDrawBuffers(1, &draw);
+        const float far_value[4] = {1e9f, 0, 0, 0};
+        glClearBufferfv(GL_COLOR, 0, far_value);
+        glClear(GL_DEPTH_BUFFER_BIT);
+        DrawGeometry(proj * GlLookAt(L.point_position, L.point_position + dirs[f], ups[f]));
+      }
+    }
+    if (scene.ceiling_light) {
+      // Orthographic maps around the instances' bounding sphere (the room casts no shadow
+      // from the ceiling onto itself).
+      Eigen::Vector3f lo = Eigen::Vector3f::Constant(1e9f), hi = -lo;
+      for (const auto& inst : scene.instances) {
+        const float r = meshes[static_cast<std::size_t>(inst.mesh)].radius;
+        const Eigen::Vector3f c = inst.world_from_object.translation().cast<float>();
+        lo = lo.cwiseMin(c - Eigen::Vector3f::Constant(r));
+        hi = hi.cwiseMax(c + Eigen::Vector3f::Constant(r));
+      }
+      if (scene.instances.empty()) lo = hi = Eigen::Vector3f::Zero();
+      const Eigen::Vector3f centre = 0.5f * (lo + hi);
+      const float radius = std::max(0.05f, 0.5f * (hi - lo).norm() * 1.05f);
+      const int ss = settings.ceiling_shadow_size;
+      glBindFramebuffer(GL_FRAMEBUFFER, ceiling_fbo);
+      glViewport(0, 0, ss, ss);
+      glDrawBuffer(GL_NONE);
+      const float q = 0.5f * L.ceiling_half_extent_m;
+      for (int k = 0; k < 4; ++k) {
+        const Eigen::Vector3f c((k & 1) ? q : -q, (k & 2) ? q : -q, L.ceiling_height_m);
+        ceiling_centers[static_cast<std::size_t>(k)] = c;
+        const Eigen::Vector3f dir = (c - centre).normalized();
+        const Eigen::Vector3f eye = centre + dir * (radius + 0.1f);
+        const Eigen::Vector3f up =
+            std::abs(dir.z()) > 0.99f ? Eigen::Vector3f(0, 1, 0) : Eigen::Vector3f(0, 0, 1);
+        const Eigen::Matrix4f m =
+            GlOrtho(radius, 0.0f, 2 * radius + 0.2f) * GlLookAt(eye, centre, up);
+        ceiling_clip_from_world[static_cast<std::size_t>(k)] = m;
+        glFramebufferTextureLayer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, ceiling_tex, 0, k);
+        glClear(GL_DEPTH_BUFFER_BIT);
+        DrawGeometry(m);
+      }
+    }
+  }
+
   // Draws the scene (or one instance) into the framebuffer.
   void Draw(const CameraIntrinsics& cam, const Pose& world_from_camera, int only_instance) {
     if (!has_scene) throw Error("rasterizer: no scene set");
     MakeCurrent();
+    const bool shadows = settings.shadows && only_instance < 0;
+    if (shadows) RenderShadows();
     EnsureFramebuffer(cam.width, cam.height);
     glBindFramebuffer(GL_FRAMEBUFFER, fbo);
     glViewport(0, 0, cam.width, cam.height);
@@ -202,7 +584,7 @@ struct Rasterizer::Impl {
     const GLuint zero_id[4] = {0, 0, 0, 0};
     glClearBufferfv(GL_COLOR, 0, zero);
     glClearBufferuiv(GL_COLOR, 1, zero_id);
-    glClearBufferfv(GL_COLOR, 2, zero);
+    for (int i = 2; i < 5; ++i) glClearBufferfv(GL_COLOR, i, zero);
     glClear(GL_DEPTH_BUFFER_BIT);
     glEnable(GL_DEPTH_TEST);
     glDepthFunc(GL_LESS);
@@ -219,57 +601,109 @@ struct Rasterizer::Impl {
     P(2, 2) = static_cast<float>((f + n) / (f - n));
     P(2, 3) = static_cast<float>(-2 * f * n / (f - n));
     P(3, 2) = 1;
-    const auto loc = [&](const char* name) { return glGetUniformLocation(program, name); };
+    const auto loc = [&](const char* uniform) { return Loc(program, uniform); };
     glUniformMatrix4fv(loc("clip_from_camera"), 1, GL_FALSE, P.data());
     const Eigen::Vector3f cam_pos = world_from_camera.translation().cast<float>();
     glUniform3fv(loc("camera_position"), 1, cam_pos.data());
     const Lights& L = scene.lights;
     glUniform3fv(loc("point_position"), 1, L.point_position.data());
     glUniform3fv(loc("point_intensity"), 1, L.point_intensity.data());
+    glUniform1f(loc("point_radius"), L.point_radius_m);
     glUniform1i(loc("point_on"), scene.point_light ? 1 : 0);
     glUniform3fv(loc("ceiling_radiance"), 1, L.ceiling_radiance.data());
-    glUniform1f(loc("ceiling_height"), L.ceiling_height_m);
-    glUniform1f(loc("ceiling_area"), 4 * L.ceiling_half_extent_m * L.ceiling_half_extent_m);
+    const float q = 0.5f * L.ceiling_half_extent_m;
+    for (int k = 0; k < 4; ++k)
+      ceiling_centers[static_cast<std::size_t>(k)] =
+          Eigen::Vector3f((k & 1) ? q : -q, (k & 2) ? q : -q, L.ceiling_height_m);
+    glUniform3fv(loc("ceiling_centers[0]"), 4, ceiling_centers[0].data());
+    glUniform1f(loc("ceiling_sub_area"), L.ceiling_half_extent_m * L.ceiling_half_extent_m);
     glUniform1i(loc("ceiling_on"), scene.ceiling_light ? 1 : 0);
+    glUniform1i(loc("shadows_on"), shadows ? 1 : 0);
+    glUniformMatrix4fv(loc("ceiling_clip_from_world[0]"), 4, GL_FALSE,
+                       ceiling_clip_from_world[0].data());
+    // Ambient: a fraction of the direct irradiance at the floor's centre.
+    Eigen::Vector3f e = Eigen::Vector3f::Zero();
+    if (scene.ceiling_light) {
+      const float h = L.ceiling_height_m, a = L.ceiling_half_extent_m;
+      e += L.ceiling_radiance * (4 * a * a) / (h * h + a * a);
+    }
+    if (scene.point_light) {
+      const Eigen::Vector3f l = L.point_position;
+      const float d2 = std::max(l.squaredNorm(), 1e-6f);
+      e += L.point_intensity * std::max(l.z(), 0.f) / std::sqrt(d2) / d2;
+    }
+    const Eigen::Vector3f ambient = settings.ambient * e;
+    glUniform3fv(loc("ambient"), 1, ambient.data());
+    glUniform1i(loc("room_texture"), 0);
+    glUniform1i(loc("point_shadow"), 1);
+    glUniform1i(loc("ceiling_shadow"), 2);
+    glActiveTexture(GL_TEXTURE1);
+    glBindTexture(GL_TEXTURE_CUBE_MAP, shadows ? cube_tex : dummy_cube);
+    glActiveTexture(GL_TEXTURE2);
+    glBindTexture(GL_TEXTURE_2D_ARRAY, shadows ? ceiling_tex : dummy_array);
+    glActiveTexture(GL_TEXTURE0);
+
     const Pose camera_from_world = world_from_camera.inverse();
-    const auto draw = [&](const GpuMesh& m, const Pose& world_from_object, unsigned id,
-                          const Eigen::Vector3f& color) {
+    const GLint l_cfo = loc("camera_from_object"), l_wfo = loc("world_from_object");
+    const GLint l_id = loc("instance_id"), l_color = loc("base_color");
+    const GLint l_rough = loc("roughness"), l_metal = loc("metallic"), l_spec = loc("specular");
+    const GLint l_tex = loc("use_texture"), l_uvo = loc("uv_origin"), l_uvs = loc("uv_size");
+    const auto set_pose = [&](const Pose& world_from_object) {
       const Eigen::Matrix4f cfo = (camera_from_world * world_from_object).matrix().cast<float>();
       const Eigen::Matrix4f wfo = world_from_object.matrix().cast<float>();
-      glUniformMatrix4fv(loc("camera_from_object"), 1, GL_FALSE, cfo.data());
-      glUniformMatrix4fv(loc("world_from_object"), 1, GL_FALSE, wfo.data());
-      glUniform1ui(loc("instance_id"), id);
-      glUniform3fv(loc("base_color"), 1, color.data());
-      glBindVertexArray(m.vao);
-      glDrawElements(GL_TRIANGLES, m.count, GL_UNSIGNED_INT, nullptr);
+      glUniformMatrix4fv(l_cfo, 1, GL_FALSE, cfo.data());
+      glUniformMatrix4fv(l_wfo, 1, GL_FALSE, wfo.data());
     };
-    if (scene.room && only_instance < 0)
-      draw(room, Pose::Identity(), 0, scene.room_material.color_a);
+    const auto set_material = [&](const SurfaceMaterial& m) {
+      glUniform3fv(l_color, 1, m.color_a.data());
+      glUniform1f(l_rough, m.roughness_a);
+      glUniform1f(l_metal, m.metallic);
+      glUniform1f(l_spec, m.specular);
+    };
+    if (scene.room && only_instance < 0) {
+      set_pose(Pose::Identity());
+      set_material(scene.room_material);
+      glUniform1ui(l_id, 0);
+      glUniform1i(l_tex, 1);
+      for (std::size_t p = 0; p < room_parts.size(); ++p) {
+        glBindTexture(GL_TEXTURE_2D, room_textures[p]);
+        glUniform2fv(l_uvo, 1, room_geometry[p].uv_origin.data());
+        glUniform2fv(l_uvs, 1, room_geometry[p].uv_size.data());
+        glBindVertexArray(room_parts[p].vao);
+        glDrawElements(GL_TRIANGLES, room_parts[p].count, GL_UNSIGNED_INT, nullptr);
+      }
+    }
+    glUniform1i(l_tex, 0);
     for (std::size_t i = 0; i < scene.instances.size(); ++i) {
       if (only_instance >= 0 && static_cast<int>(i) != only_instance) continue;
       const auto& inst = scene.instances[i];
-      draw(meshes[static_cast<std::size_t>(inst.mesh)], inst.world_from_object,
-           static_cast<unsigned>(i + 1), inst.material.color_a);
+      set_pose(inst.world_from_object);
+      // Objects: the material's first colour and roughness (their patterns are constant).
+      set_material(inst.material);
+      glUniform1ui(l_id, static_cast<unsigned>(i + 1));
+      const GpuMesh& m = meshes[static_cast<std::size_t>(inst.mesh)];
+      glBindVertexArray(m.vao);
+      glDrawElements(GL_TRIANGLES, m.count, GL_UNSIGNED_INT, nullptr);
     }
     glFinish();
   }
 
   template <typename T>
   void Read(int attachment, GLenum format, GLenum type, int channels, Image<T>& out) {
-    std::vector<T> buf(static_cast<std::size_t>(fb_width) * fb_height * channels);
+    out = Image<T>(fb_width, fb_height, channels);
+    glBindFramebuffer(GL_READ_FRAMEBUFFER, fbo);
     glReadBuffer(static_cast<GLenum>(GL_COLOR_ATTACHMENT0 + attachment));
     glPixelStorei(GL_PACK_ALIGNMENT, 1);
-    glReadPixels(0, 0, fb_width, fb_height, format, type, buf.data());
-    out = Image<T>(fb_width, fb_height, channels);
-    for (int y = 0; y < fb_height; ++y) {
-      const T* src = buf.data() + static_cast<std::size_t>(y) * fb_width * channels;
-      std::memcpy(&out.at(0, y, 0), src, sizeof(T) * static_cast<std::size_t>(fb_width) * channels);
-    }
+    // Rows come bottom-up in GL and top-down in the image; the projection already put image
+    // row v at GL row v, so the buffers have the same order.
+    glReadPixels(0, 0, fb_width, fb_height, format, type, &out.at(0, 0, 0));
   }
 };
 
-Rasterizer::Rasterizer(const std::vector<const Mesh*>& meshes) : impl_(std::make_unique<Impl>()) {
+Rasterizer::Rasterizer(const std::vector<const Mesh*>& meshes, const RasterSettings& settings)
+    : impl_(std::make_unique<Impl>()) {
   Impl& im = *impl_;
+  im.settings = settings;
   auto get_platform_display = reinterpret_cast<PFNEGLGETPLATFORMDISPLAYEXTPROC>(
       eglGetProcAddress("eglGetPlatformDisplayEXT"));
   if (get_platform_display)
@@ -297,18 +731,21 @@ Rasterizer::Rasterizer(const std::vector<const Mesh*>& meshes) : impl_(std::make
     throw Error("rasterizer: cannot create an OpenGL 4.5 core context");
   im.MakeCurrent();
   im.name = reinterpret_cast<const char*>(glGetString(GL_RENDERER));
-  const GLuint vs = Compile(GL_VERTEX_SHADER, kVertexShader);
-  const GLuint fs = Compile(GL_FRAGMENT_SHADER, kFragmentShader);
-  im.program = glCreateProgram();
-  glAttachShader(im.program, vs);
-  glAttachShader(im.program, fs);
-  glLinkProgram(im.program);
-  GLint ok = 0;
-  glGetProgramiv(im.program, GL_LINK_STATUS, &ok);
-  if (!ok) throw Error("rasterizer: shader program does not link");
-  glDeleteShader(vs);
-  glDeleteShader(fs);
+  im.program = Link(kVertexShader, kFragmentShader);
+  im.shadow_program = Link(kShadowVertexShader, kShadowFragmentShader);
   for (const Mesh* m : meshes) im.meshes.push_back(im.UploadMesh(*m));
+  im.CreateShadowTargets();
+  // Complete (never sampled) textures for the shadow samplers when shadows are off.
+  glGenTextures(1, &im.dummy_cube);
+  glBindTexture(GL_TEXTURE_CUBE_MAP, im.dummy_cube);
+  glTexStorage2D(GL_TEXTURE_CUBE_MAP, 1, GL_R32F, 1, 1);
+  glTexParameteri(GL_TEXTURE_CUBE_MAP, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+  glGenTextures(1, &im.dummy_array);
+  glBindTexture(GL_TEXTURE_2D_ARRAY, im.dummy_array);
+  glTexStorage3D(GL_TEXTURE_2D_ARRAY, 1, GL_DEPTH_COMPONENT32F, 1, 1, 4);
+  glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+  glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_COMPARE_MODE, GL_COMPARE_REF_TO_TEXTURE);
+  glEnable(GL_TEXTURE_CUBE_MAP_SEAMLESS);
 }
 
 Rasterizer::~Rasterizer() {
@@ -329,25 +766,43 @@ void Rasterizer::SetScene(const RenderScene& scene) {
                               im.meshes.size()));
   im.MakeCurrent();
   if (scene.room) {
-    // Floor and four walls, as the path tracer builds them.
-    Mesh room;
     const float h = scene.room_half_extent_m, z = scene.room_wall_height_m;
-    const auto quad = [&](Eigen::Vector3f a, Eigen::Vector3f b, Eigen::Vector3f c,
-                          Eigen::Vector3f d) {
-      const int k = static_cast<int>(room.positions.size());
-      room.positions.insert(room.positions.end(), {a, b, c, d});
-      room.triangles.push_back({k, k + 1, k + 2});
-      room.triangles.push_back({k, k + 2, k + 3});
-    };
-    quad({-h, -h, 0}, {h, -h, 0}, {h, h, 0}, {-h, h, 0});
-    quad({h, -h, 0}, {h, h, 0}, {h, h, z}, {h, -h, z});
-    quad({-h, -h, 0}, {-h, h, 0}, {-h, h, z}, {-h, -h, z});
-    quad({-h, h, 0}, {h, h, 0}, {h, h, z}, {-h, h, z});
-    quad({-h, -h, 0}, {h, -h, 0}, {h, -h, z}, {-h, -h, z});
-    im.room = im.UploadMesh(room);
+    if (h != im.baked_h || z != im.baked_z) {
+      for (auto& p : im.room_parts) {
+        glDeleteVertexArrays(1, &p.vao);
+        glDeleteBuffers(1, &p.vbo);
+        glDeleteBuffers(1, &p.ibo);
+      }
+      im.room_parts.clear();
+      im.room_geometry = RoomParts(h, z);
+      for (const auto& part : im.room_geometry) im.room_parts.push_back(im.UploadRoomPart(part));
+    }
+    if (im.room_textures.empty() || h != im.baked_h || z != im.baked_z ||
+        !SameMaterial(scene.room_material, im.baked_material)) {
+      if (!im.room_textures.empty())
+        glDeleteTextures(static_cast<GLsizei>(im.room_textures.size()), im.room_textures.data());
+      im.room_textures.clear();
+      for (std::size_t p = 0; p < im.room_geometry.size(); ++p) {
+        const int size = p == 0 ? im.settings.room_texture_size : im.settings.room_texture_size / 2;
+        im.room_textures.push_back(
+            im.BakeRoomTexture(scene.room_material, im.room_geometry[p], std::max(1, size)));
+      }
+      im.baked_material = scene.room_material;
+    }
+    im.baked_h = h;
+    im.baked_z = z;
   }
   im.scene = scene;
   im.has_scene = true;
+}
+
+void Rasterizer::SetInstancePoses(const std::vector<Pose>& world_from_object) {
+  Impl& im = *impl_;
+  if (world_from_object.size() != im.scene.instances.size())
+    throw Error(fmt::format("rasterizer: {} poses for {} instances", world_from_object.size(),
+                            im.scene.instances.size()));
+  for (std::size_t i = 0; i < world_from_object.size(); ++i)
+    im.scene.instances[i].world_from_object = world_from_object[i];
 }
 
 RenderResult Rasterizer::Render(const CameraIntrinsics& camera, const Pose& world_from_camera) {
@@ -357,16 +812,22 @@ RenderResult Rasterizer::Render(const CameraIntrinsics& camera, const Pose& worl
   Image<float> rgba;
   im.Read(0, GL_RGBA, GL_FLOAT, 4, rgba);
   r.color = Image<float>(camera.width, camera.height, 3);
-  for (int y = 0; y < camera.height; ++y)
-    for (int x = 0; x < camera.width; ++x)
-      for (int c = 0; c < 3; ++c) r.color.at(x, y, c) = rgba.at(x, y, c);
+  r.specular = Image<float>(camera.width, camera.height, 1);
+  const std::size_t n = static_cast<std::size_t>(camera.width) * camera.height;
+  for (std::size_t i = 0; i < n; ++i) {
+    for (int c = 0; c < 3; ++c) r.color.data()[i * 3 + c] = rgba.data()[i * 4 + c];
+    r.specular.data()[i] = rgba.data()[i * 4 + 3];
+  }
   Image<std::uint32_t> ids;
   im.Read(1, GL_RED_INTEGER, GL_UNSIGNED_INT, 1, ids);
   r.instance = Image<std::uint16_t>(camera.width, camera.height, 1);
-  for (int y = 0; y < camera.height; ++y)
-    for (int x = 0; x < camera.width; ++x)
-      r.instance.at(x, y, 0) = static_cast<std::uint16_t>(ids.at(x, y, 0));
+  for (std::size_t i = 0; i < n; ++i)
+    r.instance.data()[i] = static_cast<std::uint16_t>(ids.data()[i]);
   im.Read(2, GL_RED, GL_FLOAT, 1, r.depth);
+  if (im.settings.normals) {
+    im.Read(3, GL_RGB, GL_FLOAT, 3, r.normal);
+    im.Read(4, GL_RGB, GL_FLOAT, 3, r.albedo);
+  }
   return r;
 }
 
@@ -379,8 +840,7 @@ Image<std::uint8_t> Rasterizer::RenderAmodalMask(int instance, const CameraIntri
   Image<std::uint32_t> ids;
   im.Read(1, GL_RED_INTEGER, GL_UNSIGNED_INT, 1, ids);
   Image<std::uint8_t> mask(camera.width, camera.height, 1);
-  for (int y = 0; y < camera.height; ++y)
-    for (int x = 0; x < camera.width; ++x) mask.at(x, y, 0) = ids.at(x, y, 0) ? 255 : 0;
+  for (std::size_t i = 0; i < mask.size(); ++i) mask.data()[i] = ids.data()[i] ? 255 : 0;
   return mask;
 }
 

@@ -1,7 +1,9 @@
 // The second renderer: OpenGL 4.5 through EGL with no display (Mesa's surfaceless platform,
-// llvmpipe, on this machine; the vendor's EGL on a GPU machine). Same scene description and
-// camera as the path tracer; exact planar depth and instance ids from the same pixel centres,
-// and a direct-lighting colour (no shadows yet) for fast video frames.
+// llvmpipe, on this machine; the vendor's EGL on a GPU machine). Same scene description, camera,
+// materials and lights as the path tracer: exact planar depth and instance ids from the same
+// pixel centres; direct light from the ceiling and the point light with shadow maps, a GGX
+// specular lobe, room materials baked to textures from the same procedural code, and a constant
+// ambient term in place of indirect light. For video frames and quick datasets.
 #pragma once
 
 #include <memory>
@@ -14,17 +16,34 @@
 
 namespace cad2skill::render {
 
+struct RasterSettings {
+  bool shadows = true;
+  int point_shadow_size = 512;     // cube map face, pixels
+  int ceiling_shadow_size = 1024;  // each of the ceiling's four shadow maps
+  // The ceiling is split into 2 x 2 quadrants, each an area light with its own shadow map.
+  // Indirect light is replaced by ambient radiance albedo / pi * ambient * E, E the direct
+  // irradiance at the floor's centre.
+  float ambient = 0.15f;
+  int room_texture_size = 1024;  // texels along the floor; walls get half
+  bool normals = false;          // also read back world normals and albedo
+};
+
 class Rasterizer {
  public:
   // Creates the EGL context; throws Error when no EGL display or GL 4.5 context is available.
-  explicit Rasterizer(const std::vector<const Mesh*>& meshes);
+  explicit Rasterizer(const std::vector<const Mesh*>& meshes, const RasterSettings& settings = {});
   ~Rasterizer();
   Rasterizer(const Rasterizer&) = delete;
   Rasterizer& operator=(const Rasterizer&) = delete;
 
+  // Bakes the room material (when it changed) and stores lights and instances.
   void SetScene(const RenderScene& scene);
-  // Colour (linear, direct light from the ceiling and the point light), planar depth in metres
-  // (0 where nothing), instance ids (0 room or nothing, k + 1 instance k).
+  // Moves instances without re-baking the room (video frames).
+  void SetInstancePoses(const std::vector<Pose>& world_from_object);
+
+  // Colour (linear), planar depth in metres (0 where nothing), instance ids (0 room or nothing,
+  // k + 1 instance k), `specular`: luminance of the specular part; normals and albedo when
+  // settings.normals.
   RenderResult Render(const CameraIntrinsics& camera, const Pose& world_from_camera);
   // Where instance `k` would be seen with nothing in front of it.
   Image<std::uint8_t> RenderAmodalMask(int instance, const CameraIntrinsics& camera,

@@ -12,6 +12,7 @@ RenderSetup ReadRenderSetup(ConfigNode& root) {
   {
     auto n = root.Map("render");
     auto& r = s.render;
+    n.Read("renderer", &r.renderer, {"pathtrace", "raster"});
     n.Read("views", &r.views, Range::Closed(1, 100000));
     n.Read("spp", &r.spp, Range::Closed(1, 65536));
     n.Read("max_bounces", &r.max_bounces, Range::Closed(0, 64));
@@ -23,6 +24,8 @@ RenderSetup ReadRenderSetup(ConfigNode& root) {
     n.Read("depth_scale_m", &r.depth_scale_m, Range::Positive());
     n.Read("amodal_masks", &r.amodal_masks);
     n.Read("aovs", &r.aovs);
+    n.Read("raster_shadows", &r.raster_shadows);
+    n.Read("raster_ambient", &r.raster_ambient, Range::Closed(0, 10));
     auto d = n.Map("denoiser");
     d.Read("levels", &r.denoiser.levels, Range::Closed(0, 10));
     double v = r.denoiser.sigma_luminance;

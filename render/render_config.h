@@ -51,7 +51,8 @@ struct CameraConfig {
 };
 
 struct RenderConfig {
-  int views = 25;  // camera views per scene
+  std::string renderer = "pathtrace";  // pathtrace or raster (render/rasterizer.h)
+  int views = 25;                      // camera views per scene
   int spp = 16;
   int max_bounces = 3;
   bool light_selection = false;  // one light per vertex after the first (faster, noisier)
@@ -63,6 +64,8 @@ struct RenderConfig {
   bool amodal_masks = true;
   bool aovs = false;  // also write normals, albedo and instance ids
   DenoiseConfig denoiser;
+  bool raster_shadows = true;    // raster: shadow maps
+  double raster_ambient = 0.15;  // raster: ambient fraction in place of indirect light
 };
 
 struct RenderSetup {

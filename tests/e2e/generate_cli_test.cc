@@ -2,6 +2,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
@@ -128,6 +129,27 @@ TEST_F(GenerateCli, ExportFromBopRecoversTheLabels) {
     const auto rel = fs::relative(e.path(), gen);
     EXPECT_EQ(ReadFile(e.path()), ReadFile(exported / rel)) << rel;
   }
+}
+
+TEST_F(GenerateCli, RasterRendererGivesALabelledDatasetWithTheSameBytesTwice) {
+  for (const char* name : {"a", "b"}) {
+    const Result r =
+        Run(Tiny(1) + fmt::format("--renderer raster --out {}", (dir_ / name).string()));
+    ASSERT_EQ(r.code, 0) << r.out << r.err;
+  }
+  ExpectSameTree(dir_ / "a", dir_ / "b");
+  const std::string manifest = ReadFile(dir_ / "a" / "manifest.json");
+  EXPECT_THAT(manifest, HasSubstr("\"renderer\": \"raster\""));
+  int labels = 0, lines = 0;
+  for (const auto& e : fs::recursive_directory_iterator(dir_ / "a" / "labels")) {
+    if (e.path().extension() != ".txt") continue;
+    ++labels;
+    const std::string text = ReadFile(e.path());
+    lines += static_cast<int>(std::count(text.begin(), text.end(), '\n'));
+  }
+  EXPECT_EQ(labels, 2);
+  EXPECT_GT(lines, 2);
+  EXPECT_NE(Run(Tiny(1) + "--renderer opengl --out " + (dir_ / "c").string()).code, 0);
 }
 
 TEST_F(GenerateCli, BadInput) {
