@@ -34,28 +34,34 @@ int main(int argc, char** argv) {
     Rng cam_rng(DeriveSeed(config.seed, RngStream::kCameras, {0, 0}));
     const CameraIntrinsics base = config.render.camera.intrinsics;
     const auto view = render::SampleView(tracer, randomized, config.render.camera, base, cam_rng);
-    const auto t_init = Clock::now();
-    render::Rasterizer raster(meshes);
-    raster.SetScene(randomized.scene);
-    const double init_s = std::chrono::duration<double>(Clock::now() - t_init).count();
-    std::printf("scene: %zu instances, %zu mesh triangles; renderer %s; context + upload %.0f ms\n",
-                randomized.scene.instances.size(), bs.triangles, raster.renderer_name().c_str(),
-                1000 * init_s);
-    for (const auto& [w, h] : {std::pair{640, 480}, std::pair{1280, 720}}) {
-      const CameraIntrinsics cam = base.Resized(w, h);
-      const auto t_first = Clock::now();
-      raster.Render(cam, view.world_from_camera);
-      const double first_s = std::chrono::duration<double>(Clock::now() - t_first).count();
-      const auto t0 = Clock::now();
-      for (int f = 0; f < frames; ++f) raster.Render(cam, view.world_from_camera);
-      const double s = std::chrono::duration<double>(Clock::now() - t0).count() / frames;
-      const auto t1 = Clock::now();
-      tracer.RenderIds(cam, view.world_from_camera);
-      const double ids_s = std::chrono::duration<double>(Clock::now() - t1).count();
+    for (const bool shadows : {true, false}) {
+      render::RasterSettings settings;
+      settings.shadows = shadows;
+      const auto t_init = Clock::now();
+      render::Rasterizer raster(meshes, settings);
+      raster.SetScene(randomized.scene);
+      const double init_s = std::chrono::duration<double>(Clock::now() - t_init).count();
       std::printf(
-          "%4dx%-4d raster %.1f ms/frame (%.1f fps; first frame %.0f ms); path tracer ids+depth "
-          "%.1f ms\n",
-          w, h, 1000 * s, 1 / s, 1000 * first_s, 1000 * ids_s);
+          "scene: %zu instances, %zu mesh triangles; renderer %s; shadows %s; context, upload and "
+          "room bake %.0f ms\n",
+          randomized.scene.instances.size(), bs.triangles, raster.renderer_name().c_str(),
+          shadows ? "on" : "off", 1000 * init_s);
+      for (const auto& [w, h] : {std::pair{640, 480}, std::pair{1280, 720}}) {
+        const CameraIntrinsics cam = base.Resized(w, h);
+        const auto t_first = Clock::now();
+        raster.Render(cam, view.world_from_camera);
+        const double first_s = std::chrono::duration<double>(Clock::now() - t_first).count();
+        const auto t0 = Clock::now();
+        for (int f = 0; f < frames; ++f) raster.Render(cam, view.world_from_camera);
+        const double s = std::chrono::duration<double>(Clock::now() - t0).count() / frames;
+        const auto t1 = Clock::now();
+        tracer.RenderIds(cam, view.world_from_camera);
+        const double ids_s = std::chrono::duration<double>(Clock::now() - t1).count();
+        std::printf(
+            "%4dx%-4d raster %.1f ms/frame (%.1f fps; first frame %.0f ms); path tracer ids+depth "
+            "%.1f ms\n",
+            w, h, 1000 * s, 1 / s, 1000 * first_s, 1000 * ids_s);
+      }
     }
   } catch (const std::exception& e) {
     std::fprintf(stderr, "bench_raster: %s\n", e.what());

@@ -10,6 +10,7 @@
 #include "core/error.h"
 #include "core/log.h"
 #include "core/version.h"
+#include "demo/simulate.h"
 #include "detect/run.h"
 #include "pipeline/drop_scenes.h"
 #include "pipeline/generate.h"
@@ -411,6 +412,52 @@ Command ValCommand() {
               fmt::print("{:.1f} ms/image; results in {}\n", r.ms_per_image, *out);
             };
           }};
+}
+
+Command SimulateDemoCommand() {
+  return {
+      "simulate-demo",
+      "a synthetic RGB-D recording of a hand doing the pick-and-place task, with ground truth",
+      [](CLI::App& app) {
+        auto flags = std::make_shared<ConfigFlags>();
+        auto options = std::make_shared<demo::SimulateOptions>();
+        auto size = std::make_shared<std::string>();
+        auto frames = std::make_shared<std::string>();
+        auto camera = std::make_shared<std::string>();
+        auto seed = std::make_shared<std::int64_t>(-1);
+        flags->Add(app);
+        app.add_option("--out", options->out, "recording folder, e.g. demos/NAME")->required();
+        app.add_option("--camera", *camera,
+                       "camera preset: front, high, left, right, side (default: config)");
+        app.add_option("--size", *size, "colour and depth size WxH (default: config, 1280x720)");
+        app.add_option("--seed", *seed, "seed (default: config)");
+        app.add_option("--frames", *frames,
+                       "render only frames A:B (half-open); truth covers every frame");
+        return [=] {
+          if (!size->empty()) ParseSize(*size, &options->width, &options->height);
+          if (!frames->empty()) {
+            char colon = 0;
+            std::istringstream in(*frames);
+            if (!(in >> options->first_frame >> colon >> options->end_frame) || colon != ':' ||
+                options->first_frame < 0 || options->end_frame <= options->first_frame || !in.eof())
+              throw UsageError("--frames: expected A:B with 0 <= A < B, got '" + *frames + "'");
+          }
+          std::vector<std::string> overrides = flags->overrides;
+          if (!camera->empty()) overrides.push_back("camera.preset=" + *camera);
+          if (*seed >= 0) overrides.push_back("seed=" + std::to_string(*seed));
+          const auto config = demo::LoadDemoConfig(flags->file, overrides);
+          options->progress = true;
+          const auto s = demo::SimulateDemo(config, *options);
+          std::printf("%d frames (%.1f s at 30 FPS) in %s: %d rendered, %d already there\n",
+                      s.frames, s.duration_s, options->out.c_str(), s.written, s.skipped);
+          if (s.written > 0) {
+            std::printf("valid depth: hand %.1f%%, objects %.1f%%\n", 100 * s.hand_depth_valid,
+                        100 * s.object_depth_valid);
+            std::printf("seconds: timeline %.1f, render %.1f, sensor %.1f, write %.1f\n",
+                        s.seconds_timeline, s.seconds_render, s.seconds_sensor, s.seconds_write);
+          }
+        };
+      }};
 }
 
 Command VersionCommand() {

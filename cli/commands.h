@@ -26,6 +26,7 @@ Command ExportCommand();
 Command TrainCommand();
 Command DetectCommand();
 Command ValCommand();
+Command SimulateDemoCommand();
 Command VersionCommand();
 
 // Adds `--config FILE` and repeated `--set key.path=value` to a subcommand.

@@ -26,7 +26,7 @@ int main(int argc, char** argv) {
       cli::GenerateCommand(),       cli::FinalizeCommand(),
       cli::TrainCommand(),          cli::ExportCommand(),
       cli::DetectCommand(),         cli::ValCommand(),
-      cli::VersionCommand(),
+      cli::SimulateDemoCommand(),   cli::VersionCommand(),
   };
   std::function<void()> action;
   std::vector<std::pair<CLI::App*, std::function<void()>>> actions;

@@ -332,6 +332,35 @@ class Dropper::World {
     objects_.push_back(object);
   }
 
+  // A static collider with the object's shape.
+  void AddFixed(int object, const Pose& world_from_object) {
+    const ObjectShape& os = impl_.shapes.at(static_cast<std::size_t>(object));
+    btRigidBody::btRigidBodyConstructionInfo info(0, nullptr, os.shape.get());
+    info.m_startWorldTransform = ToBt(world_from_object * os.body_from_object.inverse());
+    info.m_friction = static_cast<btScalar>(impl_.config.friction);
+    auto body = std::make_unique<btRigidBody>(info);
+    world_.addRigidBody(body.get());
+    statics_.push_back(std::move(body));
+  }
+
+  // Steps `frames` times `frame_dt`; the poses of the dynamic bodies after each frame.
+  std::vector<std::vector<Pose>> Frames(int frames, double frame_dt) {
+    const DropConfig& cfg = impl_.config;
+    const btScalar dt = static_cast<btScalar>(1.0 / cfg.step_hz);
+    const long long steps = std::max(1LL, std::llround(frame_dt * cfg.step_hz));
+    std::vector<std::vector<Pose>> out;
+    for (int f = 0; f < frames; ++f) {
+      for (long long s = 0; s < steps; ++s) world_.stepSimulation(dt, 0, dt);
+      std::vector<Pose> poses;
+      for (std::size_t i = 0; i < bodies_.size(); ++i) {
+        const ObjectShape& os = impl_.shapes[static_cast<std::size_t>(objects_[i])];
+        poses.push_back(FromBt(bodies_[i]->getWorldTransform()) * os.body_from_object);
+      }
+      out.push_back(std::move(poses));
+    }
+    return out;
+  }
+
   // Steps until every body is at rest (after min_time_s) or max_time_s has passed.
   DropResult Run(DropResult result) {
     const DropConfig& cfg = impl_.config;
@@ -461,6 +490,36 @@ DropResult Dropper::Settle(const std::vector<scene::PlacedInstance>& released) c
     world.Add(std::move(body), r.object);
   }
   return world.Run(DropResult{});
+}
+
+std::vector<std::vector<Pose>> Dropper::Simulate(const std::vector<scene::PlacedInstance>& bodies,
+                                                 const std::vector<bool>& fixed, int frames,
+                                                 double frame_dt) const {
+  if (fixed.size() != bodies.size())
+    throw Error(fmt::format("simulate: {} fixed flags for {} bodies", fixed.size(), bodies.size()));
+  World world(*impl_);
+  std::vector<int> dynamic;
+  for (std::size_t i = 0; i < bodies.size(); ++i) {
+    if (fixed[i]) {
+      world.AddFixed(bodies[i].object, bodies[i].world_from_object);
+      continue;
+    }
+    auto body = world.MakeBody(bodies[i].object);
+    const ObjectShape& os = impl_->shapes[static_cast<std::size_t>(bodies[i].object)];
+    body->setWorldTransform(ToBt(bodies[i].world_from_object * os.body_from_object.inverse()));
+    world.Add(std::move(body), bodies[i].object);
+    dynamic.push_back(static_cast<int>(i));
+  }
+  const auto moving = world.Frames(frames, frame_dt);
+  std::vector<std::vector<Pose>> out;
+  for (const auto& m : moving) {
+    std::vector<Pose> all;
+    for (const auto& b : bodies) all.push_back(b.world_from_object);
+    for (std::size_t k = 0; k < dynamic.size(); ++k)
+      all[static_cast<std::size_t>(dynamic[k])] = m[k];
+    out.push_back(std::move(all));
+  }
+  return out;
 }
 
 }  // namespace cad2skill::physics_drop

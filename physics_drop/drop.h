@@ -75,6 +75,14 @@ class Dropper {
   // Simulates instances released at the given poses (no overlap check) until at rest.
   DropResult Settle(const std::vector<scene::PlacedInstance>& released) const;
 
+  // Simulates the bodies for `frames` frames of `frame_dt` seconds (at step_hz inside) and
+  // returns every body's pose after each frame: out[frame][body]. Bodies with `fixed` set are
+  // static colliders (boxes on a table); the rest fall and collide. No rest check, no overlap
+  // check.
+  std::vector<std::vector<Pose>> Simulate(const std::vector<scene::PlacedInstance>& bodies,
+                                          const std::vector<bool>& fixed, int frames,
+                                          double frame_dt) const;
+
   const CollisionInfo& collision_info(int object) const;
 
  private:

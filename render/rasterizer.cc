@@ -109,25 +109,20 @@ float PointVisibility(vec3 p, vec3 n) {
   float r = 0.5 * point_radius / max(dist, 1e-3);
   float bias = 0.004 + 0.004 * dist;
   float visible = 0.0;
-  const vec2 taps[8] = vec2[8](vec2(0.0, 0.0), vec2(0.7, 0.0), vec2(-0.7, 0.0), vec2(0.0, 0.7),
-                               vec2(0.0, -0.7), vec2(0.5, 0.5), vec2(-0.5, -0.5), vec2(0.5, -0.5));
-  for (int i = 0; i < 8; ++i) {
+  const vec2 taps[4] = vec2[4](vec2(0.6, 0.2), vec2(-0.6, -0.2), vec2(-0.2, 0.6), vec2(0.2, -0.6));
+  for (int i = 0; i < 4; ++i) {
     float stored = texture(point_shadow, w + r * (taps[i].x * t + taps[i].y * b)).r;
     visible += dist - bias <= stored ? 1.0 : 0.0;
   }
-  return visible / 8.0;
+  return visible / 4.0;
 }
 
 float CeilingVisibility(int k, vec3 p, vec3 n) {
   vec4 c = ceiling_clip_from_world[k] * vec4(p + n * 0.003, 1.0);
   vec3 s = c.xyz / c.w * 0.5 + 0.5;
   if (s.x <= 0.0 || s.x >= 1.0 || s.y <= 0.0 || s.y >= 1.0 || s.z >= 1.0) return 1.0;
-  vec2 texel = 1.0 / vec2(textureSize(ceiling_shadow, 0).xy);
-  float v = 0.0;
-  for (int dy = -1; dy <= 1; ++dy)
-    for (int dx = -1; dx <= 1; ++dx)
-      v += texture(ceiling_shadow, vec4(s.xy + vec2(dx, dy) * texel, float(k), s.z - 0.002));
-  return v / 9.0;
+  // One bilinear comparison (2 x 2 texels); the four quadrants together soften the edge.
+  return texture(ceiling_shadow, vec4(s.xy, float(k), s.z - 0.002));
 }
 
 void main() {
@@ -425,7 +420,7 @@ struct Rasterizer::Impl {
     glGenTextures(1, &tex);
     glBindTexture(GL_TEXTURE_2D, tex);
     const int levels = 1 + static_cast<int>(std::floor(std::log2(std::max(w, h))));
-    glTexStorage2D(GL_TEXTURE_2D, levels, GL_RGBA32F, w, h);
+    glTexStorage2D(GL_TEXTURE_2D, levels, GL_RGBA16F, w, h);
     glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, w, h, GL_RGBA, GL_FLOAT, texels.data());
     glGenerateMipmap(GL_TEXTURE_2D);
     glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_LINEAR);
@@ -458,6 +453,8 @@ struct Rasterizer::Impl {
     glBindRenderbuffer(GL_RENDERBUFFER, depth_rb);
     glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT32F, w, h);
     glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, depth_rb);
+    // Normals and albedo are drawn only when asked for: five targets cost llvmpipe a third more.
+    if (!settings.normals) bufs[3] = bufs[4] = GL_NONE;
     glDrawBuffers(5, bufs);
     if (glCheckFramebufferStatus(GL_FRAMEBUFFER) != GL_FRAMEBUFFER_COMPLETE)
       throw Error(fmt::format("rasterizer: framebuffer {}x{} is incomplete", w, h));
@@ -584,7 +581,7 @@ struct Rasterizer::Impl {
     const GLuint zero_id[4] = {0, 0, 0, 0};
     glClearBufferfv(GL_COLOR, 0, zero);
     glClearBufferuiv(GL_COLOR, 1, zero_id);
-    for (int i = 2; i < 5; ++i) glClearBufferfv(GL_COLOR, i, zero);
+    for (int i = 2; i < (settings.normals ? 5 : 3); ++i) glClearBufferfv(GL_COLOR, i, zero);
     glClear(GL_DEPTH_BUFFER_BIT);
     glEnable(GL_DEPTH_TEST);
     glDepthFunc(GL_LESS);

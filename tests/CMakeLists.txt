@@ -1,6 +1,6 @@
 # Repository checks: the layer graph, formatting, every config in configs/.
 cad2skill_test(repo_test SOURCES repo/layering_test.cc repo/configs_test.cc
-  LIBS cad2skill_pipeline)
+  LIBS cad2skill_pipeline cad2skill_demo)
 
 find_program(CLANG_FORMAT NAMES clang-format clang-format-14)
 if(CLANG_FORMAT)

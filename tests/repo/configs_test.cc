@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include "demo/demo_config.h"
 #include "pipeline/project_config.h"
 
 namespace cad2skill {
@@ -16,10 +17,13 @@ TEST(Configs, EveryConfigLoads) {
     SCOPED_TRACE(entry.path().string());
     ++n;
     try {
-      const auto config = pipeline::LoadProjectConfig(entry.path());
-      EXPECT_FALSE(config.scene.objects.empty());
-      const auto objects = scene::LoadObjects(config.scene);
-      EXPECT_EQ(objects.size(), config.scene.objects.size());
+      // demo_*.yaml are `simulate-demo` configs; the rest dataset (project) configs.
+      const scene::SceneSpec spec = entry.path().filename().string().rfind("demo_", 0) == 0
+                                        ? demo::LoadDemoConfig(entry.path()).scene
+                                        : pipeline::LoadProjectConfig(entry.path()).scene;
+      EXPECT_FALSE(spec.objects.empty());
+      const auto objects = scene::LoadObjects(spec);
+      EXPECT_EQ(objects.size(), spec.objects.size());
     } catch (const std::exception& e) {
       ADD_FAILURE() << e.what();
     }

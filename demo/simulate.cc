@@ -1,0 +1,377 @@
+#include "demo/simulate.h"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <numbers>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "annotate/obb.h"
+#include "core/error.h"
+#include "core/io.h"
+#include "core/log.h"
+#include "core/rng.h"
+#include "demo/sensor.h"
+#include "demo/timeline.h"
+#include "physics_drop/drop.h"
+#include "recording/recording.h"
+#include "render/bsdf.h"
+#include "render/image_io.h"
+#include "render/rasterizer.h"
+
+namespace cad2skill::demo {
+namespace fs = std::filesystem;
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double Since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+Pose Interpolate(const Pose& a, const Pose& b, double w) {
+  Pose p = Pose::Identity();
+  p.translation() = (1 - w) * a.translation() + w * b.translation();
+  p.linear() =
+      Eigen::Quaterniond(a.linear()).slerp(w, Eigen::Quaterniond(b.linear())).toRotationMatrix();
+  return p;
+}
+
+nlohmann::ordered_json PoseJson(const Pose& p) {
+  nlohmann::ordered_json m = nlohmann::ordered_json::array();
+  for (int r = 0; r < 4; ++r) {
+    nlohmann::ordered_json row = nlohmann::ordered_json::array();
+    for (int c = 0; c < 4; ++c) row.push_back(p.matrix()(r, c));
+    m.push_back(row);
+  }
+  return m;
+}
+
+nlohmann::ordered_json Vec(const Eigen::Vector3d& v) { return {v.x(), v.y(), v.z()}; }
+
+// The scene of one frame: instances in timeline order, then the hand when present.
+struct FramePoses {
+  std::vector<Pose> instances;
+  bool hand = false;
+  Pose world_from_hand = Pose::Identity();
+};
+
+FramePoses PosesAt(const Timeline& tl, double frame) {
+  const int f0 = std::clamp(static_cast<int>(std::floor(frame)), 0, tl.frames - 1);
+  const int f1 = std::min(f0 + 1, tl.frames - 1);
+  const double w = std::clamp(frame - f0, 0.0, 1.0);
+  FramePoses fp;
+  for (std::size_t k = 0; k < tl.instance_object.size(); ++k)
+    fp.instances.push_back(Interpolate(tl.world_from_instance[static_cast<std::size_t>(f0)][k],
+                                       tl.world_from_instance[static_cast<std::size_t>(f1)][k], w));
+  fp.hand = tl.hand_present[static_cast<std::size_t>(f0)];
+  fp.world_from_hand = tl.hand_present[static_cast<std::size_t>(f1)]
+                           ? Interpolate(tl.world_from_hand[static_cast<std::size_t>(f0)],
+                                         tl.world_from_hand[static_cast<std::size_t>(f1)], w)
+                           : tl.world_from_hand[static_cast<std::size_t>(f0)];
+  return fp;
+}
+
+std::uint8_t ToByte(float linear, float exposure) {
+  const float v = render::DisplayValue(linear * exposure);
+  return static_cast<std::uint8_t>(std::lround(std::clamp(v, 0.f, 1.f) * 255.f));
+}
+
+}  // namespace
+
+SimulateSummary SimulateDemo(const DemoConfig& config_in, const SimulateOptions& options) {
+  DemoConfig config = config_in;
+  if ((options.width > 0) != (options.height > 0))
+    throw UsageError("--size needs both a width and a height (WxH)");
+  if (options.width > 0)
+    config.camera.intrinsics = config.camera.intrinsics.Resized(options.width, options.height);
+  const CameraIntrinsics cam = config.camera.intrinsics;
+  SimulateSummary summary;
+  auto t0 = Clock::now();
+  const std::vector<scene::LoadedObject> objects = scene::LoadObjects(config.scene);
+  const physics_drop::Dropper physics(objects, config.scene.room, config.physics);
+  const Timeline tl = BuildTimeline(config, objects, physics);
+  summary.frames = tl.frames;
+  summary.duration_s = tl.frames / tl.fps;
+  summary.seconds_timeline = Since(t0);
+
+  // The run's identity: resolved config, seed and image size. Another demo in `out` is refused.
+  const fs::path out = options.out;
+  const std::string run_key =
+      HashHex(fmt::format("{}|{}|{}x{}", config.hash, config.seed, cam.width, cam.height));
+  const fs::path record = out / "demo.json";
+  if (fs::exists(record)) {
+    const auto j = nlohmann::json::parse(ReadFile(record));
+    if (j.value("run_key", "") != run_key)
+      throw Error(
+          fmt::format("{}: holds a demonstration from another config, seed or size; "
+                      "choose another --out or delete it",
+                      out.string()));
+  }
+  fs::create_directories(out / "truth" / "labels");
+  if (config.truth.instance_masks) fs::create_directories(out / "truth" / "instance");
+  WriteFileAtomic(out / "config.resolved.yaml", config.resolved_yaml);
+  nlohmann::ordered_json meta;
+  meta["tool"] = "cad2skill";
+  meta["command"] = "simulate-demo";
+  meta["config"] = config.source;
+  meta["seed"] = config.seed;
+  meta["run_key"] = run_key;
+  meta["frames"] = tl.frames;
+  meta["fps"] = tl.fps;
+  meta["width"] = cam.width;
+  meta["height"] = cam.height;
+  WriteFileAtomic(record, meta.dump(2) + "\n");
+
+  // Classes: the config's objects, then the hand.
+  std::vector<std::string> names;
+  for (const auto& o : objects) names.push_back(o.spec.name);
+  const int hand_class = static_cast<int>(names.size());
+  names.push_back("hand");
+
+  recording::StreamIntrinsics si;
+  si.camera = cam;
+  si.depth_scale = config.sensor.depth_scale;
+  recording::RecordingWriter writer(out, si);
+
+  // Scene and renderer.
+  const Mesh hand_mesh = MakeHandMesh();
+  std::vector<const Mesh*> meshes;
+  for (const auto& o : objects) meshes.push_back(&o.mesh);
+  meshes.push_back(&hand_mesh);
+  const SceneLookConfig& look = config.look;
+  render::RenderScene scene;
+  scene.room = true;
+  scene.room_half_extent_m = static_cast<float>(config.scene.room.half_extent_m);
+  scene.room_wall_height_m = static_cast<float>(config.scene.room.wall_height_m);
+  scene.room_material = look.table;
+  scene.lights.ceiling_radiance = look.ceiling_radiance;
+  scene.lights.ceiling_height_m = static_cast<float>(config.scene.room.light_height_m);
+  scene.lights.ceiling_half_extent_m = static_cast<float>(look.ceiling_half_extent_m);
+  scene.lights.point_position = look.point_position.cast<float>();
+  scene.lights.point_intensity = Eigen::Vector3f::Constant(
+      static_cast<float>(look.point_power_w / (4 * std::numbers::pi * std::numbers::pi)));
+  for (std::size_t k = 0; k < tl.instance_object.size(); ++k) {
+    render::RenderInstance ri;
+    ri.mesh = tl.instance_object[k];
+    const auto& c = objects[static_cast<std::size_t>(ri.mesh)].spec.color;
+    ri.material.color_a = Eigen::Vector3d(c[0], c[1], c[2]).cast<float>();
+    ri.material.roughness_a = static_cast<float>(look.object_roughness);
+    ri.material.specular = static_cast<float>(look.object_specular);
+    scene.instances.push_back(ri);
+  }
+  render::RenderScene with_hand = scene;
+  {
+    render::RenderInstance ri;
+    ri.mesh = static_cast<int>(objects.size());
+    ri.material.color_a =
+        Eigen::Vector3d(config.hand.color[0], config.hand.color[1], config.hand.color[2])
+            .cast<float>();
+    ri.material.roughness_a = static_cast<float>(config.hand.roughness);
+    ri.material.specular = static_cast<float>(config.hand.specular);
+    with_hand.instances.push_back(ri);
+  }
+  std::vector<float> luminance = {
+      render::Luminance(0.5f * (look.table.color_a + look.table.color_b))};
+  for (const auto& inst : with_hand.instances)
+    luminance.push_back(render::Luminance(inst.material.color_a));
+  render::RasterSettings rs;
+  rs.shadows = look.shadows;
+  rs.ambient = static_cast<float>(look.ambient);
+  rs.normals = false;
+  rs.room_texture_size = 2048;
+  render::Rasterizer raster(meshes, rs);
+  bool hand_in_scene = false;
+  raster.SetScene(scene);
+  const Pose camera_from_world = tl.world_from_camera.inverse();
+  const std::size_t hand_instance = tl.instance_object.size();
+
+  const int first = std::clamp(options.first_frame, 0, tl.frames);
+  const int end = options.end_frame > 0 ? std::min(options.end_frame, tl.frames) : tl.frames;
+  const double scale2 = static_cast<double>(cam.width) * cam.width / (1280.0 * 1280.0);
+  const int min_pixels =
+      std::max(1, static_cast<int>(std::lround(config.truth.min_label_pixels * scale2)));
+  long long hand_px = 0, hand_valid = 0, obj_px = 0, obj_valid = 0;
+
+  for (int f = first; f < end; ++f) {
+    const std::string name = recording::FrameName(f);
+    const fs::path label_file = out / "truth" / "labels" / (name + ".txt");
+    if (writer.HasFrame(f) && fs::exists(label_file)) {
+      ++summary.skipped;
+      continue;
+    }
+    t0 = Clock::now();
+    const auto draw = [&](double frame) {
+      const FramePoses fp = PosesAt(tl, frame);
+      if (fp.hand != hand_in_scene) {
+        raster.SetScene(fp.hand ? with_hand : scene);
+        hand_in_scene = fp.hand;
+      }
+      std::vector<Pose> poses = fp.instances;
+      if (fp.hand) poses.push_back(fp.world_from_hand);
+      raster.SetInstancePoses(poses);
+      return raster.Render(cam, tl.world_from_camera);
+    };
+    render::RenderResult r = draw(f);
+    Image<float> color = r.color;
+    if (look.motion_blur) {
+      // Colour averaged over the exposure, centred on the frame time.
+      const int n = look.motion_blur_samples;
+      color = Image<float>(cam.width, cam.height, 3, 0.f);
+      for (int s = 0; s < n; ++s) {
+        const double offset = (static_cast<double>(s) + 0.5) / n - 0.5;
+        const render::RenderResult sub = draw(f + offset * look.exposure_time_s * tl.fps);
+        for (std::size_t i = 0; i < color.size(); ++i) color.data()[i] += sub.color.data()[i] / n;
+      }
+      draw(f);  // leave the frame's own poses set
+    }
+    summary.seconds_render += Since(t0);
+
+    t0 = Clock::now();
+    // Image-plane angular speed of every surface point that moves (hand and carried pieces).
+    const FramePoses now = PosesAt(tl, f), before = PosesAt(tl, std::max(0, f - 1));
+    Image<float> speed(cam.width, cam.height, 1, 0.f);
+    std::vector<Pose> motion(hand_instance + 1, Pose::Identity());  // before_from_now, camera
+    std::vector<bool> moving(hand_instance + 1, false);
+    for (std::size_t k = 0; k <= hand_instance; ++k) {
+      if (k == hand_instance && !now.hand) continue;
+      const Pose& wn = k == hand_instance ? now.world_from_hand : now.instances[k];
+      const Pose& wb =
+          k == hand_instance ? (before.hand ? before.world_from_hand : wn) : before.instances[k];
+      if ((wn.matrix() - wb.matrix()).cwiseAbs().maxCoeff() < 1e-9) continue;
+      moving[k] = true;
+      motion[k] = camera_from_world * wb * wn.inverse() * tl.world_from_camera;
+    }
+    for (int y = 0; y < cam.height; ++y) {
+      for (int x = 0; x < cam.width; ++x) {
+        const int id = r.instance.at(x, y);
+        if (id == 0 || !moving[static_cast<std::size_t>(id - 1)]) continue;
+        const Eigen::Vector3d p = cam.Unproject(x, y, r.depth.at(x, y));
+        const Eigen::Vector3d q = motion[static_cast<std::size_t>(id - 1)] * p;
+        if (q.z() <= 0) continue;
+        const double du = p.x() / p.z() - q.x() / q.z(), dv = p.y() / p.z() - q.y() / q.z();
+        speed.at(x, y) = static_cast<float>(std::hypot(du, dv) * tl.fps);
+      }
+    }
+    // Base-colour luminance from each pixel's instance (the table: its pattern's mean).
+    Image<float> albedo(cam.width, cam.height, 1);
+    for (std::size_t i = 0; i < albedo.size(); ++i)
+      albedo.data()[i] = luminance[r.instance.data()[i]];
+    Rng sensor_rng(DeriveSeed(config.seed, RngStream::kDemo, {2, static_cast<std::uint64_t>(f)}));
+    const Image<std::uint16_t> depth =
+        SimulateDepth(config.sensor, {&r.depth, &albedo, &r.specular, &speed}, sensor_rng);
+    summary.seconds_sensor += Since(t0);
+
+    t0 = Clock::now();
+    Image<std::uint8_t> rgb(cam.width, cam.height, 3);
+    const auto exposure = static_cast<float>(look.exposure);
+    for (std::size_t i = 0; i < rgb.size(); ++i) rgb.data()[i] = ToByte(color.data()[i], exposure);
+    // Labels of every instance seen by at least min_pixels, and the depth statistics.
+    std::vector<int> pixels(hand_instance + 2, 0), valid(hand_instance + 2, 0);
+    for (int y = 0; y < cam.height; ++y) {
+      for (int x = 0; x < cam.width; ++x) {
+        const int id = r.instance.at(x, y);
+        ++pixels[static_cast<std::size_t>(id)];
+        valid[static_cast<std::size_t>(id)] += depth.at(x, y) > 0;
+      }
+    }
+    std::string labels;
+    for (std::size_t k = 0; k <= hand_instance; ++k) {
+      if (pixels[k + 1] < min_pixels) continue;
+      const auto box = annotate::IdOrientedBox(r.instance, static_cast<std::uint16_t>(k + 1));
+      if (!box) continue;
+      const int cls = k == hand_instance ? hand_class : tl.instance_object[k];
+      labels += annotate::YoloObbLine(cls, *box, cam.width, cam.height) + "\n";
+      if (k == hand_instance) {
+        hand_px += pixels[k + 1];
+        hand_valid += valid[k + 1];
+      } else {
+        obj_px += pixels[k + 1];
+        obj_valid += valid[k + 1];
+      }
+    }
+    if (config.truth.instance_masks)
+      render::WriteU16(r.instance, out / "truth" / "instance" / (name + ".png"));
+    WriteFileAtomic(label_file, labels);
+    writer.WriteFrame(f, rgb, depth);  // colour last: marks the frame done
+    summary.seconds_write += Since(t0);
+    ++summary.written;
+    if (options.progress && (summary.written % 30 == 0 || f + 1 == end)) {
+      std::fprintf(stderr, "\rframe %d / %d", f + 1, tl.frames);
+      std::fflush(stderr);
+    }
+  }
+  if (options.progress) std::fprintf(stderr, "\n");
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  summary.hand_depth_valid = hand_px > 0 ? static_cast<double>(hand_valid) / hand_px : nan;
+  summary.object_depth_valid = obj_px > 0 ? static_cast<double>(obj_valid) / obj_px : nan;
+
+  // Ground truth (the same bytes from every process and every resumed run).
+  std::vector<double> stamps;
+  for (int f = 0; f < tl.frames; ++f) stamps.push_back(tl.Time(f));
+  writer.Finish(stamps);
+  std::string hand_csv = "frame,time_s,present,x,y,z\n";
+  std::string obj_csv = "frame,time_s,instance,name,x,y,z,qw,qx,qy,qz\n";
+  for (int f = 0; f < tl.frames; ++f) {
+    const auto fi = static_cast<std::size_t>(f);
+    if (tl.hand_present[fi]) {
+      const Eigen::Vector3d h = camera_from_world * tl.world_from_hand[fi].translation();
+      hand_csv +=
+          fmt::format("{},{:.6f},1,{:.6f},{:.6f},{:.6f}\n", f, tl.Time(f), h.x(), h.y(), h.z());
+    } else {
+      hand_csv += fmt::format("{},{:.6f},0,,,\n", f, tl.Time(f));
+    }
+    for (std::size_t k = 0; k < tl.instance_object.size(); ++k) {
+      const Pose c = camera_from_world * tl.world_from_instance[fi][k];
+      const Eigen::Quaterniond q(c.linear());
+      obj_csv += fmt::format(
+          "{},{:.6f},{},{},{:.6f},{:.6f},{:.6f},{:.6f},{:.6f},{:.6f},{:.6f}\n", f, tl.Time(f), k,
+          names[static_cast<std::size_t>(tl.instance_object[k])], c.translation().x(),
+          c.translation().y(), c.translation().z(), q.w(), q.x(), q.y(), q.z());
+    }
+  }
+  WriteFileAtomic(out / "truth" / "hand.csv", hand_csv);
+  WriteFileAtomic(out / "truth" / "objects.csv", obj_csv);
+  nlohmann::ordered_json events;
+  events["fps"] = tl.fps;
+  events["frames"] = tl.frames;
+  events["order"] = config.task.pieces;
+  events["pieces"] = nlohmann::ordered_json::array();
+  for (const auto& p : tl.pieces) {
+    events["pieces"].push_back(
+        {{"name", p.name},
+         {"instance", p.instance},
+         {"grasp_frame", p.grasp_frame},
+         {"release_frame", p.release_frame},
+         {"settled_frame", p.settled_frame},
+         {"grasp_position_camera", Vec(camera_from_world * p.grasp_position)},
+         {"release_position_camera", Vec(camera_from_world * p.release_position)},
+         {"grasp_position_world", Vec(p.grasp_position)},
+         {"release_position_world", Vec(p.release_position)}});
+  }
+  WriteFileAtomic(out / "truth" / "events.json", events.dump(2) + "\n");
+  nlohmann::ordered_json camera;
+  camera["preset"] = tl.camera_preset;
+  camera["world_from_camera"] = PoseJson(tl.world_from_camera);
+  camera["hand_home_world"] = Vec(tl.hand_home);
+  camera["width"] = cam.width;
+  camera["height"] = cam.height;
+  camera["fx"] = cam.fx;
+  camera["fy"] = cam.fy;
+  camera["ppx"] = cam.cx;
+  camera["ppy"] = cam.cy;
+  WriteFileAtomic(out / "truth" / "camera.json", camera.dump(2) + "\n");
+  std::string yaml =
+      "# Classes of truth/labels (YOLO-OBB). Validate a detector with\n"
+      "# cad2skill val --model M.onnx --images color --labels truth/labels\n"
+      "names:\n";
+  for (std::size_t c = 0; c < names.size(); ++c) yaml += fmt::format("  {}: {}\n", c, names[c]);
+  WriteFileAtomic(out / "truth" / "data.yaml", yaml);
+  log::Info("simulate-demo: {} frames ({:.1f} s) in {}: {} rendered, {} already there", tl.frames,
+            summary.duration_s, out.string(), summary.written, summary.skipped);
+  return summary;
+}
+
+}  // namespace cad2skill::demo

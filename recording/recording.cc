@@ -1,0 +1,252 @@
+#include "recording/recording.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <set>
+#include <sstream>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "core/error.h"
+#include "core/io.h"
+
+namespace cad2skill::recording {
+namespace fs = std::filesystem;
+
+std::string FrameName(int index) { return fmt::format("{:06d}", index); }
+
+std::string IntrinsicsToJson(const StreamIntrinsics& in) {
+  nlohmann::ordered_json j;
+  j["width"] = in.camera.width;
+  j["height"] = in.camera.height;
+  j["fx"] = in.camera.fx;
+  j["fy"] = in.camera.fy;
+  j["ppx"] = in.camera.cx;
+  j["ppy"] = in.camera.cy;
+  j["model"] = in.model;
+  j["coeffs"] = in.coeffs;
+  j["depth_scale"] = in.depth_scale;
+  return j.dump(2) + "\n";
+}
+
+StreamIntrinsics ReadStreamIntrinsics(const fs::path& file) {
+  StreamIntrinsics out;
+  out.camera = ReadIntrinsicsJson(file);  // width, height, fx, fy, ppx, ppy (checked there)
+  nlohmann::json j = nlohmann::json::parse(ReadFile(file));
+  if (!j.contains("depth_scale"))
+    throw Error(
+        fmt::format("{}: missing key 'depth_scale' (metres per depth unit)", file.string()));
+  if (!j["depth_scale"].is_number() || !(j["depth_scale"].get<double>() > 0))
+    throw Error(fmt::format("{}: 'depth_scale' must be a positive number, got {}", file.string(),
+                            j["depth_scale"].dump()));
+  out.depth_scale = j["depth_scale"].get<double>();
+  if (j.contains("model")) {
+    if (!j["model"].is_string())
+      throw Error(fmt::format("{}: 'model' must be a string", file.string()));
+    out.model = j["model"].get<std::string>();
+  }
+  if (j.contains("coeffs")) {
+    const auto& c = j["coeffs"];
+    if (!c.is_array() || c.size() != 5 ||
+        !std::all_of(c.begin(), c.end(), [](const auto& v) { return v.is_number(); }))
+      throw Error(fmt::format("{}: 'coeffs' must be 5 numbers, got {}", file.string(), c.dump()));
+    for (std::size_t i = 0; i < 5; ++i) out.coeffs[i] = c[i].get<double>();
+  }
+  return out;
+}
+
+double Recording::fps() const {
+  if (frames.size() < 2) return 0;
+  std::vector<double> steps;
+  for (std::size_t i = 1; i < frames.size(); ++i)
+    steps.push_back(frames[i].timestamp_s - frames[i - 1].timestamp_s);
+  std::nth_element(steps.begin(), steps.begin() + static_cast<long>(steps.size() / 2), steps.end());
+  return 1.0 / steps[steps.size() / 2];
+}
+
+namespace {
+
+// Frame index -> file of a folder, for names that are integers followed by the extensions.
+std::map<int, fs::path> ListFrames(const fs::path& dir, const std::set<std::string>& exts) {
+  if (!fs::is_directory(dir)) throw Error(fmt::format("{}: no such folder", dir.string()));
+  std::map<int, fs::path> out;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    if (!e.is_regular_file() || !exts.contains(e.path().extension().string())) continue;
+    const std::string stem = e.path().stem().string();
+    if (stem.empty() || !std::all_of(stem.begin(), stem.end(), ::isdigit)) continue;
+    out[std::stoi(stem)] = e.path();
+  }
+  return out;
+}
+
+std::string ListIndices(const std::vector<int>& v) {
+  std::string s;
+  for (std::size_t i = 0; i < v.size() && i < 10; ++i) s += (i ? ", " : "") + std::to_string(v[i]);
+  if (v.size() > 10) s += fmt::format(", ... ({} in all)", v.size());
+  return s;
+}
+
+}  // namespace
+
+Recording OpenRecording(const fs::path& dir) {
+  Recording rec;
+  rec.dir = dir;
+  if (!fs::is_directory(dir))
+    throw Error(fmt::format("{}: no such recording folder", dir.string()));
+  rec.intrinsics = ReadStreamIntrinsics(dir / "intrinsics.json");
+  const auto color = ListFrames(dir / "color", {".png", ".jpg"});
+  const auto depth = ListFrames(dir / "depth", {".png"});
+  if (color.empty()) throw Error(fmt::format("{}: no colour frames", (dir / "color").string()));
+  std::vector<int> no_depth, no_color;
+  for (const auto& [i, f] : color)
+    if (!depth.contains(i)) no_depth.push_back(i);
+  for (const auto& [i, f] : depth)
+    if (!color.contains(i)) no_color.push_back(i);
+  if (!no_depth.empty() || !no_color.empty())
+    throw Error(fmt::format(
+        "{}: {} colour and {} depth frames; frames without depth: [{}]; "
+        "frames without colour: [{}]",
+        dir.string(), color.size(), depth.size(), ListIndices(no_depth), ListIndices(no_color)));
+  std::vector<int> gaps;
+  int expected = 0;
+  for (const auto& [i, f] : color) {
+    for (; expected < i; ++expected) gaps.push_back(expected);
+    expected = i + 1;
+  }
+  if (!gaps.empty())
+    throw Error(
+        fmt::format("{}: frames missing from the sequence: [{}]", dir.string(), ListIndices(gaps)));
+  // timestamps.csv: frame,timestamp_s
+  const fs::path ts_file = dir / "timestamps.csv";
+  std::istringstream in(ReadFile(ts_file));
+  std::string line;
+  std::map<int, double> stamps;
+  int line_no = 0;
+  while (std::getline(in, line)) {
+    ++line_no;
+    if (line.empty() || (line_no == 1 && line.rfind("frame", 0) == 0)) continue;
+    int index = -1;
+    double t = 0;
+    char comma = 0;
+    std::istringstream ls(line);
+    if (!(ls >> index >> comma >> t) || comma != ',' || !std::isfinite(t))
+      throw Error(fmt::format("{}:{}: expected 'frame,timestamp_s', got '{}'", ts_file.string(),
+                              line_no, line));
+    stamps[index] = t;
+  }
+  std::vector<int> no_stamp;
+  for (const auto& [i, f] : color) {
+    auto it = stamps.find(i);
+    if (it == stamps.end()) {
+      no_stamp.push_back(i);
+      continue;
+    }
+    rec.frames.push_back({i, it->second, f, depth.at(i)});
+  }
+  if (!no_stamp.empty())
+    throw Error(fmt::format("{}: frames without a timestamp: [{}]", ts_file.string(),
+                            ListIndices(no_stamp)));
+  for (std::size_t k = 1; k < rec.frames.size(); ++k)
+    if (!(rec.frames[k].timestamp_s > rec.frames[k - 1].timestamp_s))
+      throw Error(fmt::format("{}: timestamps do not increase at frame {} ({} after {})",
+                              ts_file.string(), rec.frames[k].index, rec.frames[k].timestamp_s,
+                              rec.frames[k - 1].timestamp_s));
+  return rec;
+}
+
+namespace {
+
+void CheckSize(const cv::Mat& m, const Recording& rec, const fs::path& file) {
+  if (m.empty()) throw Error(fmt::format("{}: cannot be decoded as an image", file.string()));
+  const auto& c = rec.intrinsics.camera;
+  if (m.cols != c.width || m.rows != c.height)
+    throw Error(fmt::format("{}: {}x{}, but intrinsics.json says {}x{}", file.string(), m.cols,
+                            m.rows, c.width, c.height));
+}
+
+}  // namespace
+
+Image<std::uint8_t> ReadColor(const Recording& rec, const FrameFiles& frame) {
+  cv::Mat bgr = cv::imread(frame.color.string(), cv::IMREAD_COLOR);
+  CheckSize(bgr, rec, frame.color);
+  cv::Mat rgb;
+  cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
+  Image<std::uint8_t> out(rgb.cols, rgb.rows, 3);
+  for (int y = 0; y < rgb.rows; ++y)
+    std::copy_n(rgb.ptr<std::uint8_t>(y), rgb.cols * 3, &out.at(0, y, 0));
+  return out;
+}
+
+Image<std::uint16_t> ReadDepthRaw(const Recording& rec, const FrameFiles& frame) {
+  cv::Mat d = cv::imread(frame.depth.string(), cv::IMREAD_ANYDEPTH);
+  CheckSize(d, rec, frame.depth);
+  if (d.type() != CV_16UC1)
+    throw Error(fmt::format("{}: depth must be a 16-bit single-channel PNG", frame.depth.string()));
+  Image<std::uint16_t> out(d.cols, d.rows, 1);
+  for (int y = 0; y < d.rows; ++y) std::copy_n(d.ptr<std::uint16_t>(y), d.cols, &out.at(0, y, 0));
+  return out;
+}
+
+Image<float> ReadDepthMetres(const Recording& rec, const FrameFiles& frame) {
+  const Image<std::uint16_t> raw = ReadDepthRaw(rec, frame);
+  Image<float> out(raw.width(), raw.height(), 1);
+  const auto scale = static_cast<float>(rec.intrinsics.depth_scale);
+  for (std::size_t i = 0; i < raw.size(); ++i) out.data()[i] = raw.data()[i] * scale;
+  return out;
+}
+
+RecordingWriter::RecordingWriter(const fs::path& dir, const StreamIntrinsics& intrinsics)
+    : dir_(dir), intrinsics_(intrinsics) {
+  fs::create_directories(dir / "color");
+  fs::create_directories(dir / "depth");
+}
+
+namespace {
+
+void WritePng(const cv::Mat& m, const fs::path& file) {
+  std::vector<std::uint8_t> bytes;
+  if (!cv::imencode(".png", m, bytes, {cv::IMWRITE_PNG_COMPRESSION, 3}))
+    throw Error(fmt::format("{}: PNG encoding failed", file.string()));
+  WriteFileAtomic(file,
+                  std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
+}
+
+}  // namespace
+
+void RecordingWriter::WriteFrame(int index, const Image<std::uint8_t>& color,
+                                 const Image<std::uint16_t>& depth) {
+  const auto& c = intrinsics_.camera;
+  if (color.width() != c.width || color.height() != c.height || color.channels() != 3 ||
+      depth.width() != c.width || depth.height() != c.height || depth.channels() != 1)
+    throw Error(fmt::format("recording: frame {} is {}x{}x{} / {}x{}, expected {}x{}", index,
+                            color.width(), color.height(), color.channels(), depth.width(),
+                            depth.height(), c.width, c.height));
+  cv::Mat rgb(c.height, c.width, CV_8UC3, const_cast<std::uint8_t*>(color.data()));
+  cv::Mat bgr;
+  cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
+  const std::string name = FrameName(index) + ".png";
+  // Depth first: a colour frame marks the frame as written (HasFrame checks both).
+  WritePng(cv::Mat(c.height, c.width, CV_16UC1, const_cast<std::uint16_t*>(depth.data())),
+           dir_ / "depth" / name);
+  WritePng(bgr, dir_ / "color" / name);
+}
+
+bool RecordingWriter::HasFrame(int index) const {
+  const std::string name = FrameName(index) + ".png";
+  return fs::exists(dir_ / "color" / name) && fs::exists(dir_ / "depth" / name);
+}
+
+void RecordingWriter::Finish(const std::vector<double>& timestamps_s) {
+  std::string csv = "frame,timestamp_s\n";
+  for (std::size_t i = 0; i < timestamps_s.size(); ++i)
+    csv += fmt::format("{},{:.6f}\n", i, timestamps_s[i]);
+  WriteFileAtomic(dir_ / "timestamps.csv", csv);
+  WriteFileAtomic(dir_ / "intrinsics.json", IntrinsicsToJson(intrinsics_));
+}
+
+}  // namespace cad2skill::recording
