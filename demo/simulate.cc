@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <limits>
 #include <numbers>
+#include <thread>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -195,6 +196,98 @@ SimulateSummary SimulateDemo(const DemoConfig& config_in, const SimulateOptions&
       std::max(1, static_cast<int>(std::lround(config.truth.min_label_pixels * scale2)));
   long long hand_px = 0, hand_valid = 0, obj_px = 0, obj_valid = 0;
 
+  // Sensor, labels and files of one rendered frame, on a second thread while the next frame
+  // renders (one frame in flight; frames are independent, so the bytes do not change).
+  const auto process = [&](int f, const render::RenderResult& r, const Image<float>& color) {
+    const std::string name = recording::FrameName(f);
+    const fs::path label_file = out / "truth" / "labels" / (name + ".txt");
+    auto tp = Clock::now();
+    // Image-plane angular speed of every surface point that moves (hand and carried pieces).
+    const FramePoses now = PosesAt(tl, f), before = PosesAt(tl, std::max(0, f - 1));
+    Image<float> speed(cam.width, cam.height, 1, 0.f);
+    std::vector<Pose> motion(hand_instance + 1, Pose::Identity());  // before_from_now, camera
+    std::vector<bool> moving(hand_instance + 1, false);
+    for (std::size_t k = 0; k <= hand_instance; ++k) {
+      if (k == hand_instance && !now.hand) continue;
+      const Pose& wn = k == hand_instance ? now.world_from_hand : now.instances[k];
+      const Pose& wb =
+          k == hand_instance ? (before.hand ? before.world_from_hand : wn) : before.instances[k];
+      if ((wn.matrix() - wb.matrix()).cwiseAbs().maxCoeff() < 1e-9) continue;
+      moving[k] = true;
+      motion[k] = camera_from_world * wb * wn.inverse() * tl.world_from_camera;
+    }
+    for (int y = 0; y < cam.height; ++y) {
+      for (int x = 0; x < cam.width; ++x) {
+        const int id = r.instance.at(x, y);
+        if (id == 0 || !moving[static_cast<std::size_t>(id - 1)]) continue;
+        const Eigen::Vector3d p = cam.Unproject(x, y, r.depth.at(x, y));
+        const Eigen::Vector3d q = motion[static_cast<std::size_t>(id - 1)] * p;
+        if (q.z() <= 0) continue;
+        const double du = p.x() / p.z() - q.x() / q.z(), dv = p.y() / p.z() - q.y() / q.z();
+        speed.at(x, y) = static_cast<float>(std::hypot(du, dv) * tl.fps);
+      }
+    }
+    // Base-colour luminance from each pixel's instance (the table: its pattern's mean).
+    Image<float> albedo(cam.width, cam.height, 1);
+    for (std::size_t i = 0; i < albedo.size(); ++i)
+      albedo.data()[i] = luminance[r.instance.data()[i]];
+    Rng sensor_rng(DeriveSeed(config.seed, RngStream::kDemo, {2, static_cast<std::uint64_t>(f)}));
+    const Image<std::uint16_t> depth =
+        SimulateDepth(config.sensor, {&r.depth, &albedo, &r.specular, &speed}, sensor_rng);
+    summary.seconds_sensor += Since(tp);
+
+    tp = Clock::now();
+    Image<std::uint8_t> rgb(cam.width, cam.height, 3);
+    const auto exposure = static_cast<float>(look.exposure);
+    for (std::size_t i = 0; i < rgb.size(); ++i) rgb.data()[i] = ToByte(color.data()[i], exposure);
+    // Labels of every instance seen by at least min_pixels, and the depth statistics.
+    std::vector<int> pixels(hand_instance + 2, 0), valid(hand_instance + 2, 0);
+    for (int y = 0; y < cam.height; ++y) {
+      for (int x = 0; x < cam.width; ++x) {
+        const int id = r.instance.at(x, y);
+        ++pixels[static_cast<std::size_t>(id)];
+        valid[static_cast<std::size_t>(id)] += depth.at(x, y) > 0;
+      }
+    }
+    std::string labels;
+    for (std::size_t k = 0; k <= hand_instance; ++k) {
+      if (pixels[k + 1] < min_pixels) continue;
+      const auto box = annotate::IdOrientedBox(r.instance, static_cast<std::uint16_t>(k + 1));
+      if (!box) continue;
+      const int cls = k == hand_instance ? hand_class : tl.instance_object[k];
+      labels += annotate::YoloObbLine(cls, *box, cam.width, cam.height) + "\n";
+      if (k == hand_instance) {
+        hand_px += pixels[k + 1];
+        hand_valid += valid[k + 1];
+      } else {
+        obj_px += pixels[k + 1];
+        obj_valid += valid[k + 1];
+      }
+    }
+    if (config.truth.instance_masks)
+      render::WriteU16(r.instance, out / "truth" / "instance" / (name + ".png"));
+    WriteFileAtomic(label_file, labels);
+    writer.WriteFrame(f, rgb, depth);  // colour last: marks the frame done
+    summary.seconds_write += Since(tp);
+    ++summary.written;
+    if (options.progress && (summary.written % 30 == 0 || f + 1 == end)) {
+      std::fprintf(stderr, "\rframe %d / %d", f + 1, tl.frames);
+      std::fflush(stderr);
+    }
+  };
+  std::thread worker;
+  std::exception_ptr worker_error;
+  struct Joiner {
+    std::thread& t;
+    ~Joiner() {
+      if (t.joinable()) t.join();
+    }
+  } joiner{worker};
+  const auto finish_worker = [&] {
+    if (worker.joinable()) worker.join();
+    if (worker_error) std::rethrow_exception(worker_error);
+  };
+
   for (int f = first; f < end; ++f) {
     const std::string name = recording::FrameName(f);
     const fs::path label_file = out / "truth" / "labels" / (name + ".txt");
@@ -229,80 +322,16 @@ SimulateSummary SimulateDemo(const DemoConfig& config_in, const SimulateOptions&
     }
     summary.seconds_render += Since(t0);
 
-    t0 = Clock::now();
-    // Image-plane angular speed of every surface point that moves (hand and carried pieces).
-    const FramePoses now = PosesAt(tl, f), before = PosesAt(tl, std::max(0, f - 1));
-    Image<float> speed(cam.width, cam.height, 1, 0.f);
-    std::vector<Pose> motion(hand_instance + 1, Pose::Identity());  // before_from_now, camera
-    std::vector<bool> moving(hand_instance + 1, false);
-    for (std::size_t k = 0; k <= hand_instance; ++k) {
-      if (k == hand_instance && !now.hand) continue;
-      const Pose& wn = k == hand_instance ? now.world_from_hand : now.instances[k];
-      const Pose& wb =
-          k == hand_instance ? (before.hand ? before.world_from_hand : wn) : before.instances[k];
-      if ((wn.matrix() - wb.matrix()).cwiseAbs().maxCoeff() < 1e-9) continue;
-      moving[k] = true;
-      motion[k] = camera_from_world * wb * wn.inverse() * tl.world_from_camera;
-    }
-    for (int y = 0; y < cam.height; ++y) {
-      for (int x = 0; x < cam.width; ++x) {
-        const int id = r.instance.at(x, y);
-        if (id == 0 || !moving[static_cast<std::size_t>(id - 1)]) continue;
-        const Eigen::Vector3d p = cam.Unproject(x, y, r.depth.at(x, y));
-        const Eigen::Vector3d q = motion[static_cast<std::size_t>(id - 1)] * p;
-        if (q.z() <= 0) continue;
-        const double du = p.x() / p.z() - q.x() / q.z(), dv = p.y() / p.z() - q.y() / q.z();
-        speed.at(x, y) = static_cast<float>(std::hypot(du, dv) * tl.fps);
+    finish_worker();
+    worker = std::thread([&process, &worker_error, f, r = std::move(r), color = std::move(color)] {
+      try {
+        process(f, r, color);
+      } catch (...) {
+        worker_error = std::current_exception();
       }
-    }
-    // Base-colour luminance from each pixel's instance (the table: its pattern's mean).
-    Image<float> albedo(cam.width, cam.height, 1);
-    for (std::size_t i = 0; i < albedo.size(); ++i)
-      albedo.data()[i] = luminance[r.instance.data()[i]];
-    Rng sensor_rng(DeriveSeed(config.seed, RngStream::kDemo, {2, static_cast<std::uint64_t>(f)}));
-    const Image<std::uint16_t> depth =
-        SimulateDepth(config.sensor, {&r.depth, &albedo, &r.specular, &speed}, sensor_rng);
-    summary.seconds_sensor += Since(t0);
-
-    t0 = Clock::now();
-    Image<std::uint8_t> rgb(cam.width, cam.height, 3);
-    const auto exposure = static_cast<float>(look.exposure);
-    for (std::size_t i = 0; i < rgb.size(); ++i) rgb.data()[i] = ToByte(color.data()[i], exposure);
-    // Labels of every instance seen by at least min_pixels, and the depth statistics.
-    std::vector<int> pixels(hand_instance + 2, 0), valid(hand_instance + 2, 0);
-    for (int y = 0; y < cam.height; ++y) {
-      for (int x = 0; x < cam.width; ++x) {
-        const int id = r.instance.at(x, y);
-        ++pixels[static_cast<std::size_t>(id)];
-        valid[static_cast<std::size_t>(id)] += depth.at(x, y) > 0;
-      }
-    }
-    std::string labels;
-    for (std::size_t k = 0; k <= hand_instance; ++k) {
-      if (pixels[k + 1] < min_pixels) continue;
-      const auto box = annotate::IdOrientedBox(r.instance, static_cast<std::uint16_t>(k + 1));
-      if (!box) continue;
-      const int cls = k == hand_instance ? hand_class : tl.instance_object[k];
-      labels += annotate::YoloObbLine(cls, *box, cam.width, cam.height) + "\n";
-      if (k == hand_instance) {
-        hand_px += pixels[k + 1];
-        hand_valid += valid[k + 1];
-      } else {
-        obj_px += pixels[k + 1];
-        obj_valid += valid[k + 1];
-      }
-    }
-    if (config.truth.instance_masks)
-      render::WriteU16(r.instance, out / "truth" / "instance" / (name + ".png"));
-    WriteFileAtomic(label_file, labels);
-    writer.WriteFrame(f, rgb, depth);  // colour last: marks the frame done
-    summary.seconds_write += Since(t0);
-    ++summary.written;
-    if (options.progress && (summary.written % 30 == 0 || f + 1 == end)) {
-      std::fprintf(stderr, "\rframe %d / %d", f + 1, tl.frames);
-      std::fflush(stderr);
-    }
+    });
   }
+  finish_worker();
   if (options.progress) std::fprintf(stderr, "\n");
   const double nan = std::numeric_limits<double>::quiet_NaN();
   summary.hand_depth_valid = hand_px > 0 ? static_cast<double>(hand_valid) / hand_px : nan;

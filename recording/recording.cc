@@ -210,7 +210,8 @@ namespace {
 
 void WritePng(const cv::Mat& m, const fs::path& file) {
   std::vector<std::uint8_t> bytes;
-  if (!cv::imencode(".png", m, bytes, {cv::IMWRITE_PNG_COMPRESSION, 3}))
+  // OpenCV's default: zlib level 1 with run-length strategy, the fastest of its settings.
+  if (!cv::imencode(".png", m, bytes))
     throw Error(fmt::format("{}: PNG encoding failed", file.string()));
   WriteFileAtomic(file,
                   std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()));

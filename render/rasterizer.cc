@@ -147,15 +147,29 @@ void main() {
     spec_sum += spec * point_intensity / d2 * vis;
   }
   if (ceiling_on != 0) {
+    // Diffuse from each quadrant with its shadow; the broad specular lobe of the whole plane
+    // once, from its centre, scaled by the quadrants' mean visibility.
+    float fd = 0.08 * specular + (1.0 - 0.08 * specular) * pow(1.0 - max(dot(n, v), 1e-4), 5.0);
+    vec3 diffuse = albedo / PI * (1.0 - metallic) * (1.0 - fd);
+    float mean_vis = 0.0;
+    vec3 centre = vec3(0.0);
     for (int k = 0; k < 4; ++k) {
       vec3 l = ceiling_centers[k] - world_position;
       float d2 = max(dot(l, l), 1e-6);
       vec3 dir = l * inversesqrt(d2);
       float vis = shadows_on != 0 ? CeilingVisibility(k, world_position, n) : 1.0;
-      vec3 e = ceiling_radiance * ceiling_sub_area * max(dir.z, 0.0) / d2 * vis;
-      radiance += Reflect(n, v, dir, albedo, rough, spec) * e;
-      spec_sum += spec * e;
+      mean_vis += 0.25 * vis;
+      centre += 0.25 * ceiling_centers[k];
+      radiance += diffuse * max(dot(n, dir), 0.0) * ceiling_radiance * ceiling_sub_area *
+                  max(dir.z, 0.0) / d2 * vis;
     }
+    vec3 l = centre - world_position;
+    float d2 = max(dot(l, l), 1e-6);
+    vec3 dir = l * inversesqrt(d2);
+    Reflect(n, v, dir, albedo, rough, spec);
+    vec3 e = ceiling_radiance * 4.0 * ceiling_sub_area * max(dir.z, 0.0) / d2 * mean_vis;
+    radiance += spec * e;
+    spec_sum += spec * e;
   }
   color = vec4(radiance, dot(spec_sum, vec3(0.2126, 0.7152, 0.0722)));
   id = instance_id;
@@ -423,7 +437,7 @@ struct Rasterizer::Impl {
     glTexStorage2D(GL_TEXTURE_2D, levels, GL_RGBA16F, w, h);
     glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, w, h, GL_RGBA, GL_FLOAT, texels.data());
     glGenerateMipmap(GL_TEXTURE_2D);
-    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_LINEAR);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_NEAREST);
     glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
     glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
     glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);

@@ -1,0 +1,6 @@
+cad2skill_library(cad2skill_segmentation
+  SOURCES gmm.cc segment.cc
+  PUBLIC cad2skill_core)
+if(CAD2SKILL_TESTS)
+  cad2skill_test(segmentation_test SOURCES test/segment_test.cc LIBS cad2skill_segmentation)
+endif()

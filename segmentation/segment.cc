@@ -1,0 +1,103 @@
+#include "segmentation/segment.h"
+
+#include <algorithm>
+#include <limits>
+#include <numeric>
+
+#include <fmt/format.h>
+
+#include "core/error.h"
+
+namespace cad2skill::segmentation {
+
+Segmentation Segment(const Trajectory& hand, const std::vector<Trajectory>& objects,
+                     const SegmentOptions& options) {
+  const int n = static_cast<int>(hand.position.rows());
+  const auto hand_ok = [&](int f) {
+    return hand.valid.empty() || hand.valid[static_cast<std::size_t>(f)];
+  };
+  int first_hand = -1;
+  for (int f = 0; f < n && first_hand < 0; ++f)
+    if (hand_ok(f)) first_hand = f;
+  if (first_hand < 0) throw Error("segment: the hand is never seen");
+  if (objects.empty()) throw Error("segment: no object trajectories");
+  std::vector<ObjectSegmentation> segs;
+  for (const auto& o : objects) {
+    if (o.position.rows() != n)
+      throw Error(fmt::format("segment: object '{}' has {} frames, the hand {}", o.name,
+                              o.position.rows(), n));
+    if (n < std::max(options.components, 2 * options.initial_frames))
+      throw Error(fmt::format("segment: object '{}': {} frames are too few for {} components",
+                              o.name, n, options.components));
+    if (!o.position.allFinite())
+      throw Error(fmt::format("segment: object '{}' has NaN or infinite positions", o.name));
+    ObjectSegmentation s;
+    s.name = o.name;
+    const Gmm g = Gmm::Fit(o.position, options.components, options.gmm);
+    s.component = g.Predict(o.position);
+    const int c_first = s.component.front(), c_last = s.component.back();
+    if (c_first == c_last)
+      throw Error(
+          fmt::format("segment: object '{}' does not move (its first and last frames are "
+                      "in the same mixture component; was it detected?)",
+                      o.name));
+    s.phase.resize(static_cast<std::size_t>(n));
+    for (int f = 0; f < n; ++f) {
+      const int c = s.component[static_cast<std::size_t>(f)];
+      s.phase[static_cast<std::size_t>(f)] = c == c_first  ? Phase::kBeforePick
+                                             : c == c_last ? Phase::kAfterPlace
+                                                           : Phase::kMoving;
+    }
+    int last_other = n - 1;
+    while (last_other >= 0 && s.component[static_cast<std::size_t>(last_other)] == c_last)
+      --last_other;
+    s.release = last_other + 1;
+    s.initial = o.position.topRows(options.initial_frames).colwise().mean().transpose();
+    s.final = o.position.bottomRows(options.initial_frames).colwise().mean().transpose();
+    segs.push_back(std::move(s));
+  }
+  // Grasps, searched between consecutive releases.
+  std::vector<int> by_release(segs.size());
+  std::iota(by_release.begin(), by_release.end(), 0);
+  std::stable_sort(by_release.begin(), by_release.end(), [&](int a, int b) {
+    return segs[static_cast<std::size_t>(a)].release < segs[static_cast<std::size_t>(b)].release;
+  });
+  int from = first_hand;
+  for (int idx : by_release) {
+    ObjectSegmentation& s = segs[static_cast<std::size_t>(idx)];
+    if (s.release <= first_hand)
+      throw Error(
+          fmt::format("segment: object '{}' is released (frame {}) before the hand is "
+                      "first seen (frame {})",
+                      s.name, s.release, first_hand));
+    double best = std::numeric_limits<double>::infinity();
+    for (int f = std::min(from, s.release - 1); f <= s.release; ++f) {
+      if (f < 0 || f >= n || !hand_ok(f)) continue;
+      const double d = (hand.position.row(f).transpose() - s.initial).norm();
+      if (d < best) {
+        best = d;
+        s.grasp = f;
+      }
+    }
+    if (s.grasp < 0)
+      throw Error(fmt::format("segment: no hand frame between {} and the release of '{}' ({})",
+                              from, s.name, s.release));
+    s.grasp_distance_m = best;
+    from = s.release;
+  }
+  std::stable_sort(segs.begin(), segs.end(),
+                   [](const auto& a, const auto& b) { return a.grasp < b.grasp; });
+  Segmentation out;
+  int start = first_hand;
+  for (const auto& s : segs) {
+    out.sequence.push_back({"reach", s.name, start, s.grasp});
+    out.sequence.push_back({"grasp", s.name, s.grasp, s.grasp});
+    out.sequence.push_back({"move", s.name, s.grasp, s.release});
+    out.sequence.push_back({"release", s.name, s.release, s.release});
+    start = s.release;
+  }
+  out.objects = std::move(segs);
+  return out;
+}
+
+}  // namespace cad2skill::segmentation

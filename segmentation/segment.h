@@ -1,0 +1,59 @@
+// From smoothed 3D trajectories to the task's structure (section 2.4 of the paper): each
+// object's trajectory split by a 3-component Gaussian mixture over positions (static before the
+// pick, moving, static after the place); the release index is the first frame of the final run
+// of the post-place component; the grasp index is where the hand comes nearest the object's
+// initial position, searched from the previous object's release (or the first frame with a
+// hand) up to this release. Objects are ordered by grasp: Reach(O1), Grasp(O1), Move(O1),
+// Release(O1), Reach(O2), ...
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "segmentation/gmm.h"
+
+namespace cad2skill::segmentation {
+
+struct Trajectory {
+  std::string name;
+  Eigen::MatrixXd position;  // frames x 3, metres (gaps already filled)
+  std::vector<bool> valid;   // frames: false where no value could be filled (not used)
+};
+
+struct SegmentOptions {
+  int components = 3;
+  GmmOptions gmm;
+  int initial_frames = 10;  // frames averaged for an object's initial position
+};
+
+enum class Phase { kBeforePick = 0, kMoving = 1, kAfterPlace = 2 };
+
+struct ObjectSegmentation {
+  std::string name;
+  std::vector<int> component;  // per frame: the mixture component
+  std::vector<Phase> phase;    // per frame
+  int grasp = -1, release = -1;
+  Eigen::Vector3d initial = Eigen::Vector3d::Zero(), final = Eigen::Vector3d::Zero();
+  double grasp_distance_m = 0;  // hand to the initial position at the grasp frame
+};
+
+struct SkillStep {
+  std::string skill;       // reach, grasp, move, release
+  std::string object;      // its name
+  int start = 0, end = 0;  // frames, inclusive
+};
+
+struct Segmentation {
+  std::vector<ObjectSegmentation> objects;  // in grasp order
+  std::vector<SkillStep> sequence;
+};
+
+// `hand` and every object trajectory have the same number of frames. Throws Error for too few
+// frames, a hand never seen, an object that never moves (its first and last frames fall in the
+// same component) or one released before any hand frame.
+Segmentation Segment(const Trajectory& hand, const std::vector<Trajectory>& objects,
+                     const SegmentOptions& options = {});
+
+}  // namespace cad2skill::segmentation

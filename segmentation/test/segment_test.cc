@@ -1,0 +1,140 @@
+// The mixture on three well-separated clusters, and the segmentation of analytic pick-and-place
+// trajectories with known grasp and release frames.
+#include "segmentation/segment.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "core/error.h"
+#include "core/rng.h"
+
+namespace cad2skill::segmentation {
+namespace {
+
+TEST(Gmm, RecoversThreeWellSeparatedClusters) {
+  Rng rng(4);
+  const Eigen::Vector3d centres[3] = {{0, 0, 0}, {0.3, 0, 0.1}, {0, 0.4, -0.2}};
+  const int counts[3] = {100, 50, 150};
+  Eigen::MatrixXd x(300, 3);
+  std::vector<int> truth;
+  int row = 0;
+  for (int c = 0; c < 3; ++c) {
+    for (int i = 0; i < counts[c]; ++i, ++row) {
+      x.row(row) = (centres[c] + 0.01 * Eigen::Vector3d(rng.Normal(), rng.Normal(), rng.Normal()))
+                       .transpose();
+      truth.push_back(c);
+    }
+  }
+  const Gmm g = Gmm::Fit(x, 3, {});
+  EXPECT_TRUE(g.converged);
+  const auto labels = g.Predict(x);
+  // Each true cluster maps to one component, and the means and weights match.
+  for (int c = 0; c < 3; ++c) {
+    int comp = -1;
+    double best = 1e9;
+    for (int k = 0; k < 3; ++k) {
+      const double d = (g.means[static_cast<std::size_t>(k)] - centres[c]).norm();
+      if (d < best) {
+        best = d;
+        comp = k;
+      }
+    }
+    EXPECT_LT(best, 0.005);
+    EXPECT_NEAR(g.weights[static_cast<std::size_t>(comp)], counts[c] / 300.0, 1e-6);
+    // Separated clusters: each component is its cluster's sample covariance plus the floor.
+    const Eigen::MatrixXd xs = x.middleRows(c == 0 ? 0 : c == 1 ? 100 : 150, counts[c]);
+    const Eigen::MatrixXd centred = xs.rowwise() - xs.colwise().mean();
+    const Eigen::MatrixXd sample = centred.transpose() * centred / counts[c];
+    EXPECT_LT((g.covariances[static_cast<std::size_t>(comp)] - sample -
+               1e-6 * Eigen::MatrixXd::Identity(3, 3))
+                  .cwiseAbs()
+                  .maxCoeff(),
+              1e-9);
+    for (std::size_t i = 0; i < truth.size(); ++i) {
+      if (truth[i] == c) {
+        EXPECT_EQ(labels[i], comp) << i;
+      }
+    }
+  }
+  // Same seed, same fit.
+  const Gmm h = Gmm::Fit(x, 3, {});
+  EXPECT_EQ(h.means[1], g.means[1]);
+  EXPECT_THROW(Gmm::Fit(x.topRows(2), 3, {}), Error);
+}
+
+// An object that rests at `a` until `grasp`, is carried to `b` until `release`, then rests; the
+// hand comes from `home`, touches `a` at `grasp`, carries, then leaves.
+struct Scenario {
+  Trajectory hand{"hand", Eigen::MatrixXd::Zero(400, 3), {}};
+  std::vector<Trajectory> objects;
+};
+
+void AddObject(Scenario& s, const std::string& name, const Eigen::Vector3d& a,
+               const Eigen::Vector3d& b, int reach_start, int grasp, int release) {
+  Trajectory o{name, Eigen::MatrixXd::Zero(400, 3), {}};
+  Rng rng(static_cast<std::uint64_t>(grasp));
+  for (int f = 0; f < 400; ++f) {
+    Eigen::Vector3d p = b;
+    if (f < grasp) {
+      p = a;
+    } else if (f < release) {
+      p = a + (b - a) * double(f - grasp) / (release - grasp);
+    }
+    p += 0.001 * Eigen::Vector3d(rng.Normal(), rng.Normal(), rng.Normal());
+    o.position.row(f) = p.transpose();
+    if (f >= reach_start && f <= release + 20) {
+      Eigen::Vector3d h =
+          f < grasp     ? a + Eigen::Vector3d(0, 0, 0.3) * double(grasp - f) / (grasp - reach_start)
+          : f < release ? p
+                        : b + Eigen::Vector3d(0, 0, 0.01 * (f - release));
+      s.hand.position.row(f) = h.transpose();
+    }
+  }
+  s.objects.push_back(o);
+}
+
+TEST(Segment, FindsGraspAndReleaseAndOrdersByGrasp) {
+  Scenario s;
+  s.hand.position.setConstant(1.0);  // far away where not set
+  s.hand.valid.assign(400, true);
+  for (int f = 0; f < 20; ++f) s.hand.valid[static_cast<std::size_t>(f)] = false;
+  AddObject(s, "star", {0.1, 0.0, 0.0}, {0.4, 0.0, 0.0}, 210, 240, 290);
+  AddObject(s, "cuboid", {0.0, 0.1, 0.0}, {0.3, 0.1, 0.0}, 30, 60, 120);
+  const Segmentation seg = Segment(s.hand, s.objects);
+  ASSERT_EQ(seg.objects.size(), 2u);
+  EXPECT_EQ(seg.objects[0].name, "cuboid");
+  EXPECT_EQ(seg.objects[1].name, "star");
+  EXPECT_NEAR(seg.objects[0].grasp, 60, 1);
+  EXPECT_NEAR(seg.objects[0].release, 120, 3);
+  EXPECT_NEAR(seg.objects[1].grasp, 240, 1);
+  EXPECT_NEAR(seg.objects[1].release, 290, 3);
+  ASSERT_EQ(seg.sequence.size(), 8u);
+  EXPECT_EQ(seg.sequence[0].skill, "reach");
+  EXPECT_EQ(seg.sequence[0].start, 20);  // the first frame with a hand
+  EXPECT_EQ(seg.sequence[2].skill, "move");
+  EXPECT_EQ(seg.sequence[4].object, "star");
+  EXPECT_EQ(seg.sequence[4].start, seg.objects[0].release);
+}
+
+TEST(Segment, BadInputIsReported) {
+  Scenario s;
+  AddObject(s, "star", {0.1, 0.0, 0.0}, {0.4, 0.0, 0.0}, 210, 240, 290);
+  Trajectory still{"octagon", Eigen::MatrixXd::Constant(400, 3, 0.2), {}};
+  for (int f = 0; f < 400; ++f) still.position(f, 0) += 1e-4 * (f % 3);
+  EXPECT_THAT(
+      [&] {
+        Segment(s.hand, {s.objects[0], still});
+      },
+      ::testing::ThrowsMessage<Error>(::testing::HasSubstr("'octagon' does not move")));
+  Trajectory never = s.hand;
+  never.valid.assign(400, false);
+  EXPECT_THAT([&] { Segment(never, s.objects); },
+              ::testing::ThrowsMessage<Error>(::testing::HasSubstr("never seen")));
+  Trajectory shorty{"cuboid", Eigen::MatrixXd::Zero(5, 3), {}};
+  Trajectory hand5{"hand", Eigen::MatrixXd::Zero(5, 3), {}};
+  EXPECT_THAT([&] { Segment(hand5, {shorty}); },
+              ::testing::ThrowsMessage<Error>(::testing::HasSubstr("too few")));
+}
+
+}  // namespace
+}  // namespace cad2skill::segmentation
