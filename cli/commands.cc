@@ -8,16 +8,23 @@
 
 #include "assets/mesh_loader.h"
 #include "core/error.h"
+#include "core/io.h"
 #include "core/log.h"
 #include "core/version.h"
 #include "demo/simulate.h"
+#include "detect/dataset.h"
 #include "detect/run.h"
+#include "dmp/dmp.h"
 #include "pipeline/drop_scenes.h"
 #include "pipeline/generate.h"
 #include "pipeline/project_config.h"
 #include "pipeline/render_scenes.h"
+#include "segmentation/segment.h"
+#include "task/imitate.h"
+#include "task/task_model.h"
 #include "train_export/trainer.h"
 #include "train_export/yolo_dataset.h"
+#include "trajectory/tracks.h"
 
 namespace cad2skill::cli {
 
@@ -458,6 +465,228 @@ Command SimulateDemoCommand() {
           }
         };
       }};
+}
+
+namespace {
+
+// "x,y,z" in metres; throws UsageError naming the flag.
+Eigen::Vector3d ParsePoint(const std::string& text, const std::string& flag) {
+  std::istringstream in(text);
+  Eigen::Vector3d p;
+  char c1 = 0, c2 = 0;
+  if (!(in >> p.x() >> c1 >> p.y() >> c2 >> p.z()) || c1 != ',' || c2 != ',' || !in.eof() ||
+      !p.allFinite())
+    throw UsageError(flag + ": expected x,y,z in metres, got '" + text + "'");
+  return p;
+}
+
+std::vector<std::string> SplitList(const std::string& text, char sep) {
+  std::vector<std::string> out;
+  std::stringstream ss(text);
+  for (std::string item; std::getline(ss, item, sep);)
+    if (!item.empty()) out.push_back(item);
+  return out;
+}
+
+}  // namespace
+
+Command ImitateCommand() {
+  return {"imitate", "one RGB-D recording to a task model: trajectories, segmentation, DMPs",
+          [](CLI::App& app) {
+            auto o = std::make_shared<task::ImitateOptions>();
+            auto config = std::make_shared<std::string>();
+            auto overrides = std::make_shared<std::vector<std::string>>();
+            auto names = std::make_shared<std::string>();
+            auto data = std::make_shared<std::string>();
+            auto pieces = std::make_shared<std::string>();
+            app.add_option("recording", o->recording, "recording folder (docs/recording-format.md)")
+                ->required()
+                ->check(CLI::ExistingDirectory);
+            app.add_option("--objects", o->objects_model, "YOLO-OBB ONNX model of the objects");
+            app.add_option("--hand", o->hand_model, "YOLO ONNX model with a hand class");
+            app.add_option("--hand-class", o->hand_class, "the hand's class name (default: hand)");
+            app.add_option("--detections", o->detections,
+                           "instead of models: a folder of YOLO-OBB label files NNNNNN.txt");
+            app.add_option("--names", *names, "class names a,b,c of --detections");
+            app.add_option("--data", *data, "a data.yaml whose names are those of --detections");
+            app.add_option("--pieces", *pieces,
+                           "the task's objects a,b (default: every one that moves)");
+            app.add_option("--drop-detections", o->drop_detections,
+                           "drop this fraction of detections at random (robustness studies)")
+                ->check(CLI::Range(0.0, 1.0));
+            app.add_option("--seed", o->seed, "seed of --drop-detections");
+            app.add_option("--config", *config, "imitation config (imitate: keys)");
+            app.add_option("--set", *overrides, "override a config key: key.path=value");
+            auto truth = std::make_shared<std::string>();
+            app.add_option(
+                "--truth", *truth,
+                "a simulated recording's truth/events.json: score order, grasp and release");
+            app.add_option("--out", o->out, "output folder")->required();
+            return [=] {
+              if (!names->empty()) o->names = SplitList(*names, ',');
+              if (!data->empty()) o->names = detect::ReadDataYaml(*data, "").names;
+              if (!pieces->empty()) o->pieces = SplitList(*pieces, ',');
+              if (!config->empty())
+                o->config = task::LoadImitateConfig(*config, *overrides);
+              else if (!overrides->empty())
+                throw UsageError("--set needs --config");
+              const auto r = task::RunImitation(*o);
+              std::printf("%zu frames; static: %zu object(s); task: %zu pick-and-place action(s)\n",
+                          r.times.size(), r.static_objects.size(), r.task.actions.size());
+              for (const auto& s : r.segmentation.sequence)
+                std::printf("  %-8s %-14s frames %d-%d\n", s.skill.c_str(), s.object.c_str(),
+                            s.start, s.end);
+              std::printf("task model: %s\n", (o->out / "task.json").c_str());
+              if (!truth->empty()) {
+                const auto c = task::CompareWithTruth(r, *truth);
+                WriteFileAtomic(o->out / "evaluation.json", task::TruthComparisonJson(c));
+                std::printf(
+                    "truth: order %s; max |grasp error| %d frames, max |release error| %d frames\n",
+                    c.order_correct ? "correct" : "WRONG", c.max_grasp_error, c.max_release_error);
+                for (const auto& p : c.pieces)
+                  std::printf("  %-14s %s grasp %+d, release %+d\n", p.name.c_str(),
+                              p.found ? "found" : "MISSING", p.grasp_error, p.release_error);
+              }
+            };
+          }};
+}
+
+Command PlanCommand() {
+  return {
+      "plan", "adapt a task model to a new start and new object positions: waypoints and URScript",
+      [](CLI::App& app) {
+        auto file = std::make_shared<std::string>();
+        auto start = std::make_shared<std::string>();
+        auto objects = std::make_shared<std::string>();
+        auto out = std::make_shared<std::string>();
+        auto dt = std::make_shared<double>(0.02);
+        app.add_option("--task", *file, "task.json from imitate")
+            ->required()
+            ->check(CLI::ExistingFile);
+        app.add_option("--start", *start, "end-effector start x,y,z (robot frame, metres)")
+            ->required();
+        app.add_option("--objects", *objects, "new object positions name=x,y,z;name=x,y,z");
+        app.add_option("--dt", *dt, "waypoint spacing of the DMP rollouts, seconds");
+        app.add_option("--out", *out, "output folder")->required();
+        return [=] {
+          const auto task = task::TaskModel::FromJson(ReadFile(*file), *file);
+          std::map<std::string, Eigen::Vector3d> moved;
+          for (const auto& item : SplitList(*objects, ';')) {
+            const auto eq = item.find('=');
+            if (eq == std::string::npos)
+              throw UsageError("--objects: expected name=x,y,z, got '" + item + "'");
+            moved[item.substr(0, eq)] =
+                ParsePoint(item.substr(eq + 1), "--objects " + item.substr(0, eq));
+          }
+          task::PlanOptions po;
+          po.dt = *dt;
+          const auto w = task::Plan(task, ParsePoint(*start, "--start"), moved, po);
+          std::filesystem::create_directories(*out);
+          WriteFileAtomic(std::filesystem::path(*out) / "waypoints.csv", task::WaypointsCsv(w));
+          WriteFileAtomic(std::filesystem::path(*out) / "program.script", task::UrScript(w));
+          std::printf(
+              "%zu waypoints over %.1f s for %zu action(s): %s/waypoints.csv, %s/program.script\n",
+              w.size(), w.back().time_s, task.actions.size(), out->c_str(), out->c_str());
+        };
+      }};
+}
+
+Command SegmentCommand() {
+  return {"segment", "trajectories (CSV) to grasp and release frames and the skill sequence",
+          [](CLI::App& app) {
+            auto hand = std::make_shared<std::string>();
+            auto objects = std::make_shared<std::vector<std::string>>();
+            auto out = std::make_shared<std::string>();
+            app.add_option("--hand", *hand, "hand trajectory CSV (time_s, x, y, z)")
+                ->required()
+                ->check(CLI::ExistingFile);
+            app.add_option("--object", *objects, "NAME=FILE.csv, once per object")->required();
+            app.add_option("--out", *out, "write segmentation.json here");
+            return [=] {
+              const auto h = trajectory::ReadTrajectoryCsv(*hand);
+              std::vector<segmentation::Trajectory> objs;
+              for (const auto& item : *objects) {
+                const auto eq = item.find('=');
+                if (eq == std::string::npos)
+                  throw UsageError("--object: expected NAME=FILE.csv, got '" + item + "'");
+                const auto o = trajectory::ReadTrajectoryCsv(item.substr(eq + 1));
+                objs.push_back({item.substr(0, eq), o.position, {}});
+              }
+              const auto seg = segmentation::Segment({"hand", h.position, {}}, objs);
+              std::string json = "{\n  \"sequence\": [\n";
+              for (std::size_t i = 0; i < seg.sequence.size(); ++i) {
+                const auto& s = seg.sequence[i];
+                std::printf("  %-8s %-14s frames %d-%d\n", s.skill.c_str(), s.object.c_str(),
+                            s.start, s.end);
+                json += fmt::format(
+                    "    {{\"skill\": \"{}\", \"object\": \"{}\", \"start\": {}, \"end\": {}}}{}\n",
+                    s.skill, s.object, s.start, s.end, i + 1 < seg.sequence.size() ? "," : "");
+              }
+              json += "  ]\n}\n";
+              if (!out->empty()) {
+                std::filesystem::create_directories(*out);
+                WriteFileAtomic(std::filesystem::path(*out) / "segmentation.json", json);
+              }
+            };
+          }};
+}
+
+Command DmpCommand() {
+  return {"dmp", "fit a DMP to a trajectory CSV, or roll one out to a new start and goal",
+          [](CLI::App& app) {
+            app.require_subcommand(1);
+            auto fit = app.add_subcommand("fit", "learn a DMP from time_s,x,y,z rows");
+            auto rollout = app.add_subcommand("rollout", "integrate a DMP from a start to a goal");
+            auto csv = std::make_shared<std::string>();
+            auto out = std::make_shared<std::string>();
+            auto params = std::make_shared<dmp::DmpParams>();
+            auto from = std::make_shared<int>(0);
+            auto to = std::make_shared<int>(-1);
+            fit->add_option("--csv", *csv, "trajectory CSV")->required()->check(CLI::ExistingFile);
+            fit->add_option("--from", *from, "first row (default 0)");
+            fit->add_option("--to", *to, "last row, inclusive (default: the last)");
+            fit->add_option("--basis", params->basis, "basis functions (default 20)");
+            fit->add_option("--ridge", params->ridge, "ridge coefficient lambda (default 0)");
+            fit->add_option("--out", *out, "DMP JSON")->required();
+            auto file = std::make_shared<std::string>();
+            auto start = std::make_shared<std::string>();
+            auto goal = std::make_shared<std::string>();
+            auto dt = std::make_shared<double>(1.0 / 30);
+            rollout->add_option("--dmp", *file, "DMP JSON from dmp fit")
+                ->required()
+                ->check(CLI::ExistingFile);
+            rollout->add_option("--start", *start, "x,y,z (default: the demonstration's)");
+            rollout->add_option("--goal", *goal, "x,y,z (default: the demonstration's)");
+            rollout->add_option("--dt", *dt, "time step, seconds");
+            rollout->add_option("--out", *out, "rollout CSV")->required();
+            return [=] {
+              if (fit->parsed()) {
+                const auto t = trajectory::ReadTrajectoryCsv(*csv);
+                const int last = *to < 0 ? static_cast<int>(t.times.size()) - 1 : *to;
+                if (*from < 0 || last >= static_cast<int>(t.times.size()) || last - *from < 2)
+                  throw UsageError(fmt::format("--from/--to: rows {}..{} of {} (need at least 3)",
+                                               *from, last, t.times.size()));
+                std::vector<double> times(t.times.begin() + *from, t.times.begin() + last + 1);
+                const auto d =
+                    dmp::Dmp::Fit(times, t.position.middleRows(*from, last - *from + 1), *params);
+                WriteFileAtomic(*out, d.ToJson() + "\n");
+                std::printf("DMP over %.2f s (%zu samples, %d basis, lambda %g) -> %s\n", d.tau(),
+                            times.size(), params->basis, params->ridge, out->c_str());
+              } else {
+                const auto d = dmp::Dmp::FromJson(ReadFile(*file), *file);
+                const Eigen::VectorXd s =
+                    start->empty() ? d.start() : Eigen::VectorXd(ParsePoint(*start, "--start"));
+                const Eigen::VectorXd g =
+                    goal->empty() ? d.goal() : Eigen::VectorXd(ParsePoint(*goal, "--goal"));
+                const Eigen::MatrixXd r = d.Rollout(s, g, *dt);
+                std::vector<double> times;
+                for (int i = 0; i < r.rows(); ++i) times.push_back(i * *dt);
+                WriteFileAtomic(*out, trajectory::TrajectoryCsv(times, r));
+                std::printf("%ld samples over %.2f s -> %s\n", static_cast<long>(r.rows()), d.tau(),
+                            out->c_str());
+              }
+            };
+          }};
 }
 
 Command VersionCommand() {

@@ -27,6 +27,10 @@ Command TrainCommand();
 Command DetectCommand();
 Command ValCommand();
 Command SimulateDemoCommand();
+Command ImitateCommand();
+Command PlanCommand();
+Command SegmentCommand();
+Command DmpCommand();
 Command VersionCommand();
 
 // Adds `--config FILE` and repeated `--set key.path=value` to a subcommand.

@@ -21,12 +21,22 @@ int main(int argc, char** argv) {
   app.add_option("--log-level", level, "debug, info, warn, error or off")->capture_default_str();
 
   const std::vector<cli::Command> commands = {
-      cli::ValidateConfigCommand(), cli::MeshInfoCommand(),
-      cli::DropCommand(),           cli::RenderCommand(),
-      cli::GenerateCommand(),       cli::FinalizeCommand(),
-      cli::TrainCommand(),          cli::ExportCommand(),
-      cli::DetectCommand(),         cli::ValCommand(),
-      cli::SimulateDemoCommand(),   cli::VersionCommand(),
+      cli::ValidateConfigCommand(),
+      cli::MeshInfoCommand(),
+      cli::DropCommand(),
+      cli::RenderCommand(),
+      cli::GenerateCommand(),
+      cli::FinalizeCommand(),
+      cli::TrainCommand(),
+      cli::ExportCommand(),
+      cli::DetectCommand(),
+      cli::ValCommand(),
+      cli::SimulateDemoCommand(),
+      cli::ImitateCommand(),
+      cli::PlanCommand(),
+      cli::SegmentCommand(),
+      cli::DmpCommand(),
+      cli::VersionCommand(),
   };
   std::function<void()> action;
   std::vector<std::pair<CLI::App*, std::function<void()>>> actions;

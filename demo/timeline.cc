@@ -135,12 +135,14 @@ Mesh MakeHandMesh() {
   Mesh hand;
   const double palm_x = 0.080, palm_y = 0.085, palm_z = 0.022;
   add_box(hand, {palm_x, palm_y, palm_z}, Eigen::Vector3d::Zero());
-  // Four fingers hanging from the front edge, 30 mm long, and the thumb from the back edge.
-  for (int k = 0; k < 4; ++k) {
-    const double y = -0.03 + 0.02 * k;
-    add_box(hand, {0.016, 0.017, 0.030}, {0.032, y, -palm_z / 2 - 0.015});
+  // A pinch grasp: two pairs of fingers reach forward from the palm's front edge on either
+  // side of the piece and bend down beyond its far side; the thumb comes down on its near side.
+  // From above the piece shows between the fingers, as a pinched block does.
+  for (const double y : {-0.036, -0.022, 0.022, 0.036}) {
+    add_box(hand, {0.060, 0.012, 0.012}, {0.070, y, -0.004});
+    add_box(hand, {0.012, 0.012, 0.022}, {0.100, y, -0.018});
   }
-  add_box(hand, {0.018, 0.022, 0.026}, {-0.031, 0.0, -palm_z / 2 - 0.013});
+  add_box(hand, {0.012, 0.022, 0.028}, {0.046, 0.0, -0.020});
   // Knuckle ridge and wrist stub give the silhouette a hand's proportions.
   add_box(hand, {0.02, palm_y * 0.95, 0.012}, {0.03, 0.0, palm_z / 2 + 0.004});
   add_box(hand, {0.05, 0.06, 0.03}, {-0.06, 0.0, 0.004});
@@ -300,7 +302,14 @@ Timeline BuildTimeline(const DemoConfig& config, const std::vector<scene::Loaded
                               (world_from_tgt * Eigen::Vector3d(0, 0, tgt_in.rim_z)).z());
 
   // The hand's path: segments back to back from lead_in; events at their times.
-  const double palm_offset = 0.011 + 0.005;  // palm centre above the piece's top
+  // Where the piece's top centre sits in the hand frame while held: under the fingertips,
+  // ahead of the palm and 15 mm below its centre.
+  const Eigen::Vector3d grip(0.072, 0.0, -0.015);
+  const double palm_offset = -grip.z();  // palm centre above the piece's top
+  const auto palm_for = [&](const Eigen::Vector3d& piece_top, double hand_yaw) {
+    return Eigen::Vector3d(piece_top -
+                           Eigen::AngleAxisd(hand_yaw, Eigen::Vector3d::UnitZ()) * grip);
+  };
   std::vector<Segment> segs;
   double t = task.lead_in_s;
   Eigen::Vector3d p = hc.home;
@@ -333,8 +342,8 @@ Timeline BuildTimeline(const DemoConfig& config, const std::vector<scene::Loaded
     const Pose& r = rest[2 + i];
     const double piece_h = top[i] - bottom[i];
     const double carry_z = rim + hc.lift_m + piece_h + palm_offset;
-    const Eigen::Vector3d grasp(r.translation().x(), r.translation().y(),
-                                r.translation().z() + top[i] + palm_offset);
+    const Eigen::Vector3d grasp = palm_for(
+        {r.translation().x(), r.translation().y(), r.translation().z() + top[i]}, hand_yaw);
     const double above_z = std::max(grasp.z() + hc.hover_m, carry_z);
     const double t0 = t;
     move({grasp.x(), grasp.y(), above_z}, hand_yaw, v);
@@ -353,16 +362,17 @@ Timeline BuildTimeline(const DemoConfig& config, const std::vector<scene::Loaded
     const Eigen::Vector3d slot =
         world_from_tgt * Eigen::Vector3d(tgt_slots[i].centre.x(), tgt_slots[i].centre.y(), 0);
     plan.place = {slot.x(), slot.y(), tgt_floor + (r.translation().z() - src_floor) + 0.001};
-    const Eigen::Vector3d place_palm(slot.x(), slot.y(), plan.place.z() + top[i] + palm_offset);
+    const Eigen::Vector3d place_palm =
+        palm_for({slot.x(), slot.y(), plan.place.z() + top[i]}, hand_yaw + dyaw);
     const double t1 = t;
     move({grasp.x(), grasp.y(), carry_z}, hand_yaw, vz);
-    move({slot.x(), slot.y(), carry_z}, hand_yaw + dyaw, v);
+    move({place_palm.x(), place_palm.y(), carry_z}, hand_yaw + dyaw, v);
     move(place_palm, hand_yaw + dyaw, vz);
     tl.carry_s += t - t1;
     plan.t_release = t;
     plan.world_from_hand_at_release = YawPose(place_palm, hand_yaw + dyaw);
     hold(hc.release_s.Sample(motion_rng));
-    move({slot.x(), slot.y(), carry_z}, hand_yaw + dyaw, vz);
+    move({place_palm.x(), place_palm.y(), carry_z}, hand_yaw + dyaw, vz);
     hold(hc.pause_s.Sample(motion_rng));
   }
   // Home, pushed out along its direction from the boxes until the hand is out of view.

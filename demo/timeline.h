@@ -16,8 +16,9 @@
 
 namespace cad2skill::demo {
 
-// A proxy hand in its own frame: palm centre at the origin, palm facing -z, fingers along +x
-// hanging down from the palm's front edge, the thumb from its back edge (a top grasp).
+// A proxy hand in its own frame: palm centre at the origin, palm facing -z, fingers reaching
+// forward (+x) from the palm's front edge, the thumb along its side (a pinch grasp that holds a
+// piece under the fingertips, 72 mm ahead of the palm centre).
 Mesh MakeHandMesh();
 
 // Inside of an open box in its mesh frame: floor top, rim top and the inner walls, found by

@@ -1,6 +1,5 @@
 // Gaussian mixture by expectation-maximisation with k-means++ initialisation and full
-// covariances, floored so that no component collapses (1e-6 m^2 by default). Deterministic for a
-// given seed.
+// covariances, floored so that no component collapses. Deterministic for a given seed.
 #pragma once
 
 #include <cstdint>

@@ -48,10 +48,12 @@ Segmentation Segment(const Trajectory& hand, const std::vector<Trajectory>& obje
                                              : c == c_last ? Phase::kAfterPlace
                                                            : Phase::kMoving;
     }
-    int last_other = n - 1;
-    while (last_other >= 0 && s.component[static_cast<std::size_t>(last_other)] == c_last)
-      --last_other;
-    s.release = last_other + 1;
+    // The first post-place frame after the last pre-pick one: occlusions that briefly move a
+    // resting object's box into another component later on do not delay the release.
+    int last_before = n - 1;
+    while (s.component[static_cast<std::size_t>(last_before)] != c_first) --last_before;
+    s.release = last_before + 1;
+    while (s.component[static_cast<std::size_t>(s.release)] != c_last) ++s.release;
     s.initial = o.position.topRows(options.initial_frames).colwise().mean().transpose();
     s.final = o.position.bottomRows(options.initial_frames).colwise().mean().transpose();
     segs.push_back(std::move(s));

@@ -1,8 +1,9 @@
 // From smoothed 3D trajectories to the task's structure (section 2.4 of the paper): each
 // object's trajectory split by a 3-component Gaussian mixture over positions (static before the
-// pick, moving, static after the place); the release index is the first frame of the final run
-// of the post-place component; the grasp index is where the hand comes nearest the object's
-// initial position, searched from the previous object's release (or the first frame with a
+// pick, moving, static after the place); the release index is the first frame of the
+// post-place component (the one holding the last frame) after the last frame of the pre-pick
+// component (the one holding the first frame); the grasp index is where the hand comes nearest the
+// object's initial position, searched from the previous object's release (or the first frame with a
 // hand) up to this release. Objects are ordered by grasp: Reach(O1), Grasp(O1), Move(O1),
 // Release(O1), Reach(O2), ...
 #pragma once
@@ -24,7 +25,14 @@ struct Trajectory {
 
 struct SegmentOptions {
   int components = 3;
-  GmmOptions gmm;
+  // Covariance floor 1e-5 m^2 ((3.2 mm)^2) rather than the mixture's 1e-6: with 1e-6 a resting
+  // object whose box the hand partly covers (a 5-6 mm shift) becomes a component of its own and
+  // the release comes 20 frames late (docs/imitation.md).
+  GmmOptions gmm = [] {
+    GmmOptions g;
+    g.covariance_floor = 1e-5;
+    return g;
+  }();
   int initial_frames = 10;  // frames averaged for an object's initial position
 };
 

@@ -84,10 +84,14 @@ TEST(Timeline, PiecesGoFromTheSourceBoxToTheTargetBoxInOrder) {
     const Pose end = tl.world_from_instance.back()[k];
     for (int f = p.settled_frame; f < tl.frames; ++f)
       ASSERT_TRUE(tl.world_from_instance[static_cast<std::size_t>(f)][k].isApprox(end)) << f;
-    // Carried: a fixed pose relative to the palm, which is right above the piece.
+    // Carried: a fixed pose relative to the palm, the piece's top under the fingertips.
     const auto g = static_cast<std::size_t>(p.grasp_frame);
     const Pose hand_from_piece = tl.world_from_hand[g].inverse() * tl.world_from_instance[g][k];
-    EXPECT_LT(hand_from_piece.translation().head<2>().norm(), 1e-6);
+    const AxisBox piece_bounds = Bounds(b.objects[static_cast<std::size_t>(p.object)].mesh);
+    EXPECT_LT(
+        (hand_from_piece.translation() - Eigen::Vector3d(0.072, 0, -0.015 - piece_bounds.max.z()))
+            .norm(),
+        1e-6);
     for (int f = p.grasp_frame; f < p.release_frame; ++f) {
       const auto fi = static_cast<std::size_t>(f);
       ASSERT_TRUE(tl.hand_present[fi]);

@@ -1,0 +1,221 @@
+#include "task/task_model.h"
+
+#include <cmath>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
+#include "core/error.h"
+
+namespace cad2skill::task {
+namespace {
+
+nlohmann::json V(const Eigen::Vector3d& v) { return nlohmann::json::array({v.x(), v.y(), v.z()}); }
+
+Eigen::Vector3d ReadV(const nlohmann::json& j, const char* key, const std::string& where) {
+  if (!j.contains(key) || !j[key].is_array() || j[key].size() != 3)
+    throw Error(fmt::format("{}: '{}' must be [x, y, z]", where, key));
+  Eigen::Vector3d v;
+  for (int i = 0; i < 3; ++i) {
+    if (!j[key][static_cast<std::size_t>(i)].is_number())
+      throw Error(fmt::format("{}: '{}' must hold numbers", where, key));
+    v[i] = j[key][static_cast<std::size_t>(i)].get<double>();
+  }
+  return v;
+}
+
+double ReadD(const nlohmann::json& j, const char* key, const std::string& where) {
+  if (!j.contains(key) || !j[key].is_number())
+    throw Error(fmt::format("{}: missing or non-numeric '{}'", where, key));
+  return j[key].get<double>();
+}
+
+}  // namespace
+
+std::string TaskModel::ToJson() const {
+  nlohmann::ordered_json j;
+  j["format"] = "cad2skill-task-1";
+  j["recording"] = recording;
+  j["fps"] = fps;
+  nlohmann::ordered_json m = nlohmann::ordered_json::array();
+  for (int r = 0; r < 4; ++r) {
+    nlohmann::ordered_json row = nlohmann::ordered_json::array();
+    for (int c = 0; c < 4; ++c) row.push_back(robot_from_camera.matrix()(r, c));
+    m.push_back(row);
+  }
+  j["robot_from_camera"] = m;
+  j["approach_axis"] = V(approach_axis);
+  j["approach_offset_m"] = approach_offset_m;
+  j["actions"] = nlohmann::ordered_json::array();
+  for (const auto& a : actions) {
+    nlohmann::ordered_json x;
+    x["object"] = a.object;
+    x["reach_start_frame"] = a.reach_start_frame;
+    x["grasp_frame"] = a.grasp_frame;
+    x["release_frame"] = a.release_frame;
+    x["grasp_time_s"] = a.grasp_time_s;
+    x["release_time_s"] = a.release_time_s;
+    x["grasp"] = V(a.grasp);
+    x["release"] = V(a.release);
+    x["object_initial"] = V(a.object_initial);
+    x["object_final"] = V(a.object_final);
+    x["grasp_angle_rad"] = a.grasp_angle_rad;
+    x["release_angle_rad"] = a.release_angle_rad;
+    x["pre_grasp"] = V(a.pre_grasp);
+    x["post_grasp"] = V(a.post_grasp);
+    x["pre_release"] = V(a.pre_release);
+    x["post_release"] = V(a.post_release);
+    x["skills"] = {{"reach", nlohmann::ordered_json::parse(a.reach.ToJson())},
+                   {"move", nlohmann::ordered_json::parse(a.move.ToJson())}};
+    j["actions"].push_back(x);
+  }
+  return j.dump(2) + "\n";
+}
+
+TaskModel TaskModel::FromJson(const std::string& text, const std::string& source) {
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(text);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw Error(fmt::format("{}: not valid JSON: {}", source, e.what()));
+  }
+  if (j.value("format", "") != "cad2skill-task-1")
+    throw Error(
+        fmt::format("{}: not a cad2skill task model (format must be cad2skill-task-1)", source));
+  TaskModel t;
+  t.recording = j.value("recording", "");
+  t.fps = ReadD(j, "fps", source);
+  const auto& m = j["robot_from_camera"];
+  if (!m.is_array() || m.size() != 4)
+    throw Error(fmt::format("{}: 'robot_from_camera' must be 4 x 4", source));
+  for (int r = 0; r < 4; ++r)
+    for (int c = 0; c < 4; ++c)
+      t.robot_from_camera.matrix()(r, c) =
+          m[static_cast<std::size_t>(r)][static_cast<std::size_t>(c)].get<double>();
+  t.approach_axis = ReadV(j, "approach_axis", source);
+  t.approach_offset_m = ReadD(j, "approach_offset_m", source);
+  if (!j.contains("actions") || !j["actions"].is_array())
+    throw Error(fmt::format("{}: 'actions' must be a list", source));
+  for (std::size_t i = 0; i < j["actions"].size(); ++i) {
+    const auto& x = j["actions"][i];
+    const std::string where = fmt::format("{}: actions[{}]", source, i);
+    Action a;
+    a.object = x.value("object", "");
+    if (a.object.empty()) throw Error(where + ": missing 'object'");
+    a.reach_start_frame = static_cast<int>(ReadD(x, "reach_start_frame", where));
+    a.grasp_frame = static_cast<int>(ReadD(x, "grasp_frame", where));
+    a.release_frame = static_cast<int>(ReadD(x, "release_frame", where));
+    a.grasp_time_s = ReadD(x, "grasp_time_s", where);
+    a.release_time_s = ReadD(x, "release_time_s", where);
+    a.grasp = ReadV(x, "grasp", where);
+    a.release = ReadV(x, "release", where);
+    a.object_initial = ReadV(x, "object_initial", where);
+    a.object_final = ReadV(x, "object_final", where);
+    a.grasp_angle_rad = ReadD(x, "grasp_angle_rad", where);
+    a.release_angle_rad = ReadD(x, "release_angle_rad", where);
+    a.pre_grasp = ReadV(x, "pre_grasp", where);
+    a.post_grasp = ReadV(x, "post_grasp", where);
+    a.pre_release = ReadV(x, "pre_release", where);
+    a.post_release = ReadV(x, "post_release", where);
+    if (!x.contains("skills") || !x["skills"].contains("reach") || !x["skills"].contains("move"))
+      throw Error(where + ": 'skills' needs 'reach' and 'move'");
+    a.reach = dmp::Dmp::FromJson(x["skills"]["reach"].dump(), where + ".skills.reach");
+    a.move = dmp::Dmp::FromJson(x["skills"]["move"].dump(), where + ".skills.move");
+    t.actions.push_back(std::move(a));
+  }
+  return t;
+}
+
+std::vector<Waypoint> Plan(const TaskModel& task, const Eigen::Vector3d& start,
+                           const std::map<std::string, Eigen::Vector3d>& objects,
+                           const PlanOptions& o) {
+  for (const auto& [name, p] : objects) {
+    bool known = false;
+    for (const auto& a : task.actions) known = known || a.object == name;
+    if (!known) throw Error(fmt::format("plan: the task has no object '{}'", name));
+  }
+  std::vector<Waypoint> out;
+  double t = 0;
+  Eigen::Vector3d at = start;
+  out.push_back({t, at, false, "start", ""});
+  const Eigen::Vector3d up = task.approach_axis.normalized() * task.approach_offset_m;
+  const auto straight = [&](const Eigen::Vector3d& to, bool closed, const std::string& phase,
+                            const std::string& object) {
+    const double dur = std::max(o.dt, (to - at).norm() / o.approach_speed_mps);
+    const int steps = std::max(1, static_cast<int>(std::ceil(dur / o.dt)));
+    for (int k = 1; k <= steps; ++k) {
+      const double s = static_cast<double>(k) / steps;
+      out.push_back({t + s * dur, at + s * (to - at), closed, phase, object});
+    }
+    t += dur;
+    at = to;
+  };
+  const auto rollout = [&](const dmp::Dmp& d, const Eigen::Vector3d& to, bool closed,
+                           const std::string& phase, const std::string& object) {
+    const Eigen::MatrixXd r = d.Rollout(at, to, o.dt);
+    for (int k = 1; k < r.rows(); ++k)
+      out.push_back({t + k * o.dt, r.row(k).transpose(), closed, phase, object});
+    t += (r.rows() - 1) * o.dt;
+    at = r.row(r.rows() - 1).transpose();
+  };
+  const auto hold = [&](bool closed, const std::string& phase, const std::string& object) {
+    t += o.gripper_s;
+    out.push_back({t, at, closed, phase, object});
+  };
+  for (const auto& a : task.actions) {
+    // The grasp point keeps its offset from the object; the object may have moved.
+    const auto it = objects.find(a.object);
+    const Eigen::Vector3d shift = it == objects.end()
+                                      ? Eigen::Vector3d::Zero()
+                                      : Eigen::Vector3d(it->second - a.object_initial);
+    const Eigen::Vector3d grasp = a.grasp + shift;
+    rollout(a.reach, grasp + up, false, "reach", a.object);
+    straight(grasp, false, "approach", a.object);
+    hold(true, "grasp", a.object);
+    straight(grasp + up, true, "lift", a.object);
+    rollout(a.move, a.release + up, true, "move", a.object);
+    straight(a.release, true, "lower", a.object);
+    hold(false, "release", a.object);
+    straight(a.release + up, false, "retreat", a.object);
+  }
+  return out;
+}
+
+std::string WaypointsCsv(const std::vector<Waypoint>& w) {
+  std::string s = "time_s,x,y,z,gripper,phase,object\n";
+  for (const auto& p : w)
+    s += fmt::format("{:.3f},{:.6f},{:.6f},{:.6f},{},{},{}\n", p.time_s, p.position.x(),
+                     p.position.y(), p.position.z(), p.gripper_closed ? "closed" : "open", p.phase,
+                     p.object);
+  return s;
+}
+
+std::string UrScript(const std::vector<Waypoint>& w, const std::string& name) {
+  std::string s = fmt::format(
+      "# Generated by cad2skill: {} waypoints. Tool pointing down (rotation vector [0, pi, 0]),\n"
+      "# gripper on tool digital output 0 (True = closed). Check the workspace before running.\n"
+      "def {}():\n  set_tcp(p[0, 0, 0, 0, 0, 0])\n  set_tool_digital_out(0, False)\n",
+      w.size(), name);
+  bool closed = false;
+  std::string phase;
+  for (std::size_t i = 0; i < w.size(); ++i) {
+    const Waypoint& p = w[i];
+    if (p.phase != phase) {
+      s += fmt::format("  textmsg(\"{} {}\")\n", p.phase, p.object);
+      phase = p.phase;
+    }
+    if (p.gripper_closed != closed) {
+      s += fmt::format("  set_tool_digital_out(0, {})\n  sleep(0.5)\n",
+                       p.gripper_closed ? "True" : "False");
+      closed = p.gripper_closed;
+    }
+    // Every fifth DMP sample (and every straight-move sample), blended.
+    if (i % 5 != 0 && i + 1 != w.size() && (p.phase == "reach" || p.phase == "move")) continue;
+    s += fmt::format("  movel(p[{:.5f}, {:.5f}, {:.5f}, 0, 3.14159, 0], a=0.5, v=0.25, r=0.002)\n",
+                     p.position.x(), p.position.y(), p.position.z());
+  }
+  s += fmt::format("end\n{}()\n", name);
+  return s;
+}
+
+}  // namespace cad2skill::task

@@ -1,0 +1,74 @@
+// The task model (docs/imitation.md): the ordered pick and place actions learned from one
+// demonstration, each with its reach and move DMPs, grasp and release positions, pre/post poses
+// P +/- delta along the approach axis, and the object's orientation at grasp and release; all
+// in the robot's base frame (robot_from_camera from the config). Written as JSON; `plan` adapts
+// it to a new start and new object positions.
+#pragma once
+
+#include <map>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "core/pose.h"
+#include "dmp/dmp.h"
+
+namespace cad2skill::task {
+
+struct Action {
+  std::string object;
+  int grasp_frame = 0, release_frame = 0, reach_start_frame = 0;
+  double grasp_time_s = 0, release_time_s = 0;
+  Eigen::Vector3d grasp = Eigen::Vector3d::Zero();    // hand position at the grasp (robot frame)
+  Eigen::Vector3d release = Eigen::Vector3d::Zero();  // hand position at the release
+  Eigen::Vector3d object_initial = Eigen::Vector3d::Zero();  // the object before the pick
+  Eigen::Vector3d object_final = Eigen::Vector3d::Zero();    // and after the place
+  double grasp_angle_rad = 0, release_angle_rad = 0;  // the object's oriented box, image plane
+  Eigen::Vector3d pre_grasp, post_grasp, pre_release, post_release;
+  dmp::Dmp reach, move;
+};
+
+struct TaskModel {
+  std::string recording;
+  double fps = 30;
+  Pose robot_from_camera = Pose::Identity();
+  Eigen::Vector3d approach_axis{0, 0, 1};  // robot frame, unit; pre/post = P + delta * axis
+  double approach_offset_m = 0.05;
+  std::vector<Action> actions;  // in order
+
+  std::string ToJson() const;
+  // Throws Error naming `source` and the key.
+  static TaskModel FromJson(const std::string& text, const std::string& source);
+};
+
+struct Waypoint {
+  double time_s = 0;
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();  // robot frame
+  bool gripper_closed = false;
+  std::string phase;  // reach, approach, grasp, lift, move, lower, release, retreat
+  std::string object;
+};
+
+struct PlanOptions {
+  double dt = 0.02;                  // waypoint spacing of the DMP rollouts
+  double approach_speed_mps = 0.05;  // straight moves between pre/post poses and P
+  double gripper_s = 0.5;            // pause while the gripper closes or opens
+};
+
+// Adapts the task: the reach DMP from the current position to the pre-grasp pose above the
+// object's new position (`objects`: name -> new initial position, robot frame; objects not
+// given keep theirs), approach, grasp, lift, the move DMP to the pre-release pose, lower,
+// release, retreat; the next action starts there. Throws Error for an unknown object name.
+std::vector<Waypoint> Plan(const TaskModel& task, const Eigen::Vector3d& start,
+                           const std::map<std::string, Eigen::Vector3d>& objects,
+                           const PlanOptions& options = {});
+
+// time_s,x,y,z,gripper,phase,object
+std::string WaypointsCsv(const std::vector<Waypoint>& waypoints);
+// A URScript program for UR arms: movel through the waypoints (tool pointing down, blended),
+// set_tool_digital_out for the gripper.
+std::string UrScript(const std::vector<Waypoint>& waypoints,
+                     const std::string& name = "cad2skill_task");
+
+}  // namespace cad2skill::task

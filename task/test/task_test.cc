@@ -1,0 +1,165 @@
+// The task model: planning on a known task (reaches the new object, gripper at the right
+// phases, JSON round trip, URScript), and the whole imitation on a synthetic demonstration
+// against its ground truth: the four pieces in the right order, release within 10 frames and
+// grasp within 15 frames of the truth, with and without 20% of the detections dropped.
+#include <unistd.h>
+
+#include <cmath>
+#include <filesystem>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "core/error.h"
+#include "core/io.h"
+#include "demo/demo_config.h"
+#include "demo/simulate.h"
+#include "task/imitate.h"
+#include "task/task_model.h"
+
+namespace cad2skill::task {
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+
+dmp::Dmp Line(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  std::vector<double> t;
+  Eigen::MatrixXd y(31, 3);
+  for (int i = 0; i <= 30; ++i) {
+    const double s = i / 30.0, m = s * s * s * (10 - 15 * s + 6 * s * s);
+    t.push_back(s);
+    y.row(i) = (a + m * (b - a)).transpose();
+  }
+  return dmp::Dmp::Fit(t, y, {});
+}
+
+TaskModel KnownTask() {
+  TaskModel t;
+  Action a;
+  a.object = "star";
+  a.object_initial = {0.3, 0.1, 0.02};
+  a.grasp = {0.3, 0.1, 0.05};
+  a.release = {0.5, -0.1, 0.06};
+  a.pre_grasp = a.post_grasp = a.grasp + Eigen::Vector3d(0, 0, 0.05);
+  a.pre_release = a.post_release = a.release + Eigen::Vector3d(0, 0, 0.05);
+  a.reach = Line({0.1, 0.3, 0.3}, a.pre_grasp);
+  a.move = Line(a.post_grasp, a.pre_release);
+  t.actions.push_back(a);
+  return t;
+}
+
+TEST(Plan, ReachesTheMovedObjectAndPlacesItWhereTheDemonstrationDid) {
+  const TaskModel task = KnownTask();
+  const Eigen::Vector3d start(0.0, 0.35, 0.4), moved(0.25, 0.2, 0.02);
+  const auto w = Plan(task, start, {{"star", moved}});
+  EXPECT_EQ(w.front().position, start);
+  // The grasp happens above the object's new position, keeping the demonstrated offset.
+  const Eigen::Vector3d grasp = moved + (task.actions[0].grasp - task.actions[0].object_initial);
+  bool closed_at_grasp = false, opened_at_release = false;
+  for (std::size_t i = 1; i < w.size(); ++i) {
+    if (w[i].gripper_closed && !w[i - 1].gripper_closed) {
+      EXPECT_LT((w[i].position - grasp).norm(), 0.001);
+      closed_at_grasp = true;
+    }
+    if (!w[i].gripper_closed && w[i - 1].gripper_closed) {
+      EXPECT_LT((w[i].position - task.actions[0].release).norm(), 0.001);
+      opened_at_release = true;
+    }
+    EXPECT_GT(w[i].time_s, w[i - 1].time_s - 1e-12);
+  }
+  EXPECT_TRUE(closed_at_grasp);
+  EXPECT_TRUE(opened_at_release);
+  // End of the reach: the pre-grasp pose 5 cm above.
+  for (std::size_t i = 0; i + 1 < w.size(); ++i) {
+    if (w[i].phase == "reach" && w[i + 1].phase == "approach") {
+      EXPECT_LT((w[i].position - (grasp + Eigen::Vector3d(0, 0, 0.05))).norm(), 0.001);
+    }
+  }
+  const std::string ur = UrScript(w);
+  EXPECT_THAT(ur, HasSubstr("def cad2skill_task():"));
+  EXPECT_THAT(ur, HasSubstr("set_tool_digital_out(0, True)"));
+  EXPECT_THAT(ur, HasSubstr("movel(p["));
+  EXPECT_THAT(WaypointsCsv(w), HasSubstr("time_s,x,y,z,gripper,phase,object"));
+  EXPECT_THAT(
+      [&] {
+        Plan(task, start, {{"cube", moved}});
+      },
+      ::testing::ThrowsMessage<Error>(HasSubstr("no object 'cube'")));
+}
+
+TEST(TaskModel, JsonRoundTrip) {
+  const TaskModel a = KnownTask();
+  const TaskModel b = TaskModel::FromJson(a.ToJson(), "task.json");
+  ASSERT_EQ(b.actions.size(), 1u);
+  EXPECT_EQ(b.actions[0].object, "star");
+  EXPECT_EQ(b.actions[0].grasp, a.actions[0].grasp);
+  EXPECT_LT(
+      (b.actions[0].move.Reproduce(0.02) - a.actions[0].move.Reproduce(0.02)).cwiseAbs().maxCoeff(),
+      1e-12);
+  EXPECT_THAT([] { TaskModel::FromJson("{\"format\": \"x\"}", "t.json"); },
+              ::testing::ThrowsMessage<Error>(HasSubstr("t.json: not a cad2skill task model")));
+}
+
+// A four-piece demonstration at 320 x 180 with truth labels as the detections.
+class Imitation : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    dir_ = new fs::path(fs::temp_directory_path() /
+                        ("cad2skill_imitate_" + std::to_string(::getpid())));
+    fs::remove_all(*dir_);
+    demo::SimulateOptions o;
+    o.out = *dir_ / "demo";
+    o.width = 320;
+    o.height = 180;
+    demo::SimulateDemo(
+        demo::LoadDemoConfig(fs::path(CAD2SKILL_SOURCE_DIR) / "configs/demo_paper.yaml"), o);
+  }
+  static void TearDownTestSuite() {
+    if (!std::getenv("CAD2SKILL_KEEP")) fs::remove_all(*dir_);
+    delete dir_;
+  }
+  static ImitateResult Imitate(double drop, std::uint64_t seed) {
+    ImitateOptions o;
+    o.recording = *dir_ / "demo";
+    o.out = *dir_ / ("imitate_" + std::to_string(seed));
+    o.detections = *dir_ / "demo" / "truth" / "labels";
+    o.names = {"grayBox", "blueBox", "cuboid", "parallelogram", "star", "octagon", "hand"};
+    o.drop_detections = drop;
+    o.seed = seed;
+    return RunImitation(o);
+  }
+  static void Check(const ImitateResult& r) {
+    const auto truth = nlohmann::json::parse(ReadFile(*dir_ / "demo" / "truth" / "events.json"));
+    ASSERT_EQ(r.task.actions.size(), 4u);
+    for (std::size_t i = 0; i < 4; ++i) {
+      const auto& t = truth["pieces"][i];
+      const Action& a = r.task.actions[i];
+      SCOPED_TRACE(a.object);
+      EXPECT_EQ(a.object, t["name"].get<std::string>());
+      EXPECT_LE(std::abs(a.grasp_frame - t["grasp_frame"].get<int>()), 15);
+      EXPECT_LE(std::abs(a.release_frame - t["release_frame"].get<int>()), 10);
+    }
+    EXPECT_THAT(r.static_objects, ::testing::UnorderedElementsAre("grayBox", "blueBox"));
+  }
+  static fs::path* dir_;
+};
+fs::path* Imitation::dir_ = nullptr;
+
+TEST_F(Imitation, FindsThePiecesInOrderWithTheirGraspAndReleaseFrames) {
+  const ImitateResult r = Imitate(0.0, 1);
+  Check(r);
+  EXPECT_TRUE(fs::exists(*dir_ / "imitate_1" / "task.json"));
+  EXPECT_TRUE(fs::exists(*dir_ / "imitate_1" / "trajectories" / "hand.csv"));
+  const TaskModel back =
+      TaskModel::FromJson(ReadFile(*dir_ / "imitate_1" / "task.json"), "task.json");
+  EXPECT_EQ(back.actions.size(), 4u);
+}
+
+TEST_F(Imitation, StillWithAFifthOfTheDetectionsDropped) {
+  for (std::uint64_t seed : {2, 3}) Check(Imitate(0.2, seed));
+}
+
+}  // namespace
+}  // namespace cad2skill::task

@@ -1,0 +1,117 @@
+// End-to-end: simulate-demo -> imitate (truth labels as detections, 20% dropped) -> plan, and
+// the steps alone on CSV input (segment, dmp fit / rollout), with bad input through the CLI.
+#include <unistd.h>
+
+#include <filesystem>
+
+#include <fmt/format.h>
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "core/io.h"
+#include "tests/support/cli_runner.h"
+
+namespace cad2skill {
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+
+// ctest runs every test in its own process, so each makes the recording it needs.
+class ImitateCli : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ =
+        new fs::path(fs::temp_directory_path() /
+                     fmt::format("cad2skill_e2e_imitate_{}_{}", ::getpid(),
+                                 ::testing::UnitTest::GetInstance()->current_test_info()->name()));
+    fs::remove_all(*dir_);
+    fs::create_directories(*dir_);
+  }
+  void TearDown() override {
+    fs::remove_all(*dir_);
+    delete dir_;
+  }
+  static void Simulate(const std::string& extra) {
+    const auto r = Run(fmt::format("simulate-demo --config {}/configs/demo_paper.yaml {} --out {}",
+                                   CAD2SKILL_SOURCE_DIR, extra, Demo()));
+    ASSERT_EQ(r.code, 0) << r.err;
+  }
+  static testing::CliResult Run(const std::string& args) { return testing::RunCli(*dir_, args); }
+  static std::string Demo() { return (*dir_ / "demo").string(); }
+  static std::string Imitated() { return (*dir_ / "imitate").string(); }
+  static fs::path* dir_;
+};
+fs::path* ImitateCli::dir_ = nullptr;
+
+TEST_F(ImitateCli, RecordingToTaskToRobotProgramAndTheStepsAlone) {
+  Simulate("--size 320x180");
+  auto r =
+      Run(fmt::format("imitate {0} --detections {0}/truth/labels --data {0}/truth/data.yaml "
+                      "--drop-detections 0.2 --seed 5 --truth {0}/truth/events.json --out {1}",
+                      Demo(), Imitated()));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("task: 4 pick-and-place action(s)"));
+  EXPECT_THAT(r.out, HasSubstr("truth: order correct"));
+  EXPECT_THAT(r.out, HasSubstr("reach    cuboid"));
+  EXPECT_THAT(ReadFile(*dir_ / "imitate" / "evaluation.json"),
+              HasSubstr("\"order_correct\": true"));
+  EXPECT_THAT(ReadFile(*dir_ / "imitate" / "summary.md"), HasSubstr("| hand |"));
+  r =
+      Run(fmt::format("plan --task {}/task.json --start 0.1,0.2,0.5 --objects "
+                      "'star=0.05,0.0,0.8;cuboid=0.2,0.0,0.8' "
+                      "--out {}/plan",
+                      Imitated(), dir_->string()));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("for 4 action(s)"));
+  EXPECT_THAT(ReadFile(*dir_ / "plan" / "program.script"), HasSubstr("def cad2skill_task():"));
+  EXPECT_THAT(ReadFile(*dir_ / "plan" / "waypoints.csv"), HasSubstr("closed,grasp,star"));
+  // The steps alone, on the trajectories imitate wrote.
+  const std::string t = Imitated() + "/trajectories/";
+  r = Run(fmt::format(
+      "segment --hand {0}hand.csv --object star={0}star.csv --object octagon={0}octagon.csv "
+      "--out {1}/seg",
+      t, dir_->string()));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("release  octagon"));
+  EXPECT_THAT(ReadFile(*dir_ / "seg" / "segmentation.json"), HasSubstr("\"skill\": \"move\""));
+  r = Run(
+      fmt::format("dmp fit --csv {0}hand.csv --from 100 --to 200 --ridge 0.1 --out {1}/reach.json",
+                  t, dir_->string()));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("101 samples, 20 basis, lambda 0.1"));
+  r =
+      Run(fmt::format("dmp rollout --dmp {0}/reach.json --start 0,0,0.8 --goal 0.1,0.05,0.7 --dt "
+                      "0.01 --out {0}/r.csv",
+                      dir_->string()));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_THAT(ReadFile(*dir_ / "r.csv"), HasSubstr("frame,time_s,x,y,z"));
+}
+
+TEST_F(ImitateCli, BadInputIsNamed) {
+  Simulate("--size 96x54 --set 'task.pieces=[star]'");
+  auto r = Run(fmt::format("imitate {0} --detections {0}/truth/labels --names a,b,c --out {1}/x",
+                           Demo(), dir_->string()));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_THAT(r.err, HasSubstr("the hand class 'hand' is not among the names"));
+  r = Run(fmt::format("imitate {0} --out {1}/y", Demo(), dir_->string()));
+  EXPECT_EQ(r.code, 2);
+  EXPECT_THAT(r.err, HasSubstr("--objects and --hand"));
+  r =
+      Run(fmt::format("imitate {0} --detections {0}/truth/labels --data {0}/truth/data.yaml "
+                      "--pieces sphere --out {1}/z",
+                      Demo(), dir_->string()));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_THAT(r.err, HasSubstr("'sphere' is not a class"));
+  r = Run(fmt::format("plan --task {0}/demo/demo.json --start 0.1,0.2,0.3 --out {0}/p",
+                      dir_->string()));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_THAT(r.err, HasSubstr("not a cad2skill task model"));
+  WriteFileAtomic(*dir_ / "bad.csv", "time_s,x,y\n0,1,2\n");
+  r = Run(fmt::format("dmp fit --csv {0}/bad.csv --out {0}/d.json", dir_->string()));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_THAT(r.err, HasSubstr("bad.csv:1: no 'z' column"));
+}
+
+}  // namespace
+}  // namespace cad2skill

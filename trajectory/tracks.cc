@@ -1,0 +1,216 @@
+#include "trajectory/tracks.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+
+#include <fmt/format.h>
+
+#include "core/error.h"
+#include "core/io.h"
+#include "core/rng.h"
+
+namespace cad2skill::trajectory {
+
+const char* FillName(Fill f) {
+  switch (f) {
+    case Fill::kMeasured:
+      return "measured";
+    case Fill::kDepthInterpolated:
+      return "depth_interpolated";
+    case Fill::kCarriedForward:
+      return "carried_forward";
+    case Fill::kBackfilled:
+      return "backfilled";
+  }
+  return "?";
+}
+
+double WindowMedianDepth(const Image<float>& depth, double u, double v, int half) {
+  const int cx = static_cast<int>(std::lround(u)), cy = static_cast<int>(std::lround(v));
+  std::vector<float> values;
+  for (int y = std::max(0, cy - half); y <= std::min(depth.height() - 1, cy + half); ++y)
+    for (int x = std::max(0, cx - half); x <= std::min(depth.width() - 1, cx + half); ++x) {
+      const float z = depth.at(x, y);
+      if (z > 0 && std::isfinite(z)) values.push_back(z);
+    }
+  if (values.empty()) return std::numeric_limits<double>::quiet_NaN();
+  const std::size_t m = values.size() / 2;
+  std::nth_element(values.begin(), values.begin() + static_cast<long>(m), values.end());
+  if (values.size() % 2 == 1) return values[m];
+  const float hi = values[m];
+  const float lo = *std::max_element(values.begin(), values.begin() + static_cast<long>(m));
+  return 0.5 * (lo + hi);
+}
+
+std::vector<Track> BuildTracks(const std::vector<std::string>& names,
+                               const std::vector<FrameDetections>& detections,
+                               const std::function<Image<float>(int)>& depth_of_frame,
+                               const CameraIntrinsics& camera, const std::vector<double>& times,
+                               const TrackOptions& options) {
+  const int n = static_cast<int>(detections.size());
+  if (static_cast<int>(times.size()) != n)
+    throw Error(fmt::format("tracks: {} frames of detections but {} timestamps", n, times.size()));
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  std::vector<Track> tracks(names.size());
+  for (std::size_t c = 0; c < names.size(); ++c) {
+    tracks[c].name = names[c];
+    tracks[c].class_id = static_cast<int>(c);
+    tracks[c].pixel = Eigen::MatrixXd::Constant(n, 2, nan);
+    tracks[c].depth = Eigen::VectorXd::Constant(n, nan);
+  }
+  // Pass 1: the best detection per class and frame, and its window depth.
+  for (int f = 0; f < n; ++f) {
+    std::vector<const detect::Detection*> best(names.size(), nullptr);
+    for (const auto& d : detections[static_cast<std::size_t>(f)]) {
+      if (d.class_id < 0 || d.class_id >= static_cast<int>(names.size())) continue;
+      if (d.confidence < options.min_confidence) continue;
+      auto& b = best[static_cast<std::size_t>(d.class_id)];
+      if (!b || d.confidence > b->confidence) b = &d;
+    }
+    if (std::none_of(best.begin(), best.end(), [](auto* p) { return p != nullptr; })) continue;
+    const Image<float> depth = depth_of_frame(f);
+    for (std::size_t c = 0; c < names.size(); ++c) {
+      if (!best[c]) continue;
+      const auto& box = best[c]->box;
+      Track& t = tracks[c];
+      t.pixel.row(f) = box.center.transpose();
+      ++t.detected_frames;
+      const int half = std::clamp(
+          static_cast<int>(std::lround(options.window_fraction * std::min(box.width, box.height))),
+          options.min_window_px, options.max_window_px);
+      t.depth[f] = WindowMedianDepth(depth, box.center.x(), box.center.y(), half);
+      if (std::isfinite(t.depth[f])) ++t.depth_frames;
+    }
+  }
+  // Pass 2: fill and smooth each track.
+  for (Track& t : tracks) {
+    if (t.detected_frames == 0)
+      throw Error(fmt::format("tracks: '{}' is never detected in the {} frames", t.name, n));
+    if (t.depth_frames == 0)
+      throw Error(
+          fmt::format("tracks: '{}' is detected in {} frames but never with valid depth "
+                      "(NaN or 0 everywhere in its boxes)",
+                      t.name, t.detected_frames));
+    t.filled = Eigen::MatrixXd::Constant(n, 3, nan);
+    t.fill.assign(static_cast<std::size_t>(n), Fill::kCarriedForward);
+    // Depth of detected frames without valid depth: linear in time between valid neighbours.
+    std::vector<int> valid;
+    for (int f = 0; f < n; ++f)
+      if (std::isfinite(t.depth[f])) valid.push_back(f);
+    for (int f = 0; f < n; ++f) {
+      if (!std::isfinite(t.pixel(f, 0))) continue;
+      double z = t.depth[f];
+      Fill kind = Fill::kMeasured;
+      if (!std::isfinite(z)) {
+        kind = Fill::kDepthInterpolated;
+        const auto it = std::lower_bound(valid.begin(), valid.end(), f);
+        if (it == valid.begin()) {
+          z = t.depth[*it];
+        } else if (it == valid.end()) {
+          z = t.depth[valid.back()];
+        } else {
+          const int a = *(it - 1), b = *it;
+          const double w =
+              (times[static_cast<std::size_t>(f)] - times[static_cast<std::size_t>(a)]) /
+              (times[static_cast<std::size_t>(b)] - times[static_cast<std::size_t>(a)]);
+          z = (1 - w) * t.depth[a] + w * t.depth[b];
+        }
+      }
+      t.filled.row(f) = camera.Unproject(t.pixel(f, 0), t.pixel(f, 1), z).transpose();
+      t.fill[static_cast<std::size_t>(f)] = kind;
+    }
+    int first = 0;
+    while (!std::isfinite(t.filled(first, 0))) ++first;
+    for (int f = 0; f < first; ++f) {
+      t.filled.row(f) = t.filled.row(first);
+      t.fill[static_cast<std::size_t>(f)] = Fill::kBackfilled;
+    }
+    for (int f = first + 1; f < n; ++f)
+      if (!std::isfinite(t.filled(f, 0))) t.filled.row(f) = t.filled.row(f - 1);
+    t.smoothed = SmoothConstantVelocity(times, t.filled, options.kalman);
+  }
+  return tracks;
+}
+
+std::vector<FrameDetections> DropDetections(const std::vector<FrameDetections>& detections,
+                                            double fraction, std::uint64_t seed) {
+  Rng rng(seed);
+  std::vector<FrameDetections> out(detections.size());
+  for (std::size_t f = 0; f < detections.size(); ++f)
+    for (const auto& d : detections[f])
+      if (rng.Uniform() >= fraction) out[f].push_back(d);
+  return out;
+}
+
+std::string TrackCsv(const Track& t, const std::vector<double>& times) {
+  std::string s = "frame,time_s,x,y,z,raw_x,raw_y,raw_z,u,v,depth,fill\n";
+  const auto num = [](double v) {
+    return std::isfinite(v) ? fmt::format("{:.6f}", v) : std::string();
+  };
+  for (int f = 0; f < t.smoothed.rows(); ++f) {
+    s += fmt::format(
+        "{},{:.6f},{},{},{},{},{},{},{},{},{},{}\n", f, times[static_cast<std::size_t>(f)],
+        num(t.smoothed(f, 0)), num(t.smoothed(f, 1)), num(t.smoothed(f, 2)), num(t.filled(f, 0)),
+        num(t.filled(f, 1)), num(t.filled(f, 2)), num(t.pixel(f, 0)), num(t.pixel(f, 1)),
+        num(t.depth[f]), FillName(t.fill[static_cast<std::size_t>(f)]));
+  }
+  return s;
+}
+
+CsvTrajectory ReadTrajectoryCsv(const std::filesystem::path& file) {
+  std::istringstream in(ReadFile(file));
+  std::string line;
+  if (!std::getline(in, line)) throw Error(fmt::format("{}: empty file", file.string()));
+  std::vector<std::string> header;
+  {
+    std::stringstream ls(line);
+    for (std::string cell; std::getline(ls, cell, ',');) header.push_back(cell);
+  }
+  const auto column = [&](const char* name) {
+    const auto it = std::find(header.begin(), header.end(), name);
+    if (it == header.end())
+      throw Error(fmt::format("{}:1: no '{}' column (the header needs time_s, x, y, z)",
+                              file.string(), name));
+    return static_cast<std::size_t>(it - header.begin());
+  };
+  const std::size_t ct = column("time_s"), cx = column("x"), cy = column("y"), cz = column("z");
+  CsvTrajectory out;
+  std::vector<Eigen::Vector3d> rows;
+  for (int no = 2; std::getline(in, line); ++no) {
+    if (line.empty()) continue;
+    std::vector<std::string> cells;
+    std::stringstream ls(line);
+    for (std::string cell; std::getline(ls, cell, ',');) cells.push_back(cell);
+    const auto value = [&](std::size_t c, const char* name) {
+      if (c >= cells.size() || cells[c].empty())
+        throw Error(fmt::format("{}:{}: '{}' is empty", file.string(), no, name));
+      try {
+        std::size_t used = 0;
+        const double v = std::stod(cells[c], &used);
+        if (used != cells[c].size() || !std::isfinite(v)) throw std::invalid_argument("");
+        return v;
+      } catch (const std::exception&) {
+        throw Error(
+            fmt::format("{}:{}: '{}' is not a number: '{}'", file.string(), no, name, cells[c]));
+      }
+    };
+    out.times.push_back(value(ct, "time_s"));
+    rows.emplace_back(value(cx, "x"), value(cy, "y"), value(cz, "z"));
+  }
+  out.position.resize(static_cast<long>(rows.size()), 3);
+  for (std::size_t i = 0; i < rows.size(); ++i)
+    out.position.row(static_cast<long>(i)) = rows[i].transpose();
+  return out;
+}
+
+std::string TrajectoryCsv(const std::vector<double>& times, const Eigen::MatrixXd& p) {
+  std::string s = "frame,time_s,x,y,z\n";
+  for (int i = 0; i < p.rows(); ++i)
+    s += fmt::format("{},{:.6f},{:.6f},{:.6f},{:.6f}\n", i, times[static_cast<std::size_t>(i)],
+                     p(i, 0), p(i, 1), p(i, 2));
+  return s;
+}
+
+}  // namespace cad2skill::trajectory

@@ -1,0 +1,80 @@
+// Per-frame detections of a recording to 3D trajectories: each class's best detection per frame,
+// its centre's depth (median of the valid depths in a small window inside the box, not one
+// pixel), back-projected with the intrinsics (X = (u - ppx) Z / fx, Y = (v - ppy) Z / fy);
+// detections without valid depth get Z interpolated in time from neighbouring frames; frames
+// without a detection carry the last value forward (the paper); then a constant-velocity
+// Kalman filter with an RTS smoother. Every filled value is flagged.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "core/camera.h"
+#include "core/image.h"
+#include "detect/obb_postprocess.h"
+#include "trajectory/kalman.h"
+
+namespace cad2skill::trajectory {
+
+using FrameDetections = std::vector<detect::Detection>;  // class ids index the track names
+
+enum class Fill : std::uint8_t {
+  kMeasured = 0,           // detection with valid depth
+  kDepthInterpolated = 1,  // detection, depth interpolated from neighbouring frames
+  kCarriedForward = 2,     // no detection: the last value carried forward
+  kBackfilled = 3,         // before the first detection: the first value
+};
+const char* FillName(Fill f);
+
+struct TrackOptions {
+  double window_fraction = 0.25;  // depth window: this fraction of the box's smaller side
+  int min_window_px = 2, max_window_px = 12;  // half sizes
+  double min_confidence = 0.0;
+  KalmanParams kalman;
+};
+
+struct Track {
+  std::string name;
+  int class_id = 0;
+  Eigen::MatrixXd pixel;     // frames x 2: the detection's centre (NaN: none)
+  Eigen::VectorXd depth;     // frames: the window median (NaN: none or no valid depth)
+  Eigen::MatrixXd filled;    // frames x 3, camera frame, after interpolation and carry-forward
+  Eigen::MatrixXd smoothed;  // frames x 3 after the Kalman/RTS smoother
+  std::vector<Fill> fill;
+  int detected_frames = 0, depth_frames = 0;
+};
+
+// Median of the valid (> 0, finite) depths within `half` pixels of (u, v); NaN when none.
+double WindowMedianDepth(const Image<float>& depth_m, double u, double v, int half);
+
+// Builds one track per entry of `names` (class id = index) from the detections of every frame.
+// `depth_of_frame(f)` returns frame f's depth in metres. Throws Error when a class is never
+// detected, or detected but never with valid depth, naming the class.
+std::vector<Track> BuildTracks(const std::vector<std::string>& names,
+                               const std::vector<FrameDetections>& detections,
+                               const std::function<Image<float>(int)>& depth_of_frame,
+                               const CameraIntrinsics& camera, const std::vector<double>& times,
+                               const TrackOptions& options);
+
+// Drops each detection with probability `fraction` (seeded): robustness studies.
+std::vector<FrameDetections> DropDetections(const std::vector<FrameDetections>& detections,
+                                            double fraction, std::uint64_t seed);
+
+// Writes frame,time_s,x,y,z,raw_x,raw_y,raw_z,u,v,depth,fill (camera frame, metres).
+std::string TrackCsv(const Track& track, const std::vector<double>& times);
+
+// Reads a trajectory CSV with a header naming at least time_s, x, y, z (other columns are
+// ignored; TrackCsv's output qualifies). Throws Error naming the file, line and column.
+struct CsvTrajectory {
+  std::vector<double> times;
+  Eigen::MatrixXd position;  // rows x 3
+};
+CsvTrajectory ReadTrajectoryCsv(const std::filesystem::path& file);
+std::string TrajectoryCsv(const std::vector<double>& times, const Eigen::MatrixXd& position);
+
+}  // namespace cad2skill::trajectory
