@@ -440,6 +440,9 @@ Command SimulateDemoCommand() {
         app.add_option("--seed", *seed, "seed (default: config)");
         app.add_option("--frames", *frames,
                        "render only frames A:B (half-open); truth covers every frame");
+        app.add_option("--renderer", options->renderer,
+                       "raster (default) or pathtrace (slow; reference frames)")
+            ->check(CLI::IsMember({"raster", "pathtrace"}));
         return [=] {
           if (!size->empty()) ParseSize(*size, &options->width, &options->height);
           if (!frames->empty()) {

@@ -139,6 +139,8 @@ DemoConfig Read(ConfigDocument doc) {
     n.Read("exposure", &l.exposure, Range::Positive());
     n.Read("shadows", &l.shadows);
     n.Read("ambient", &l.ambient, Range::Closed(0, 10));
+    n.Read("renderer", &l.renderer, {"raster", "pathtrace"});
+    n.Read("spp", &l.spp, Range::Closed(1, 65536));
     n.Read("motion_blur", &l.motion_blur);
     n.Read("motion_blur_samples", &l.motion_blur_samples, Range::Closed(2, 64));
     n.Read("exposure_time_s", &l.exposure_time_s, Range::Closed(0, 1));

@@ -71,6 +71,8 @@ struct SceneLookConfig {
   double exposure = 1.0;  // linear radiance scale before the tone curve
   bool shadows = true;
   double ambient = 0.2;
+  std::string renderer = "raster";  // or pathtrace (slow: reference frames)
+  int spp = 16;                     // pathtrace: samples per pixel
   bool motion_blur = false;
   int motion_blur_samples = 4;
   double exposure_time_s = 0.016;

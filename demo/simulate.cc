@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <memory>
 #include <numbers>
 #include <thread>
 
@@ -20,7 +21,9 @@
 #include "physics_drop/drop.h"
 #include "recording/recording.h"
 #include "render/bsdf.h"
+#include "render/denoise.h"
 #include "render/image_io.h"
+#include "render/path_tracer.h"
 #include "render/rasterizer.h"
 
 namespace cad2skill::demo {
@@ -100,8 +103,10 @@ SimulateSummary SimulateDemo(const DemoConfig& config_in, const SimulateOptions&
 
   // The run's identity: resolved config, seed and image size. Another demo in `out` is refused.
   const fs::path out = options.out;
-  const std::string run_key =
-      HashHex(fmt::format("{}|{}|{}x{}", config.hash, config.seed, cam.width, cam.height));
+  const std::string renderer_used =
+      options.renderer.empty() ? config.look.renderer : options.renderer;
+  const std::string run_key = HashHex(fmt::format("{}|{}|{}x{}|{}", config.hash, config.seed,
+                                                  cam.width, cam.height, renderer_used));
   const fs::path record = out / "demo.json";
   if (fs::exists(record)) {
     const auto j = nlohmann::json::parse(ReadFile(record));
@@ -183,9 +188,18 @@ SimulateSummary SimulateDemo(const DemoConfig& config_in, const SimulateOptions&
   rs.ambient = static_cast<float>(look.ambient);
   rs.normals = false;
   rs.room_texture_size = 2048;
-  render::Rasterizer raster(meshes, rs);
+  // The rasterizer, or the path tracer for a few reference frames (minutes per frame at
+  // 1280 x 720 here); both take the same scenes.
+  const bool path_trace = renderer_used == "pathtrace";
+  std::unique_ptr<render::Rasterizer> raster;
+  std::unique_ptr<render::PathTracer> tracer;
+  if (path_trace) {
+    tracer = std::make_unique<render::PathTracer>(meshes);
+  } else {
+    raster = std::make_unique<render::Rasterizer>(meshes, rs);
+    raster->SetScene(scene);
+  }
   bool hand_in_scene = false;
-  raster.SetScene(scene);
   const Pose camera_from_world = tl.world_from_camera.inverse();
   const std::size_t hand_instance = tl.instance_object.size();
 
@@ -232,8 +246,9 @@ SimulateSummary SimulateDemo(const DemoConfig& config_in, const SimulateOptions&
     for (std::size_t i = 0; i < albedo.size(); ++i)
       albedo.data()[i] = luminance[r.instance.data()[i]];
     Rng sensor_rng(DeriveSeed(config.seed, RngStream::kDemo, {2, static_cast<std::uint64_t>(f)}));
-    const Image<std::uint16_t> depth =
-        SimulateDepth(config.sensor, {&r.depth, &albedo, &r.specular, &speed}, sensor_rng);
+    const Image<std::uint16_t> depth = SimulateDepth(
+        config.sensor, {&r.depth, &albedo, r.specular.size() ? &r.specular : nullptr, &speed},
+        sensor_rng);
     summary.seconds_sensor += Since(tp);
 
     tp = Clock::now();
@@ -298,14 +313,26 @@ SimulateSummary SimulateDemo(const DemoConfig& config_in, const SimulateOptions&
     t0 = Clock::now();
     const auto draw = [&](double frame) {
       const FramePoses fp = PosesAt(tl, frame);
-      if (fp.hand != hand_in_scene) {
-        raster.SetScene(fp.hand ? with_hand : scene);
-        hand_in_scene = fp.hand;
-      }
       std::vector<Pose> poses = fp.instances;
       if (fp.hand) poses.push_back(fp.world_from_hand);
-      raster.SetInstancePoses(poses);
-      return raster.Render(cam, tl.world_from_camera);
+      if (tracer) {
+        render::RenderScene s = fp.hand ? with_hand : scene;
+        for (std::size_t k = 0; k < poses.size(); ++k) s.instances[k].world_from_object = poses[k];
+        tracer->SetScene(s);
+        render::RenderSettings settings;
+        settings.spp = look.spp;
+        settings.seed = DeriveSeed(config.seed, RngStream::kDemo,
+                                   {3, static_cast<std::uint64_t>(frame * 1000)});
+        render::RenderResult pr = tracer->Render(cam, tl.world_from_camera, settings);
+        pr.color = render::Denoise(pr, render::DenoiseConfig{});
+        return pr;
+      }
+      if (fp.hand != hand_in_scene) {
+        raster->SetScene(fp.hand ? with_hand : scene);
+        hand_in_scene = fp.hand;
+      }
+      raster->SetInstancePoses(poses);
+      return raster->Render(cam, tl.world_from_camera);
     };
     render::RenderResult r = draw(f);
     Image<float> color = r.color;

@@ -15,6 +15,7 @@ struct SimulateOptions {
   int first_frame = 0;        // render frames [first_frame, end_frame); end 0: to the last
   int end_frame = 0;
   bool progress = false;
+  std::string renderer;  // "": look.renderer; raster or pathtrace
 };
 
 struct SimulateSummary {

@@ -446,5 +446,48 @@ TEST(DemoBytes, SameSeedSameBytesHoweverTheFramesAreSplit) {
   fs::remove_all(b);
 }
 
+TEST(DemoRenderers, MotionBlurChangesColourOnlyAndThePathTracerAgreesOnDepth) {
+  // Frame 150 of the default demo: the hand is carrying the cuboid.
+  std::vector<std::string> overrides;
+  for (const char* k : {"noise", "edges", "dark", "specular", "motion"})
+    overrides.push_back(std::string("sensor.") + k + "=false");
+  const auto run = [&](const std::string& name, std::vector<std::string> extra,
+                       const std::string& renderer) {
+    std::vector<std::string> all = overrides;
+    all.insert(all.end(), extra.begin(), extra.end());
+    SimulateOptions o;
+    o.out = TempDir(name);
+    o.width = 96;
+    o.height = 54;
+    o.first_frame = 150;
+    o.end_frame = 151;
+    o.renderer = renderer;
+    SimulateDemo(LoadDemoConfig(kConfig, all), o);
+    return o.out;
+  };
+  const fs::path sharp = run("sharp", {}, ""), blurred = run("blur", {"look.motion_blur=true"}, "");
+  const fs::path traced = run("traced", {"look.spp=2"}, "pathtrace");
+  EXPECT_NE(ReadFile(sharp / "color" / "000150.png"), ReadFile(blurred / "color" / "000150.png"));
+  EXPECT_EQ(ReadFile(sharp / "depth" / "000150.png"), ReadFile(blurred / "depth" / "000150.png"));
+  EXPECT_EQ(ReadFile(sharp / "truth" / "labels" / "000150.txt"),
+            ReadFile(blurred / "truth" / "labels" / "000150.txt"));
+  // Path-traced depth and ids against the rasterizer's: 1 mm (the quantum) where both see the
+  // same instance.
+  const auto d_r = render::ReadU16(sharp / "depth" / "000150.png");
+  const auto d_p = render::ReadU16(traced / "depth" / "000150.png");
+  const auto i_r = render::ReadU16(sharp / "truth" / "instance" / "000150.png");
+  const auto i_p = render::ReadU16(traced / "truth" / "instance" / "000150.png");
+  int same = 0, close = 0, both = 0;
+  for (std::size_t i = 0; i < d_r.size(); ++i) {
+    same += i_r.data()[i] == i_p.data()[i];
+    if (i_r.data()[i] != i_p.data()[i] || !d_r.data()[i] || !d_p.data()[i]) continue;
+    ++both;
+    close += std::abs(int(d_r.data()[i]) - int(d_p.data()[i])) <= 1;
+  }
+  EXPECT_GE(same, 0.97 * d_r.size());
+  EXPECT_GE(close, 0.99 * both);
+  for (const auto& d : {sharp, blurred, traced}) fs::remove_all(d);
+}
+
 }  // namespace
 }  // namespace cad2skill::demo
