@@ -75,8 +75,15 @@ cv::Mat PlotLines(const std::vector<double>& x, const std::vector<Series>& serie
     std::vector<cv::Point> pts;
     for (std::size_t i = 0; i < x.size() && i < s.y.size(); ++i)
       if (std::isfinite(s.y[i])) pts.emplace_back(px(x[i]), py(s.y[i]));
-    if (pts.size() >= 2) cv::polylines(img, pts, false, s.color, s.thickness, cv::LINE_AA);
-    cv::line(img, {left + pw + 15, legend_y}, {left + pw + 40, legend_y}, s.color, s.thickness);
+    if (s.points) {
+      for (const auto& p : pts)
+        cv::circle(img, p, std::max(1, s.thickness / 2), s.color, cv::FILLED, cv::LINE_AA);
+      cv::circle(img, {left + pw + 27, legend_y}, std::max(2, s.thickness / 2), s.color, cv::FILLED,
+                 cv::LINE_AA);
+    } else {
+      if (pts.size() >= 2) cv::polylines(img, pts, false, s.color, s.thickness, cv::LINE_AA);
+      cv::line(img, {left + pw + 15, legend_y}, {left + pw + 40, legend_y}, s.color, s.thickness);
+    }
     Text(img, s.label, {left + pw + 48, legend_y + 5}, 0.45);
     legend_y += 22;
   }

@@ -23,6 +23,7 @@ struct Series {
   std::vector<double> y;
   cv::Scalar color;
   int thickness = 2;
+  bool points = false;  // markers at the finite values instead of a line
 };
 cv::Mat PlotLines(const std::vector<double>& x, const std::vector<Series>& series,
                   const std::string& title, const std::string& x_label, const std::string& y_label,

@@ -14,6 +14,7 @@
 #include "detect/dataset.h"
 #include "detect/detector.h"
 #include "recording/recording.h"
+#include "task/plots.h"
 
 namespace cad2skill::task {
 namespace fs = std::filesystem;
@@ -343,6 +344,7 @@ ImitateResult RunImitation(const ImitateOptions& o) {
   for (const auto& st : result.segmentation.sequence)
     md += fmt::format("| {} | {} | {} | {}-{} |\n", ++k, st.skill, st.object, st.start, st.end);
   WriteFileAtomic(o.out / "summary.md", md);
+  WriteImitationPlots(result, o.out);
   return result;
 }
 

@@ -152,6 +152,12 @@ TEST_F(Imitation, FindsThePiecesInOrderWithTheirGraspAndReleaseFrames) {
   Check(r);
   EXPECT_TRUE(fs::exists(*dir_ / "imitate_1" / "task.json"));
   EXPECT_TRUE(fs::exists(*dir_ / "imitate_1" / "trajectories" / "hand.csv"));
+  for (const char* plot : {"trajectories.png", "segmentation_cuboid.png",
+                           "segmentation_octagon.png", "dmp_star_reach.png", "dmp_star_move.png"}) {
+    const std::string png = ReadFile(*dir_ / "imitate_1" / "plots" / plot);
+    EXPECT_GT(png.size(), 5000u) << plot;
+    EXPECT_EQ(png.substr(1, 3), "PNG") << plot;
+  }
   const TaskModel back =
       TaskModel::FromJson(ReadFile(*dir_ / "imitate_1" / "task.json"), "task.json");
   EXPECT_EQ(back.actions.size(), 4u);
