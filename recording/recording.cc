@@ -11,6 +11,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <opencv2/videoio.hpp>
 
 #include "core/error.h"
 #include "core/io.h"
@@ -93,13 +94,43 @@ std::string ListIndices(const std::vector<int>& v) {
 
 }  // namespace
 
+struct VideoReader {
+  cv::VideoCapture capture;
+  int next = 0;  // index of the frame the next read() returns
+};
+
 Recording OpenRecording(const fs::path& dir) {
   Recording rec;
   rec.dir = dir;
   if (!fs::is_directory(dir))
     throw Error(fmt::format("{}: no such recording folder", dir.string()));
   rec.intrinsics = ReadStreamIntrinsics(dir / "intrinsics.json");
-  const auto color = ListFrames(dir / "color", {".png", ".jpg"});
+  if (!fs::is_directory(dir / "color")) {
+    for (const char* ext : {".mp4", ".avi", ".mkv", ".mov"})
+      if (fs::exists(dir / (std::string("color") + ext)))
+        rec.color_video = dir / (std::string("color") + ext);
+    if (rec.color_video.empty())
+      throw Error(fmt::format("{}: neither a color/ folder nor a color.mp4/.avi/.mkv/.mov video",
+                              dir.string()));
+  }
+  std::map<int, fs::path> color;
+  double video_fps = 0;
+  if (!rec.color_video.empty()) {
+    rec.video = std::make_shared<VideoReader>();
+    if (!rec.video->capture.open(rec.color_video.string()))
+      throw Error(fmt::format("{}: cannot be opened as a video", rec.color_video.string()));
+    video_fps = rec.video->capture.get(cv::CAP_PROP_FPS);
+    // Count by decoding: container frame counts are not reliable.
+    int count = 0;
+    while (rec.video->capture.grab()) ++count;
+    if (count == 0)
+      throw Error(fmt::format("{}: no frames can be decoded", rec.color_video.string()));
+    for (int i = 0; i < count; ++i) color[i] = fs::path();
+    rec.video->capture.open(rec.color_video.string());
+    rec.video->next = 0;
+  } else {
+    color = ListFrames(dir / "color", {".png", ".jpg"});
+  }
   const auto depth = ListFrames(dir / "depth", {".png"});
   if (color.empty()) throw Error(fmt::format("{}: no colour frames", (dir / "color").string()));
   std::vector<int> no_depth, no_color;
@@ -108,10 +139,12 @@ Recording OpenRecording(const fs::path& dir) {
   for (const auto& [i, f] : depth)
     if (!color.contains(i)) no_color.push_back(i);
   if (!no_depth.empty() || !no_color.empty())
-    throw Error(fmt::format(
-        "{}: {} colour and {} depth frames; frames without depth: [{}]; "
-        "frames without colour: [{}]",
-        dir.string(), color.size(), depth.size(), ListIndices(no_depth), ListIndices(no_color)));
+    throw Error(
+        fmt::format("{}: {} colour{} and {} depth frames; frames without depth: [{}]; "
+                    "frames without colour: [{}]",
+                    dir.string(), color.size(),
+                    rec.color_video.empty() ? "" : " (" + rec.color_video.filename().string() + ")",
+                    depth.size(), ListIndices(no_depth), ListIndices(no_color)));
   std::vector<int> gaps;
   int expected = 0;
   for (const auto& [i, f] : color) {
@@ -123,6 +156,13 @@ Recording OpenRecording(const fs::path& dir) {
         fmt::format("{}: frames missing from the sequence: [{}]", dir.string(), ListIndices(gaps)));
   // timestamps.csv: frame,timestamp_s
   const fs::path ts_file = dir / "timestamps.csv";
+  if (!rec.color_video.empty() && !fs::exists(ts_file)) {
+    if (!(video_fps > 0))
+      throw Error(fmt::format("{}: no timestamps.csv and the video has no frame rate",
+                              rec.color_video.string()));
+    for (const auto& [i, f] : color) rec.frames.push_back({i, i / video_fps, f, depth.at(i)});
+    return rec;
+  }
   std::istringstream in(ReadFile(ts_file));
   std::string line;
   std::map<int, double> stamps;
@@ -172,8 +212,22 @@ void CheckSize(const cv::Mat& m, const Recording& rec, const fs::path& file) {
 }  // namespace
 
 Image<std::uint8_t> ReadColor(const Recording& rec, const FrameFiles& frame) {
-  cv::Mat bgr = cv::imread(frame.color.string(), cv::IMREAD_COLOR);
-  CheckSize(bgr, rec, frame.color);
+  cv::Mat bgr;
+  if (rec.video) {
+    VideoReader& v = *rec.video;
+    if (v.next != frame.index) {
+      v.capture.set(cv::CAP_PROP_POS_FRAMES, frame.index);
+      v.next = frame.index;
+    }
+    if (!v.capture.read(bgr))
+      throw Error(
+          fmt::format("{}: frame {} cannot be decoded", rec.color_video.string(), frame.index));
+    ++v.next;
+    CheckSize(bgr, rec, rec.color_video);
+  } else {
+    bgr = cv::imread(frame.color.string(), cv::IMREAD_COLOR);
+    CheckSize(bgr, rec, frame.color);
+  }
   cv::Mat rgb;
   cv::cvtColor(bgr, rgb, cv::COLOR_BGR2RGB);
   Image<std::uint8_t> out(rgb.cols, rgb.rows, 3);

@@ -6,6 +6,7 @@
 #include <array>
 #include <cstdint>
 #include <filesystem>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -29,19 +30,26 @@ StreamIntrinsics ReadStreamIntrinsics(const std::filesystem::path& file);
 struct FrameFiles {
   int index = 0;
   double timestamp_s = 0;
-  std::filesystem::path color, depth;
+  std::filesystem::path color, depth;  // color empty when the colour stream is a video
 };
+
+struct VideoReader;
 
 struct Recording {
   std::filesystem::path dir;
   StreamIntrinsics intrinsics;
-  std::vector<FrameFiles> frames;  // in index order
-  double fps() const;              // from the timestamps' median step
+  std::vector<FrameFiles> frames;      // in index order
+  std::filesystem::path color_video;   // set when colour comes from a video file
+  std::shared_ptr<VideoReader> video;  // its decoder (frames read in order are not re-seeked)
+  double fps() const;                  // from the timestamps' median step
 };
 
 // Opens a recording folder and checks it: every colour frame has a depth frame and a timestamp
 // and the other way round (the error lists the frames that are missing), indices start at 0
-// without gaps, timestamps increase. Frame sizes are checked when frames are read.
+// without gaps, timestamps increase. Frame sizes are checked when frames are read. Instead of
+// color/, the colour stream may be one video file `color.mp4` (or .avi, .mkv, .mov) beside
+// depth/: its frame count must equal the depth frames', and without timestamps.csv the times
+// come from the video's frame rate.
 Recording OpenRecording(const std::filesystem::path& dir);
 
 // Colour as 8-bit RGB (3 channels); throws Error naming the file when it cannot be decoded or

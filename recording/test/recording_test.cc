@@ -8,6 +8,8 @@
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <opencv2/core.hpp>
+#include <opencv2/videoio.hpp>
 
 #include "core/error.h"
 #include "core/io.h"
@@ -127,6 +129,40 @@ TEST_F(RecordingTest, BadTimestampsAndIntrinsics) {
   const Recording rec = OpenRecording(dir_);
   EXPECT_THAT([&] { ReadColor(rec, rec.frames[0]); },
               ::testing::ThrowsMessage<Error>(HasSubstr("32x24, but intrinsics.json says 64x24")));
+}
+
+TEST_F(RecordingTest, ColourFromAVideoBesideADepthFolder) {
+  Write();
+  // Three flat colour frames as an MJPEG AVI (OpenCV's built-in writer), no timestamps.csv.
+  {
+    cv::VideoWriter video((dir_ / "color.avi").string(),
+                          cv::VideoWriter::fourcc('M', 'J', 'P', 'G'), 15.0, cv::Size(32, 24));
+    ASSERT_TRUE(video.isOpened());
+    for (int f = 0; f < 3; ++f) {
+      cv::Mat m(24, 32, CV_8UC3);
+      for (int y = 0; y < 24; ++y)
+        for (int x = 0; x < 32; ++x)
+          for (int k = 0; k < 3; ++k)
+            m.at<cv::Vec3b>(y, x)[2 - k] = static_cast<std::uint8_t>(60 + 40 * f + k * 30);
+      video.write(m);
+    }
+  }
+  fs::remove_all(dir_ / "color");
+  fs::remove(dir_ / "timestamps.csv");
+  const Recording rec = OpenRecording(dir_);
+  ASSERT_EQ(rec.frames.size(), 3u);
+  EXPECT_NEAR(rec.fps(), 15.0, 1e-6);
+  // Out of order, then in order: JPEG keeps flat colours within a few levels.
+  for (int f : {2, 0, 1, 2}) {
+    const auto c = ReadColor(rec, rec.frames[static_cast<std::size_t>(f)]);
+    EXPECT_NEAR(c.at(10, 10, 0), 60 + 40 * f, 4) << f;
+    EXPECT_NEAR(c.at(10, 10, 2), 60 + 40 * f + 60, 4) << f;
+  }
+  EXPECT_EQ(ReadDepthRaw(rec, rec.frames[1]).at(9, 10), 1000 + 409);
+  fs::remove(dir_ / "depth" / "000002.png");
+  EXPECT_THAT(
+      [&] { OpenRecording(dir_); },
+      ::testing::ThrowsMessage<Error>(HasSubstr("3 colour (color.avi) and 2 depth frames")));
 }
 
 }  // namespace
