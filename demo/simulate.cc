@@ -335,7 +335,7 @@ SimulateSummary SimulateDemo(const DemoConfig& config_in, const SimulateOptions&
       return raster->Render(cam, tl.world_from_camera);
     };
     render::RenderResult r = draw(f);
-    Image<float> color = r.color;
+    Image<float> color = std::move(r.color);  // the worker reads depth, ids and specular from r
     if (look.motion_blur) {
       // Colour averaged over the exposure, centred on the frame time.
       const int n = look.motion_blur_samples;

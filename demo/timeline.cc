@@ -262,17 +262,16 @@ Timeline BuildTimeline(const DemoConfig& config, const std::vector<scene::Loaded
     for (int k = 0; k < 8; ++k) {
       const Eigen::Vector3d corner((k & 1) ? b.max.x() : b.min.x(), (k & 2) ? b.max.y() : b.min.y(),
                                    (k & 4) ? b.max.z() : b.min.z());
-      const Eigen::Vector3d c = camera_from_world * (pose * corner);
-      const auto px = cam.Project(c);
-      if (!InView(cam, camera_from_world, pose * corner, 0))
-        throw Error(fmt::format(
-            "camera '{}' does not see box '{}': its corner at ({:.3f}, {:.3f}, {:.3f}) m {} "
-            "the {}x{} image; move the camera (camera.preset, or position/look_at) or the boxes",
-            cs.preset, objects[static_cast<std::size_t>(object)].spec.name, (pose * corner).x(),
-            (pose * corner).y(), (pose * corner).z(),
-            px ? fmt::format("projects to ({:.0f}, {:.0f}), outside", px->x(), px->y())
-               : std::string("is behind the camera for"),
-            cam.width, cam.height));
+      const Eigen::Vector3d w = pose * corner;
+      if (InView(cam, camera_from_world, w, 0)) continue;
+      const auto px = cam.Project(camera_from_world * w);
+      throw Error(fmt::format(
+          "camera '{}' does not see box '{}': its corner at ({:.3f}, {:.3f}, {:.3f}) m {} "
+          "the {}x{} image; move the camera (camera.preset, or position/look_at) or the boxes",
+          cs.preset, objects[static_cast<std::size_t>(object)].spec.name, w.x(), w.y(), w.z(),
+          px ? fmt::format("projects to ({:.0f}, {:.0f}), outside", px->x(), px->y())
+             : std::string("is behind the camera for"),
+          cam.width, cam.height));
     }
   }
 

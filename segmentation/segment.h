@@ -20,7 +20,8 @@ namespace cad2skill::segmentation {
 struct Trajectory {
   std::string name;
   Eigen::MatrixXd position;  // frames x 3, metres (gaps already filled)
-  std::vector<bool> valid;   // frames: false where no value could be filled (not used)
+  std::vector<bool> valid;   // frames: false where there is no value (the hand before it is
+                             // first seen); empty: all valid
 };
 
 struct SegmentOptions {

@@ -7,6 +7,7 @@
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
 #include "core/io.h"
@@ -105,11 +106,10 @@ std::vector<detect::Detection> ReadLabelFile(const fs::path& file, int w, int h,
 }
 
 cv::Mat ToBgr(const Image<std::uint8_t>& rgb) {
-  cv::Mat m(rgb.height(), rgb.width(), CV_8UC3);
-  for (int y = 0; y < rgb.height(); ++y)
-    for (int x = 0; x < rgb.width(); ++x)
-      for (int c = 0; c < 3; ++c) m.at<cv::Vec3b>(y, x)[c] = rgb.at(x, y, 2 - c);
-  return m;
+  cv::Mat bgr;
+  cv::cvtColor(cv::Mat(rgb.height(), rgb.width(), CV_8UC3, const_cast<std::uint8_t*>(rgb.data())),
+               bgr, cv::COLOR_RGB2BGR);
+  return bgr;
 }
 
 Eigen::Vector3d Robot(const Pose& robot_from_camera, const Eigen::MatrixXd& m, int row) {
