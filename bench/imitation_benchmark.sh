@@ -4,7 +4,7 @@
 # the order check and the worst grasp and release errors per run: the table in
 # docs/imitation.md. Not a test (about half a minute per demonstration on 2 cores).
 #
-#   bench/imitation_benchmark.sh [OUT_DIR] [SEEDS] [DROP]
+#   bench/imitation_benchmark.sh [OUT_DIR] [SEEDS] [DROP]   (CAMERAS="left side" for a subset)
 set -euo pipefail
 out=${1:-out/bench_imitation}
 seeds=${2:-2}
@@ -12,7 +12,7 @@ drop=${3:-0.2}
 bin=${CAD2SKILL:-build/cad2skill}
 mkdir -p "$out"
 printf "%-6s %-4s %-8s %-6s %-6s %-9s %-9s\n" camera seed order grasp release hand_dv obj_dv
-for camera in front high left right side; do
+for camera in ${CAMERAS:-front high left right side}; do
   for seed in $(seq 1 "$seeds"); do
     demo="$out/demo_${camera}_$seed"
     rm -rf "$demo"

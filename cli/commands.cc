@@ -502,9 +502,17 @@ Command ImitateCommand() {
             auto names = std::make_shared<std::string>();
             auto data = std::make_shared<std::string>();
             auto pieces = std::make_shared<std::string>();
-            app.add_option("recording", o->recording, "recording folder (docs/recording-format.md)")
+            app.add_option("recording", o->recording,
+                           "recording folder (docs/recording-format.md) or RealSense .bag")
                 ->required()
-                ->check(CLI::ExistingDirectory);
+                ->check(CLI::ExistingPath);
+            auto depth_model = std::make_shared<std::string>();
+            auto depth_output = std::make_shared<std::string>();
+            app.add_option("--depth-model", *depth_model,
+                           "ONNX monocular depth model for detections without valid depth");
+            app.add_option("--depth-model-output", *depth_output,
+                           "what the depth model returns: depth (default) or inverse_depth")
+                ->check(CLI::IsMember({"depth", "inverse_depth"}));
             app.add_option("--objects", o->objects_model, "YOLO-OBB ONNX model of the objects");
             app.add_option("--hand", o->hand_model, "YOLO ONNX model with a hand class");
             app.add_option("--hand-class", o->hand_class, "the hand's class name (default: hand)");
@@ -533,6 +541,8 @@ Command ImitateCommand() {
                 o->config = task::LoadImitateConfig(*config, *overrides);
               else if (!overrides->empty())
                 throw UsageError("--set needs --config");
+              if (!depth_model->empty()) o->config.depth_model.model = *depth_model;
+              if (!depth_output->empty()) o->config.depth_model.output = *depth_output;
               const auto r = task::RunImitation(*o);
               std::printf("%zu frames; static: %zu object(s); task: %zu pick-and-place action(s)\n",
                           r.times.size(), r.static_objects.size(), r.task.actions.size());

@@ -15,6 +15,7 @@
 
 #include "core/error.h"
 #include "core/io.h"
+#include "recording/realsense_bag.h"
 
 namespace cad2skill::recording {
 namespace fs = std::filesystem;
@@ -100,6 +101,10 @@ struct VideoReader {
 };
 
 Recording OpenRecording(const fs::path& dir) {
+  if (dir.extension() == ".bag") {
+    if (!fs::is_regular_file(dir)) throw Error(fmt::format("{}: no such bag file", dir.string()));
+    return OpenBagRecording(dir);
+  }
   Recording rec;
   rec.dir = dir;
   if (!fs::is_directory(dir))
@@ -212,6 +217,9 @@ void CheckSize(const cv::Mat& m, const Recording& rec, const fs::path& file) {
 }  // namespace
 
 Image<std::uint8_t> ReadColor(const Recording& rec, const FrameFiles& frame) {
+  if (rec.bag)
+    return ReadBagColor(*rec.bag, rec.bag->color.at(static_cast<std::size_t>(frame.index)),
+                        rec.intrinsics.camera);
   cv::Mat bgr;
   if (rec.video) {
     VideoReader& v = *rec.video;
@@ -237,6 +245,9 @@ Image<std::uint8_t> ReadColor(const Recording& rec, const FrameFiles& frame) {
 }
 
 Image<std::uint16_t> ReadDepthRaw(const Recording& rec, const FrameFiles& frame) {
+  if (rec.bag)
+    return ReadBagDepth(*rec.bag, rec.bag->depth.at(static_cast<std::size_t>(frame.index)),
+                        rec.intrinsics);
   cv::Mat d = cv::imread(frame.depth.string(), cv::IMREAD_ANYDEPTH);
   CheckSize(d, rec, frame.depth);
   if (d.type() != CV_16UC1)

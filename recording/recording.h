@@ -34,6 +34,7 @@ struct FrameFiles {
 };
 
 struct VideoReader;
+struct BagSource;
 
 struct Recording {
   std::filesystem::path dir;
@@ -41,6 +42,7 @@ struct Recording {
   std::vector<FrameFiles> frames;      // in index order
   std::filesystem::path color_video;   // set when colour comes from a video file
   std::shared_ptr<VideoReader> video;  // its decoder (frames read in order are not re-seeked)
+  std::shared_ptr<BagSource> bag;      // set for a RealSense .bag (dir is then the file)
   double fps() const;                  // from the timestamps' median step
 };
 
@@ -49,7 +51,8 @@ struct Recording {
 // without gaps, timestamps increase. Frame sizes are checked when frames are read. Instead of
 // color/, the colour stream may be one video file `color.mp4` (or .avi, .mkv, .mov) beside
 // depth/: its frame count must equal the depth frames', and without timestamps.csv the times
-// come from the video's frame rate.
+// come from the video's frame rate. A `.bag` file is read as a RealSense recording
+// (recording/realsense_bag.h): depth registered to colour, frames paired by time.
 Recording OpenRecording(const std::filesystem::path& dir);
 
 // Colour as 8-bit RGB (3 channels); throws Error naming the file when it cannot be decoded or

@@ -12,6 +12,7 @@ packages=(
   libembree-dev libtbb-dev libopencv-dev
   libonnx-dev libprotobuf-dev protobuf-compiler
   libtorch-dev libopenblas0-pthread
+  liblz4-dev libbz2-dev
   libegl-dev libegl-mesa0 libgl1-mesa-dri libgl-dev libgles-dev
   nlohmann-json3-dev libyaml-cpp-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev libspdlog-dev libfmt-dev

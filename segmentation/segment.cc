@@ -1,6 +1,7 @@
 #include "segmentation/segment.h"
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 #include <numeric>
 
@@ -56,6 +57,25 @@ Segmentation Segment(const Trajectory& hand, const std::vector<Trajectory>& obje
     while (s.component[static_cast<std::size_t>(s.release)] != c_last) ++s.release;
     s.initial = o.position.topRows(options.initial_frames).colwise().mean().transpose();
     s.final = o.position.bottomRows(options.initial_frames).colwise().mean().transpose();
+    s.release_mixture = s.release;
+    // The hand's arrival at the place (see SegmentOptions).
+    const int lo = std::max(last_before, s.release - options.hand_search_frames);
+    const int hi = std::min(n - 1, s.release + options.hand_search_frames);
+    std::vector<double> d(static_cast<std::size_t>(hi - lo + 1),
+                          std::numeric_limits<double>::infinity());
+    for (int f = lo; f <= hi; ++f)
+      if (hand_ok(f))
+        d[static_cast<std::size_t>(f - lo)] = (hand.position.row(f).transpose() - s.final).norm();
+    const double nearest = *std::min_element(d.begin(), d.end());
+    if (std::isfinite(nearest)) {
+      int arrival = lo;
+      while (!(d[static_cast<std::size_t>(arrival - lo)] <= nearest + options.hand_tolerance_m))
+        ++arrival;
+      if (std::abs(s.release - arrival) > options.hand_lag_frames) {
+        s.release = arrival;
+        s.release_from_hand = true;
+      }
+    }
     segs.push_back(std::move(s));
   }
   // Grasps, searched between consecutive releases.

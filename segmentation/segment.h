@@ -34,7 +34,18 @@ struct SegmentOptions {
     g.covariance_floor = 1e-5;
     return g;
   }();
-  int initial_frames = 10;  // frames averaged for an object's initial position
+  int initial_frames = 10;  // frames averaged for an object's initial and final positions
+  // Occluded placing: when the hand stays over a placed piece (a piece held at its top, or the
+  // hand between it and the camera as it withdraws), the piece's box and depth are the hand's
+  // until it has gone, and the mixture's release comes late, or the mixture takes the end of the
+  // move for the place and it comes early. The hand's arrival at the place is the first frame,
+  // within `hand_search_frames` of the mixture's release (either side, not before the last
+  // pre-pick frame), where the hand is within `hand_tolerance_m` of its nearest approach to the
+  // final position; when it is more than `hand_lag_frames` from the mixture's release, the
+  // release is the arrival (and flagged). Frames at 30 FPS; imitate scales them to the rate.
+  int hand_search_frames = 60;
+  int hand_lag_frames = 10;
+  double hand_tolerance_m = 0.003;
 };
 
 enum class Phase { kBeforePick = 0, kMoving = 1, kAfterPlace = 2 };
@@ -44,6 +55,8 @@ struct ObjectSegmentation {
   std::vector<int> component;  // per frame: the mixture component
   std::vector<Phase> phase;    // per frame
   int grasp = -1, release = -1;
+  int release_mixture = -1;        // the mixture's release frame
+  bool release_from_hand = false;  // release moved to the hand's arrival (occluded placing)
   Eigen::Vector3d initial = Eigen::Vector3d::Zero(), final = Eigen::Vector3d::Zero();
   double grasp_distance_m = 0;  // hand to the initial position at the grasp frame
 };

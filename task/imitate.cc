@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 #include <sstream>
 
 #include <fmt/format.h>
@@ -46,6 +47,21 @@ ImitateConfig ReadImitateConfig(ConfigNode& root) {
     g.Read("covariance_floor", &c.segment.gmm.covariance_floor, Range::Positive());
     g.Read("seed", &c.segment.gmm.seed);
     g.Finish();
+  }
+  {
+    auto d = n.Map("depth_model");
+    d.ReadPath("model", &c.depth_model.model);
+    d.Read("output", &c.depth_model.output, {"depth", "inverse_depth"});
+    d.Read("input_width", &c.depth_model.input_width, Range::Closed(8, 8192));
+    d.Read("input_height", &c.depth_model.input_height, Range::Closed(8, 8192));
+    d.Finish();
+  }
+  {
+    auto r = n.Map("release");
+    r.Read("hand_search_frames", &c.segment.hand_search_frames, Range::Closed(1, 100000));
+    r.Read("hand_lag_frames", &c.segment.hand_lag_frames, Range::Closed(0, 100000));
+    r.Read("hand_tolerance_m", &c.segment.hand_tolerance_m, Range::Positive());
+    r.Finish();
   }
   {
     auto d = n.Map("dmp");
@@ -225,8 +241,26 @@ ImitateResult RunImitation(const ImitateOptions& o) {
   const auto depth_of = [&](int f) {
     return recording::ReadDepthMetres(rec, rec.frames[static_cast<std::size_t>(f)]);
   };
-  result.tracks =
-      trajectory::BuildTracks(track_names, compact, depth_of, cam, result.times, o.config.tracks);
+  std::optional<trajectory::MonoDepthModel> mono;
+  trajectory::DepthOfFrame model_depth_of;
+  int model_failures = 0;
+  if (!o.config.depth_model.model.empty()) {
+    mono.emplace(o.config.depth_model);
+    model_depth_of = [&](int f) {
+      const auto& frame = rec.frames[static_cast<std::size_t>(f)];
+      try {
+        return mono->MetricDepth(recording::ReadColor(rec, frame),
+                                 recording::ReadDepthMetres(rec, frame));
+      } catch (const Error& e) {  // e.g. too few valid depths to scale it: interpolate instead
+        if (model_failures++ < 3) log::Warn("imitate: frame {}: {}", frame.index, e.what());
+        return Image<float>();
+      }
+    };
+  }
+  result.tracks = trajectory::BuildTracks(track_names, compact, depth_of, cam, result.times,
+                                          o.config.tracks, model_depth_of);
+  if (model_failures > 0)
+    log::Warn("imitate: the depth model could not be scaled on {} frame(s)", model_failures);
 
   // The task's objects: given, or every one that travels.
   segmentation::Trajectory hand{result.tracks[0].name, result.tracks[0].smoothed, {}};
@@ -251,7 +285,15 @@ ImitateResult RunImitation(const ImitateOptions& o) {
   }
   if (moving.empty())
     throw Error("imitate: no detected object moves; nothing was picked and placed");
-  result.segmentation = segmentation::Segment(hand, moving, o.config.segment);
+  segmentation::SegmentOptions seg_options = o.config.segment;
+  if (const double fps = rec.fps(); fps > 0) {  // the frame counts are for 30 FPS
+    const auto scale = [&](int frames) {
+      return std::max(1, static_cast<int>(std::lround(frames * fps / 30.0)));
+    };
+    seg_options.hand_search_frames = scale(seg_options.hand_search_frames);
+    seg_options.hand_lag_frames = scale(seg_options.hand_lag_frames);
+  }
+  result.segmentation = segmentation::Segment(hand, moving, seg_options);
 
   // Skills and the task model (robot frame).
   TaskModel& task = result.task;
@@ -323,6 +365,8 @@ ImitateResult RunImitation(const ImitateOptions& o) {
     seg["order"].push_back(s.name);
     seg["objects"][s.name] = {{"grasp_frame", s.grasp},
                               {"release_frame", s.release},
+                              {"release_mixture_frame", s.release_mixture},
+                              {"release_from_hand", s.release_from_hand},
                               {"grasp_distance_m", s.grasp_distance_m},
                               {"component", s.component}};
   }
@@ -344,6 +388,14 @@ ImitateResult RunImitation(const ImitateOptions& o) {
   for (const auto& st : result.segmentation.sequence)
     md += fmt::format("| {} | {} | {} | {}-{} |\n", ++k, st.skill, st.object, st.start, st.end);
   WriteFileAtomic(o.out / "summary.md", md);
+  nlohmann::ordered_json rates;
+  rates["frames"] = n;
+  rates["classes"] = nlohmann::ordered_json::array();
+  for (std::size_t c = 0; c < names.size(); ++c)
+    rates["classes"].push_back({{"name", names[c]},
+                                {"frames_detected", result.detections_per_class[c]},
+                                {"rate", static_cast<double>(result.detections_per_class[c]) / n}});
+  WriteFileAtomic(o.out / "detection_rates.json", rates.dump(2) + "\n");
   WriteImitationPlots(result, o.out);
   return result;
 }

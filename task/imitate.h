@@ -13,6 +13,7 @@
 #include "dmp/dmp.h"
 #include "segmentation/segment.h"
 #include "task/task_model.h"
+#include "trajectory/mono_depth.h"
 #include "trajectory/tracks.h"
 
 namespace cad2skill::task {
@@ -26,10 +27,14 @@ struct ImitateConfig {
   dmp::DmpParams dmp;
   double min_travel_m = 0.05;  // objects that move less are static (boxes), not task objects
   float confidence = 0.25f;    // detector threshold
+  // Optional monocular depth model for detections without valid depth (model empty: off; then
+  // depth is interpolated from neighbouring frames).
+  trajectory::MonoDepthOptions depth_model;
 };
 
 // Reads `imitate:` keys (robot_from_camera as 16 numbers row-major, approach_axis,
-// approach_offset_m, kalman, gmm, dmp, min_travel_m, confidence). Violations are recorded.
+// approach_offset_m, kalman, gmm, release, dmp, depth_model, min_travel_m, confidence). Violations
+// are recorded.
 ImitateConfig ReadImitateConfig(ConfigNode& root);
 ImitateConfig LoadImitateConfig(const std::filesystem::path& file,
                                 const std::vector<std::string>& overrides = {});

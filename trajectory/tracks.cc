@@ -23,6 +23,8 @@ const char* FillName(Fill f) {
       return "carried_forward";
     case Fill::kBackfilled:
       return "backfilled";
+    case Fill::kDepthModel:
+      return "depth_model";
   }
   return "?";
 }
@@ -46,9 +48,9 @@ double WindowMedianDepth(const Image<float>& depth, double u, double v, int half
 
 std::vector<Track> BuildTracks(const std::vector<std::string>& names,
                                const std::vector<FrameDetections>& detections,
-                               const std::function<Image<float>(int)>& depth_of_frame,
-                               const CameraIntrinsics& camera, const std::vector<double>& times,
-                               const TrackOptions& options) {
+                               const DepthOfFrame& depth_of_frame, const CameraIntrinsics& camera,
+                               const std::vector<double>& times, const TrackOptions& options,
+                               const DepthOfFrame& model_depth_of_frame) {
   const int n = static_cast<int>(detections.size());
   if (static_cast<int>(times.size()) != n)
     throw Error(fmt::format("tracks: {} frames of detections but {} timestamps", n, times.size()));
@@ -59,6 +61,7 @@ std::vector<Track> BuildTracks(const std::vector<std::string>& names,
     tracks[c].class_id = static_cast<int>(c);
     tracks[c].pixel = Eigen::MatrixXd::Constant(n, 2, nan);
     tracks[c].depth = Eigen::VectorXd::Constant(n, nan);
+    tracks[c].model_depth = Eigen::VectorXd::Constant(n, nan);
   }
   // Pass 1: the best detection per class and frame, and its window depth.
   for (int f = 0; f < n; ++f) {
@@ -71,24 +74,39 @@ std::vector<Track> BuildTracks(const std::vector<std::string>& names,
     }
     if (std::none_of(best.begin(), best.end(), [](auto* p) { return p != nullptr; })) continue;
     const Image<float> depth = depth_of_frame(f);
+    const auto half_of = [&](const auto& box) {
+      return std::clamp(
+          static_cast<int>(std::lround(options.window_fraction * std::min(box.width, box.height))),
+          options.min_window_px, options.max_window_px);
+    };
+    bool needs_model = false;
     for (std::size_t c = 0; c < names.size(); ++c) {
       if (!best[c]) continue;
       const auto& box = best[c]->box;
       Track& t = tracks[c];
       t.pixel.row(f) = box.center.transpose();
       ++t.detected_frames;
-      const int half = std::clamp(
-          static_cast<int>(std::lround(options.window_fraction * std::min(box.width, box.height))),
-          options.min_window_px, options.max_window_px);
-      t.depth[f] = WindowMedianDepth(depth, box.center.x(), box.center.y(), half);
-      if (std::isfinite(t.depth[f])) ++t.depth_frames;
+      t.depth[f] = WindowMedianDepth(depth, box.center.x(), box.center.y(), half_of(box));
+      if (std::isfinite(t.depth[f]))
+        ++t.depth_frames;
+      else
+        needs_model = true;
+    }
+    if (!needs_model || !model_depth_of_frame) continue;
+    const Image<float> model = model_depth_of_frame(f);
+    for (std::size_t c = 0; c < names.size(); ++c) {
+      Track& t = tracks[c];
+      if (!best[c] || std::isfinite(t.depth[f])) continue;
+      const auto& box = best[c]->box;
+      t.model_depth[f] = WindowMedianDepth(model, box.center.x(), box.center.y(), half_of(box));
+      if (std::isfinite(t.model_depth[f])) ++t.model_depth_frames;
     }
   }
   // Pass 2: fill and smooth each track.
   for (Track& t : tracks) {
     if (t.detected_frames == 0)
       throw Error(fmt::format("tracks: '{}' is never detected in the {} frames", t.name, n));
-    if (t.depth_frames == 0)
+    if (t.depth_frames == 0 && t.model_depth_frames == 0)
       throw Error(
           fmt::format("tracks: '{}' is detected in {} frames but never with valid depth "
                       "(NaN or 0 everywhere in its boxes)",
@@ -103,7 +121,12 @@ std::vector<Track> BuildTracks(const std::vector<std::string>& names,
       if (!std::isfinite(t.pixel(f, 0))) continue;
       double z = t.depth[f];
       Fill kind = Fill::kMeasured;
-      if (!std::isfinite(z)) {
+      if (!std::isfinite(z) && std::isfinite(t.model_depth[f])) {
+        kind = Fill::kDepthModel;
+        z = t.model_depth[f];
+      } else if (!std::isfinite(z) && valid.empty()) {
+        continue;  // no sensor depth at all: carried from model-depth frames
+      } else if (!std::isfinite(z)) {
         kind = Fill::kDepthInterpolated;
         const auto it = std::lower_bound(valid.begin(), valid.end(), f);
         if (it == valid.begin()) {

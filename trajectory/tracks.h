@@ -28,6 +28,7 @@ enum class Fill : std::uint8_t {
   kDepthInterpolated = 1,  // detection, depth interpolated from neighbouring frames
   kCarriedForward = 2,     // no detection: the last value carried forward
   kBackfilled = 3,         // before the first detection: the first value
+  kDepthModel = 4,         // detection, depth from the monocular depth model (scaled to metric)
 };
 const char* FillName(Fill f);
 
@@ -41,25 +42,30 @@ struct TrackOptions {
 struct Track {
   std::string name;
   int class_id = 0;
-  Eigen::MatrixXd pixel;     // frames x 2: the detection's centre (NaN: none)
-  Eigen::VectorXd depth;     // frames: the window median (NaN: none or no valid depth)
-  Eigen::MatrixXd filled;    // frames x 3, camera frame, after interpolation and carry-forward
-  Eigen::MatrixXd smoothed;  // frames x 3 after the Kalman/RTS smoother
+  Eigen::MatrixXd pixel;        // frames x 2: the detection's centre (NaN: none)
+  Eigen::VectorXd depth;        // frames: the window median (NaN: none or no valid depth)
+  Eigen::VectorXd model_depth;  // frames: the depth model's window median where `depth` is NaN
+  Eigen::MatrixXd filled;       // frames x 3, camera frame, after interpolation and carry-forward
+  Eigen::MatrixXd smoothed;     // frames x 3 after the Kalman/RTS smoother
   std::vector<Fill> fill;
-  int detected_frames = 0, depth_frames = 0;
+  int detected_frames = 0, depth_frames = 0, model_depth_frames = 0;
 };
 
 // Median of the valid (> 0, finite) depths within `half` pixels of (u, v); NaN when none.
 double WindowMedianDepth(const Image<float>& depth_m, double u, double v, int half);
 
 // Builds one track per entry of `names` (class id = index) from the detections of every frame.
-// `depth_of_frame(f)` returns frame f's depth in metres. Throws Error when a class is never
+// `depth_of_frame(f)` returns frame f's depth in metres. `model_depth_of_frame(f)`, when given,
+// returns a dense metric depth estimate (a monocular model scaled to the frame's valid depths,
+// trajectory/mono_depth.h); it is asked only for frames where a detection has no valid depth,
+// and those get Fill::kDepthModel instead of interpolation. Throws Error when a class is never
 // detected, or detected but never with valid depth, naming the class.
+using DepthOfFrame = std::function<Image<float>(int)>;
 std::vector<Track> BuildTracks(const std::vector<std::string>& names,
                                const std::vector<FrameDetections>& detections,
-                               const std::function<Image<float>(int)>& depth_of_frame,
-                               const CameraIntrinsics& camera, const std::vector<double>& times,
-                               const TrackOptions& options);
+                               const DepthOfFrame& depth_of_frame, const CameraIntrinsics& camera,
+                               const std::vector<double>& times, const TrackOptions& options,
+                               const DepthOfFrame& model_depth_of_frame = {});
 
 // Drops each detection with probability `fraction` (seeded): robustness studies.
 std::vector<FrameDetections> DropDetections(const std::vector<FrameDetections>& detections,

@@ -114,6 +114,32 @@ TEST(Segment, FindsGraspAndReleaseAndOrdersByGrasp) {
   EXPECT_EQ(seg.sequence[2].skill, "move");
   EXPECT_EQ(seg.sequence[4].object, "star");
   EXPECT_EQ(seg.sequence[4].start, seg.objects[0].release);
+  EXPECT_FALSE(seg.objects[0].release_from_hand);
+  EXPECT_FALSE(seg.objects[1].release_from_hand);
+}
+
+TEST(Segment, OccludedPlacingTakesTheReleaseFromTheHand) {
+  Scenario s;
+  s.hand.position.setConstant(1.0);
+  AddObject(s, "cuboid", {0.0, 0.1, 0.0}, {0.3, 0.1, 0.0}, 30, 60, 120);
+  // The hand hides the piece from the end of the lowering until 25 frames after the release: its
+  // measured position is the hand's surface, 6 cm off (a tight cluster of its own), so the
+  // mixture's post-place component starts only at frame 145.
+  for (int f = 108; f < 145; ++f) {
+    s.objects[0].position.row(f) = Eigen::RowVector3d(0.3, 0.1, 0.06);
+    s.objects[0].position(f, 0) += 1e-4 * (f % 3);
+  }
+  const Segmentation seg = Segment(s.hand, s.objects);
+  ASSERT_EQ(seg.objects.size(), 1u);
+  EXPECT_GE(seg.objects[0].release_mixture, 140);
+  EXPECT_TRUE(seg.objects[0].release_from_hand);
+  EXPECT_NEAR(seg.objects[0].release, 120, 3);
+  // With the rule off (a lag no release can exceed) the mixture's frame stands.
+  SegmentOptions off;
+  off.hand_lag_frames = 1000;
+  const Segmentation plain = Segment(s.hand, s.objects, off);
+  EXPECT_FALSE(plain.objects[0].release_from_hand);
+  EXPECT_EQ(plain.objects[0].release, seg.objects[0].release_mixture);
 }
 
 TEST(Segment, BadInputIsReported) {

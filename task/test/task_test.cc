@@ -15,6 +15,8 @@
 #include "core/io.h"
 #include "demo/demo_config.h"
 #include "demo/simulate.h"
+#include "recording/realsense_bag.h"
+#include "recording/recording.h"
 #include "task/imitate.h"
 #include "task/task_model.h"
 
@@ -120,9 +122,9 @@ class Imitation : public ::testing::Test {
     if (!std::getenv("CAD2SKILL_KEEP")) fs::remove_all(*dir_);
     delete dir_;
   }
-  static ImitateResult Imitate(double drop, std::uint64_t seed) {
+  static ImitateResult Imitate(double drop, std::uint64_t seed, const fs::path& recording = {}) {
     ImitateOptions o;
-    o.recording = *dir_ / "demo";
+    o.recording = recording.empty() ? *dir_ / "demo" : recording;
     o.out = *dir_ / ("imitate_" + std::to_string(seed));
     o.detections = *dir_ / "demo" / "truth" / "labels";
     o.names = {"grayBox", "blueBox", "cuboid", "parallelogram", "star", "octagon", "hand"};
@@ -161,6 +163,17 @@ TEST_F(Imitation, FindsThePiecesInOrderWithTheirGraspAndReleaseFrames) {
   const TaskModel back =
       TaskModel::FromJson(ReadFile(*dir_ / "imitate_1" / "task.json"), "task.json");
   EXPECT_EQ(back.actions.size(), 4u);
+
+  // The same recording as a RealSense bag gives the same task.
+  const fs::path bag = *dir_ / "demo.bag";
+  recording::WriteRealSenseBag(recording::OpenRecording(*dir_ / "demo"), bag);
+  const ImitateResult from_bag = Imitate(0.0, 1, bag);
+  ASSERT_EQ(from_bag.task.actions.size(), 4u);
+  for (std::size_t i = 0; i < 4; ++i) {
+    EXPECT_EQ(from_bag.task.actions[i].object, r.task.actions[i].object);
+    EXPECT_EQ(from_bag.task.actions[i].grasp_frame, r.task.actions[i].grasp_frame);
+    EXPECT_EQ(from_bag.task.actions[i].release_frame, r.task.actions[i].release_frame);
+  }
 }
 
 TEST_F(Imitation, StillWithAFifthOfTheDetectionsDropped) {

@@ -9,6 +9,7 @@
 #include <gtest/gtest.h>
 
 #include "core/io.h"
+#include "detect/onnx_builder.h"
 #include "tests/support/cli_runner.h"
 
 namespace cad2skill {
@@ -103,6 +104,34 @@ TEST_F(ImitateCli, BadInputIsNamed) {
                       Demo(), dir_->string()));
   EXPECT_EQ(r.code, 1);
   EXPECT_THAT(r.err, HasSubstr("'sphere' is not a class"));
+  r =
+      Run(fmt::format("imitate {0} --detections {0}/truth/labels --data {0}/truth/data.yaml "
+                      "--depth-model {1}/glpn.onnx --out {1}/m",
+                      Demo(), dir_->string()));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_THAT(r.err, HasSubstr("glpn.onnx"));
+  r = Run(fmt::format("imitate {0}/take.bag --detections {1}/truth/labels --out {0}/b",
+                      dir_->string(), Demo()));
+  EXPECT_EQ(r.code, 2);
+  EXPECT_THAT(r.err, HasSubstr("take.bag"));
+  // A depth model (a 1x1 convolution of the red channel: the number does not matter here) is
+  // run on the frames where a detection has no valid depth, and those are flagged.
+  {
+    detect::OnnxGraphBuilder b;
+    b.Input("images", {1, 3, 54, 96});
+    const std::string w = b.Initializer("w", {1, 3, 1, 1}, {0.1f, 0.0f, 0.0f});
+    const std::string bias = b.Initializer("b", {1}, {1.0f});
+    b.Node("Conv", {"images", w, bias}, {{"kernel_shape", std::vector<std::int64_t>{1, 1}}},
+           {"depth"});
+    b.Output("depth", {1, 1, 54, 96});
+    WriteFileAtomic(*dir_ / "mono.onnx", b.Serialize());
+  }
+  r =
+      Run(fmt::format("imitate {0} --detections {0}/truth/labels --data {0}/truth/data.yaml "
+                      "--depth-model {1}/mono.onnx --out {1}/m",
+                      Demo(), dir_->string()));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_THAT(ReadFile(*dir_ / "m" / "trajectories" / "hand.csv"), HasSubstr(",depth_model\n"));
   r = Run(fmt::format("plan --task {0}/demo/demo.json --start 0.1,0.2,0.3 --out {0}/p",
                       dir_->string()));
   EXPECT_EQ(r.code, 1);
