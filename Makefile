@@ -8,7 +8,7 @@ RUN_OUT ?= out/paper
 RUN_SCENES ?= 4
 RUN_VIEWS ?= 5
 
-.PHONY: all deps configure build run test test-unit asan bench format clean
+.PHONY: all deps configure build run pipeline test test-unit asan bench format clean
 
 all: build
 
@@ -26,6 +26,11 @@ run: build
 	./$(BUILD_DIR)/cad2skill generate --config configs/paper.yaml --scenes $(RUN_SCENES) --views $(RUN_VIEWS) --out $(RUN_OUT)
 	@echo "Dataset: $(RUN_OUT)/data.yaml (images/, labels/, bop/ with depth and masks, report/)."
 	@echo "Paper scale: make run RUN_SCENES=750 RUN_VIEWS=25 (or shard it: docs/dataset.md)"
+
+# CAD files to a robot program in one run (docs/pipeline.md): dataset, training, validation, a
+# simulated demonstration, imitation, plan and report (runs/quick/report/index.html).
+pipeline: build
+	./$(BUILD_DIR)/cad2skill pipeline --config configs/pipeline_quick.yaml --out runs/quick
 
 # Every test: unit, end-to-end and repository checks.
 test: build

@@ -17,6 +17,7 @@
 #include "dmp/dmp.h"
 #include "pipeline/drop_scenes.h"
 #include "pipeline/generate.h"
+#include "pipeline/pipeline.h"
 #include "pipeline/project_config.h"
 #include "pipeline/render_scenes.h"
 #include "segmentation/segment.h"
@@ -522,6 +523,9 @@ Command ImitateCommand() {
             app.add_option("--data", *data, "a data.yaml whose names are those of --detections");
             app.add_option("--pieces", *pieces,
                            "the task's objects a,b (default: every one that moves)");
+            auto fixtures = std::make_shared<std::string>();
+            app.add_option("--fixtures", *fixtures,
+                           "objects that never move a,b (boxes): never task objects");
             app.add_option("--drop-detections", o->drop_detections,
                            "drop this fraction of detections at random (robustness studies)")
                 ->check(CLI::Range(0.0, 1.0));
@@ -537,6 +541,7 @@ Command ImitateCommand() {
               if (!names->empty()) o->names = SplitList(*names, ',');
               if (!data->empty()) o->names = detect::ReadDataYaml(*data, "").names;
               if (!pieces->empty()) o->pieces = SplitList(*pieces, ',');
+              if (!fixtures->empty()) o->fixtures = SplitList(*fixtures, ',');
               if (!config->empty())
                 o->config = task::LoadImitateConfig(*config, *overrides);
               else if (!overrides->empty())
@@ -698,6 +703,41 @@ Command DmpCommand() {
                 std::printf("%ld samples over %.2f s -> %s\n", static_cast<long>(r.rows()), d.tau(),
                             out->c_str());
               }
+            };
+          }};
+}
+
+Command PipelineCommand() {
+  return {"pipeline",
+          "CAD files to a robot program in one run: generate, train, validate, demo, imitate, "
+          "plan, report",
+          [](CLI::App& app) {
+            auto flags = std::make_shared<ConfigFlags>();
+            flags->Add(app);
+            auto o = std::make_shared<pipeline::PipelineOptions>();
+            app.add_option("--out", o->out, "run folder (runs/NAME)")->required();
+            app.add_option("--recording", o->recording,
+                           "the user's recording (folder or RealSense .bag); default: simulate one")
+                ->check(CLI::ExistingPath);
+            app.add_option("--from", o->from, "first stage to run (earlier ones must be done)")
+                ->check(CLI::IsMember(pipeline::kStages));
+            app.add_option("--until", o->until, "last stage to run")
+                ->check(CLI::IsMember(pipeline::kStages));
+            app.add_option(
+                "--shard", o->shard,
+                "I/N: make only this shard's scenes of the generate stage (default: "
+                "from SLURM_ARRAY_TASK_ID, JOB_COMPLETION_INDEX, AWS_BATCH_JOB_ARRAY_INDEX)");
+            app.add_option("--shard-count", o->shard_count,
+                           "N for JOB_COMPLETION_INDEX (Kubernetes Indexed Jobs)");
+            return [=] {
+              const auto config = pipeline::LoadPipelineConfig(flags->file, flags->overrides);
+              o->progress = true;
+              const auto s = pipeline::RunPipeline(config, *o);
+              for (const auto& st : s.stages)
+                std::printf("%-9s %-8s %8.1f s\n", st.name.c_str(), st.status.c_str(), st.seconds);
+              if (!s.report_html.empty())
+                std::printf("report: %s (summary: %s)\n", s.report_html.c_str(),
+                            s.report_md.c_str());
             };
           }};
 }

@@ -31,6 +31,7 @@ Command ImitateCommand();
 Command PlanCommand();
 Command SegmentCommand();
 Command DmpCommand();
+Command PipelineCommand();
 Command VersionCommand();
 
 // Adds `--config FILE` and repeated `--set key.path=value` to a subcommand.

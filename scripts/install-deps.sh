@@ -16,6 +16,7 @@ packages=(
   libegl-dev libegl-mesa0 libgl1-mesa-dri libgl-dev libgles-dev
   nlohmann-json3-dev libyaml-cpp-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev libspdlog-dev libfmt-dev
+  chromium
 )
 
 missing=()

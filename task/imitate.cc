@@ -171,6 +171,9 @@ ImitateResult RunImitation(const ImitateOptions& o) {
       throw UsageError("give --objects and --hand models, or --detections");
     detect::Detector objects = detect::Detector::Load(o.objects_model);
     detect::Detector hand = detect::Detector::Load(o.hand_model);
+    // One model for both (a detector trained with a hand class): run it once per frame.
+    const bool one_model =
+        fs::weakly_canonical(o.objects_model) == fs::weakly_canonical(o.hand_model);
     const auto& hn = hand.names();
     const auto hand_id = std::find(hn.begin(), hn.end(), o.hand_class) - hn.begin();
     if (hand_id == static_cast<long>(hn.size()))
@@ -189,12 +192,13 @@ ImitateResult RunImitation(const ImitateOptions& o) {
     decode.conf = o.config.confidence;
     for (int f = 0; f < n; ++f) {
       const cv::Mat bgr = ToBgr(recording::ReadColor(rec, rec.frames[static_cast<std::size_t>(f)]));
-      for (auto d : hand.Detect(bgr, decode))
+      const std::vector<detect::Detection> found = objects.Detect(bgr, decode);
+      for (auto d : one_model ? found : hand.Detect(bgr, decode))
         if (d.class_id == hand_id) {
           d.class_id = 0;
           dets[static_cast<std::size_t>(f)].push_back(d);
         }
-      for (auto d : objects.Detect(bgr, decode)) {
+      for (auto d : found) {
         const int c = remap[static_cast<std::size_t>(d.class_id)];
         if (c < 0) continue;
         d.class_id = c;
@@ -275,9 +279,11 @@ ImitateResult RunImitation(const ImitateOptions& o) {
     const double travel =
         (t.smoothed.topRows(tenth).colwise().mean() - t.smoothed.bottomRows(tenth).colwise().mean())
             .norm();
-    const bool wanted = o.pieces.empty()
-                            ? travel >= o.config.min_travel_m
-                            : std::find(o.pieces.begin(), o.pieces.end(), t.name) != o.pieces.end();
+    const bool fixture =
+        std::find(o.fixtures.begin(), o.fixtures.end(), t.name) != o.fixtures.end();
+    const bool wanted = !fixture && (o.pieces.empty() ? travel >= o.config.min_travel_m
+                                                      : std::find(o.pieces.begin(), o.pieces.end(),
+                                                                  t.name) != o.pieces.end());
     if (wanted)
       moving.push_back({t.name, t.smoothed, {}});
     else

@@ -46,7 +46,10 @@ struct ImitateOptions {
   std::vector<std::string> names;                   // class names of the label files
   std::string hand_class = "hand";
   std::vector<std::string> pieces;  // the task's objects; empty: every object that moves
-  double drop_detections = 0;       // robustness studies: drop this fraction at random
+  // Objects known not to move (the boxes, fixtures): never task objects, whatever their
+  // detections do (a box whose detection jumps to a piece placed in it seems to travel).
+  std::vector<std::string> fixtures;
+  double drop_detections = 0;  // robustness studies: drop this fraction at random
   std::uint64_t seed = 0;
   ImitateConfig config;
 };

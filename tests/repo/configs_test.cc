@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include "demo/demo_config.h"
+#include "pipeline/pipeline.h"
 #include "pipeline/project_config.h"
 
 namespace cad2skill {
@@ -17,7 +18,14 @@ TEST(Configs, EveryConfigLoads) {
     SCOPED_TRACE(entry.path().string());
     ++n;
     try {
+      // pipeline_*.yaml are `pipeline` configs (their objects and demo configs load too);
       // demo_*.yaml are `simulate-demo` configs; the rest dataset (project) configs.
+      if (entry.path().filename().string().rfind("pipeline_", 0) == 0) {
+        const auto p = pipeline::LoadPipelineConfig(entry.path());
+        EXPECT_FALSE(pipeline::LoadProjectConfig(p.objects).scene.objects.empty());
+        EXPECT_FALSE(demo::LoadDemoConfig(p.demo.config, p.demo.set).scene.objects.empty());
+        continue;
+      }
       const scene::SceneSpec spec = entry.path().filename().string().rfind("demo_", 0) == 0
                                         ? demo::LoadDemoConfig(entry.path()).scene
                                         : pipeline::LoadProjectConfig(entry.path()).scene;

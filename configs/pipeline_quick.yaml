@@ -1,0 +1,36 @@
+# The whole chain on a 2-core machine in under half an hour (`cad2skill pipeline --config
+# configs/pipeline_quick.yaml --out runs/quick`): a small dataset of the paper's six objects and
+# the proxy hand at 320 x 240, a short training run, validation on the held-out split, a simulated
+# demonstration from the front at 640 x 360, imitation with the trained detector, and the task
+# planned for new object positions. Paths are relative to this file; docs/pipeline.md.
+pipeline:
+  objects: paper.yaml        # the CAD objects' config (units, class names, colours)
+  hand: true                 # the demonstration's proxy hand becomes a class, 'hand'
+  hand_instances: 3          # per scene
+  generate:
+    scenes: 48
+    views: 25                # 1,200 images: about 960 train, 240 val
+    width: 320
+    height: 240
+    renderer: raster         # the EGL rasterizer; pathtrace is the reference and much slower
+  train:
+    epochs: 11
+    imgsz: 320
+    batch: 16
+    model: n
+    close_mosaic: 4          # the last epochs without mosaic (twice as fast here)
+  validate:
+    conf: 0.01               # Ultralytics' validation threshold
+  demo:
+    config: demo_paper.yaml
+    camera: front
+    width: 640
+    height: 360
+    seed: 1
+  imitate:
+    detections: model        # the trained detector finds the objects and the hand
+    confidence: 0.1          # a short training run: keep the weaker detections
+    fixtures: [grayBox, blueBox]   # the boxes never move: never task objects
+  plan:
+    start: [0.3, -0.2, 0.3]  # the end effector's start, robot frame (metres)
+    shift: [0.05, 0.03, 0.0] # each piece's new position: where it was picked plus this

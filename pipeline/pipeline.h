@@ -1,0 +1,99 @@
+// `cad2skill pipeline`: CAD files and a demonstration to a robot program in one run. Stages, each
+// in its own folder under the run:
+//   generate  dataset/   the YOLO-OBB dataset from the CAD objects and the proxy hand
+//   train     train/     the libtorch YOLOv8-OBB trainer; train/weights/best.onnx
+//   validate  validate/  `val` on the held-out split: metrics.json, PR curves, confusion matrix
+//   demo      demo/      the recording: the user's (--recording) or a simulated one
+//   imitate   imitate/   detections by the trained model, trajectories, segmentation, DMPs, task
+//   plan      plan/      the task adapted to new object positions: waypoints.csv, program.script
+//   report    report/    index.html (static) and summary.md
+// A stage whose inputs and config are unchanged is skipped on a re-run: each writes
+// STAGE/stage.json with its key (a hash of its settings and of its inputs' keys) last, so an
+// interrupted stage runs again (generate and demo resume their finished scenes and frames).
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+namespace cad2skill::pipeline {
+
+struct PipelineConfig {
+  std::filesystem::path objects;         // project config of the CAD objects (configs/paper.yaml)
+  std::vector<std::string> objects_set;  // overrides of that config (key=value)
+  bool hand = true;                      // add the proxy hand as a class
+  int hand_instances = 2;                // per scene
+
+  struct Generate {
+    int scenes = 24, views = 25, width = 320, height = 240, spp = 0;
+    std::string renderer = "raster";
+  } generate;
+  struct Train {
+    int epochs = 10, imgsz = 320, batch = 16, max_batches = 0, close_mosaic = 2, threads = 0;
+    std::string model = "n";
+    std::uint64_t seed = 0;
+  } train;
+  struct Validate {
+    double conf = 0.01;
+  } validate;
+  struct Demo {
+    std::filesystem::path config;  // demonstration config (configs/demo_paper.yaml)
+    std::vector<std::string> set;  // its overrides
+    std::string camera = "front";
+    int width = 640, height = 360;
+    std::uint64_t seed = 1;
+  } demo;
+  struct Imitate {
+    std::filesystem::path config;      // optional: an `imitate:` config (robot_from_camera, ...)
+    std::string detections = "model";  // or "truth": a simulated recording's labels
+    double confidence = 0.25;
+    double drop_detections = 0;
+    std::vector<std::string> fixtures;  // objects that never move (the boxes)
+  } imitate;
+  struct Plan {
+    Eigen::Vector3d start{0.3, -0.2, 0.3};   // the end effector's start, robot frame
+    Eigen::Vector3d shift{0.05, 0.03, 0.0};  // new object positions: each initial one plus this
+  } plan;
+
+  std::string source, resolved_yaml;
+};
+
+// Reads a `pipeline:` section; paths are relative to the file. Throws ConfigError listing every
+// violation.
+PipelineConfig LoadPipelineConfig(const std::filesystem::path& file,
+                                  const std::vector<std::string>& overrides = {});
+
+extern const std::vector<std::string> kStages;  // in order
+
+struct PipelineOptions {
+  std::filesystem::path out;        // runs/NAME
+  std::filesystem::path recording;  // the user's recording; empty: simulate one
+  std::string from, until;          // run only stages from..until (names of kStages)
+  // Generation split over processes (a cluster array, docs/cluster.md): `--shard I/N`, or the
+  // array index from the environment (ResolveShard). With N > 1 only this shard's scenes of the
+  // generate stage are made; a later run without a shard finds them done, finalizes the dataset
+  // and goes on.
+  std::string shard;
+  int shard_count = 0;
+  bool progress = false;
+};
+
+struct StageRecord {
+  std::string name;
+  std::string status;  // "ran", "skipped" (unchanged), "not run" (outside --from/--until)
+  double seconds = 0;  // of the run that made it
+};
+
+struct PipelineSummary {
+  std::vector<StageRecord> stages;
+  std::filesystem::path report_html, report_md;
+};
+
+// Throws Error for a stage that needs an earlier one which has not run (with --from), naming it.
+PipelineSummary RunPipeline(const PipelineConfig& config, const PipelineOptions& options);
+
+}  // namespace cad2skill::pipeline
