@@ -101,13 +101,6 @@ bool SameCamera(const CameraIntrinsics& a, const CameraIntrinsics& b) {
          std::abs(a.cy - b.cy) < 1e-6;
 }
 
-std::string List(const std::vector<int>& v) {
-  std::string s;
-  for (std::size_t i = 0; i < v.size() && i < 10; ++i) s += (i ? ", " : "") + std::to_string(v[i]);
-  if (v.size() > 10) s += fmt::format(", ... ({} in all)", v.size());
-  return s;
-}
-
 }  // namespace
 
 Recording OpenBagRecording(const fs::path& file) {
@@ -231,25 +224,38 @@ Recording OpenBagRecording(const fs::path& file) {
     throw Error(fmt::format(
         "{}: frames without a partner within {:.1f} ms: colour frames [{}] have no depth frame, "
         "depth frames [{}] no colour frame (indices in each stream)",
-        file.string(), tolerance * 1e-6, List(color_missing), List(depth_missing)));
+        file.string(), tolerance * 1e-6, ListIndices(color_missing), ListIndices(depth_missing)));
   if (rec.frames.empty())
     throw Error(fmt::format("{}: colour and depth never overlap", file.string()));
   return rec;
 }
 
+namespace {
+
+// One image message of the bag, parsed and checked against its stream's camera_info size.
+ParsedImage ReadImageMessage(BagSource& bag, const BagMessageRef& message, const char* stream,
+                             const CameraIntrinsics& camera, std::vector<std::uint8_t>* data,
+                             std::string* what) {
+  {
+    std::lock_guard<std::mutex> lock(bag.mutex);
+    *data = bag.reader.Read(message);
+  }
+  *what = fmt::format("{} {} frame at {:.3f} s", bag.reader.path().string(), stream,
+                      static_cast<double>(message.time_ns) * 1e-9);
+  const ParsedImage im = ParseImage(*data, *what);
+  if (im.width != camera.width || im.height != camera.height)
+    throw Error(fmt::format("{}: {}x{}, but the {} camera_info says {}x{}", *what, im.width,
+                            im.height, stream, camera.width, camera.height));
+  return im;
+}
+
+}  // namespace
+
 Image<std::uint8_t> ReadBagColor(BagSource& bag, const BagMessageRef& message,
                                  const CameraIntrinsics& expected) {
   std::vector<std::uint8_t> data;
-  {
-    std::lock_guard<std::mutex> lock(bag.mutex);
-    data = bag.reader.Read(message);
-  }
-  const std::string what = fmt::format("{} colour frame at {:.3f} s", bag.reader.path().string(),
-                                       static_cast<double>(message.time_ns) * 1e-9);
-  const ParsedImage im = ParseImage(data, what);
-  if (im.width != expected.width || im.height != expected.height)
-    throw Error(fmt::format("{}: {}x{}, but the colour camera_info says {}x{}", what, im.width,
-                            im.height, expected.width, expected.height));
+  std::string what;
+  const ParsedImage im = ReadImageMessage(bag, message, "colour", expected, &data, &what);
   Image<std::uint8_t> out(im.width, im.height, 3);
   for (int y = 0; y < im.height; ++y) {
     const std::uint8_t* row = data.data() + im.begin + static_cast<std::size_t>(y) * im.step;
@@ -283,21 +289,13 @@ Image<std::uint8_t> ReadBagColor(BagSource& bag, const BagMessageRef& message,
 
 Image<std::uint16_t> ReadBagDepth(BagSource& bag, const BagMessageRef& message,
                                   const StreamIntrinsics& color) {
+  const CameraIntrinsics& dc = bag.depth_camera;
   std::vector<std::uint8_t> data;
-  {
-    std::lock_guard<std::mutex> lock(bag.mutex);
-    data = bag.reader.Read(message);
-  }
-  const std::string what = fmt::format("{} depth frame at {:.3f} s", bag.reader.path().string(),
-                                       static_cast<double>(message.time_ns) * 1e-9);
-  const ParsedImage im = ParseImage(data, what);
+  std::string what;
+  const ParsedImage im = ReadImageMessage(bag, message, "depth", dc, &data, &what);
   if (im.encoding != "16UC1" && im.encoding != "mono16")
     throw Error(
         fmt::format("{}: depth encoding '{}' (16UC1 or mono16 expected)", what, im.encoding));
-  const CameraIntrinsics& dc = bag.depth_camera;
-  if (im.width != dc.width || im.height != dc.height)
-    throw Error(fmt::format("{}: {}x{}, but the depth camera_info says {}x{}", what, im.width,
-                            im.height, dc.width, dc.height));
   Image<std::uint16_t> depth(im.width, im.height, 1);
   for (int y = 0; y < im.height; ++y) {
     const std::uint8_t* row = data.data() + im.begin + static_cast<std::size_t>(y) * im.step;

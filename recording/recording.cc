@@ -86,14 +86,14 @@ std::map<int, fs::path> ListFrames(const fs::path& dir, const std::set<std::stri
   return out;
 }
 
+}  // namespace
+
 std::string ListIndices(const std::vector<int>& v) {
   std::string s;
   for (std::size_t i = 0; i < v.size() && i < 10; ++i) s += (i ? ", " : "") + std::to_string(v[i]);
   if (v.size() > 10) s += fmt::format(", ... ({} in all)", v.size());
   return s;
 }
-
-}  // namespace
 
 struct VideoReader {
   cv::VideoCapture capture;

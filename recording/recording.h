@@ -80,5 +80,7 @@ class RecordingWriter {
 };
 
 std::string FrameName(int index);  // "000042"
+// "3, 7, 12" (the first ten, then the count): frame lists in error messages.
+std::string ListIndices(const std::vector<int>& indices);
 
 }  // namespace cad2skill::recording
