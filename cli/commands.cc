@@ -20,6 +20,8 @@
 #include "pipeline/pipeline.h"
 #include "pipeline/project_config.h"
 #include "pipeline/render_scenes.h"
+#include "recording/realsense_bag.h"
+#include "recording/recording.h"
 #include "segmentation/segment.h"
 #include "task/imitate.h"
 #include "task/task_model.h"
@@ -703,6 +705,38 @@ Command DmpCommand() {
                 std::printf("%ld samples over %.2f s -> %s\n", static_cast<long>(r.rows()), d.tau(),
                             out->c_str());
               }
+            };
+          }};
+}
+
+Command RecordingCommand() {
+  return {"recording", "inspect a recording (folder, video or RealSense .bag) or convert it",
+          [](CLI::App& app) {
+            app.require_subcommand(1);
+            auto info = app.add_subcommand("info", "frames, rate, size, intrinsics, valid depth");
+            auto convert = app.add_subcommand(
+                "convert", "to the folder format (--out DIR) or a RealSense bag (--out FILE.bag)");
+            auto path = std::make_shared<std::string>();
+            auto out = std::make_shared<std::string>();
+            auto samples = std::make_shared<int>(10);
+            for (auto* sub : {info, convert})
+              sub->add_option("recording", *path, "recording folder or .bag")
+                  ->required()
+                  ->check(CLI::ExistingPath);
+            info->add_option("--frames", *samples, "frames read for the valid-depth share")
+                ->capture_default_str();
+            convert->add_option("--out", *out, "folder, or a .bag file")->required();
+            return [=] {
+              const auto rec = recording::OpenRecording(*path);
+              if (info->parsed()) {
+                std::fputs(recording::DescribeRecording(rec, *samples).c_str(), stdout);
+                return;
+              }
+              if (std::filesystem::path(*out).extension() == ".bag")
+                recording::WriteRealSenseBag(rec, *out);
+              else
+                recording::ConvertToFolder(rec, *out);
+              std::printf("%zu frames -> %s\n", rec.frames.size(), out->c_str());
             };
           }};
 }

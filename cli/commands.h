@@ -31,6 +31,7 @@ Command ImitateCommand();
 Command PlanCommand();
 Command SegmentCommand();
 Command DmpCommand();
+Command RecordingCommand();
 Command PipelineCommand();
 Command VersionCommand();
 

@@ -36,6 +36,7 @@ int main(int argc, char** argv) {
       cli::PlanCommand(),
       cli::SegmentCommand(),
       cli::DmpCommand(),
+      cli::RecordingCommand(),
       cli::PipelineCommand(),
       cli::VersionCommand(),
   };

@@ -315,4 +315,54 @@ void RecordingWriter::Finish(const std::vector<double>& timestamps_s) {
   WriteFileAtomic(dir_ / "intrinsics.json", IntrinsicsToJson(intrinsics_));
 }
 
+std::string DescribeRecording(const Recording& rec, int sample_frames) {
+  const auto& c = rec.intrinsics.camera;
+  const std::string source = rec.bag                    ? "RealSense bag"
+                             : !rec.color_video.empty() ? "colour video + depth folder"
+                                                        : "folder";
+  const double duration = rec.frames.empty() ? 0 : rec.frames.back().timestamp_s;
+  std::string s = fmt::format(
+      "{}: {}\n{} frames, {:.2f} FPS, {:.2f} s\n{}x{}, fx {:.2f} fy {:.2f} ppx {:.2f} ppy {:.2f}, "
+      "{} [{:.4g} {:.4g} {:.4g} {:.4g} {:.4g}]\ndepth scale {} m per unit\n",
+      rec.dir.string(), source, rec.frames.size(), rec.fps(), duration, c.width, c.height, c.fx,
+      c.fy, c.cx, c.cy, rec.intrinsics.model, rec.intrinsics.coeffs[0], rec.intrinsics.coeffs[1],
+      rec.intrinsics.coeffs[2], rec.intrinsics.coeffs[3], rec.intrinsics.coeffs[4],
+      rec.intrinsics.depth_scale);
+  if (rec.bag) {
+    const auto& d = rec.bag->depth_camera;
+    if (rec.bag->color_from_depth)
+      s += fmt::format("depth camera {}x{} fx {:.2f}, registered to colour (baseline {:.1f} mm)\n",
+                       d.width, d.height, d.fx,
+                       1000 * rec.bag->color_from_depth->translation().norm());
+    else
+      s += "depth already aligned to colour\n";
+  }
+  const int n = static_cast<int>(rec.frames.size());
+  const int k = std::min(std::max(sample_frames, 1), n);
+  std::size_t valid = 0, total = 0;
+  for (int i = 0; i < k; ++i) {
+    const auto& f = rec.frames[static_cast<std::size_t>(k == 1 ? 0 : i * (n - 1) / (k - 1))];
+    ReadColor(rec, f);
+    const Image<float> depth = ReadDepthMetres(rec, f);
+    for (std::size_t p = 0; p < depth.size(); ++p) valid += depth.data()[p] > 0;
+    total += depth.size();
+  }
+  s +=
+      fmt::format("valid depth {:.1f}% over {} frames\n",
+                  total ? 100.0 * static_cast<double>(valid) / static_cast<double>(total) : 0.0, k);
+  return s;
+}
+
+void ConvertToFolder(const Recording& rec, const fs::path& out) {
+  RecordingWriter writer(out, rec.intrinsics);
+  std::vector<double> times;
+  for (std::size_t i = 0; i < rec.frames.size(); ++i) {
+    const FrameFiles& f = rec.frames[i];
+    times.push_back(f.timestamp_s - rec.frames.front().timestamp_s);
+    if (writer.HasFrame(static_cast<int>(i))) continue;
+    writer.WriteFrame(static_cast<int>(i), ReadColor(rec, f), ReadDepthRaw(rec, f));
+  }
+  writer.Finish(times);
+}
+
 }  // namespace cad2skill::recording

@@ -79,6 +79,14 @@ class RecordingWriter {
   StreamIntrinsics intrinsics_;
 };
 
+// `cad2skill recording info`: the source (folder, colour video or RealSense bag), frames, rate,
+// size, intrinsics, depth scale, and the valid depth share over `sample_frames` frames spread
+// over the recording (every frame is read: a broken one is named).
+std::string DescribeRecording(const Recording& recording, int sample_frames = 10);
+// `cad2skill recording convert`: any recording to the folder format (a bag's depth registered
+// to colour as it is read). Frames already written are kept (a resumed conversion).
+void ConvertToFolder(const Recording& recording, const std::filesystem::path& out);
+
 std::string FrameName(int index);  // "000042"
 // "3, 7, 12" (the first ten, then the count): frame lists in error messages.
 std::string ListIndices(const std::vector<int>& indices);
