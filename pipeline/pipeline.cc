@@ -382,7 +382,11 @@ PipelineSummary RunPipeline(const PipelineConfig& c, const PipelineOptions& o) {
     }
     log::Info("pipeline: {} ...", s.name);
     fs::create_directories(s.dir);
-    fs::remove(s.dir / "stage.json");
+    // Stages that cannot resume start from an empty folder, so nothing of an earlier run with
+    // other settings (an evaluation against a simulation, plots of other objects) is left.
+    // generate and demo keep theirs: they resume finished scenes and frames.
+    if (s.name != "generate" && s.name != "demo") fs::remove_all(s.dir);
+    fs::create_directories(s.dir);
     const auto t0 = std::chrono::steady_clock::now();
     s.run();
     rec.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
