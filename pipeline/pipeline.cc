@@ -98,6 +98,8 @@ PipelineConfig LoadPipelineConfig(const fs::path& file, const std::vector<std::s
     i.Read("confidence", &c.imitate.confidence, Range::Closed(0, 1));
     i.Read("drop_detections", &c.imitate.drop_detections, Range::Closed(0, 1));
     if (i.Has("fixtures")) i.Read("fixtures", &c.imitate.fixtures, {});
+    i.ReadPath("hand_model", &c.imitate.hand_model);
+    i.Read("hand_class", &c.imitate.hand_class);
     i.Finish();
   }
   {
@@ -220,7 +222,8 @@ PipelineSummary RunPipeline(const PipelineConfig& c, const PipelineOptions& o) {
   const std::string k_imitate = HashHex(fmt::format(
       "{}|imitate|{}|{}|{} {} {}|{}", version, c.imitate.detections == "model" ? k_train : "truth",
       k_demo, c.imitate.detections, c.imitate.confidence, c.imitate.drop_detections,
-      imitate_text + "|" + Join(c.imitate.fixtures)));
+      imitate_text + "|" + Join(c.imitate.fixtures) + "|" + c.imitate.hand_class + "|" +
+          (c.imitate.hand_model.empty() ? "" : HashHex(ReadFile(c.imitate.hand_model)))));
   const std::string k_plan = HashHex(fmt::format(
       "{}|plan|{}|{} {} {} {} {} {}", version, k_imitate, c.plan.start.x(), c.plan.start.y(),
       c.plan.start.z(), c.plan.shift.x(), c.plan.shift.y(), c.plan.shift.z()));
@@ -294,30 +297,30 @@ PipelineSummary RunPipeline(const PipelineConfig& c, const PipelineOptions& o) {
                       }
                       WriteFileAtomic(demo_dir / "demo_summary.json", j.dump(2) + "\n");
                     }});
-  stages.push_back({"imitate", imitate, k_imitate, [&] {
-                      task::ImitateOptions io;
-                      io.recording = recording;
-                      io.out = imitate;
-                      if (!c.imitate.config.empty())
-                        io.config = task::LoadImitateConfig(c.imitate.config);
-                      io.config.confidence = static_cast<float>(c.imitate.confidence);
-                      io.drop_detections = c.imitate.drop_detections;
-                      io.fixtures = c.imitate.fixtures;
-                      io.seed = c.demo.seed;
-                      if (c.imitate.detections == "truth") {
-                        io.detections = recording / "truth" / "labels";
-                        io.names = detect::ReadNamesFromDataYaml(recording / "truth" / "data.yaml");
-                      } else {
-                        io.objects_model = best_onnx;
-                        io.hand_model = best_onnx;
-                      }
-                      const auto r = task::RunImitation(io);
-                      const fs::path events = recording / "truth" / "events.json";
-                      if (simulated && fs::exists(events))
-                        WriteFileAtomic(
-                            imitate / "evaluation.json",
-                            task::TruthComparisonJson(task::CompareWithTruth(r, events)));
-                    }});
+  stages.push_back(
+      {"imitate", imitate, k_imitate, [&] {
+         task::ImitateOptions io;
+         io.recording = recording;
+         io.out = imitate;
+         if (!c.imitate.config.empty()) io.config = task::LoadImitateConfig(c.imitate.config);
+         io.config.confidence = static_cast<float>(c.imitate.confidence);
+         io.drop_detections = c.imitate.drop_detections;
+         io.fixtures = c.imitate.fixtures;
+         io.seed = c.demo.seed;
+         if (c.imitate.detections == "truth") {
+           io.detections = recording / "truth" / "labels";
+           io.names = detect::ReadNamesFromDataYaml(recording / "truth" / "data.yaml");
+         } else {
+           io.objects_model = best_onnx;
+           io.hand_model = c.imitate.hand_model.empty() ? best_onnx : c.imitate.hand_model;
+           io.hand_class = c.imitate.hand_class;
+         }
+         const auto r = task::RunImitation(io);
+         const fs::path events = recording / "truth" / "events.json";
+         if (simulated && fs::exists(events))
+           WriteFileAtomic(imitate / "evaluation.json",
+                           task::TruthComparisonJson(task::CompareWithTruth(r, events)));
+       }});
   stages.push_back(
       {"plan", plan, k_plan, [&] {
          const auto task = task::TaskModel::FromJson(ReadFile(imitate / "task.json"),

@@ -53,6 +53,10 @@ struct PipelineConfig {
     double confidence = 0.25;
     double drop_detections = 0;
     std::vector<std::string> fixtures;  // objects that never move (the boxes)
+    // Optional: another YOLO ONNX model for the hand (e.g. one trained on real hands); empty:
+    // the trained model's `hand` class.
+    std::filesystem::path hand_model;
+    std::string hand_class = "hand";
   } imitate;
   struct Plan {
     Eigen::Vector3d start{0.3, -0.2, 0.3};   // the end effector's start, robot frame
