@@ -158,6 +158,15 @@ Command RenderCommand() {
 
 namespace {
 
+// Items of `text` split at `sep`, empty ones dropped.
+std::vector<std::string> SplitList(const std::string& text, char sep) {
+  std::vector<std::string> out;
+  std::stringstream ss(text);
+  for (std::string item; std::getline(ss, item, sep);)
+    if (!item.empty()) out.push_back(item);
+  return out;
+}
+
 // "WxH" into width and height; throws UsageError.
 void ParseSize(const std::string& size, int* w, int* h) {
   char x = 0;
@@ -261,12 +270,8 @@ Command ExportCommand() {
               }
               config->source = *source == "full" ? train_export::ObbSource::kFullMask
                                                  : train_export::ObbSource::kVisibleMask;
-              std::vector<std::string> list;
-              std::stringstream ss(*names);
-              for (std::string n; std::getline(ss, n, ',');) {
-                if (!n.empty()) list.push_back(n);
-              }
-              const auto s = train_export::ExportFromBop(dir, *out, list, *config, *seed);
+              const auto s =
+                  train_export::ExportFromBop(dir, *out, SplitList(*names, ','), *config, *seed);
               std::printf("%d scene(s): %d train and %d val image(s); %s/data.yaml\n", s.scenes,
                           s.train_images, s.val_images, out->c_str());
             };
@@ -320,20 +325,6 @@ Command TrainCommand() {
       }};
 }
 
-namespace {
-
-std::vector<std::string> SplitNames(const std::string& csv) {
-  std::vector<std::string> names;
-  std::stringstream in(csv);
-  std::string name;
-  while (std::getline(in, name, ',')) {
-    if (!name.empty()) names.push_back(name);
-  }
-  return names;
-}
-
-}  // namespace
-
 Command DetectCommand() {
   return {"detect", "run a YOLOv8(-OBB) ONNX model on images, folders, globs, videos or recordings",
           [](CLI::App& app) {
@@ -361,7 +352,7 @@ Command DetectCommand() {
             return [=] {
               o->model = *model;
               o->out = *out;
-              o->names = SplitNames(*names);
+              o->names = SplitList(*names, ',');
               if (o->names.empty() && !data->empty())
                 o->names = detect::ReadNamesFromDataYaml(*data);
               o->overlays = !*no_overlays;
@@ -411,7 +402,7 @@ Command ValCommand() {
               o->labels = *labels;
               o->predictions = *predictions;
               o->out = *out;
-              o->names = SplitNames(*names);
+              o->names = SplitList(*names, ',');
               o->polygon = *iou_kind == "polygon";
               const auto r = detect::RunValidation(*o);
               std::fputs(r.table.c_str(), stdout);
@@ -484,14 +475,6 @@ Eigen::Vector3d ParsePoint(const std::string& text, const std::string& flag) {
       !p.allFinite())
     throw UsageError(flag + ": expected x,y,z in metres, got '" + text + "'");
   return p;
-}
-
-std::vector<std::string> SplitList(const std::string& text, char sep) {
-  std::vector<std::string> out;
-  std::stringstream ss(text);
-  for (std::string item; std::getline(ss, item, sep);)
-    if (!item.empty()) out.push_back(item);
-  return out;
 }
 
 }  // namespace

@@ -207,12 +207,20 @@ PipelineSummary RunPipeline(const PipelineConfig& c, const PipelineOptions& o) {
     if (!fs::exists(o.recording))
       throw Error(
           fmt::format("pipeline: --recording {}: no such file or folder", o.recording.string()));
+    // The recording's own files (a bag, or a folder's files in sorted order): name, size, time.
+    std::vector<fs::path> files;
+    if (fs::is_directory(recording)) {
+      for (const auto& e : fs::recursive_directory_iterator(recording))
+        if (e.is_regular_file()) files.push_back(e.path());
+      std::sort(files.begin(), files.end());
+    } else {
+      files.push_back(recording);
+    }
     recording_identity = recording.string();
-    for (const auto& e : fs::recursive_directory_iterator(
-             fs::is_directory(recording) ? recording : recording.parent_path()))
-      if (e.is_regular_file() && (fs::is_directory(recording) || e.path() == recording))
-        recording_identity += fmt::format("|{} {} {}", e.path().filename().string(), e.file_size(),
-                                          e.last_write_time().time_since_epoch().count());
+    for (const auto& f : files)
+      recording_identity +=
+          fmt::format("|{} {} {}", fs::relative(f, recording.parent_path()).string(),
+                      fs::file_size(f), fs::last_write_time(f).time_since_epoch().count());
   }
   const std::string k_demo = HashHex(
       simulated ? fmt::format("{}|demo|{}|{}|{} {}x{} {}", version, demo_text, Join(c.demo.set),

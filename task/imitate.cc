@@ -246,15 +246,14 @@ ImitateResult RunImitation(const ImitateOptions& o) {
     return recording::ReadDepthMetres(rec, rec.frames[static_cast<std::size_t>(f)]);
   };
   std::optional<trajectory::MonoDepthModel> mono;
-  trajectory::DepthOfFrame model_depth_of;
+  trajectory::ModelDepthOfFrame model_depth_of;
   int model_failures = 0;
   if (!o.config.depth_model.model.empty()) {
     mono.emplace(o.config.depth_model);
-    model_depth_of = [&](int f) {
+    model_depth_of = [&](int f, const Image<float>& sensor) {
       const auto& frame = rec.frames[static_cast<std::size_t>(f)];
       try {
-        return mono->MetricDepth(recording::ReadColor(rec, frame),
-                                 recording::ReadDepthMetres(rec, frame));
+        return mono->MetricDepth(recording::ReadColor(rec, frame), sensor);
       } catch (const Error& e) {  // e.g. too few valid depths to scale it: interpolate instead
         if (model_failures++ < 3) log::Warn("imitate: frame {}: {}", frame.index, e.what());
         return Image<float>();

@@ -50,7 +50,7 @@ std::vector<Track> BuildTracks(const std::vector<std::string>& names,
                                const std::vector<FrameDetections>& detections,
                                const DepthOfFrame& depth_of_frame, const CameraIntrinsics& camera,
                                const std::vector<double>& times, const TrackOptions& options,
-                               const DepthOfFrame& model_depth_of_frame) {
+                               const ModelDepthOfFrame& model_depth_of_frame) {
   const int n = static_cast<int>(detections.size());
   if (static_cast<int>(times.size()) != n)
     throw Error(fmt::format("tracks: {} frames of detections but {} timestamps", n, times.size()));
@@ -93,7 +93,7 @@ std::vector<Track> BuildTracks(const std::vector<std::string>& names,
         needs_model = true;
     }
     if (!needs_model || !model_depth_of_frame) continue;
-    const Image<float> model = model_depth_of_frame(f);
+    const Image<float> model = model_depth_of_frame(f, depth);
     for (std::size_t c = 0; c < names.size(); ++c) {
       Track& t = tracks[c];
       if (!best[c] || std::isfinite(t.depth[f])) continue;

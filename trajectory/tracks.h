@@ -55,17 +55,19 @@ struct Track {
 double WindowMedianDepth(const Image<float>& depth_m, double u, double v, int half);
 
 // Builds one track per entry of `names` (class id = index) from the detections of every frame.
-// `depth_of_frame(f)` returns frame f's depth in metres. `model_depth_of_frame(f)`, when given,
-// returns a dense metric depth estimate (a monocular model scaled to the frame's valid depths,
-// trajectory/mono_depth.h); it is asked only for frames where a detection has no valid depth,
-// and those get Fill::kDepthModel instead of interpolation. Throws Error when a class is never
-// detected, or detected but never with valid depth, naming the class.
+// `depth_of_frame(f)` returns frame f's depth in metres. `model_depth_of_frame(f, depth)`, when
+// given, returns a dense metric depth estimate from frame f and its sensor depth (a monocular
+// model scaled to the frame's valid depths, trajectory/mono_depth.h); it is asked only for frames
+// where a detection has no valid depth, and those get Fill::kDepthModel instead of
+// interpolation. Throws Error when a class is never detected, or detected but never with valid
+// depth, naming the class.
 using DepthOfFrame = std::function<Image<float>(int)>;
+using ModelDepthOfFrame = std::function<Image<float>(int, const Image<float>& sensor_depth_m)>;
 std::vector<Track> BuildTracks(const std::vector<std::string>& names,
                                const std::vector<FrameDetections>& detections,
                                const DepthOfFrame& depth_of_frame, const CameraIntrinsics& camera,
                                const std::vector<double>& times, const TrackOptions& options,
-                               const DepthOfFrame& model_depth_of_frame = {});
+                               const ModelDepthOfFrame& model_depth_of_frame = {});
 
 // Drops each detection with probability `fraction` (seeded): robustness studies.
 std::vector<FrameDetections> DropDetections(const std::vector<FrameDetections>& detections,

@@ -126,9 +126,9 @@ TEST(MonoDepth, TracksUseItWhereSensorDepthIsMissingAndFlagIt) {
   }
   int model_calls = 0;
   const auto sensor = [&](int) { return fr.sensor; };
-  const auto model_depth = [&](int) {
+  const auto model_depth = [&](int, const Image<float>& sensor_depth) {
     ++model_calls;
-    return model.MetricDepth(fr.rgb, fr.sensor);
+    return model.MetricDepth(fr.rgb, sensor_depth);
   };
   const auto tracks = BuildTracks({"box"}, dets, sensor, cam, t, {}, model_depth);
   const Track& tr = tracks[0];
