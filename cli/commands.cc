@@ -500,7 +500,10 @@ Command ImitateCommand() {
                            "what the depth model returns: depth (default) or inverse_depth")
                 ->check(CLI::IsMember({"depth", "inverse_depth"}));
             app.add_option("--objects", o->objects_model, "YOLO-OBB ONNX model of the objects");
-            app.add_option("--hand", o->hand_model, "YOLO ONNX model with a hand class");
+            app.add_option("--hand", o->hand,
+                           "auto (the RGB-D foreground, no model), none (the objects' own hand "
+                           "class) or a YOLO ONNX model with a hand class; default: none when the "
+                           "objects have a hand class, else auto");
             app.add_option("--hand-class", o->hand_class, "the hand's class name (default: hand)");
             app.add_option("--detections", o->detections,
                            "instead of models: a folder of YOLO-OBB label files NNNNNN.txt");
@@ -546,9 +549,18 @@ Command ImitateCommand() {
                 std::printf(
                     "truth: order %s; max |grasp error| %d frames, max |release error| %d frames\n",
                     c.order_correct ? "correct" : "WRONG", c.max_grasp_error, c.max_release_error);
-                for (const auto& p : c.pieces)
-                  std::printf("  %-14s %s grasp %+d, release %+d\n", p.name.c_str(),
-                              p.found ? "found" : "MISSING", p.grasp_error, p.release_error);
+                for (const auto& p : c.pieces) {
+                  std::printf("  %-14s %s grasp %+d, release %+d; tracked in %d frames",
+                              p.name.c_str(), p.found ? "found" : "MISSING", p.grasp_error,
+                              p.release_error, p.tracked_frames);
+                  if (p.visible_frames >= 0)
+                    std::printf(", %d of the %d at least half visible", p.tracked_visible_frames,
+                                p.visible_frames);
+                  std::printf("\n");
+                }
+                if (c.hand_frames_compared > 0)
+                  std::printf("  hand: median %.1f mm from the truth over %d frames in view\n",
+                              1000 * c.hand_median_error_m, c.hand_frames_compared);
               }
             };
           }};

@@ -1,12 +1,12 @@
 # The whole chain on a 2-core machine in under half an hour (`cad2skill pipeline --config
-# configs/pipeline_quick.yaml --out runs/quick`): a small dataset of the paper's six objects and
-# the proxy hand at 320 x 240, a short training run, validation on the held-out split, a simulated
-# demonstration from the front at 640 x 360, imitation with the trained detector, and the task
-# planned for new object positions. Paths are relative to this file; docs/pipeline.md.
+# configs/pipeline_quick.yaml --out runs/quick`): a small dataset of the paper's six objects
+# at 320 x 240 (no hand class: the demonstration's hand is tracked from the RGB-D foreground),
+# a short training run, validation on the held-out split, a simulated demonstration from the
+# front at 640 x 360, imitation with the trained detector, and the task planned for new object
+# positions. Paths are relative to this file; docs/pipeline.md.
 pipeline:
   objects: paper.yaml        # the CAD objects' config (units, class names, colours)
-  hand: true                 # the demonstration's proxy hand becomes a class, 'hand'
-  hand_instances: 3          # per scene
+  hand: false                # no hand class: imitate.hand is auto (the foreground tracker)
   generate:
     scenes: 48
     views: 25                # 1,200 images: about 960 train, 240 val
@@ -28,7 +28,8 @@ pipeline:
     height: 360
     seed: 1
   imitate:
-    detections: model        # the trained detector finds the objects and the hand
+    detections: model        # the trained detector finds the objects
+    hand: auto               # the hand from the RGB-D foreground, no model
     confidence: 0.1          # a short training run: keep the weaker detections
     fixtures: [grayBox, blueBox]   # the boxes never move: never task objects
   plan:

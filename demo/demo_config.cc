@@ -87,6 +87,14 @@ DemoConfig Read(ConfigDocument doc) {
     n.Read("grasp_s", &h.grasp_s, Range::Closed(0.05, 10));
     n.Read("release_s", &h.release_s, Range::Closed(0.05, 10));
     n.Read("pause_s", &h.pause_s, Range::Closed(0, 10));
+    n.Read("forearm", &h.forearm);
+    n.Read("forearm_length_m", &h.forearm_length_m, Range::Closed(0.05, 3));
+    n.Read("forearm_width_m", &h.forearm_width_m, Range::Closed(0.01, 0.3));
+    n.Read("forearm_pitch_deg", &h.forearm_pitch_deg, Range::Closed(-80, 80));
+    std::vector<double> sleeve(h.sleeve_color.begin(), h.sleeve_color.end());
+    n.Read("sleeve_color", &sleeve, 3, Range::Closed(0, 1));
+    h.sleeve_color = {sleeve[0], sleeve[1], sleeve[2]};
+    n.Read("random_colors", &h.random_colors);
     n.Finish();
   }
   {

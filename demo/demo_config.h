@@ -33,6 +33,16 @@ struct HandConfig {
   Distribution grasp_s = Distribution::Uniform(0.25, 0.45);    // closing on the piece
   Distribution release_s = Distribution::Uniform(0.20, 0.40);  // opening
   Distribution pause_s = Distribution::Uniform(0.10, 0.50);    // between pieces
+  // A sleeved forearm from the wrist back towards the person, rising to the elbow, long enough
+  // to leave the view: a real hand comes with an arm (the foreground tracker meets it).
+  bool forearm = true;
+  double forearm_length_m = 0.7;
+  double forearm_width_m = 0.075;
+  double forearm_pitch_deg = 20;
+  std::array<double, 3> sleeve_color = {0.10, 0.12, 0.18};  // linear RGB
+  // Skin and sleeve colours drawn per seed (skin between a light and a dark tone, the sleeve of
+  // any hue); off: `color` and `sleeve_color`.
+  bool random_colors = true;
 };
 
 struct TaskConfig {

@@ -1,5 +1,6 @@
 #include "demo/simulate.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -118,6 +119,7 @@ SimulateSummary SimulateDemo(const DemoConfig& config_in, const SimulateOptions&
   }
   fs::create_directories(out / "truth" / "labels");
   if (config.truth.instance_masks) fs::create_directories(out / "truth" / "instance");
+  fs::create_directories(out / "truth" / "visibility");
   WriteFileAtomic(out / "config.resolved.yaml", config.resolved_yaml);
   nlohmann::ordered_json meta;
   meta["tool"] = "cad2skill";
@@ -144,9 +146,14 @@ SimulateSummary SimulateDemo(const DemoConfig& config_in, const SimulateOptions&
 
   // Scene and renderer.
   const Mesh hand_mesh = MakeHandMesh();
+  const HandConfig& hc = config.hand;
+  const Mesh arm_mesh = MakeForearmMesh(hc.forearm_length_m, hc.forearm_width_m,
+                                        hc.forearm_pitch_deg * std::numbers::pi / 180);
   std::vector<const Mesh*> meshes;
   for (const auto& o : objects) meshes.push_back(&o.mesh);
   meshes.push_back(&hand_mesh);
+  meshes.push_back(&arm_mesh);
+  const HandColors colors = DrawHandColors(hc, config.seed);
   const SceneLookConfig& look = config.look;
   render::RenderScene scene;
   scene.room = true;
@@ -172,12 +179,17 @@ SimulateSummary SimulateDemo(const DemoConfig& config_in, const SimulateOptions&
   {
     render::RenderInstance ri;
     ri.mesh = static_cast<int>(objects.size());
-    ri.material.color_a =
-        Eigen::Vector3d(config.hand.color[0], config.hand.color[1], config.hand.color[2])
-            .cast<float>();
-    ri.material.roughness_a = static_cast<float>(config.hand.roughness);
-    ri.material.specular = static_cast<float>(config.hand.specular);
+    ri.material.color_a = colors.skin.cast<float>();
+    ri.material.roughness_a = static_cast<float>(hc.roughness);
+    ri.material.specular = static_cast<float>(hc.specular);
     with_hand.instances.push_back(ri);
+    if (hc.forearm) {  // the sleeve: cloth, rough, little specular
+      ri.mesh = static_cast<int>(objects.size()) + 1;
+      ri.material.color_a = colors.sleeve.cast<float>();
+      ri.material.roughness_a = 0.9f;
+      ri.material.specular = 0.1f;
+      with_hand.instances.push_back(ri);
+    }
   }
   std::vector<float> luminance = {
       render::Luminance(0.5f * (look.table.color_a + look.table.color_b))};
@@ -212,15 +224,17 @@ SimulateSummary SimulateDemo(const DemoConfig& config_in, const SimulateOptions&
 
   // Sensor, labels and files of one rendered frame, on a second thread while the next frame
   // renders (one frame in flight; frames are independent, so the bytes do not change).
-  const auto process = [&](int f, const render::RenderResult& r, const Image<float>& color) {
+  const auto process = [&](int f, const render::RenderResult& r, const Image<float>& color,
+                           const std::vector<int>& amodal_px) {
     const std::string name = recording::FrameName(f);
     const fs::path label_file = out / "truth" / "labels" / (name + ".txt");
     auto tp = Clock::now();
     // Image-plane angular speed of every surface point that moves (hand and carried pieces).
     const FramePoses now = PosesAt(tl, f), before = PosesAt(tl, std::max(0, f - 1));
     Image<float> speed(cam.width, cam.height, 1, 0.f);
-    std::vector<Pose> motion(hand_instance + 1, Pose::Identity());  // before_from_now, camera
-    std::vector<bool> moving(hand_instance + 1, false);
+    // The forearm (instance hand_instance + 1) moves with the hand.
+    std::vector<Pose> motion(hand_instance + 2, Pose::Identity());  // before_from_now, camera
+    std::vector<bool> moving(hand_instance + 2, false);
     for (std::size_t k = 0; k <= hand_instance; ++k) {
       if (k == hand_instance && !now.hand) continue;
       const Pose& wn = k == hand_instance ? now.world_from_hand : now.instances[k];
@@ -230,6 +244,8 @@ SimulateSummary SimulateDemo(const DemoConfig& config_in, const SimulateOptions&
       moving[k] = true;
       motion[k] = camera_from_world * wb * wn.inverse() * tl.world_from_camera;
     }
+    moving[hand_instance + 1] = moving[hand_instance];
+    motion[hand_instance + 1] = motion[hand_instance];
     for (int y = 0; y < cam.height; ++y) {
       for (int x = 0; x < cam.width; ++x) {
         const int id = r.instance.at(x, y);
@@ -256,7 +272,7 @@ SimulateSummary SimulateDemo(const DemoConfig& config_in, const SimulateOptions&
     const auto exposure = static_cast<float>(look.exposure);
     for (std::size_t i = 0; i < rgb.size(); ++i) rgb.data()[i] = ToByte(color.data()[i], exposure);
     // Labels of every instance seen by at least min_pixels, and the depth statistics.
-    std::vector<int> pixels(hand_instance + 2, 0), valid(hand_instance + 2, 0);
+    std::vector<int> pixels(hand_instance + 3, 0), valid(hand_instance + 3, 0);
     for (int y = 0; y < cam.height; ++y) {
       for (int x = 0; x < cam.width; ++x) {
         const int id = r.instance.at(x, y);
@@ -281,6 +297,13 @@ SimulateSummary SimulateDemo(const DemoConfig& config_in, const SimulateOptions&
     }
     if (config.truth.instance_masks)
       render::WriteU16(r.instance, out / "truth" / "instance" / (name + ".png"));
+    // Per piece: pixels seen and pixels it would cover with nothing in front (its visibility).
+    std::string vis = "instance,name,visible_px,amodal_px\n";
+    for (std::size_t i = 0; i < tl.pieces.size(); ++i) {
+      const auto k = static_cast<std::size_t>(tl.pieces[i].instance);
+      vis += fmt::format("{},{},{},{}\n", k, tl.pieces[i].name, pixels[k + 1], amodal_px[i]);
+    }
+    WriteFileAtomic(out / "truth" / "visibility" / (name + ".csv"), vis);
     WriteFileAtomic(label_file, labels);
     writer.WriteFrame(f, rgb, depth);  // colour last: marks the frame done
     summary.seconds_write += Since(tp);
@@ -303,6 +326,8 @@ SimulateSummary SimulateDemo(const DemoConfig& config_in, const SimulateOptions&
     if (worker_error) std::rethrow_exception(worker_error);
   };
 
+  std::vector<int> amodal_px(tl.pieces.size(), -1);
+  std::vector<Pose> amodal_pose(tl.pieces.size(), Pose::Identity());
   for (int f = first; f < end; ++f) {
     const std::string name = recording::FrameName(f);
     const fs::path label_file = out / "truth" / "labels" / (name + ".txt");
@@ -315,6 +340,7 @@ SimulateSummary SimulateDemo(const DemoConfig& config_in, const SimulateOptions&
       const FramePoses fp = PosesAt(tl, frame);
       std::vector<Pose> poses = fp.instances;
       if (fp.hand) poses.push_back(fp.world_from_hand);
+      if (fp.hand && hc.forearm) poses.push_back(fp.world_from_hand);
       if (tracer) {
         render::RenderScene s = fp.hand ? with_hand : scene;
         for (std::size_t k = 0; k < poses.size(); ++k) s.instances[k].world_from_object = poses[k];
@@ -347,12 +373,32 @@ SimulateSummary SimulateDemo(const DemoConfig& config_in, const SimulateOptions&
       }
       draw(f);  // leave the frame's own poses set
     }
+    // The pieces' amodal areas, rendered again only when a piece has moved.
+    std::vector<int> amodal(tl.pieces.size());
+    {
+      const FramePoses fp = PosesAt(tl, f);
+      for (std::size_t i = 0; i < tl.pieces.size(); ++i) {
+        const int k = tl.pieces[i].instance;
+        const Pose& now = fp.instances[static_cast<std::size_t>(k)];
+        if (amodal_px[i] < 0 ||
+            (now.matrix() - amodal_pose[i].matrix()).cwiseAbs().maxCoeff() > 1e-9) {
+          const Image<std::uint8_t> m =
+              tracer ? tracer->RenderAmodalMask(k, cam, tl.world_from_camera)
+                     : raster->RenderAmodalMask(k, cam, tl.world_from_camera);
+          amodal_px[i] = static_cast<int>(
+              std::count_if(m.data(), m.data() + m.size(), [](std::uint8_t v) { return v != 0; }));
+          amodal_pose[i] = now;
+        }
+        amodal[i] = amodal_px[i];
+      }
+    }
     summary.seconds_render += Since(t0);
 
     finish_worker();
-    worker = std::thread([&process, &worker_error, f, r = std::move(r), color = std::move(color)] {
+    worker = std::thread([&process, &worker_error, f, r = std::move(r), color = std::move(color),
+                          amodal = std::move(amodal)] {
       try {
-        process(f, r, color);
+        process(f, r, color, amodal);
       } catch (...) {
         worker_error = std::current_exception();
       }
@@ -412,6 +458,8 @@ SimulateSummary SimulateDemo(const DemoConfig& config_in, const SimulateOptions&
   camera["preset"] = tl.camera_preset;
   camera["world_from_camera"] = PoseJson(tl.world_from_camera);
   camera["hand_home_world"] = Vec(tl.hand_home);
+  camera["skin_color"] = Vec(colors.skin);
+  camera["sleeve_color"] = Vec(colors.sleeve);
   camera["width"] = cam.width;
   camera["height"] = cam.height;
   camera["fx"] = cam.fx;

@@ -149,6 +149,36 @@ Mesh MakeHandMesh() {
   return hand;
 }
 
+HandColors DrawHandColors(const HandConfig& hand, std::uint64_t seed) {
+  HandColors c{Eigen::Vector3d(hand.color[0], hand.color[1], hand.color[2]),
+               Eigen::Vector3d(hand.sleeve_color[0], hand.sleeve_color[1], hand.sleeve_color[2])};
+  if (!hand.random_colors) return c;
+  Rng rng(DeriveSeed(seed, RngStream::kDemo, {4}));
+  const Eigen::Vector3d light(0.80, 0.56, 0.45), dark(0.10, 0.05, 0.03);
+  c.skin = light + rng.Uniform() * (dark - light);
+  // The sleeve: HSV with any hue, some saturation, dark to mid value (linear).
+  const double hue = rng.Uniform(0, 6), sat = rng.Uniform(0.1, 0.9), val = rng.Uniform(0.03, 0.6);
+  const int sector = static_cast<int>(hue);
+  const double f = hue - sector, p = val * (1 - sat), q = val * (1 - sat * f),
+               t = val * (1 - sat * (1 - f));
+  const Eigen::Vector3d rgb[6] = {{val, t, p}, {q, val, p}, {p, val, t},
+                                  {p, q, val}, {t, p, val}, {val, p, q}};
+  c.sleeve = rgb[std::min(sector, 5)];
+  return c;
+}
+
+Mesh MakeForearmMesh(double length_m, double width_m, double pitch_rad) {
+  Mesh arm = assets::MakeBox({length_m, width_m, 0.8 * width_m});
+  const Eigen::Vector3d dir(-std::cos(pitch_rad), 0, std::sin(pitch_rad));
+  const Eigen::Matrix3d rot =
+      Eigen::AngleAxisd(pitch_rad, Eigen::Vector3d::UnitY()).toRotationMatrix();  // x along dir
+  const Eigen::Vector3d wrist(-0.06, 0, 0.004);
+  for (auto& p : arm.positions)
+    p = (rot * p.cast<double>() + wrist + 0.5 * length_m * dir).cast<float>();
+  for (auto& n : arm.normals) n = (rot * n.cast<double>()).cast<float>();
+  return arm;
+}
+
 double RayMesh(const Mesh& mesh, const Pose& world_from_mesh, const Eigen::Vector3d& origin,
                const Eigen::Vector3d& direction) {
   const Pose mesh_from_world = world_from_mesh.inverse();

@@ -20,6 +20,16 @@ namespace cad2skill::demo {
 // forward (+x) from the palm's front edge, the thumb along its side (a pinch grasp that holds a
 // piece under the fingertips, 72 mm ahead of the palm centre).
 Mesh MakeHandMesh();
+// The forearm in the hand's frame: a box `width` wide and 0.8 x `width` deep from the wrist
+// (x = -0.06) backwards (-x) and up by `pitch_rad`, `length` long.
+Mesh MakeForearmMesh(double length_m, double width_m, double pitch_rad);
+
+// The hand's colours for one demonstration (linear RGB): with `random_colors`, the skin between a
+// light and a dark tone and the sleeve of any hue, drawn from the seed; else the config's.
+struct HandColors {
+  Eigen::Vector3d skin, sleeve;
+};
+HandColors DrawHandColors(const HandConfig& hand, std::uint64_t seed);
 
 // Inside of an open box in its mesh frame: floor top, rim top and the inner walls, found by
 // casting rays into the mesh from its centre.

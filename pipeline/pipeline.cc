@@ -98,7 +98,15 @@ PipelineConfig LoadPipelineConfig(const fs::path& file, const std::vector<std::s
     i.Read("confidence", &c.imitate.confidence, Range::Closed(0, 1));
     i.Read("drop_detections", &c.imitate.drop_detections, Range::Closed(0, 1));
     if (i.Has("fixtures")) i.Read("fixtures", &c.imitate.fixtures, {});
-    i.ReadPath("hand_model", &c.imitate.hand_model);
+    i.Read("hand", &c.imitate.hand);
+    if (!c.imitate.hand.empty() && c.imitate.hand != "auto" && c.imitate.hand != "none") {
+      i.ReadPath("hand", &c.imitate.hand_model);
+    } else if (c.imitate.hand == "none" && !c.hand && c.imitate.detections == "model") {
+      i.Fail("hand",
+             "none takes the hand from the trained model, but pipeline.hand is false "
+             "(no hand class in the dataset); use auto or a hand model");
+    }
+    if (c.imitate.hand.empty()) c.imitate.hand = c.hand ? "none" : "auto";
     i.Read("hand_class", &c.imitate.hand_class);
     i.Finish();
   }
@@ -231,6 +239,7 @@ PipelineSummary RunPipeline(const PipelineConfig& c, const PipelineOptions& o) {
       "{}|imitate|{}|{}|{} {} {}|{}", version, c.imitate.detections == "model" ? k_train : "truth",
       k_demo, c.imitate.detections, c.imitate.confidence, c.imitate.drop_detections,
       imitate_text + "|" + Join(c.imitate.fixtures) + "|" + c.imitate.hand_class + "|" +
+          c.imitate.hand + "|" +
           (c.imitate.hand_model.empty() ? "" : HashHex(ReadFile(c.imitate.hand_model)))));
   const std::string k_plan = HashHex(fmt::format(
       "{}|plan|{}|{} {} {} {} {} {}", version, k_imitate, c.plan.start.x(), c.plan.start.y(),
@@ -320,9 +329,9 @@ PipelineSummary RunPipeline(const PipelineConfig& c, const PipelineOptions& o) {
            io.names = detect::ReadNamesFromDataYaml(recording / "truth" / "data.yaml");
          } else {
            io.objects_model = best_onnx;
-           io.hand_model = c.imitate.hand_model.empty() ? best_onnx : c.imitate.hand_model;
-           io.hand_class = c.imitate.hand_class;
          }
+         io.hand = c.imitate.hand_model.empty() ? c.imitate.hand : c.imitate.hand_model.string();
+         io.hand_class = c.imitate.hand_class;
          const auto r = task::RunImitation(io);
          const fs::path events = recording / "truth" / "events.json";
          if (simulated && fs::exists(events))

@@ -53,9 +53,11 @@ struct PipelineConfig {
     double confidence = 0.25;
     double drop_detections = 0;
     std::vector<std::string> fixtures;  // objects that never move (the boxes)
-    // Optional: another YOLO ONNX model for the hand (e.g. one trained on real hands); empty:
-    // the trained model's `hand` class.
-    std::filesystem::path hand_model;
+    // Where the hand comes from: auto (the RGB-D foreground tracker, no model), none (the
+    // trained model's `hand` class: needs pipeline.hand), or a YOLO ONNX model with a hand class
+    // (e.g. one trained on real hands). Empty: none with pipeline.hand, else auto.
+    std::string hand;
+    std::filesystem::path hand_model;  // the model when `hand` names a file (resolved)
     std::string hand_class = "hand";
   } imitate;
   struct Plan {

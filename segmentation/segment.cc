@@ -105,6 +105,13 @@ Segmentation Segment(const Trajectory& hand, const std::vector<Trajectory>& obje
       throw Error(fmt::format("segment: no hand frame between {} and the release of '{}' ({})",
                               from, s.name, s.release));
     s.grasp_distance_m = best;
+    s.grasp_nearest = s.grasp;
+    // The hand stays at the piece while the fingers close; the pick starts as it leaves.
+    if (options.grasp_tolerance_m > 0)
+      while (s.grasp + 1 < s.release && hand_ok(s.grasp + 1) &&
+             (hand.position.row(s.grasp + 1).transpose() - s.initial).norm() <=
+                 best + options.grasp_tolerance_m)
+        ++s.grasp;
     from = s.release;
   }
   std::stable_sort(segs.begin(), segs.end(),

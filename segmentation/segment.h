@@ -43,6 +43,10 @@ struct SegmentOptions {
   // pre-pick frame), where the hand is within `hand_tolerance_m` of its nearest approach to the
   // final position; when it is more than `hand_lag_frames` from the mixture's release, the
   // release is the arrival (and flagged). Frames at 30 FPS; imitate scales them to the rate.
+  // The grasp: the hand's nearest approach to the piece's initial position starts its stay
+  // there; the grasp is the last frame of the stay, the hand within `grasp_tolerance_m` of that
+  // nearest distance (0: the nearest frame itself, the paper's rule).
+  double grasp_tolerance_m = 0.005;
   int hand_search_frames = 60;
   int hand_lag_frames = 10;
   double hand_tolerance_m = 0.003;
@@ -55,6 +59,7 @@ struct ObjectSegmentation {
   std::vector<int> component;  // per frame: the mixture component
   std::vector<Phase> phase;    // per frame
   int grasp = -1, release = -1;
+  int grasp_nearest = -1;          // the frame of the hand's nearest approach (the stay's start)
   int release_mixture = -1;        // the mixture's release frame
   bool release_from_hand = false;  // release moved to the hand's arrival (occluded placing)
   Eigen::Vector3d initial = Eigen::Vector3d::Zero(), final = Eigen::Vector3d::Zero();

@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
+#include <map>
 #include <optional>
 #include <sstream>
 
@@ -64,6 +66,11 @@ ImitateConfig ReadImitateConfig(ConfigNode& root) {
     r.Finish();
   }
   {
+    auto g = n.Map("grasp");
+    g.Read("tolerance_m", &c.segment.grasp_tolerance_m, Range::Closed(0, 1));
+    g.Finish();
+  }
+  {
     auto d = n.Map("dmp");
     d.Read("basis", &c.dmp.basis, Range::Closed(1, 1000));
     d.Read("ridge", &c.dmp.ridge, Range::NonNegative());
@@ -71,6 +78,37 @@ ImitateConfig ReadImitateConfig(ConfigNode& root) {
     d.Read("beta_y", &c.dmp.beta_y, Range::Positive());
     d.Finish();
   }
+  {
+    auto f = n.Map("foreground");
+    trajectory::ForegroundOptions& g = c.foreground;
+    f.Read("background_s", &g.background_s, Range::Closed(0.01, 60));
+    f.Read("min_background_frames", &g.min_background_frames, Range::Closed(1, 1000));
+    f.Read("min_gap_m", &g.min_gap_m, Range::Closed(0, 1));
+    f.Read("noise_sigmas", &g.noise_sigmas, Range::Closed(0, 100));
+    f.Read("color_threshold", &g.color_threshold, Range::Closed(0, 765));
+    f.Read("dropout_color_threshold", &g.dropout_color_threshold, Range::Closed(0, 765));
+    f.Read("min_area_fraction", &g.min_area_fraction, Range::Closed(0, 1));
+    f.Read("border_px", &g.border_px, Range::Closed(1, 1000));
+    f.Read("hand_extent_m", &g.hand_extent_m, Range::Closed(0.01, 2));
+    f.Read("ignore_piece_boxes", &g.ignore_piece_boxes);
+    f.Read("moved_camera_fraction", &g.moved_camera_fraction, Range::Closed(0, 1));
+    f.Finish();
+  }
+  {
+    auto g = n.Map("gate");
+    trajectory::GateOptions& t = c.gate;
+    double floor = t.floor_confidence;
+    g.Read("floor_confidence", &floor, Range::Closed(0, 1));
+    t.floor_confidence = static_cast<float>(floor);
+    g.Read("gate_box_sizes", &t.gate_box_sizes, Range::Closed(0, 100));
+    g.Read("gate_min_px_fraction", &t.gate_min_px_fraction, Range::Closed(0, 1));
+    g.Read("gate_growth", &t.gate_growth, Range::Closed(0, 1));
+    g.Read("max_extrapolation_frames", &t.max_extrapolation_frames, Range::Closed(0, 100000));
+    g.Read("max_gap_frames", &t.max_gap_frames, Range::Closed(0, 100000));
+    g.Read("velocity_smoothing", &t.velocity_smoothing, Range::Closed(0, 1));
+    g.Finish();
+  }
+  n.Read("tiles", &c.tiles, {"auto", "on", "off"});
   n.Read("min_travel_m", &c.min_travel_m, Range::NonNegative());
   double conf = c.confidence;
   n.Read("confidence", &conf, Range::Closed(0, 1));
@@ -132,6 +170,153 @@ Eigen::Vector3d Robot(const Pose& robot_from_camera, const Eigen::MatrixXd& m, i
   return robot_from_camera * Eigen::Vector3d(m.row(row).transpose());
 }
 
+// The hand's source, resolved: the foreground tracker, a separate model, or the objects' class.
+enum class HandSource { kForeground, kModel, kObjects };
+
+// One frame's BGR image.
+cv::Mat FrameBgr(const recording::Recording& rec, int f) {
+  return ToBgr(recording::ReadColor(rec, rec.frames[static_cast<std::size_t>(f)]));
+}
+
+// Detections on overlapping tiles of the frame (each about the model's input in size, so that a
+// piece keeps its pixels), mapped back and merged by class with rotated NMS.
+std::vector<detect::Detection> DetectTiled(detect::Detector& det, const cv::Mat& bgr,
+                                           const detect::DecodeOptions& decode, int cols,
+                                           int rows) {
+  if (cols * rows <= 1) return det.Detect(bgr, decode);
+  const int w = bgr.cols, h = bgr.rows;
+  const int tw = std::min(w, static_cast<int>(std::ceil(1.25 * w / cols)));
+  const int th = std::min(h, static_cast<int>(std::ceil(1.25 * h / rows)));
+  std::vector<detect::Detection> all;
+  for (int r = 0; r < rows; ++r)
+    for (int c = 0; c < cols; ++c) {
+      const int x0 = cols == 1 ? 0 : (w - tw) * c / (cols - 1);
+      const int y0 = rows == 1 ? 0 : (h - th) * r / (rows - 1);
+      for (auto d : det.Detect(bgr(cv::Rect(x0, y0, tw, th)), decode)) {
+        // A box cut by an inner tile edge is left to the tile that holds it whole.
+        const double reach = 0.5 * std::hypot(d.box.width, d.box.height);
+        const bool cut = (x0 > 0 && d.box.center.x() - reach < 1) ||
+                         (y0 > 0 && d.box.center.y() - reach < 1) ||
+                         (x0 + tw < w && d.box.center.x() + reach > tw - 2) ||
+                         (y0 + th < h && d.box.center.y() + reach > th - 2);
+        if (cut) continue;
+        d.box.center += Eigen::Vector2d(x0, y0);
+        all.push_back(d);
+      }
+    }
+  std::vector<detect::Detection> out;
+  std::vector<int> classes;
+  for (const auto& d : all)
+    if (std::find(classes.begin(), classes.end(), d.class_id) == classes.end())
+      classes.push_back(d.class_id);
+  for (const int c : classes) {
+    std::vector<OrientedBox> boxes;
+    std::vector<float> scores;
+    std::vector<const detect::Detection*> of;
+    for (const auto& d : all)
+      if (d.class_id == c) {
+        boxes.push_back(d.box);
+        scores.push_back(d.confidence);
+        of.push_back(&d);
+      }
+    for (const int k : detect::FastNmsRotated(boxes, scores, decode.iou))
+      out.push_back(*of[static_cast<std::size_t>(k)]);
+  }
+  return out;
+}
+
+// The hand from the RGB-D foreground (trajectory/foreground.h). With HandSource::kForeground
+// its points replace the hand's detections; with a model they are compared frame by frame
+// (imitate/hand_agreement.csv) and a foreground that cannot be built is only a warning.
+void HandFromForeground(const ImitateOptions& o, const recording::Recording& rec, HandSource source,
+                        std::vector<trajectory::FrameDetections>& dets, ImitateResult* result) {
+  if (source == HandSource::kObjects) return;
+  const CameraIntrinsics& cam = rec.intrinsics.camera;
+  const int n = static_cast<int>(rec.frames.size());
+  const auto& names = result->names;
+  // The pieces' boxes are never the arm: every object but the fixtures and the large ones (a
+  // box's detection covers the hand working inside it).
+  const double max_piece_area = 0.02 * cam.width * cam.height;
+  const auto piece_boxes = [&](int f) {
+    std::vector<OrientedBox> boxes;
+    for (const auto& d : dets[static_cast<std::size_t>(f)]) {
+      if (d.class_id == 0) continue;
+      const auto& name = names[static_cast<std::size_t>(d.class_id)];
+      if (std::find(o.fixtures.begin(), o.fixtures.end(), name) != o.fixtures.end()) continue;
+      if (d.box.width * d.box.height > max_piece_area) continue;
+      boxes.push_back(d.box);
+    }
+    return boxes;
+  };
+  const auto frame_of = [&](int f) {
+    const auto& fr = rec.frames[static_cast<std::size_t>(f)];
+    return trajectory::RgbdFrame{recording::ReadColor(rec, fr),
+                                 recording::ReadDepthMetres(rec, fr)};
+  };
+  const double fps = rec.fps() > 0 ? rec.fps() : 30.0;
+  trajectory::ForegroundHandTrack fg;
+  try {
+    fg = trajectory::TrackHandByForeground(n, fps, frame_of, cam, o.config.foreground, piece_boxes,
+                                           o.recording.string());
+  } catch (const Error& e) {
+    if (source == HandSource::kForeground) throw;
+    log::Warn("imitate: no foreground hand to compare the hand model with: {}", e.what());
+    return;
+  }
+  if (source == HandSource::kForeground) {
+    result->hand_depth_m.assign(static_cast<std::size_t>(n),
+                                std::numeric_limits<double>::quiet_NaN());
+    for (int f = 0; f < n; ++f) {
+      auto& fd = dets[static_cast<std::size_t>(f)];
+      fd.erase(std::remove_if(fd.begin(), fd.end(), [](const auto& d) { return d.class_id == 0; }),
+               fd.end());
+      const trajectory::ArmRegion& a = fg.frames[static_cast<std::size_t>(f)];
+      if (!a.found) continue;
+      detect::Detection d;
+      d.box = a.hand_box;
+      d.class_id = 0;
+      d.confidence = 1;
+      fd.push_back(d);
+      result->hand_depth_m[static_cast<std::size_t>(f)] = a.hand_depth_m;
+    }
+    result->gate.tracked[0] = fg.arm_frames;
+    result->gate.confident[0] = fg.arm_frames;
+    log::Info(
+        "imitate: hand from the foreground in {} of {} frames (static scene: {} frames at "
+        "the start, {} at the end)",
+        fg.arm_frames, n, fg.start_background_frames, fg.end_background_frames);
+    return;
+  }
+  // A model: where it and the foreground agree.
+  std::string csv = "frame,model_u,model_v,foreground_u,foreground_v,distance_px,agree\n";
+  const auto num = [](double v) { return fmt::format("{:.2f}", v); };
+  for (int f = 0; f < n; ++f) {
+    const detect::Detection* m = nullptr;
+    for (const auto& d : dets[static_cast<std::size_t>(f)])
+      if (d.class_id == 0) m = &d;
+    const trajectory::ArmRegion& a = fg.frames[static_cast<std::size_t>(f)];
+    if (!m && !a.found) continue;
+    ++result->hand_compared;
+    double dist = -1;
+    bool agree = false;
+    if (m && a.found) {
+      dist = (m->box.center - a.hand).norm();
+      agree = dist <= std::max(0.5 * std::hypot(m->box.width, m->box.height), 0.03 * cam.width);
+    }
+    result->hand_disagreements += !agree;
+    csv += fmt::format("{},{},{},{},{},{},{}\n", rec.frames[static_cast<std::size_t>(f)].index,
+                       m ? num(m->box.center.x()) : "", m ? num(m->box.center.y()) : "",
+                       a.found ? num(a.hand.x()) : "", a.found ? num(a.hand.y()) : "",
+                       dist >= 0 ? num(dist) : "", agree ? 1 : 0);
+  }
+  fs::create_directories(o.out);
+  WriteFileAtomic(o.out / "hand_agreement.csv", csv);
+  if (result->hand_disagreements > 0)
+    log::Warn("imitate: the hand model and the foreground disagree in {} of {} frames ({})",
+              result->hand_disagreements, result->hand_compared,
+              (o.out / "hand_agreement.csv").string());
+}
+
 }  // namespace
 
 ImitateResult RunImitation(const ImitateOptions& o) {
@@ -139,74 +324,116 @@ ImitateResult RunImitation(const ImitateOptions& o) {
   const CameraIntrinsics& cam = rec.intrinsics.camera;
   const int n = static_cast<int>(rec.frames.size());
   ImitateResult result;
-  for (const auto& f : rec.frames)
+  for (const auto& f : rec.frames) {
     result.times.push_back(f.timestamp_s - rec.frames[0].timestamp_s);
+    result.frame_indices.push_back(f.index);
+  }
+  const ImitateConfig& cfg = o.config;
 
-  // Class names: hand first, then the objects.
-  std::vector<std::string> names = {o.hand_class};
-  std::vector<trajectory::FrameDetections> dets(static_cast<std::size_t>(n));
+  // Class names: hand first, then the objects. The objects' own names decide whether they carry
+  // the hand.
+  std::optional<detect::Detector> objects;
+  std::vector<std::string> object_names = o.names;
   if (!o.detections.empty()) {
     if (o.names.empty()) throw UsageError("--detections needs the class names (--names or --data)");
-    const auto hand_it = std::find(o.names.begin(), o.names.end(), o.hand_class);
-    if (hand_it == o.names.end())
-      throw Error(fmt::format("the hand class '{}' is not among the names", o.hand_class));
-    std::vector<int> remap(o.names.size(), -1);
-    remap[static_cast<std::size_t>(hand_it - o.names.begin())] = 0;
-    for (std::size_t c = 0; c < o.names.size(); ++c) {
-      if (o.names[c] == o.hand_class) continue;
-      remap[c] = static_cast<int>(names.size());
-      names.push_back(o.names[c]);
+  } else {
+    if (o.objects_model.empty()) throw UsageError("give --objects (an ONNX model) or --detections");
+    objects.emplace(detect::Detector::Load(o.objects_model));
+    object_names = objects->names();
+  }
+  const auto own_hand = std::find(object_names.begin(), object_names.end(), o.hand_class);
+  const bool objects_have_hand = own_hand != object_names.end();
+  HandSource source = HandSource::kModel;
+  if (o.hand == "auto" || (o.hand.empty() && !objects_have_hand))
+    source = HandSource::kForeground;
+  else if (o.hand == "none" || o.hand.empty())
+    source = HandSource::kObjects;
+  if (source == HandSource::kObjects && !objects_have_hand)
+    throw Error(fmt::format(
+        "--hand none takes the hand from the objects' class '{}', but {} has no such class "
+        "(classes: {}); use --hand auto or a hand model",
+        o.hand_class, o.detections.empty() ? o.objects_model.string() : "--names/--data",
+        fmt::join(object_names, ", ")));
+  result.hand_source = source == HandSource::kForeground ? "foreground"
+                       : source == HandSource::kModel    ? "model"
+                                                         : "detections";
+  std::vector<std::string>& names = result.names;
+  names = {o.hand_class};
+  std::vector<int> remap;  // object class -> our class (0: the hand, -1: dropped)
+  for (const auto& name : object_names) {
+    if (name == o.hand_class) {
+      remap.push_back(source == HandSource::kObjects ? 0 : -1);
+      continue;
     }
-    for (int f = 0; f < n; ++f) {
-      for (auto d : ReadLabelFile(
+    remap.push_back(static_cast<int>(names.size()));
+    names.push_back(name);
+  }
+
+  std::vector<trajectory::FrameDetections> dets(static_cast<std::size_t>(n));
+  const auto add = [&](int f, detect::Detection d, int cls) {
+    if (cls < 0) return;
+    d.class_id = cls;
+    dets[static_cast<std::size_t>(f)].push_back(d);
+  };
+  std::optional<detect::Detector> hand_model;
+  if (source == HandSource::kModel) {
+    hand_model.emplace(detect::Detector::Load(o.hand));
+    const auto& hn = hand_model->names();
+    if (std::find(hn.begin(), hn.end(), o.hand_class) == hn.end())
+      throw Error(fmt::format("{}: no class '{}' among its names ({})", o.hand, o.hand_class,
+                              fmt::join(hn, ", ")));
+  }
+  if (!o.detections.empty()) {
+    for (int f = 0; f < n; ++f)
+      for (const auto& d : ReadLabelFile(
                o.detections /
                    (recording::FrameName(rec.frames[static_cast<std::size_t>(f)].index) + ".txt"),
-               cam.width, cam.height, static_cast<int>(o.names.size()))) {
-        d.class_id = remap[static_cast<std::size_t>(d.class_id)];
-        dets[static_cast<std::size_t>(f)].push_back(d);
-      }
-    }
-  } else {
-    if (o.objects_model.empty() || o.hand_model.empty())
-      throw UsageError("give --objects and --hand models, or --detections");
-    detect::Detector objects = detect::Detector::Load(o.objects_model);
-    detect::Detector hand = detect::Detector::Load(o.hand_model);
-    // One model for both (a detector trained with a hand class): run it once per frame.
-    const bool one_model =
-        fs::weakly_canonical(o.objects_model) == fs::weakly_canonical(o.hand_model);
-    const auto& hn = hand.names();
-    const auto hand_id = std::find(hn.begin(), hn.end(), o.hand_class) - hn.begin();
-    if (hand_id == static_cast<long>(hn.size()))
-      throw Error(
-          fmt::format("{}: no class '{}' among its names", o.hand_model.string(), o.hand_class));
-    std::vector<int> remap;
-    for (const auto& name : objects.names()) {
-      if (name == o.hand_class) {
-        remap.push_back(-1);
-        continue;
-      }
-      remap.push_back(static_cast<int>(names.size()));
-      names.push_back(name);
-    }
+               cam.width, cam.height, static_cast<int>(object_names.size())))
+        add(f, d, remap[static_cast<std::size_t>(d.class_id)]);
+  }
+  if (objects || hand_model) {
     detect::DecodeOptions decode;
-    decode.conf = o.config.confidence;
+    decode.conf = std::min(cfg.confidence, cfg.gate.floor_confidence);
+    const auto tiling = [&](const detect::Detector& d) {
+      // Tiles of about the model's input: as many as the frame holds over 1.5x of it.
+      if (cfg.tiles == "off") return std::pair{1, 1};
+      const double sx = static_cast<double>(cam.width) / d.input_width(),
+                   sy = static_cast<double>(cam.height) / d.input_height();
+      const int cols = std::max(1, static_cast<int>(std::lround(sx))),
+                rows = std::max(1, static_cast<int>(std::lround(sy)));
+      if (cfg.tiles == "on" || std::max(sx, sy) > 1.5) return std::pair{cols, rows};
+      return std::pair{1, 1};
+    };
+    const auto [ocols, orows] = objects ? tiling(*objects) : std::pair{1, 1};
+    if (objects && ocols * orows > 1)
+      log::Info("imitate: objects detected on {} x {} tiles of the {}x{} frames ({}x{} input)",
+                ocols, orows, cam.width, cam.height, objects->input_width(),
+                objects->input_height());
+    const bool one_model = hand_model && objects &&
+                           fs::weakly_canonical(o.objects_model) == fs::weakly_canonical(o.hand);
+    const auto hand_id = hand_model ? std::find(hand_model->names().begin(),
+                                                hand_model->names().end(), o.hand_class) -
+                                          hand_model->names().begin()
+                                    : -1;
     for (int f = 0; f < n; ++f) {
-      const cv::Mat bgr = ToBgr(recording::ReadColor(rec, rec.frames[static_cast<std::size_t>(f)]));
-      const std::vector<detect::Detection> found = objects.Detect(bgr, decode);
-      for (auto d : one_model ? found : hand.Detect(bgr, decode))
-        if (d.class_id == hand_id) {
-          d.class_id = 0;
-          dets[static_cast<std::size_t>(f)].push_back(d);
-        }
-      for (auto d : found) {
-        const int c = remap[static_cast<std::size_t>(d.class_id)];
-        if (c < 0) continue;
-        d.class_id = c;
-        dets[static_cast<std::size_t>(f)].push_back(d);
-      }
+      const cv::Mat bgr = FrameBgr(rec, f);
+      std::vector<detect::Detection> found;
+      if (objects) found = DetectTiled(*objects, bgr, decode, ocols, orows);
+      for (const auto& d : found) add(f, d, remap[static_cast<std::size_t>(d.class_id)]);
+      if (hand_model)
+        for (const auto& d : one_model ? found : hand_model->Detect(bgr, decode))
+          if (d.class_id == hand_id) add(f, d, 0);
     }
   }
   if (o.drop_detections > 0) dets = trajectory::DropDetections(dets, o.drop_detections, o.seed);
+  // One track per class through weak and missed detections.
+  {
+    trajectory::GateOptions gate = cfg.gate;
+    gate.start_confidence = std::max(gate.floor_confidence, cfg.confidence);
+    dets = trajectory::GateDetections(dets, static_cast<int>(names.size()), cam.width, gate,
+                                      &result.gate);
+  }
+  HandFromForeground(o, rec, source, dets, &result);
   // Only classes seen at least once become tracks (the others are reported).
   result.detections_per_class.assign(names.size(), 0);
   for (const auto& fd : dets) {
@@ -260,8 +487,11 @@ ImitateResult RunImitation(const ImitateOptions& o) {
       }
     };
   }
+  std::vector<std::vector<double>> measured;  // by track: the foreground hand's own depth
+  if (!result.hand_depth_m.empty() && !class_of_track.empty() && class_of_track[0] == 0)
+    measured.push_back(result.hand_depth_m);
   result.tracks = trajectory::BuildTracks(track_names, compact, depth_of, cam, result.times,
-                                          o.config.tracks, model_depth_of);
+                                          o.config.tracks, model_depth_of, measured);
   if (model_failures > 0)
     log::Warn("imitate: the depth model could not be scaled on {} frame(s)", model_failures);
 
@@ -369,6 +599,7 @@ ImitateResult RunImitation(const ImitateOptions& o) {
   for (const auto& s : result.segmentation.objects) {
     seg["order"].push_back(s.name);
     seg["objects"][s.name] = {{"grasp_frame", s.grasp},
+                              {"grasp_nearest_frame", s.grasp_nearest},
                               {"release_frame", s.release},
                               {"release_mixture_frame", s.release_mixture},
                               {"release_from_hand", s.release_from_hand},
@@ -383,11 +614,17 @@ ImitateResult RunImitation(const ImitateOptions& o) {
   WriteFileAtomic(o.out / "segmentation.json", seg.dump(2) + "\n");
   WriteFileAtomic(o.out / "task.json", task.ToJson());
   std::string md = fmt::format(
-      "# Imitation of {}\n\n{} frames at {:.1f} FPS.\n\n| class | frames detected |\n|---|---|\n",
-      o.recording.string(), n, task.fps);
+      "# Imitation of {}\n\n{} frames at {:.1f} FPS; the hand from {}.\n\n"
+      "| class | frames tracked | frames detected (>= {:.2f}) |\n|---|---|---|\n",
+      o.recording.string(), n, task.fps, result.hand_source, o.config.confidence);
   for (std::size_t c = 0; c < names.size(); ++c)
-    md += fmt::format("| {} | {} ({:.0f}%) |\n", names[c], result.detections_per_class[c],
-                      100.0 * result.detections_per_class[c] / n);
+    md += fmt::format("| {} | {} ({:.0f}%) | {} ({:.0f}%) |\n", names[c],
+                      result.detections_per_class[c], 100.0 * result.detections_per_class[c] / n,
+                      result.gate.confident[c], 100.0 * result.gate.confident[c] / n);
+  if (result.hand_compared > 0)
+    md +=
+        fmt::format("\nHand model vs foreground: {} of {} frames disagree (hand_agreement.csv).\n",
+                    result.hand_disagreements, result.hand_compared);
   md += "\n| # | skill | object | frames |\n|---|---|---|---|\n";
   int k = 0;
   for (const auto& st : result.segmentation.sequence)
@@ -395,11 +632,18 @@ ImitateResult RunImitation(const ImitateOptions& o) {
   WriteFileAtomic(o.out / "summary.md", md);
   nlohmann::ordered_json rates;
   rates["frames"] = n;
+  rates["hand_source"] = result.hand_source;
   rates["classes"] = nlohmann::ordered_json::array();
   for (std::size_t c = 0; c < names.size(); ++c)
     rates["classes"].push_back({{"name", names[c]},
-                                {"frames_detected", result.detections_per_class[c]},
-                                {"rate", static_cast<double>(result.detections_per_class[c]) / n}});
+                                {"frames_tracked", result.detections_per_class[c]},
+                                {"frames_detected", result.gate.confident[c]},
+                                {"rate", static_cast<double>(result.detections_per_class[c]) / n},
+                                {"gate_rejected_frames", result.gate.rejected[c]},
+                                {"restarts", result.gate.restarts[c]}});
+  if (result.hand_compared > 0)
+    rates["hand_agreement"] = {{"frames_compared", result.hand_compared},
+                               {"frames_disagreeing", result.hand_disagreements}};
   WriteFileAtomic(o.out / "detection_rates.json", rates.dump(2) + "\n");
   WriteImitationPlots(result, o.out);
   return result;
@@ -431,6 +675,93 @@ TruthComparison CompareWithTruth(const ImitateResult& result, const fs::path& ev
     c.pieces.push_back(piece);
   }
   c.order_correct = c.found_order == c.true_order;
+  const fs::path truth = events_json.parent_path();
+  const auto track_of = [&](const std::string& name) -> const trajectory::Track* {
+    for (const auto& t : result.tracks)
+      if (t.name == name) return &t;
+    return nullptr;
+  };
+  // Coverage: frames with a track among those where the truth shows half of the piece or more.
+  for (auto& piece : c.pieces) {
+    const auto it = std::find(result.names.begin(), result.names.end(), piece.name);
+    if (it != result.names.end()) {
+      const auto k = static_cast<std::size_t>(it - result.names.begin());
+      piece.tracked_frames = result.detections_per_class[k];
+      piece.detected_frames = result.gate.confident[k];
+    }
+  }
+  if (fs::is_directory(truth / "visibility")) {
+    for (auto& piece : c.pieces) piece.visible_frames = 0;
+    for (std::size_t f = 0; f < result.frame_indices.size(); ++f) {
+      const fs::path file =
+          truth / "visibility" / (recording::FrameName(result.frame_indices[f]) + ".csv");
+      if (!fs::exists(file)) continue;
+      std::istringstream in(ReadFile(file));
+      std::string line;
+      std::getline(in, line);  // header
+      for (int no = 2; std::getline(in, line); ++no) {
+        std::vector<std::string> cells;
+        std::stringstream ls(line);
+        for (std::string cell; std::getline(ls, cell, ',');) cells.push_back(cell);
+        if (cells.size() != 4)
+          throw Error(fmt::format("{}:{}: expected instance,name,visible_px,amodal_px, got '{}'",
+                                  file.string(), no, line));
+        const double visible = std::stod(cells[2]), amodal = std::stod(cells[3]);
+        if (!(amodal > 0) || visible < 0.5 * amodal) continue;
+        for (auto& piece : c.pieces) {
+          if (piece.name != cells[1]) continue;
+          ++piece.visible_frames;
+          const auto* t = track_of(piece.name);
+          piece.tracked_visible_frames +=
+              t && std::isfinite(t->pixel(static_cast<long>(f), 0)) ? 1 : 0;
+        }
+      }
+    }
+    for (const auto& piece : c.pieces)
+      if (piece.visible_frames > 0) {
+        const double cov = static_cast<double>(piece.tracked_visible_frames) / piece.visible_frames;
+        c.min_coverage = c.min_coverage < 0 ? cov : std::min(c.min_coverage, cov);
+      }
+  }
+  // The hand: the smoothed track against the palm centre, where the truth labels show the hand.
+  const fs::path hand_csv = truth / "hand.csv", data_yaml = truth / "data.yaml";
+  if (fs::exists(hand_csv) && fs::exists(data_yaml) && !result.tracks.empty()) {
+    const auto truth_names = detect::ReadDataYaml(data_yaml, "").names;
+    const auto hit = std::find(truth_names.begin(), truth_names.end(), "hand");
+    std::istringstream in(ReadFile(hand_csv));
+    std::string line;
+    std::getline(in, line);
+    std::map<int, Eigen::Vector3d> palm;
+    while (std::getline(in, line)) {
+      std::vector<std::string> cells;
+      std::stringstream ls(line);
+      for (std::string cell; std::getline(ls, cell, ',');) cells.push_back(cell);
+      if (cells.size() >= 6 && cells[2] == "1")
+        palm[std::stoi(cells[0])] = {std::stod(cells[3]), std::stod(cells[4]), std::stod(cells[5])};
+    }
+    std::vector<double> err;
+    for (std::size_t f = 0; f < result.frame_indices.size(); ++f) {
+      const int index = result.frame_indices[f];
+      const auto p = palm.find(index);
+      if (p == palm.end() || hit == truth_names.end()) continue;
+      const fs::path labels = truth / "labels" / (recording::FrameName(index) + ".txt");
+      if (!fs::exists(labels)) continue;
+      bool in_view = false;
+      std::istringstream ls(ReadFile(labels));
+      for (int cls; ls >> cls;) {
+        in_view = in_view || cls == hit - truth_names.begin();
+        std::getline(ls, line);
+      }
+      if (!in_view) continue;
+      err.push_back(
+          (result.tracks[0].smoothed.row(static_cast<long>(f)).transpose() - p->second).norm());
+    }
+    if (!err.empty()) {
+      std::nth_element(err.begin(), err.begin() + static_cast<long>(err.size() / 2), err.end());
+      c.hand_median_error_m = err[err.size() / 2];
+      c.hand_frames_compared = static_cast<int>(err.size());
+    }
+  }
   return c;
 }
 
@@ -441,12 +772,19 @@ std::string TruthComparisonJson(const TruthComparison& c) {
   j["found_order"] = c.found_order;
   j["max_grasp_error_frames"] = c.max_grasp_error;
   j["max_release_error_frames"] = c.max_release_error;
+  j["min_coverage"] = c.min_coverage;
+  j["hand_median_error_m"] = c.hand_median_error_m;
+  j["hand_frames_compared"] = c.hand_frames_compared;
   j["pieces"] = nlohmann::ordered_json::array();
   for (const auto& p : c.pieces)
     j["pieces"].push_back({{"name", p.name},
                            {"found", p.found},
                            {"grasp_error_frames", p.grasp_error},
-                           {"release_error_frames", p.release_error}});
+                           {"release_error_frames", p.release_error},
+                           {"frames_tracked", p.tracked_frames},
+                           {"frames_detected", p.detected_frames},
+                           {"frames_half_visible", p.visible_frames},
+                           {"frames_half_visible_tracked", p.tracked_visible_frames}});
   return j.dump(2) + "\n";
 }
 

@@ -13,6 +13,8 @@
 #include "dmp/dmp.h"
 #include "segmentation/segment.h"
 #include "task/task_model.h"
+#include "trajectory/foreground.h"
+#include "trajectory/gating.h"
 #include "trajectory/mono_depth.h"
 #include "trajectory/tracks.h"
 
@@ -30,20 +32,30 @@ struct ImitateConfig {
   // Optional monocular depth model for detections without valid depth (model empty: off; then
   // depth is interpolated from neighbouring frames).
   trajectory::MonoDepthOptions depth_model;
+  trajectory::ForegroundOptions foreground;  // the hand with no model (hand: auto)
+  trajectory::GateOptions gate;              // tracks through weak and missed detections
+  // Detect on overlapping tiles of the frame when the letterboxed frame would shrink the pieces:
+  // "auto" (tiles when the frame is over 1.5x the model's input), "off", or "on".
+  std::string tiles = "auto";
 };
 
 // Reads `imitate:` keys (robot_from_camera as 16 numbers row-major, approach_axis,
-// approach_offset_m, kalman, gmm, release, dmp, depth_model, min_travel_m, confidence). Violations
-// are recorded.
+// approach_offset_m, kalman, gmm, release, dmp, depth_model, foreground, gate, tiles,
+// min_travel_m, confidence). Violations are recorded.
 ImitateConfig ReadImitateConfig(ConfigNode& root);
 ImitateConfig LoadImitateConfig(const std::filesystem::path& file,
                                 const std::vector<std::string>& overrides = {});
 
 struct ImitateOptions {
   std::filesystem::path recording, out;
-  std::filesystem::path objects_model, hand_model;  // ONNX
-  std::filesystem::path detections;                 // or a folder of NNNNNN.txt
-  std::vector<std::string> names;                   // class names of the label files
+  std::filesystem::path objects_model;  // ONNX
+  std::filesystem::path detections;     // or a folder of NNNNNN.txt
+  std::vector<std::string> names;       // class names of the label files
+  // Where the hand comes from: "auto" (the RGB-D foreground tracker, no model), "none" (the
+  // objects' own hand class: the objects model's or the label files'), or a YOLO ONNX model with
+  // a hand class. Empty: "none" when the objects have a hand class, else "auto". With a model,
+  // the foreground tracker runs too and their disagreement is reported per frame.
+  std::string hand;
   std::string hand_class = "hand";
   std::vector<std::string> pieces;  // the task's objects; empty: every object that moves
   // Objects known not to move (the boxes, fixtures): never task objects, whatever their
@@ -60,7 +72,13 @@ struct ImitateResult {
   std::vector<trajectory::Track> tracks;  // hand first
   std::vector<std::string> static_objects;
   std::vector<double> times;
-  std::vector<int> detections_per_class;  // frames with a detection, hand first
+  std::vector<int> frame_indices;                 // the recording's frame numbers
+  std::vector<std::string> names;                 // every class, hand first
+  std::vector<int> detections_per_class;          // frames with a detection, hand first
+  std::string hand_source;                        // "foreground", "model" or "detections"
+  trajectory::GateStats gate;                     // per class of `names`
+  int hand_compared = 0, hand_disagreements = 0;  // model vs foreground, frames
+  std::vector<double> hand_depth_m;  // the foreground hand's own depth per frame (NaN: none)
 };
 
 // Writes into options.out: trajectories/*.csv, segmentation.json, task.json, summary.md.
@@ -75,9 +93,17 @@ struct TruthComparison {
     std::string name;
     bool found = false;
     int grasp_error = 0, release_error = 0;
+    // Frames where the truth shows at least half of the piece (truth/visibility), and those of
+    // them with a track; -1 where the recording has no visibility truth.
+    int visible_frames = -1, tracked_visible_frames = 0;
+    int tracked_frames = 0, detected_frames = 0;
   };
   std::vector<Piece> pieces;
   int max_grasp_error = 0, max_release_error = 0;  // absolute, over the pieces found
+  double min_coverage = -1;  // the least of tracked_visible / visible over the pieces
+  // The hand track against truth/hand.csv (the palm centre) where the hand is in view.
+  double hand_median_error_m = -1;
+  int hand_frames_compared = 0;
 };
 TruthComparison CompareWithTruth(const ImitateResult& result,
                                  const std::filesystem::path& events_json);

@@ -50,7 +50,8 @@ std::vector<Track> BuildTracks(const std::vector<std::string>& names,
                                const std::vector<FrameDetections>& detections,
                                const DepthOfFrame& depth_of_frame, const CameraIntrinsics& camera,
                                const std::vector<double>& times, const TrackOptions& options,
-                               const ModelDepthOfFrame& model_depth_of_frame) {
+                               const ModelDepthOfFrame& model_depth_of_frame,
+                               const std::vector<std::vector<double>>& measured_depth) {
   const int n = static_cast<int>(detections.size());
   if (static_cast<int>(times.size()) != n)
     throw Error(fmt::format("tracks: {} frames of detections but {} timestamps", n, times.size()));
@@ -86,7 +87,12 @@ std::vector<Track> BuildTracks(const std::vector<std::string>& names,
       Track& t = tracks[c];
       t.pixel.row(f) = box.center.transpose();
       ++t.detected_frames;
-      t.depth[f] = WindowMedianDepth(depth, box.center.x(), box.center.y(), half_of(box));
+      const bool measured = c < measured_depth.size() &&
+                            static_cast<std::size_t>(f) < measured_depth[c].size() &&
+                            std::isfinite(measured_depth[c][static_cast<std::size_t>(f)]);
+      t.depth[f] = measured
+                       ? measured_depth[c][static_cast<std::size_t>(f)]
+                       : WindowMedianDepth(depth, box.center.x(), box.center.y(), half_of(box));
       if (std::isfinite(t.depth[f]))
         ++t.depth_frames;
       else

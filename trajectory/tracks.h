@@ -61,13 +61,16 @@ double WindowMedianDepth(const Image<float>& depth_m, double u, double v, int ha
 // where a detection has no valid depth, and those get Fill::kDepthModel instead of
 // interpolation. Throws Error when a class is never detected, or detected but never with valid
 // depth, naming the class.
+// `measured_depth[c][f]`, when given and finite, is class c's depth in frame f measured by its
+// source (the foreground hand's median over its own pixels), used instead of the window median.
 using DepthOfFrame = std::function<Image<float>(int)>;
 using ModelDepthOfFrame = std::function<Image<float>(int, const Image<float>& sensor_depth_m)>;
 std::vector<Track> BuildTracks(const std::vector<std::string>& names,
                                const std::vector<FrameDetections>& detections,
                                const DepthOfFrame& depth_of_frame, const CameraIntrinsics& camera,
                                const std::vector<double>& times, const TrackOptions& options,
-                               const ModelDepthOfFrame& model_depth_of_frame = {});
+                               const ModelDepthOfFrame& model_depth_of_frame = {},
+                               const std::vector<std::vector<double>>& measured_depth = {});
 
 // Drops each detection with probability `fraction` (seeded): robustness studies.
 std::vector<FrameDetections> DropDetections(const std::vector<FrameDetections>& detections,

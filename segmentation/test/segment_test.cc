@@ -93,6 +93,22 @@ void AddObject(Scenario& s, const std::string& name, const Eigen::Vector3d& a,
   s.objects.push_back(o);
 }
 
+TEST(Segment, TheGraspIsTheEndOfTheHandsStayAtThePiece) {
+  // The hand reaches the piece at frame 60 and stays there while the fingers close; the piece
+  // leaves with it at frame 72.
+  Scenario s;
+  s.hand.position.setConstant(1.0);
+  s.hand.valid.assign(400, true);
+  AddObject(s, "cuboid", {0.0, 0.1, 0.0}, {0.3, 0.1, 0.0}, 30, 72, 130);
+  for (int f = 60; f < 72; ++f) s.hand.position.row(f) = Eigen::RowVector3d(0.0, 0.1, 0.0);
+  const Segmentation seg = Segment(s.hand, s.objects);
+  EXPECT_EQ(seg.objects[0].grasp_nearest, 60);
+  EXPECT_NEAR(seg.objects[0].grasp, 72, 1);
+  SegmentOptions paper;
+  paper.grasp_tolerance_m = 0;  // the nearest frame itself
+  EXPECT_EQ(Segment(s.hand, s.objects, paper).objects[0].grasp, 60);
+}
+
 TEST(Segment, FindsGraspAndReleaseAndOrdersByGrasp) {
   Scenario s;
   s.hand.position.setConstant(1.0);  // far away where not set

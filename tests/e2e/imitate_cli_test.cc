@@ -8,6 +8,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
+
 #include "core/io.h"
 #include "detect/onnx_builder.h"
 #include "tests/support/cli_runner.h"
@@ -58,6 +60,22 @@ TEST_F(ImitateCli, RecordingToTaskToRobotProgramAndTheStepsAlone) {
   EXPECT_THAT(ReadFile(*dir_ / "imitate" / "evaluation.json"),
               HasSubstr("\"order_correct\": true"));
   EXPECT_THAT(ReadFile(*dir_ / "imitate" / "summary.md"), HasSubstr("| hand |"));
+  // The hand with no model: the RGB-D foreground of the same recording (the sleeved forearm
+  // enters from the border), the pieces from their labels.
+  r = Run(fmt::format(
+      "imitate {0} --detections {0}/truth/labels --data {0}/truth/data.yaml --hand auto "
+      "--fixtures grayBox,blueBox --truth {0}/truth/events.json --out {1}/auto",
+      Demo(), dir_->string()));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_THAT(r.out, HasSubstr("truth: order correct"));
+  EXPECT_THAT(ReadFile(*dir_ / "auto" / "summary.md"), HasSubstr("the hand from foreground"));
+  {
+    const auto e = nlohmann::json::parse(ReadFile(*dir_ / "auto" / "evaluation.json"));
+    EXPECT_GT(e["hand_frames_compared"].get<int>(), 300);
+    EXPECT_LT(e["hand_median_error_m"].get<double>(), 0.04);
+    EXPECT_LE(e["max_grasp_error_frames"].get<int>(), 15);
+    EXPECT_GE(e["min_coverage"].get<double>(), 0.95);
+  }
   r =
       Run(fmt::format("plan --task {}/task.json --start 0.1,0.2,0.5 --objects "
                       "'star=0.05,0.0,0.8;cuboid=0.2,0.0,0.8' "
@@ -91,13 +109,19 @@ TEST_F(ImitateCli, RecordingToTaskToRobotProgramAndTheStepsAlone) {
 
 TEST_F(ImitateCli, BadInputIsNamed) {
   Simulate("--size 96x54 --set 'task.pieces=[star]'");
-  auto r = Run(fmt::format("imitate {0} --detections {0}/truth/labels --names a,b,c --out {1}/x",
-                           Demo(), dir_->string()));
+  auto r = Run(fmt::format(
+      "imitate {0} --detections {0}/truth/labels --names a,b,c --hand none --out {1}/x", Demo(),
+      dir_->string()));
   EXPECT_EQ(r.code, 1);
-  EXPECT_THAT(r.err, HasSubstr("the hand class 'hand' is not among the names"));
+  EXPECT_THAT(r.err, HasSubstr("--hand none takes the hand from the objects' class 'hand', but "
+                               "--names/--data has no such class (classes: a, b, c)"));
+  r = Run(fmt::format("imitate {0} --detections {0}/truth/labels --names a,b,c --out {1}/x",
+                      Demo(), dir_->string()));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_THAT(r.err, HasSubstr("000000.txt:3: class 4 is not one of the 3 names"));
   r = Run(fmt::format("imitate {0} --out {1}/y", Demo(), dir_->string()));
   EXPECT_EQ(r.code, 2);
-  EXPECT_THAT(r.err, HasSubstr("--objects and --hand"));
+  EXPECT_THAT(r.err, HasSubstr("give --objects (an ONNX model) or --detections"));
   r =
       Run(fmt::format("imitate {0} --detections {0}/truth/labels --data {0}/truth/data.yaml "
                       "--pieces sphere --out {1}/z",

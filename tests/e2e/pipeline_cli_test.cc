@@ -46,6 +46,7 @@ class PipelineCli : public ::testing::Test {
          {"generate.scenes=5", "generate.views=1", "generate.width=64", "generate.height=48",
           "train.epochs=1", "train.imgsz=64", "train.model=t", "train.batch=2",
           "train.max_batches=2", "demo.width=96", "demo.height=54", "imitate.detections=truth",
+          "hand=true", "hand_instances=2", "imitate.hand=none",
           "objects_set=[drop.min_time_s=0.5,drop.max_time_s=1]"})
       s += fmt::format(" --set 'pipeline.{}'", kv);
     return s;

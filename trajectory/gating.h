@@ -1,0 +1,40 @@
+// One track per class through weak and missed detections. "The most confident detection per
+// class and frame" loses a piece the detector sees weakly and jumps to a distractor of the same
+// class; instead each class keeps a track in the image: its box centre is predicted from its
+// motion (constant velocity over at most `max_extrapolation_frames`), a detection is accepted
+// down to `floor_confidence` inside the gate around the prediction (a radius of `gate_box_sizes`
+// times the box's diagonal, at least `gate_min_px`, growing by `gate_growth` of the image width
+// per unmatched frame), the nearest such one wins when there are two, and a track that has
+// missed more than `max_gap_frames` is restarted by a detection of at least `start_confidence`
+// anywhere. The result keeps at most one detection per class and frame.
+#pragma once
+
+#include <vector>
+
+#include "trajectory/tracks.h"
+
+namespace cad2skill::trajectory {
+
+struct GateOptions {
+  float start_confidence = 0.25f;  // starts (and restarts) a track
+  float floor_confidence = 0.05f;  // accepted inside the gate
+  double gate_box_sizes = 1.0;
+  double gate_min_px_fraction = 0.02;  // of the image width
+  double gate_growth = 0.01;           // of the image width per frame since the last match
+  int max_extrapolation_frames = 5;
+  int max_gap_frames = 30;
+  double velocity_smoothing = 0.5;  // weight of the newest velocity
+};
+
+struct GateStats {
+  std::vector<int> tracked;    // per class: frames with an accepted detection
+  std::vector<int> confident;  // per class: frames with a detection >= start_confidence
+  std::vector<int> rejected;   // per class: frames whose detections all fell outside the gate
+  std::vector<int> restarts;   // per class: restarts after a long gap
+};
+
+std::vector<FrameDetections> GateDetections(const std::vector<FrameDetections>& detections,
+                                            int classes, int image_width,
+                                            const GateOptions& options, GateStats* stats = nullptr);
+
+}  // namespace cad2skill::trajectory
