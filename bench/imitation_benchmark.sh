@@ -1,32 +1,64 @@
 #!/usr/bin/env bash
 # The imitation chain on synthetic demonstrations with ground truth: five camera views x SEEDS
-# seeds at 320x180, detections from the truth labels with a fraction dropped at random. Prints
-# the order check and the worst grasp and release errors per run: the table in
-# docs/imitation.md. Not a test (about half a minute per demonstration on 2 cores).
+# seeds at SIZE (default 640x360), each imitated in up to three ways (MODES):
+#   truth  pieces and hand from the truth labels, a fraction DROP of them dropped at random
+#   auto   pieces from the truth labels, the hand from the RGB-D foreground (--hand auto)
+#   own    pieces from the detector the quick pipeline trains (MODEL), the hand from the
+#          foreground: no truth and no hand model at all
+# Prints per run the order check, the worst grasp and release errors (frames), the least
+# per-piece coverage (frames tracked / frames where the piece is at least half visible) and the
+# hand point's median distance to the truth's palm centre: the tables in docs/imitation.md.
+# Not a test (one to two minutes per demonstration on 2 cores). A demonstration already made
+# with the same settings is reused (simulate-demo resumes).
 #
-#   bench/imitation_benchmark.sh [OUT_DIR] [SEEDS] [DROP]   (CAMERAS="left side" for a subset)
+#   bench/imitation_benchmark.sh [OUT_DIR] [SEEDS] [DROP]
+#   CAMERAS="left side" MODES="own" MODEL=runs/quick/train/best.onnx SIZE=640x360 ...
 set -euo pipefail
 out=${1:-out/bench_imitation}
 seeds=${2:-2}
 drop=${3:-0.2}
 bin=${CAD2SKILL:-build/cad2skill}
+model=${MODEL:-runs/quick/train/best.onnx}
+size=${SIZE:-640x360}
+modes=${MODES:-truth auto own}
 mkdir -p "$out"
-printf "%-6s %-4s %-8s %-6s %-6s %-9s %-9s\n" camera seed order grasp release hand_dv obj_dv
+field() {  # field FILE KEY: a number from evaluation.json
+  sed -n "s/^  \"$2\": \([-0-9.e]*\),\{0,1\}$/\1/p" "$1" | head -1
+}
+printf "%-6s %-4s %-6s %-8s %-6s %-8s %-9s %-8s %-6s\n" camera seed mode order grasp release \
+  coverage hand_mm s
 for camera in ${CAMERAS:-front high left right side}; do
   for seed in $(seq 1 "$seeds"); do
     demo="$out/demo_${camera}_$seed"
-    rm -rf "$demo"
     "$bin" simulate-demo --config configs/demo_paper.yaml --camera "$camera" --seed "$seed" \
-      --size 320x180 --out "$demo" > "$demo.txt" 2> /dev/null
-    "$bin" imitate "$demo" --detections "$demo/truth/labels" --data "$demo/truth/data.yaml" \
-      --drop-detections "$drop" --seed "$seed" --truth "$demo/truth/events.json" \
-      --out "$out/imitate_${camera}_$seed" > "$out/imitate_${camera}_$seed.txt" 2>&1 || true
-    line=$(grep '^truth:' "$out/imitate_${camera}_$seed.txt" || echo "truth: FAILED")
-    order=$(echo "$line" | sed -n 's/.*order \([A-Za-z]*\);.*/\1/p')
-    grasp=$(echo "$line" | sed -n 's/.*grasp error| \([0-9]*\) frames.*/\1/p')
-    release=$(echo "$line" | sed -n 's/.*release error| \([0-9]*\) frames.*/\1/p')
-    valid=$(grep '^valid depth' "$demo.txt" | sed 's/valid depth: hand \([0-9.]*\)%, objects \([0-9.]*\)%/\1 \2/')
-    printf "%-6s %-4s %-8s %-6s %-6s %-9s %-9s\n" "$camera" "$seed" "${order:-FAILED}" "${grasp:--}" \
-      "${release:--}" $valid
+      --size "$size" --out "$demo" > "$demo.txt" 2> /dev/null
+    for mode in $modes; do
+      run="$out/imitate_${mode}_${camera}_$seed"
+      case $mode in
+        truth) args=(--detections "$demo/truth/labels" --data "$demo/truth/data.yaml" --hand none
+                     --drop-detections "$drop" --seed "$seed") ;;
+        auto) args=(--detections "$demo/truth/labels" --data "$demo/truth/data.yaml" --hand auto) ;;
+        own) args=(--objects "$model" --hand auto) ;;
+        *) echo "unknown mode $mode" >&2; exit 2 ;;
+      esac
+      start=$(date +%s.%N)
+      "$bin" imitate "$demo" "${args[@]}" --fixtures grayBox,blueBox \
+        --truth "$demo/truth/events.json" --out "$run" > "$run.txt" 2>&1 || true
+      seconds=$(echo "$(date +%s.%N) - $start" | bc)
+      line=$(grep '^truth:' "$run.txt" || echo "truth: FAILED")
+      order=$(echo "$line" | sed -n 's/.*order \([A-Za-z]*\);.*/\1/p')
+      grasp=$(echo "$line" | sed -n 's/.*grasp error| \([0-9]*\) frames.*/\1/p')
+      release=$(echo "$line" | sed -n 's/.*release error| \([0-9]*\) frames.*/\1/p')
+      coverage=-
+      hand=-
+      if [ -f "$run/evaluation.json" ]; then
+        coverage=$(field "$run/evaluation.json" min_coverage)
+        hand=$(field "$run/evaluation.json" hand_median_error_m)
+        hand=$(echo "$hand * 1000" | bc -l | xargs printf "%.1f")
+        coverage=$(printf "%.3f" "$coverage")
+      fi
+      printf "%-6s %-4s %-6s %-8s %-6s %-8s %-9s %-8s %-6.0f\n" "$camera" "$seed" "$mode" \
+        "${order:-FAILED}" "${grasp:--}" "${release:--}" "$coverage" "$hand" "$seconds"
+    done
   done
 done

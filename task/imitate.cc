@@ -105,10 +105,17 @@ ImitateConfig ReadImitateConfig(ConfigNode& root) {
     g.Read("gate_growth", &t.gate_growth, Range::Closed(0, 1));
     g.Read("max_extrapolation_frames", &t.max_extrapolation_frames, Range::Closed(0, 100000));
     g.Read("max_gap_frames", &t.max_gap_frames, Range::Closed(0, 100000));
+    g.Read("gate_max_px_fraction", &t.gate_max_px_fraction, Range::Closed(0, 10));
+    g.Read("static_px_per_frame", &t.static_px_per_frame, Range::Closed(0, 1000));
+    g.Read("confirm_frames", &t.confirm_frames, Range::Closed(0, 1000));
+    int window = static_cast<int>(t.confirm_window);
+    g.Read("confirm_window", &window, Range::Closed(0, 1000));
+    t.confirm_window = static_cast<std::size_t>(window);
     g.Read("velocity_smoothing", &t.velocity_smoothing, Range::Closed(0, 1));
     g.Finish();
   }
   n.Read("tiles", &c.tiles, {"auto", "on", "off"});
+  n.Read("tile_scale", &c.tile_scale, Range::Closed(0.05, 4));
   n.Read("min_travel_m", &c.min_travel_m, Range::NonNegative());
   double conf = c.confidence;
   n.Read("confidence", &conf, Range::Closed(0, 1));
@@ -178,16 +185,33 @@ cv::Mat FrameBgr(const recording::Recording& rec, int f) {
   return ToBgr(recording::ReadColor(rec, rec.frames[static_cast<std::size_t>(f)]));
 }
 
-// Detections on overlapping tiles of the frame (each about the model's input in size, so that a
-// piece keeps its pixels), mapped back and merged by class with rotated NMS.
+// Detections on the whole frame and on overlapping tiles of tw x th pixels (the model's input
+// over the tile scale, so that a piece keeps its pixels), mapped back and merged by class with
+// rotated NMS.
+struct Tiling {
+  int cols = 1, rows = 1, tw = 0, th = 0;
+};
+Tiling TilesFor(const CameraIntrinsics& cam, const detect::Detector& d, const ImitateConfig& c) {
+  Tiling t{1, 1, cam.width, cam.height};
+  if (c.tiles == "off") return t;
+  const double full = std::min(static_cast<double>(d.input_width()) / cam.width,
+                               static_cast<double>(d.input_height()) / cam.height);
+  if (c.tiles == "auto" && full >= 0.8 * c.tile_scale) return t;
+  t.tw = std::min(cam.width, static_cast<int>(std::lround(d.input_width() / c.tile_scale)));
+  t.th = std::min(cam.height, static_cast<int>(std::lround(d.input_height() / c.tile_scale)));
+  // At least a fifth of a tile overlaps its neighbour.
+  t.cols = t.tw < cam.width ? static_cast<int>(std::ceil(cam.width / (0.8 * t.tw))) : 1;
+  t.rows = t.th < cam.height ? static_cast<int>(std::ceil(cam.height / (0.8 * t.th))) : 1;
+  return t;
+}
+
 std::vector<detect::Detection> DetectTiled(detect::Detector& det, const cv::Mat& bgr,
-                                           const detect::DecodeOptions& decode, int cols,
-                                           int rows) {
+                                           const detect::DecodeOptions& decode, const Tiling& t) {
+  const int cols = t.cols, rows = t.rows, tw = t.tw, th = t.th;
   if (cols * rows <= 1) return det.Detect(bgr, decode);
   const int w = bgr.cols, h = bgr.rows;
-  const int tw = std::min(w, static_cast<int>(std::ceil(1.25 * w / cols)));
-  const int th = std::min(h, static_cast<int>(std::ceil(1.25 * h / rows)));
-  std::vector<detect::Detection> all;
+  // The whole frame too: what a tile cuts or sees at the wrong scale, it may still see.
+  std::vector<detect::Detection> all = det.Detect(bgr, decode);
   for (int r = 0; r < rows; ++r)
     for (int c = 0; c < cols; ++c) {
       const int x0 = cols == 1 ? 0 : (w - tw) * c / (cols - 1);
@@ -394,21 +418,12 @@ ImitateResult RunImitation(const ImitateOptions& o) {
   if (objects || hand_model) {
     detect::DecodeOptions decode;
     decode.conf = std::min(cfg.confidence, cfg.gate.floor_confidence);
-    const auto tiling = [&](const detect::Detector& d) {
-      // Tiles of about the model's input: as many as the frame holds over 1.5x of it.
-      if (cfg.tiles == "off") return std::pair{1, 1};
-      const double sx = static_cast<double>(cam.width) / d.input_width(),
-                   sy = static_cast<double>(cam.height) / d.input_height();
-      const int cols = std::max(1, static_cast<int>(std::lround(sx))),
-                rows = std::max(1, static_cast<int>(std::lround(sy)));
-      if (cfg.tiles == "on" || std::max(sx, sy) > 1.5) return std::pair{cols, rows};
-      return std::pair{1, 1};
-    };
-    const auto [ocols, orows] = objects ? tiling(*objects) : std::pair{1, 1};
-    if (objects && ocols * orows > 1)
-      log::Info("imitate: objects detected on {} x {} tiles of the {}x{} frames ({}x{} input)",
-                ocols, orows, cam.width, cam.height, objects->input_width(),
-                objects->input_height());
+    const Tiling tiles = objects ? TilesFor(cam, *objects, cfg) : Tiling{};
+    if (tiles.cols * tiles.rows > 1)
+      log::Info(
+          "imitate: objects detected on {} x {} tiles of {}x{} in the {}x{} frames ({}x{} input)",
+          tiles.cols, tiles.rows, tiles.tw, tiles.th, cam.width, cam.height, objects->input_width(),
+          objects->input_height());
     const bool one_model = hand_model && objects &&
                            fs::weakly_canonical(o.objects_model) == fs::weakly_canonical(o.hand);
     const auto hand_id = hand_model ? std::find(hand_model->names().begin(),
@@ -418,7 +433,7 @@ ImitateResult RunImitation(const ImitateOptions& o) {
     for (int f = 0; f < n; ++f) {
       const cv::Mat bgr = FrameBgr(rec, f);
       std::vector<detect::Detection> found;
-      if (objects) found = DetectTiled(*objects, bgr, decode, ocols, orows);
+      if (objects) found = DetectTiled(*objects, bgr, decode, tiles);
       for (const auto& d : found) add(f, d, remap[static_cast<std::size_t>(d.class_id)]);
       if (hand_model)
         for (const auto& d : one_model ? found : hand_model->Detect(bgr, decode))

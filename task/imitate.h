@@ -35,8 +35,10 @@ struct ImitateConfig {
   trajectory::ForegroundOptions foreground;  // the hand with no model (hand: auto)
   trajectory::GateOptions gate;              // tracks through weak and missed detections
   // Detect on overlapping tiles of the frame when the letterboxed frame would shrink the pieces:
-  // "auto" (tiles when the frame is over 1.5x the model's input), "off", or "on".
+  // tiles of the model's input / tile_scale pixels (so the frame is seen at that scale); "auto"
+  // tiles when the whole frame would be seen at under 0.8 x tile_scale, "on" always, "off" never.
   std::string tiles = "auto";
+  double tile_scale = 0.65;
 };
 
 // Reads `imitate:` keys (robot_from_camera as 16 numbers row-major, approach_axis,

@@ -4,6 +4,87 @@
 #include <cmath>
 
 namespace cad2skill::trajectory {
+namespace {
+
+struct Counts {
+  int tracked = 0, rejected = 0, restarts = 0;
+};
+
+// Whether detections of class c near `d` follow in at least confirm_frames of the next
+// confirm_window frames of `order` after position i.
+bool Confirmed(const std::vector<FrameDetections>& detections, int c, const detect::Detection& d,
+               const std::vector<int>& order, std::size_t i, int image_width,
+               const GateOptions& o) {
+  const double radius = std::max(o.gate_min_px_fraction * image_width,
+                                 o.gate_box_sizes * std::hypot(d.box.width, d.box.height));
+  int support = 0;
+  for (std::size_t j = i + 1; j < order.size() && j <= i + o.confirm_window; ++j)
+    for (const auto& e : detections[static_cast<std::size_t>(order[j])])
+      if (e.class_id == c && e.confidence >= o.floor_confidence &&
+          (e.box.center - d.box.center).norm() <= radius) {
+        ++support;
+        break;
+      }
+  return support >= o.confirm_frames;
+}
+
+// One class over the frames in `order` (forward or backward in time), the track started at
+// `order[0]` by `seed`. Accepted detections go into `out`.
+Counts GateClass(const std::vector<FrameDetections>& detections, int c, int image_width,
+                 const GateOptions& o, const std::vector<int>& order, const detect::Detection& seed,
+                 std::vector<FrameDetections>& out) {
+  Counts k;
+  int last = order[0];
+  Eigen::Vector2d centre = seed.box.center, velocity = Eigen::Vector2d::Zero();
+  double size = std::hypot(seed.box.width, seed.box.height);
+  for (std::size_t i = 1; i < order.size(); ++i) {
+    const int f = order[i];
+    std::vector<const detect::Detection*> mine;
+    for (const auto& d : detections[static_cast<std::size_t>(f)])
+      if (d.class_id == c && d.confidence >= o.floor_confidence) mine.push_back(&d);
+    if (mine.empty()) continue;
+    const int gap = std::abs(f - last);
+    const Eigen::Vector2d predicted = centre + velocity * std::min(gap, o.max_extrapolation_frames);
+    const double radius = std::min(
+        o.gate_max_px_fraction * image_width,
+        std::max(o.gate_min_px_fraction * image_width, o.gate_box_sizes * size) +
+            (velocity.norm() > o.static_px_per_frame ? o.gate_growth * image_width * (gap - 1)
+                                                     : 0.0));
+    const detect::Detection* pick = nullptr;
+    double nearest = radius;
+    for (const auto* d : mine) {
+      const double dist = (d->box.center - predicted).norm();
+      if (dist <= nearest) {
+        nearest = dist;
+        pick = d;
+      }
+    }
+    if (!pick) {
+      ++k.rejected;
+      if (gap <= o.max_gap_frames) continue;
+      // Lost for long: a confident detection anywhere restarts the track, if the detections of
+      // the next frames confirm it (a one-frame false positive does not).
+      for (const auto* d : mine)
+        if (d->confidence >= o.start_confidence && (!pick || d->confidence > pick->confidence) &&
+            Confirmed(detections, c, *d, order, i, image_width, o))
+          pick = d;
+      if (!pick) continue;
+      ++k.restarts;
+      velocity.setZero();
+    } else {
+      const Eigen::Vector2d v = (pick->box.center - centre) / gap;
+      velocity = o.velocity_smoothing * v + (1 - o.velocity_smoothing) * velocity;
+    }
+    centre = pick->box.center;
+    size = std::hypot(pick->box.width, pick->box.height);
+    last = f;
+    ++k.tracked;
+    out[static_cast<std::size_t>(f)].push_back(*pick);
+  }
+  return k;
+}
+
+}  // namespace
 
 std::vector<FrameDetections> GateDetections(const std::vector<FrameDetections>& detections,
                                             int classes, int image_width, const GateOptions& o,
@@ -15,62 +96,33 @@ std::vector<FrameDetections> GateDetections(const std::vector<FrameDetections>& 
   s.confident = s.rejected = s.restarts = s.tracked;
   for (int c = 0; c < classes; ++c) {
     const auto cu = static_cast<std::size_t>(c);
-    bool live = false;
-    int last = -1;
-    Eigen::Vector2d centre = Eigen::Vector2d::Zero(), velocity = Eigen::Vector2d::Zero();
-    double size = 0;
+    // The track starts at the class's first confident detection (the most confident in that
+    // frame) and runs forwards, and backwards from there over the frames before it.
+    const detect::Detection* seed = nullptr;
+    int seed_frame = -1;
     for (int f = 0; f < n; ++f) {
-      std::vector<const detect::Detection*> mine;
       bool confident = false;
-      for (const auto& d : detections[static_cast<std::size_t>(f)])
-        if (d.class_id == c && d.confidence >= o.floor_confidence) {
-          mine.push_back(&d);
-          confident = confident || d.confidence >= o.start_confidence;
+      for (const auto& d : detections[static_cast<std::size_t>(f)]) {
+        if (d.class_id != c || d.confidence < o.start_confidence) continue;
+        confident = true;
+        if (seed_frame < 0 || (seed_frame == f && d.confidence > seed->confidence)) {
+          seed = &d;
+          seed_frame = f;
         }
+      }
       s.confident[cu] += confident;
-      if (mine.empty()) continue;
-      const detect::Detection* pick = nullptr;
-      const int gap = live ? f - last : 0;
-      if (live) {
-        const Eigen::Vector2d predicted =
-            centre + velocity * std::min(gap, o.max_extrapolation_frames);
-        const double radius =
-            std::max(o.gate_min_px_fraction * image_width, o.gate_box_sizes * size) +
-            o.gate_growth * image_width * (gap - 1);
-        double nearest = radius;
-        for (const auto* d : mine) {
-          const double dist = (d->box.center - predicted).norm();
-          if (dist <= nearest) {
-            nearest = dist;
-            pick = d;
-          }
-        }
-        if (!pick) ++s.rejected[cu];
-      }
-      if (!pick && (!live || gap > o.max_gap_frames)) {
-        for (const auto* d : mine)
-          if (d->confidence >= o.start_confidence && (!pick || d->confidence > pick->confidence))
-            pick = d;
-        if (pick && live) ++s.restarts[cu];
-        if (pick) {
-          live = true;
-          velocity.setZero();
-          last = f;
-          centre = pick->box.center;
-          size = std::hypot(pick->box.width, pick->box.height);
-          ++s.tracked[cu];
-          out[static_cast<std::size_t>(f)].push_back(*pick);
-          continue;
-        }
-      }
-      if (!pick) continue;
-      const Eigen::Vector2d v = (pick->box.center - centre) / std::max(1, f - last);
-      velocity = o.velocity_smoothing * v + (1 - o.velocity_smoothing) * velocity;
-      centre = pick->box.center;
-      size = std::hypot(pick->box.width, pick->box.height);
-      last = f;
-      ++s.tracked[cu];
-      out[static_cast<std::size_t>(f)].push_back(*pick);
+    }
+    if (!seed) continue;
+    out[static_cast<std::size_t>(seed_frame)].push_back(*seed);
+    ++s.tracked[cu];
+    std::vector<int> forward, backward;
+    for (int f = seed_frame; f < n; ++f) forward.push_back(f);
+    for (int f = seed_frame; f >= 0; --f) backward.push_back(f);
+    for (const auto* order : {&forward, &backward}) {
+      const Counts k = GateClass(detections, c, image_width, o, *order, *seed, out);
+      s.tracked[cu] += k.tracked;
+      s.rejected[cu] += k.rejected;
+      s.restarts[cu] += k.restarts;
     }
   }
   if (stats) *stats = s;

@@ -3,10 +3,15 @@
 // class; instead each class keeps a track in the image: its box centre is predicted from its
 // motion (constant velocity over at most `max_extrapolation_frames`), a detection is accepted
 // down to `floor_confidence` inside the gate around the prediction (a radius of `gate_box_sizes`
-// times the box's diagonal, at least `gate_min_px`, growing by `gate_growth` of the image width
-// per unmatched frame), the nearest such one wins when there are two, and a track that has
-// missed more than `max_gap_frames` is restarted by a detection of at least `start_confidence`
-// anywhere. The result keeps at most one detection per class and frame.
+// times the box's diagonal, at least `gate_min_px_fraction` of the width, growing by
+// `gate_growth` of the width per unmatched frame, to at most `gate_max_px_fraction`, for a track
+// in motion; a resting one keeps its gate), the
+// nearest such one wins when there are two, and a track that has missed more than
+// `max_gap_frames` is restarted by a detection of at least `start_confidence` anywhere that the
+// next frames confirm (`confirm_frames` of `confirm_window` with a detection near it). Each class's
+// track starts at its first confident detection and runs forwards in time, and backwards from
+// there, so weak detections before the first confident one count too. The result keeps at most one
+// detection per class and frame.
 #pragma once
 
 #include <vector>
@@ -21,8 +26,15 @@ struct GateOptions {
   double gate_box_sizes = 1.0;
   double gate_min_px_fraction = 0.02;  // of the image width
   double gate_growth = 0.01;           // of the image width per frame since the last match
+  double gate_max_px_fraction = 0.15;  // the gate grows to at most this share of the width
+  // A track slower than this (pixels per frame) is at rest: its gate does not grow while it is
+  // hidden (a resting piece does not move unless the hand carries it).
+  double static_px_per_frame = 0.5;
   int max_extrapolation_frames = 5;
   int max_gap_frames = 30;
+  // A restart needs detections near it in confirm_frames of the next confirm_window frames.
+  int confirm_frames = 3;
+  std::size_t confirm_window = 5;
   double velocity_smoothing = 0.5;  // weight of the newest velocity
 };
 

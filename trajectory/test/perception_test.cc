@@ -197,11 +197,13 @@ detect::Detection Det(double x, double y, float conf, int cls = 0) {
 TEST(Gating, KeepsATrackThroughAGapAndRejectsADistractor) {
   // A piece moving 2 px per frame to the right; frames 20-29 without any detection, then weak
   // ones (0.08, below the start threshold but above the floor); a same-class distractor with
-  // high confidence far away in frames 35-45.
+  // high confidence far away in frames 35-45. The first three frames have only weak detections:
+  // the track, started at frame 3, runs back over them.
   std::vector<FrameDetections> dets(60);
   for (int f = 0; f < 60; ++f) {
     const double x = 50 + 2.0 * f;
-    if (f < 20) dets[static_cast<std::size_t>(f)].push_back(Det(x, 100, 0.9f));
+    if (f >= 3 && f < 20) dets[static_cast<std::size_t>(f)].push_back(Det(x, 100, 0.9f));
+    if (f < 3) dets[static_cast<std::size_t>(f)].push_back(Det(x, 100, 0.1f));  // weak, before
     if (f >= 30) dets[static_cast<std::size_t>(f)].push_back(Det(x, 100, 0.08f));
     if (f >= 35 && f <= 45) dets[static_cast<std::size_t>(f)].push_back(Det(280, 200, 0.95f));
     dets[static_cast<std::size_t>(f)].push_back(Det(30, 30, 0.02f));  // below the floor
