@@ -282,15 +282,30 @@ ReportFiles WriteReport(const ReportInputs& in) {
         demo.value("frames", 0), demo.value("duration_s", 0.0),
         100 * demo.value("hand_depth_valid", 0.0), 100 * demo.value("object_depth_valid", 0.0)));
   if (rates.is_object()) {
-    Table t{{"class", "frames detected", "rate"}, {}};
+    const std::string hand = rates.value("hand_source", "detections");
+    page.Text(fmt::format("The hand from {}.",
+                          hand == "foreground"
+                              ? "the RGB-D foreground (no hand model: the arm entering the view)"
+                          : hand == "model" ? "a separate hand model"
+                                            : "the detector's hand class"));
+    Table t{{"class", "frames tracked", "rate", "frames detected (confident)", "gate rejections"},
+            {}};
     for (const auto& c : rates["classes"])
-      t.rows.push_back({c.value("name", "?"), std::to_string(c.value("frames_detected", 0)),
-                        fmt::format("{:.1f}%", 100 * c.value("rate", 0.0))});
-    page.Text(
-        fmt::format("Detection rates per class over the {} frames (frames with a detection; cf. "
-                    "the paper's Table 4):",
-                    rates.value("frames", 0)));
+      t.rows.push_back({c.value("name", "?"), std::to_string(c.value("frames_tracked", 0)),
+                        fmt::format("{:.1f}%", 100 * c.value("rate", 0.0)),
+                        std::to_string(c.value("frames_detected", 0)),
+                        std::to_string(c.value("gate_rejected_frames", 0))});
+    page.Text(fmt::format(
+        "Per class over the {} frames: frames with a track (a detection accepted by the class's "
+        "gate, weak ones included), and frames with a confident detection (cf. the paper's "
+        "Table 4):",
+        rates.value("frames", 0)));
     page.Add(t);
+    if (rates.contains("hand_agreement"))
+      page.Text(fmt::format(
+          "Hand model vs foreground: {} of {} frames disagree (imitate/hand_agreement.csv).",
+          rates["hand_agreement"].value("frames_disagreeing", 0),
+          rates["hand_agreement"].value("frames_compared", 0)));
   } else {
     page.Text("Not imitated yet.");
   }
@@ -313,12 +328,25 @@ ReportFiles WriteReport(const ReportInputs& in) {
         "frames, max |release error| {} frames.",
         eval.value("order_correct", false) ? "correct" : "WRONG",
         eval.value("max_grasp_error_frames", 0), eval.value("max_release_error_frames", 0)));
-    Table t{{"piece", "found", "grasp error (frames)", "release error (frames)"}, {}};
-    for (const auto& p : eval["pieces"])
+    Table t{{"piece", "found", "grasp error (frames)", "release error (frames)",
+             "coverage (tracked / at least half visible)"},
+            {}};
+    for (const auto& p : eval["pieces"]) {
+      const int visible = p.value("frames_half_visible", -1);
+      const int tracked = p.value("frames_half_visible_tracked", 0);
       t.rows.push_back({p.value("name", "?"), p.value("found", false) ? "yes" : "no",
                         fmt::format("{:+d}", p.value("grasp_error_frames", 0)),
-                        fmt::format("{:+d}", p.value("release_error_frames", 0))});
+                        fmt::format("{:+d}", p.value("release_error_frames", 0)),
+                        visible > 0 ? fmt::format("{} / {} ({:.1f}%)", tracked, visible,
+                                                  100.0 * tracked / visible)
+                                    : std::string("-")});
+    }
     page.Add(t);
+    if (eval.value("hand_frames_compared", 0) > 0)
+      page.Text(fmt::format(
+          "Hand track: median {:.1f} mm from the simulation's palm centre over the {} frames "
+          "with the hand in view.",
+          1000 * eval.value("hand_median_error_m", 0.0), eval.value("hand_frames_compared", 0)));
   }
   if (fs::is_directory(imitate / "plots")) {
     std::vector<fs::path> plots;
