@@ -2,7 +2,9 @@
 // the steps alone on CSV input (segment, dmp fit / rollout), with bad input through the CLI.
 #include <unistd.h>
 
+#include <array>
 #include <filesystem>
+#include <fstream>
 
 #include <fmt/format.h>
 #include <gmock/gmock.h>
@@ -13,6 +15,7 @@
 #include "core/io.h"
 #include "detect/onnx_builder.h"
 #include "tests/support/cli_runner.h"
+#include "tests/support/onnx_models.h"
 
 namespace cad2skill {
 namespace {
@@ -76,6 +79,31 @@ TEST_F(ImitateCli, RecordingToTaskToRobotProgramAndTheStepsAlone) {
     EXPECT_LE(e["max_grasp_error_frames"].get<int>(), 15);
     EXPECT_GE(e["min_coverage"].get<double>(), 0.95);
   }
+  // A hand model that always sees the hand in the top-left corner: the foreground disagrees in
+  // every frame with an arm, and says so per frame.
+  {
+    constexpr int kSize = 64, kC = 6;
+    const int n = detect::NumAnchors(kSize);
+    std::vector<float> v(static_cast<std::size_t>(kC * n), 0.0f);
+    for (int r = 0; r < kC; ++r)
+      v[static_cast<std::size_t>(r * n + 5)] = std::array<float, kC>{8, 20, 6, 6, 0.9f, 0}[r];
+    std::ofstream(*dir_ / "hand.onnx", std::ios::binary)
+        << testing::ConstantOutputModel(kSize, kC, v, "{0: 'hand'}");
+  }
+  r = Run(fmt::format(
+      "imitate {0} --detections {0}/truth/labels --data {0}/truth/data.yaml --hand {1}/hand.onnx "
+      "--fixtures grayBox,blueBox --out {1}/model",
+      Demo(), dir_->string()));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("the hand model and the foreground disagree in"));
+  {
+    const auto rates = nlohmann::json::parse(ReadFile(*dir_ / "model" / "detection_rates.json"));
+    EXPECT_EQ(rates["hand_source"], "model");
+    EXPECT_GT(rates["hand_agreement"]["frames_disagreeing"].get<int>(), 300);
+    const std::string csv = ReadFile(*dir_ / "model" / "hand_agreement.csv");
+    EXPECT_THAT(csv,
+                HasSubstr("frame,model_u,model_v,foreground_u,foreground_v,distance_px,agree"));
+  }
   r =
       Run(fmt::format("plan --task {}/task.json --start 0.1,0.2,0.5 --objects "
                       "'star=0.05,0.0,0.8;cuboid=0.2,0.0,0.8' "
@@ -109,14 +137,14 @@ TEST_F(ImitateCli, RecordingToTaskToRobotProgramAndTheStepsAlone) {
 
 TEST_F(ImitateCli, BadInputIsNamed) {
   Simulate("--size 96x54 --set 'task.pieces=[star]'");
-  auto r = Run(fmt::format(
-      "imitate {0} --detections {0}/truth/labels --names a,b,c --hand none --out {1}/x", Demo(),
-      dir_->string()));
+  auto r = Run(
+      fmt::format("imitate {0} --detections {0}/truth/labels --names a,b,c --hand none --out {1}/x",
+                  Demo(), dir_->string()));
   EXPECT_EQ(r.code, 1);
   EXPECT_THAT(r.err, HasSubstr("--hand none takes the hand from the objects' class 'hand', but "
                                "--names/--data has no such class (classes: a, b, c)"));
-  r = Run(fmt::format("imitate {0} --detections {0}/truth/labels --names a,b,c --out {1}/x",
-                      Demo(), dir_->string()));
+  r = Run(fmt::format("imitate {0} --detections {0}/truth/labels --names a,b,c --out {1}/x", Demo(),
+                      dir_->string()));
   EXPECT_EQ(r.code, 1);
   EXPECT_THAT(r.err, HasSubstr("000000.txt:3: class 4 is not one of the 3 names"));
   r = Run(fmt::format("imitate {0} --out {1}/y", Demo(), dir_->string()));
