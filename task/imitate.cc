@@ -90,6 +90,7 @@ ImitateConfig ReadImitateConfig(ConfigNode& root) {
     f.Read("min_area_fraction", &g.min_area_fraction, Range::Closed(0, 1));
     f.Read("border_px", &g.border_px, Range::Closed(1, 1000));
     f.Read("hand_extent_m", &g.hand_extent_m, Range::Closed(0.01, 2));
+    f.Read("hand_depth_offset_m", &g.hand_depth_offset_m, Range::Closed(-1, 1));
     f.Read("ignore_piece_boxes", &g.ignore_piece_boxes);
     f.Read("moved_camera_fraction", &g.moved_camera_fraction, Range::Closed(0, 1));
     f.Finish();
@@ -301,7 +302,8 @@ void HandFromForeground(const ImitateOptions& o, const recording::Recording& rec
       d.class_id = 0;
       d.confidence = 1;
       fd.push_back(d);
-      result->hand_depth_m[static_cast<std::size_t>(f)] = a.hand_depth_m;
+      result->hand_depth_m[static_cast<std::size_t>(f)] =
+          std::isfinite(a.hand_depth_m) ? a.hand_depth_m : 0.0;  // 0: no depth of its own
     }
     result->gate.tracked[0] = fg.arm_frames;
     result->gate.confident[0] = fg.arm_frames;

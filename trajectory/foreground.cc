@@ -130,6 +130,24 @@ Image<std::uint8_t> ForegroundMask(const RgbdFrame& frame,
   return out;
 }
 
+Image<float> NearerDepth(const RgbdFrame& frame, const std::vector<const StaticScene*>& models,
+                         const ForegroundOptions& o) {
+  Image<float> out(frame.depth_m.width(), frame.depth_m.height(), 1, 0.f);
+  for (int y = 0; y < out.height(); ++y)
+    for (int x = 0; x < out.width(); ++x) {
+      const float z = frame.depth_m.at(x, y);
+      if (!Valid(z)) continue;
+      bool nearer = true;
+      for (const StaticScene* m : models) {
+        const float zb = m->depth_m.at(x, y);
+        nearer = nearer &&
+                 (zb <= 0 || z < zb - std::max(o.min_gap_m, o.noise_sigmas * m->sigma_m.at(x, y)));
+      }
+      if (nearer) out.at(x, y) = z;
+    }
+  return out;
+}
+
 ArmRegion FindArm(const Image<std::uint8_t>& mask_in, const Image<float>& depth_m,
                   const CameraIntrinsics& camera, const ForegroundOptions& o) {
   const int w = mask_in.width(), h = mask_in.height();
@@ -224,7 +242,8 @@ ArmRegion FindArm(const Image<std::uint8_t>& mask_in, const Image<float>& depth_
       if (const float v = depth_m.at(p.x(), p.y()); Valid(v)) z_hand.push_back(v);
     }
   arm.hand = centroid / static_cast<double>(hand.size());
-  arm.hand_depth_m = z_hand.empty() ? std::numeric_limits<double>::quiet_NaN() : Median(z_hand);
+  arm.hand_depth_m = z_hand.empty() ? std::numeric_limits<double>::quiet_NaN()
+                                    : Median(z_hand) + o.hand_depth_offset_m;
   const cv::RotatedRect r = cv::minAreaRect(hand);
   arm.hand_box.center = arm.hand;
   arm.hand_box.width = std::max(1.0f, r.size.width);
@@ -337,7 +356,7 @@ ForegroundHandTrack TrackHandByForeground(int n, double fps, const RgbdOfFrame& 
             "(or give a hand model: --hand FILE.onnx)",
             what, f, k, k / fps));
     }
-    ArmRegion a = FindArm(mask, fr.depth_m, camera, o);
+    ArmRegion a = FindArm(mask, NearerDepth(fr, models, o), camera, o);
     if (a.found) {
       if (track.first_arm_frame < 0) track.first_arm_frame = f;
       track.last_arm_frame = f;

@@ -34,10 +34,12 @@ struct ForegroundOptions {
   // ... and where the static scene had depth in every frame: a reading lost there is itself a
   // sign of something in front (a moving hand loses its depth), so a small change suffices.
   int dropout_color_threshold = 15;
-  double min_area_fraction = 0.003;    // a region smaller than this share of the image is noise
-  int border_px = 3;                   // a region this near the edge enters from outside
-  double join_fraction = 0.025;        // regions closer than this share of the width are one
-  double hand_extent_m = 0.20;         // the hand: the arm within this of its far end
+  double min_area_fraction = 0.003;  // a region smaller than this share of the image is noise
+  int border_px = 3;                 // a region this near the edge enters from outside
+  double join_fraction = 0.025;      // regions closer than this share of the width are one
+  double hand_extent_m = 0.20;       // the hand: the arm within this of its far end
+  // The sensor sees the hand's surface; its centre lies about half its thickness behind.
+  double hand_depth_offset_m = 0.01;
   bool ignore_piece_boxes = true;      // pixels inside the pieces' boxes are never the arm
   double moved_camera_fraction = 0.3;  // static pixels that changed: the camera moved
 };
@@ -67,6 +69,12 @@ Image<std::uint8_t> ForegroundMask(const RgbdFrame& frame,
                                    const ForegroundOptions& options,
                                    const std::vector<OrientedBox>& ignore = {});
 
+// The frame's depth where it is nearer than every model by the margin, 0 elsewhere: the depths
+// that belong to what is in front (the mask's closing and colour rule add pixels whose depth is
+// the table's).
+Image<float> NearerDepth(const RgbdFrame& frame, const std::vector<const StaticScene*>& models,
+                         const ForegroundOptions& options);
+
 struct ArmRegion {
   bool found = false;
   int area_px = 0;
@@ -74,7 +82,7 @@ struct ArmRegion {
   Eigen::Vector2d far_end = Eigen::Vector2d::Zero();  // its extremity away from the entry
   Eigen::Vector2d hand = Eigen::Vector2d::Zero();     // centroid of the hand part
   OrientedBox hand_box;                               // minimum-area box of the hand part
-  double hand_depth_m = 0;  // median valid depth of the hand part; NaN when none
+  double hand_depth_m = 0;  // median nearer depth of the hand part + hand_depth_offset_m; NaN: none
 };
 
 // The largest region of `mask` that touches the border (area >= min_area_fraction), its entry,

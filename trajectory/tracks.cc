@@ -90,8 +90,10 @@ std::vector<Track> BuildTracks(const std::vector<std::string>& names,
       const bool measured = c < measured_depth.size() &&
                             static_cast<std::size_t>(f) < measured_depth[c].size() &&
                             std::isfinite(measured_depth[c][static_cast<std::size_t>(f)]);
+      const double nan = std::numeric_limits<double>::quiet_NaN();
+      const double m = measured ? measured_depth[c][static_cast<std::size_t>(f)] : nan;
       t.depth[f] = measured
-                       ? measured_depth[c][static_cast<std::size_t>(f)]
+                       ? (m > 0 ? m : nan)
                        : WindowMedianDepth(depth, box.center.x(), box.center.y(), half_of(box));
       if (std::isfinite(t.depth[f]))
         ++t.depth_frames;

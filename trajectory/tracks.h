@@ -62,7 +62,8 @@ double WindowMedianDepth(const Image<float>& depth_m, double u, double v, int ha
 // interpolation. Throws Error when a class is never detected, or detected but never with valid
 // depth, naming the class.
 // `measured_depth[c][f]`, when given and finite, is class c's depth in frame f measured by its
-// source (the foreground hand's median over its own pixels), used instead of the window median.
+// source (the foreground hand's median over its own pixels), used instead of the window median;
+// 0 or less: the source saw no depth there (interpolated like a detection without depth).
 using DepthOfFrame = std::function<Image<float>(int)>;
 using ModelDepthOfFrame = std::function<Image<float>(int, const Image<float>& sensor_depth_m)>;
 std::vector<Track> BuildTracks(const std::vector<std::string>& names,

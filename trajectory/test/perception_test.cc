@@ -107,7 +107,7 @@ TEST(Foreground, FarEndAndHandPointOfAKnownRegion) {
   EXPECT_NEAR(a.far_end.y(), 60, 1.5);
   EXPECT_NEAR(a.hand.x(), 160, 0.5);
   EXPECT_NEAR(a.hand.y(), 60 + 75.0 / 2, 2.0);
-  EXPECT_NEAR(a.hand_depth_m, 0.8, 1e-6);
+  EXPECT_NEAR(a.hand_depth_m, 0.8 + ForegroundOptions{}.hand_depth_offset_m, 1e-6);
   EXPECT_NEAR(std::max(a.hand_box.width, a.hand_box.height), 75, 3);
   // Nothing at the border: no arm.
   Image<std::uint8_t> none(kW, kH, 1, 0);
@@ -143,7 +143,7 @@ TEST(Foreground, TracksTheArmThroughASequence) {
     ASSERT_TRUE(a.found) << f;
     EXPECT_NEAR(a.far_end.x(), s.arm_x, 3) << f;
     EXPECT_NEAR(a.far_end.y(), s.tip_y, 2) << f;
-    EXPECT_NEAR(a.hand_depth_m, 0.85, 0.01) << f;
+    EXPECT_NEAR(a.hand_depth_m, 0.85 + o.hand_depth_offset_m, 0.01) << f;
   }
 }
 
