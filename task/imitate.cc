@@ -117,6 +117,7 @@ ImitateConfig ReadImitateConfig(ConfigNode& root) {
   }
   n.Read("tiles", &c.tiles, {"auto", "on", "off"});
   n.Read("tile_scale", &c.tile_scale, Range::Closed(0.05, 4));
+  n.Read("cross_class_iou", &c.cross_class_iou, Range::Closed(0, 1));
   n.Read("min_travel_m", &c.min_travel_m, Range::NonNegative());
   double conf = c.confidence;
   n.Read("confidence", &conf, Range::Closed(0, 1));
@@ -443,6 +444,29 @@ ImitateResult RunImitation(const ImitateOptions& o) {
     }
   }
   if (o.drop_detections > 0) dets = trajectory::DropDetections(dets, o.drop_detections, o.seed);
+  // One object at one place: where boxes of different classes overlap (probiou >= cross_class_iou),
+  // the most confident stays (a resting octagon also seen as a weak cuboid must not restart the
+  // cuboid's track there). The hand's boxes take no part.
+  if (cfg.cross_class_iou < 1)
+    for (auto& fd : dets) {
+      std::vector<OrientedBox> boxes;
+      std::vector<float> scores;
+      std::vector<std::size_t> index;
+      for (std::size_t k = 0; k < fd.size(); ++k)
+        if (fd[k].class_id != 0) {
+          boxes.push_back(fd[k].box);
+          scores.push_back(fd[k].confidence);
+          index.push_back(k);
+        }
+      std::vector<bool> keep(fd.size(), true);
+      for (std::size_t k : index) keep[k] = false;
+      for (const int i : detect::FastNmsRotated(boxes, scores, cfg.cross_class_iou))
+        keep[index[static_cast<std::size_t>(i)]] = true;
+      std::vector<detect::Detection> kept;
+      for (std::size_t k = 0; k < fd.size(); ++k)
+        if (keep[k]) kept.push_back(fd[k]);
+      fd = std::move(kept);
+    }
   // One track per class through weak and missed detections.
   {
     trajectory::GateOptions gate = cfg.gate;

@@ -39,6 +39,9 @@ struct ImitateConfig {
   // tiles when the whole frame would be seen at under 0.8 x tile_scale, "on" always, "off" never.
   std::string tiles = "auto";
   double tile_scale = 0.65;
+  // Boxes of different object classes overlapping by this probiou are one object: the most
+  // confident stays (1: off).
+  double cross_class_iou = 0.5;
 };
 
 // Reads `imitate:` keys (robot_from_camera as 16 numbers row-major, approach_axis,
