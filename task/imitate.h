@@ -40,8 +40,8 @@ struct ImitateConfig {
   std::string tiles = "auto";
   double tile_scale = 0.65;
   // Boxes of different object classes overlapping by this probiou are one object: the most
-  // confident stays (1: off).
-  double cross_class_iou = 0.5;
+  // confident stays (1, the default: off; measured in docs/imitation.md).
+  double cross_class_iou = 1;
 };
 
 // Reads `imitate:` keys (robot_from_camera as 16 numbers row-major, approach_axis,
