@@ -787,13 +787,11 @@ TruthComparison CompareWithTruth(const ImitateResult& result, const fs::path& ev
       if (p == palm.end() || hit == truth_names.end()) continue;
       const fs::path labels = truth / "labels" / (recording::FrameName(index) + ".txt");
       if (!fs::exists(labels)) continue;
-      bool in_view = false;
-      std::istringstream ls(ReadFile(labels));
-      for (int cls; ls >> cls;) {
-        in_view = in_view || cls == hit - truth_names.begin();
-        std::getline(ls, line);
-      }
-      if (!in_view) continue;
+      const auto boxes = detect::ReadObbCorners(labels, static_cast<int>(truth_names.size()));
+      if (std::none_of(boxes.begin(), boxes.end(), [&](const detect::LabelCorners& b) {
+            return b.class_id == hit - truth_names.begin();
+          }))
+        continue;
       err.push_back(
           (result.tracks[0].smoothed.row(static_cast<long>(f)).transpose() - p->second).norm());
     }
