@@ -313,6 +313,15 @@ Command TrainCommand() {
             ->capture_default_str();
         app.add_option("--max-batches", o->max_batches, "batches per epoch at most (0: all)");
         app.add_option("--threads", o->threads, "torch threads (0: all cores)");
+        app.add_option("--cache-mb", o->cache_mb,
+                       "decoded training images kept in memory up to this many MB (0: none)")
+            ->capture_default_str();
+        app.add_option("--angle-gain", o->angle_gain,
+                       "gain of Ultralytics 8.4's angle loss term (0: off, v8's loss)")
+            ->capture_default_str();
+        app.add_flag("--enlarge-small-boxes", o->enlarge_small_boxes,
+                     "Ultralytics 8.4's assigner rule: boxes under 8 px count as 16 px when "
+                     "choosing candidate anchors");
         return [=] {
           o->data_yaml = *data;
           o->out = *out;

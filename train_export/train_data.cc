@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <exception>
 #include <numbers>
 
 #include <opencv2/imgcodecs.hpp>
@@ -13,8 +14,9 @@ namespace cad2skill::train_export {
 namespace fs = std::filesystem;
 using Corners = std::array<Eigen::Vector2d, 4>;
 
-TrainDataset::TrainDataset(const detect::LabelledSet& set, int image_size, int num_classes)
-    : image_size_(image_size) {
+TrainDataset::TrainDataset(const detect::LabelledSet& set, int image_size, int num_classes,
+                           std::size_t cache_bytes)
+    : image_size_(image_size), cache_limit_(cache_bytes) {
   if (image_size <= 0 || image_size % 32 != 0)
     throw UsageError("training image size must be a positive multiple of 32, got " +
                      std::to_string(image_size));
@@ -28,6 +30,40 @@ TrainDataset::TrainDataset(const detect::LabelledSet& set, int image_size, int n
     items_.push_back(std::move(item));
   }
   if (items_.empty()) throw Error("training set has no images");
+  cache_.resize(items_.size());
+}
+
+std::size_t TrainDataset::cached_bytes() const {
+  std::lock_guard<std::mutex> lock(cache_mutex_);
+  return cache_bytes_;
+}
+
+void TrainDataset::Preload() const {
+  if (cache_limit_ == 0) return;
+  std::mutex error_mutex;
+  std::exception_ptr error;
+  cv::parallel_for_(cv::Range(0, size()), [&](const cv::Range& range) {
+    for (int i = range.start; i < range.end; ++i) {
+      {
+        std::lock_guard<std::mutex> lock(cache_mutex_);
+        if (cache_full_) return;
+      }
+      try {
+        std::vector<Corners> corners;
+        LoadResized(i, corners);
+      } catch (...) {
+        std::lock_guard<std::mutex> lock(error_mutex);
+        if (!error) error = std::current_exception();
+        return;
+      }
+    }
+  });
+  if (error) std::rethrow_exception(error);
+}
+
+int TrainDataset::cached_images() const {
+  std::lock_guard<std::mutex> lock(cache_mutex_);
+  return cache_count_;
 }
 
 int TrainDataset::instances() const {
@@ -38,13 +74,30 @@ int TrainDataset::instances() const {
 
 cv::Mat TrainDataset::LoadResized(int index, std::vector<Corners>& corners) const {
   const Item& item = items_[static_cast<std::size_t>(index)];
-  cv::Mat img = cv::imread(item.image.string(), cv::IMREAD_COLOR);
-  if (img.empty()) throw Error("cannot read image " + item.image.string());
-  const double r = static_cast<double>(image_size_) / std::max(img.cols, img.rows);
-  if (r != 1.0) {
-    const int w = std::min(static_cast<int>(std::ceil(img.cols * r)), image_size_);
-    const int h = std::min(static_cast<int>(std::ceil(img.rows * r)), image_size_);
-    cv::resize(img, img, {w, h}, 0, 0, r > 1 ? cv::INTER_LINEAR : cv::INTER_AREA);
+  cv::Mat img;
+  {
+    std::lock_guard<std::mutex> lock(cache_mutex_);
+    img = cache_[static_cast<std::size_t>(index)];  // shared, never written
+  }
+  if (img.empty()) {
+    img = cv::imread(item.image.string(), cv::IMREAD_COLOR);
+    if (img.empty()) throw Error("cannot read image " + item.image.string());
+    const double r = static_cast<double>(image_size_) / std::max(img.cols, img.rows);
+    if (r != 1.0) {
+      const int w = std::min(static_cast<int>(std::ceil(img.cols * r)), image_size_);
+      const int h = std::min(static_cast<int>(std::ceil(img.rows * r)), image_size_);
+      cv::resize(img, img, {w, h}, 0, 0, r > 1 ? cv::INTER_LINEAR : cv::INTER_AREA);
+    }
+    const std::size_t bytes = img.total() * img.elemSize();
+    std::lock_guard<std::mutex> lock(cache_mutex_);
+    cv::Mat& slot = cache_[static_cast<std::size_t>(index)];
+    if (slot.empty() && cache_bytes_ + bytes <= cache_limit_) {
+      slot = img;
+      cache_bytes_ += bytes;
+      ++cache_count_;
+    } else if (slot.empty()) {
+      cache_full_ = true;
+    }
   }
   corners = item.corners;
   for (auto& k : corners)
@@ -191,14 +244,13 @@ Batch MakeBatch(const std::vector<TrainSample>& samples) {
   for (int i = 0; i < b.size; ++i) {
     const cv::Mat& img = samples[static_cast<std::size_t>(i)].image;
     float* dst = b.images.data() + static_cast<std::size_t>(i) * 3 * S * S;
-    for (int y = 0; y < S; ++y) {
-      const auto* row = img.ptr<cv::Vec3b>(y);
-      for (int x = 0; x < S; ++x) {
-        for (int c = 0; c < 3; ++c)  // BGR -> RGB
-          dst[static_cast<std::size_t>(c) * S * S + static_cast<std::size_t>(y) * S + x] =
-              row[x][2 - c] / 255.0f;
-      }
-    }
+    // BGR 8-bit -> planar RGB in 0..1: one vectorised conversion, split into the batch's planes.
+    cv::Mat scaled;
+    img.convertTo(scaled, CV_32FC3, 1.0 / 255.0);
+    std::vector<cv::Mat> planes;
+    for (int c = 2; c >= 0; --c)
+      planes.emplace_back(S, S, CV_32F, dst + static_cast<std::size_t>(c) * S * S);
+    cv::split(scaled, planes);
     for (const auto& l : samples[static_cast<std::size_t>(i)].boxes) {
       const OrientedBox r = detect::Regularize(l.box);
       b.targets.push_back({static_cast<float>(i), static_cast<float>(l.class_id),

@@ -8,6 +8,7 @@
 #include <deque>
 #include <filesystem>
 #include <mutex>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -33,14 +34,22 @@ struct TrainSample {
 
 class TrainDataset {
  public:
-  // Reads every label file once; errors name the file and line.
-  TrainDataset(const detect::LabelledSet& set, int image_size, int num_classes);
+  // Reads every label file once; errors name the file and line. Each image is decoded and
+  // resized once and kept in memory while the cache holds less than `cache_bytes` (0: no
+  // cache); beyond it, images are read from disk every time.
+  TrainDataset(const detect::LabelledSet& set, int image_size, int num_classes,
+               std::size_t cache_bytes = 0);
   int size() const { return static_cast<int>(items_.size()); }
   int image_size() const { return image_size_; }
   // Sample `index`, augmented when `augment`; random draws come from `rng` only.
   TrainSample Load(int index, bool augment, bool mosaic, const AugmentOptions& options,
                    Rng& rng) const;
   int instances() const;
+  // Decodes the images into the cache on all cores, until the cache is full.
+  void Preload() const;
+  // Bytes of decoded images held in memory now, and how many images.
+  std::size_t cached_bytes() const;
+  int cached_images() const;
 
  private:
   struct Item {
@@ -52,6 +61,12 @@ class TrainDataset {
   cv::Mat LoadResized(int index, std::vector<std::array<Eigen::Vector2d, 4>>& corners) const;
   std::vector<Item> items_;
   int image_size_;
+  std::size_t cache_limit_;
+  mutable std::mutex cache_mutex_;
+  mutable std::vector<cv::Mat> cache_;  // the resized images, empty where not cached
+  mutable std::size_t cache_bytes_ = 0;
+  mutable int cache_count_ = 0;
+  mutable bool cache_full_ = false;  // an image was refused for lack of room
 };
 
 // Corners transformed by a 2x3 affine matrix, re-fitted as oriented boxes; boxes that shrink

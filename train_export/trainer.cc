@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <functional>
 #include <thread>
 
 #include <fmt/format.h>
@@ -15,6 +16,7 @@
 #include "core/error.h"
 #include "core/io.h"
 #include "core/log.h"
+#include "core/memory.h"
 #include "detect/onnx_builder.h"
 #include "detect/plots.h"
 #include "train_export/torch/loss.h"
@@ -62,7 +64,14 @@ Json RecordJson(const EpochRecord& r) {
           {"map50_95", r.map50_95},
           {"lr", r.lr},
           {"seconds", r.seconds},
-          {"images_per_second", r.images_per_second}};
+          {"images_per_second", r.images_per_second},
+          {"stages",
+           {{"data", r.stages.data},
+            {"forward", r.stages.forward},
+            {"loss", r.stages.loss},
+            {"backward", r.stages.backward},
+            {"step", r.stages.step}}},
+          {"validate_s", r.validate_s}};
 }
 
 EpochRecord RecordFromJson(const Json& j) {
@@ -78,6 +87,15 @@ EpochRecord RecordFromJson(const Json& j) {
   r.lr = j.at("lr");
   r.seconds = j.at("seconds");
   r.images_per_second = j.at("images_per_second");
+  if (j.contains("stages")) {  // checkpoints written before the split was recorded have none
+    const Json& st = j.at("stages");
+    r.stages.data = st.at("data");
+    r.stages.forward = st.at("forward");
+    r.stages.loss = st.at("loss");
+    r.stages.backward = st.at("backward");
+    r.stages.step = st.at("step");
+    r.validate_s = j.at("validate_s");
+  }
   return r;
 }
 
@@ -209,12 +227,16 @@ void CopyWeights(YoloObb& dst, YoloObb& src) {
 void WriteResults(const fs::path& out, const std::vector<EpochRecord>& records) {
   std::string csv =
       "epoch,train/box_loss,train/cls_loss,train/dfl_loss,metrics/precision(B),"
-      "metrics/recall(B),metrics/mAP50(B),metrics/mAP50-95(B),lr,seconds,images_per_second\n";
+      "metrics/recall(B),metrics/mAP50(B),metrics/mAP50-95(B),lr,seconds,images_per_second,"
+      "data_s,forward_s,loss_s,backward_s,step_s,validate_s\n";
   std::vector<double> x, box, cls, dfl, p, r, m50, m5095;
   for (const auto& e : records) {
-    csv += fmt::format("{},{:.5f},{:.5f},{:.5f},{:.5f},{:.5f},{:.5f},{:.5f},{:.6g},{:.1f},{:.2f}\n",
-                       e.epoch + 1, e.box_loss, e.cls_loss, e.dfl_loss, e.precision, e.recall,
-                       e.map50, e.map50_95, e.lr, e.seconds, e.images_per_second);
+    csv += fmt::format(
+        "{},{:.5f},{:.5f},{:.5f},{:.5f},{:.5f},{:.5f},{:.5f},{:.6g},{:.1f},{:.2f},"
+        "{:.2f},{:.2f},{:.2f},{:.2f},{:.2f},{:.2f}\n",
+        e.epoch + 1, e.box_loss, e.cls_loss, e.dfl_loss, e.precision, e.recall, e.map50, e.map50_95,
+        e.lr, e.seconds, e.images_per_second, e.stages.data, e.stages.forward, e.stages.loss,
+        e.stages.backward, e.stages.step, e.validate_s);
     x.push_back(e.epoch + 1);
     box.push_back(e.box_loss);
     cls.push_back(e.cls_loss);
@@ -243,6 +265,137 @@ void WriteResults(const fs::path& out, const std::vector<EpochRecord>& records) 
                                            "Validation", "epoch", "value", 0, 1));
 }
 
+struct OptimizerSetup {
+  std::unique_ptr<torch::optim::Optimizer> opt;
+  std::string name;
+  double lr0 = 0, momentum = 0, warmup_bias_lr = 0.1;
+};
+
+// Ultralytics' optimizer choice and its three parameter groups: convolution weights with weight
+// decay; batch-norm weights and biases without.
+OptimizerSetup MakeOptimizer(YoloObb& net, const TrainOptions& o, int nc, int images) {
+  std::vector<torch::Tensor> g_decay, g_bn, g_bias;
+  for (auto& item : net->named_parameters()) {
+    const std::string& k = item.key();
+    if (k.size() >= 5 && k.compare(k.size() - 5, 5, ".bias") == 0) {
+      g_bias.push_back(item.value());
+    } else if (k.find(".bn.") != std::string::npos) {
+      g_bn.push_back(item.value());
+    } else {
+      g_decay.push_back(item.value());
+    }
+  }
+  const int accumulate =
+      std::max(static_cast<int>(std::lround(static_cast<double>(o.nbs) / o.batch)), 1);
+  const double decay = o.weight_decay * o.batch * accumulate / o.nbs;
+  OptimizerSetup r;
+  r.name = o.optimizer;
+  r.lr0 = o.lr0;
+  r.momentum = o.momentum;
+  const auto iterations =
+      static_cast<std::int64_t>(std::ceil(static_cast<double>(images) / std::max(o.batch, o.nbs))) *
+      o.epochs;
+  if (r.name == "auto") {
+    r.name = iterations > 10000 ? "sgd" : "adamw";
+    if (r.name == "adamw") {
+      r.lr0 = std::round(0.002 * 5 / (4 + nc) * 1e6) / 1e6;
+      r.momentum = 0.9;
+    } else {
+      r.lr0 = 0.01;
+      r.momentum = 0.9;
+    }
+  }
+  if (r.name == "adamw") r.warmup_bias_lr = 0.0;
+  const double lr0 = r.lr0, momentum = r.momentum;
+  if (r.name == "sgd") {
+    std::vector<torch::optim::OptimizerParamGroup> groups;
+    groups.emplace_back(g_bn, std::make_unique<torch::optim::SGDOptions>(
+                                  torch::optim::SGDOptions(lr0).momentum(momentum).nesterov(true)));
+    groups.emplace_back(
+        g_decay,
+        std::make_unique<torch::optim::SGDOptions>(
+            torch::optim::SGDOptions(lr0).momentum(momentum).nesterov(true).weight_decay(decay)));
+    groups.emplace_back(g_bias,
+                        std::make_unique<torch::optim::SGDOptions>(
+                            torch::optim::SGDOptions(lr0).momentum(momentum).nesterov(true)));
+    r.opt = std::make_unique<torch::optim::SGD>(
+        groups, torch::optim::SGDOptions(lr0).momentum(momentum).nesterov(true));
+  } else if (r.name == "adamw") {
+    std::vector<torch::optim::OptimizerParamGroup> groups;
+    const auto betas = std::make_tuple(momentum, 0.999);
+    groups.emplace_back(g_bn, std::make_unique<torch::optim::AdamWOptions>(
+                                  torch::optim::AdamWOptions(lr0).betas(betas).weight_decay(0.0)));
+    groups.emplace_back(g_decay,
+                        std::make_unique<torch::optim::AdamWOptions>(
+                            torch::optim::AdamWOptions(lr0).betas(betas).weight_decay(decay)));
+    groups.emplace_back(g_bias,
+                        std::make_unique<torch::optim::AdamWOptions>(
+                            torch::optim::AdamWOptions(lr0).betas(betas).weight_decay(0.0)));
+    r.opt =
+        std::make_unique<torch::optim::AdamW>(groups, torch::optim::AdamWOptions(lr0).betas(betas));
+  } else {
+    throw UsageError("unknown optimizer '" + o.optimizer + "': choose auto, sgd or adamw");
+  }
+  return r;
+}
+
+double Since(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+}
+
+// One training batch: forward, loss, backward and, when `step`, clipping, the optimizer step
+// and the EMA update. Adds its stages' seconds to `st`.
+LossValue TrainBatch(YoloObb& net, YoloObb& ema, torch::optim::Optimizer& opt, Batch& batch,
+                     const TrainOptions& o, bool step, std::int64_t& ema_updates,
+                     StageSeconds& st) {
+  const int S = o.image_size;
+  LossGains gains;
+  gains.angle = o.angle_gain;
+  gains.enlarge_small_boxes = o.enlarge_small_boxes;
+  auto t = std::chrono::steady_clock::now();
+  auto images = torch::from_blob(batch.images.data(), {batch.size, 3, S, S}, torch::kFloat32);
+  if (o.channels_last) images = images.contiguous(torch::MemoryFormat::ChannelsLast);
+  // std::array<float, 7> rows are contiguous: one copy, not an indexed write per value.
+  const auto targets =
+      torch::from_blob(batch.targets.data(), {static_cast<std::int64_t>(batch.targets.size()), 7},
+                       torch::kFloat32)
+          .clone();
+  const auto out = net->forward(images);
+  st.forward += Since(t);
+  t = std::chrono::steady_clock::now();
+  LossValue loss = ObbLoss(*net, out, targets, S, gains);
+  st.loss += Since(t);
+  t = std::chrono::steady_clock::now();
+  loss.total.backward();
+  st.backward += Since(t);
+  if (step) {
+    t = std::chrono::steady_clock::now();
+    torch::nn::utils::clip_grad_norm_(net->parameters(), 10.0);
+    opt.step();
+    opt.zero_grad();
+    EmaUpdate(ema, net, ++ema_updates);
+    st.step += Since(t);
+  }
+  return loss;
+}
+
+std::string StagesText(const StageSeconds& s) {
+  return fmt::format(
+      "waiting for data {:.1f} s, forward {:.1f} s, loss and assignment {:.1f} s, backward {:.1f} "
+      "s, step and EMA {:.1f} s",
+      s.data, s.forward, s.loss, s.backward, s.step);
+}
+
+int SetThreads(const TrainOptions& o) {
+  ::setenv("OMP_WAIT_POLICY", "PASSIVE", 0);
+  if (!KeepFreedMemory()) log::Warn("train: the allocator keeps returning memory (slower)");
+  const int threads = o.threads > 0
+                          ? o.threads
+                          : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  torch::set_num_threads(threads);
+  return threads;
+}
+
 }  // namespace
 
 TrainSummary Train(const TrainOptions& o) {
@@ -250,11 +403,7 @@ TrainSummary Train(const TrainOptions& o) {
   if (o.out.empty()) throw UsageError("train needs --out runs/NAME");
   if (o.epochs < 1) throw UsageError("--epochs must be at least 1");
   if (o.batch < 1) throw UsageError("--batch must be at least 1");
-  ::setenv("OMP_WAIT_POLICY", "PASSIVE", 0);
-  const int threads = o.threads > 0
-                          ? o.threads
-                          : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  torch::set_num_threads(threads);
+  const int threads = SetThreads(o);
   torch::manual_seed(o.seed);
   const auto train_set = detect::ReadDataYaml(o.data_yaml, "train");
   detect::LabelledSet val_set;
@@ -262,7 +411,15 @@ TrainSummary Train(const TrainOptions& o) {
   const auto names = train_set.names;
   const int nc = static_cast<int>(names.size());
   if (nc < 1) throw Error(o.data_yaml.string() + ": no class names");
-  TrainDataset data(train_set, o.image_size, nc);
+  TrainDataset data(train_set, o.image_size, nc, o.cache_mb << 20);
+  {
+    const auto p0 = std::chrono::steady_clock::now();
+    data.Preload();
+    if (o.cache_mb > 0)
+      log::Info("train: {} of {} images decoded into memory ({} MB, cap {} MB) in {:.1f} s",
+                data.cached_images(), data.size(), data.cached_bytes() >> 20, o.cache_mb,
+                Since(p0));
+  }
   fs::create_directories(o.out / "weights");
 
   Meta meta;
@@ -296,71 +453,20 @@ TrainSummary Train(const TrainOptions& o) {
     log::Info("train: starting from {}", o.weights.string());
   }
   if (!o.resume) CopyWeights(ema, net);
-
-  // Parameter groups as Ultralytics: weights with decay; batch-norm weights and biases without.
-  std::vector<torch::Tensor> g_decay, g_bn, g_bias;
-  for (auto& item : net->named_parameters()) {
-    const std::string& k = item.key();
-    if (k.size() >= 5 && k.compare(k.size() - 5, 5, ".bias") == 0) {
-      g_bias.push_back(item.value());
-    } else if (k.find(".bn.") != std::string::npos) {
-      g_bn.push_back(item.value());
-    } else {
-      g_decay.push_back(item.value());
-    }
+  if (o.channels_last) {  // after loading: a loaded tensor comes in the default layout
+    ToChannelsLast(*net);
+    ToChannelsLast(*ema);
   }
+
   const int batches_per_epoch = o.max_batches > 0
                                     ? std::min(o.max_batches, (data.size() + o.batch - 1) / o.batch)
                                     : (data.size() + o.batch - 1) / o.batch;
   const int accumulate =
       std::max(static_cast<int>(std::lround(static_cast<double>(o.nbs) / o.batch)), 1);
-  const double decay = o.weight_decay * o.batch * accumulate / o.nbs;
-  std::string optimizer = o.optimizer;
-  double lr0 = o.lr0, momentum = o.momentum, warmup_bias_lr = 0.1;
-  const auto iterations = static_cast<std::int64_t>(std::ceil(static_cast<double>(data.size()) /
-                                                              std::max(o.batch, o.nbs))) *
-                          o.epochs;
-  if (optimizer == "auto") {
-    optimizer = iterations > 10000 ? "sgd" : "adamw";
-    if (optimizer == "adamw") {
-      lr0 = std::round(0.002 * 5 / (4 + nc) * 1e6) / 1e6;
-      momentum = 0.9;
-    } else {
-      lr0 = 0.01;
-      momentum = 0.9;
-    }
-  }
-  if (optimizer == "adamw") warmup_bias_lr = 0.0;
-  std::unique_ptr<torch::optim::Optimizer> opt;
-  if (optimizer == "sgd") {
-    std::vector<torch::optim::OptimizerParamGroup> groups;
-    groups.emplace_back(g_bn, std::make_unique<torch::optim::SGDOptions>(
-                                  torch::optim::SGDOptions(lr0).momentum(momentum).nesterov(true)));
-    groups.emplace_back(
-        g_decay,
-        std::make_unique<torch::optim::SGDOptions>(
-            torch::optim::SGDOptions(lr0).momentum(momentum).nesterov(true).weight_decay(decay)));
-    groups.emplace_back(g_bias,
-                        std::make_unique<torch::optim::SGDOptions>(
-                            torch::optim::SGDOptions(lr0).momentum(momentum).nesterov(true)));
-    opt = std::make_unique<torch::optim::SGD>(
-        groups, torch::optim::SGDOptions(lr0).momentum(momentum).nesterov(true));
-  } else if (optimizer == "adamw") {
-    std::vector<torch::optim::OptimizerParamGroup> groups;
-    const auto betas = std::make_tuple(momentum, 0.999);
-    groups.emplace_back(g_bn, std::make_unique<torch::optim::AdamWOptions>(
-                                  torch::optim::AdamWOptions(lr0).betas(betas).weight_decay(0.0)));
-    groups.emplace_back(g_decay,
-                        std::make_unique<torch::optim::AdamWOptions>(
-                            torch::optim::AdamWOptions(lr0).betas(betas).weight_decay(decay)));
-    groups.emplace_back(g_bias,
-                        std::make_unique<torch::optim::AdamWOptions>(
-                            torch::optim::AdamWOptions(lr0).betas(betas).weight_decay(0.0)));
-    opt =
-        std::make_unique<torch::optim::AdamW>(groups, torch::optim::AdamWOptions(lr0).betas(betas));
-  } else {
-    throw UsageError("unknown optimizer '" + optimizer + "': choose auto, sgd or adamw");
-  }
+  OptimizerSetup setup = MakeOptimizer(net, o, nc, data.size());
+  auto& opt = setup.opt;
+  const std::string& optimizer = setup.name;
+  const double lr0 = setup.lr0, momentum = setup.momentum, warmup_bias_lr = setup.warmup_bias_lr;
   if (resume_archive) {
     torch::serialize::InputArchive sub;
     if (resume_archive->try_read("optimizer", sub)) opt->load(sub);
@@ -402,11 +508,11 @@ TrainSummary Train(const TrainOptions& o) {
     double sum_box = 0, sum_cls = 0, sum_dfl = 0, lr_now = 0;
     int seen = 0, images = 0;
     opt->zero_grad();
-    double wait_s = 0, loss_s = 0;
+    StageSeconds stages;
     for (int bi = 0; bi < batches_per_epoch; ++bi) {
       const auto w0 = std::chrono::steady_clock::now();
       if (!loader.Next(batch)) break;
-      wait_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count();
+      stages.data += Since(w0);
       const int ni = bi + batches_per_epoch * epoch;
       int acc = accumulate;
       if (ni <= warmup_iters) {
@@ -425,31 +531,15 @@ TrainSummary Train(const TrainOptions& o) {
         }
         lr_now = lr;
       }
-      const int S = o.image_size;
-      auto images_t = torch::from_blob(batch.images.data(), {batch.size, 3, S, S}, torch::kFloat32);
-      // std::array<float, 7> rows are contiguous: one copy, not an indexed write per value.
-      const auto targets =
-          torch::from_blob(batch.targets.data(),
-                           {static_cast<std::int64_t>(batch.targets.size()), 7}, torch::kFloat32)
-              .clone();
-      const auto out = net->forward(images_t);
-      const auto l0 = std::chrono::steady_clock::now();
-      LossValue loss = ObbLoss(*net, out, targets, S);
-      loss_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - l0).count();
-      loss.total.backward();
-      if (ni - last_step >= acc) {
-        torch::nn::utils::clip_grad_norm_(net->parameters(), 10.0);
-        opt->step();
-        opt->zero_grad();
-        EmaUpdate(ema, net, ++ema_updates);
-        last_step = ni;
-      }
+      const bool step = ni - last_step >= acc;
+      const LossValue loss = TrainBatch(net, ema, *opt, batch, o, step, ema_updates, stages);
+      if (step) last_step = ni;
       sum_box += loss.box;
       sum_cls += loss.cls;
       sum_dfl += loss.dfl;
       ++seen;
       images += batch.size;
-      const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      const double s = Since(t0);
       log::Info(
           "train: epoch {}/{} batch {}/{} box {:.4f} cls {:.4f} dfl {:.4f} instances {} lr {:.3g} "
           "{:.1f} img/s",
@@ -465,11 +555,11 @@ TrainSummary Train(const TrainOptions& o) {
     const double train_s =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     rec.images_per_second = images / std::max(train_s, 1e-9);
-    log::Info(
-        "train: epoch {} training {:.1f} s: waiting for data {:.1f} s, loss and assignment {:.1f} "
-        "s, "
-        "forward/backward/step {:.1f} s",
-        epoch + 1, train_s, wait_s, loss_s, train_s - wait_s - loss_s);
+    rec.stages = stages;
+    log::Info("train: epoch {} training {:.1f} s ({:.1f} img/s): {}; {} images cached ({} MB)",
+              epoch + 1, train_s, rec.images_per_second, StagesText(stages), data.cached_images(),
+              data.cached_bytes() >> 20);
+    const auto v0 = std::chrono::steady_clock::now();
     // Validation of the exported EMA weights, through the runtime (the same code as `val`).
     const std::string onnx = ExportBytes(ema, names, o.image_size);
     double fitness = 0;
@@ -488,7 +578,8 @@ TrainSummary Train(const TrainOptions& o) {
     } else {
       fitness = -rec.box_loss - rec.cls_loss - rec.dfl_loss;  // no val split: lowest training loss
     }
-    rec.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    rec.validate_s = Since(v0);
+    rec.seconds = Since(t0);
     summary.epochs.push_back(rec);
     meta.records = summary.epochs;
     meta.epoch = epoch;
@@ -529,6 +620,83 @@ void ExportCheckpoint(const fs::path& checkpoint, const fs::path& onnx) {
   WriteFileAtomic(onnx, ExportBytes(net, meta.names, meta.image_size));
   log::Info("export: {} ({} model, {} classes, {}x{}) -> {}", checkpoint.string(), meta.model,
             meta.names.size(), meta.image_size, meta.image_size, onnx.string());
+}
+
+}  // namespace cad2skill::train_export
+
+namespace cad2skill::train_export {
+
+std::vector<SpeedFeed> MeasureTrainingSpeed(const TrainOptions& o, int batches) {
+  if (o.data_yaml.empty()) throw UsageError("the speed measurement needs --data DATA.yaml");
+  if (batches < 1) throw UsageError("the speed measurement needs at least one batch");
+  const int threads = SetThreads(o);
+  torch::manual_seed(o.seed);
+  const auto set = detect::ReadDataYaml(o.data_yaml, "train");
+  const int nc = static_cast<int>(set.names.size());
+  if (nc < 1) throw Error(o.data_yaml.string() + ": no class names");
+  TrainDataset data(set, o.image_size, nc, o.cache_mb << 20);
+  const auto p0 = std::chrono::steady_clock::now();
+  data.Preload();
+  log::Info("speed: {} of {} images decoded into memory ({} MB) in {:.1f} s; {} torch threads",
+            data.cached_images(), data.size(), data.cached_bytes() >> 20, Since(p0), threads);
+  YoloObb net = MakeNet(o.model, nc);
+  net->InitBiases(o.image_size);
+  YoloObb ema = MakeNet(o.model, nc);
+  CopyWeights(ema, net);
+  if (o.channels_last) {
+    ToChannelsLast(*net);
+    ToChannelsLast(*ema);
+  }
+  OptimizerSetup setup = MakeOptimizer(net, o, nc, data.size());
+  const int accumulate =
+      std::max(static_cast<int>(std::lround(static_cast<double>(o.nbs) / o.batch)), 1);
+  net->train();
+  std::int64_t ema_updates = 0;
+  int counter = 0;
+  constexpr int kWarmup = 2;
+  // Batches from a loader, a new epoch's loader when one runs out.
+  int epoch = 0;
+  std::unique_ptr<BatchLoader> loader;
+  const auto next = [&](bool mosaic, Batch& b) {
+    if (!loader || !loader->Next(b)) {
+      loader =
+          std::make_unique<BatchLoader>(data, o.batch, o.seed, epoch++, true, mosaic, o.augment);
+      if (!loader->Next(b)) throw Error("the training set gives no batch");
+    }
+  };
+  std::vector<SpeedFeed> feeds;
+  const auto measure = [&](const std::string& name, const std::function<void(Batch&)>& feed) {
+    SpeedFeed f;
+    f.name = name;
+    Batch b;
+    StageSeconds ignored;
+    for (int i = 0; i < kWarmup; ++i) {
+      feed(b);
+      TrainBatch(net, ema, *setup.opt, b, o, ++counter % accumulate == 0, ema_updates, ignored);
+    }
+    const auto t0 = std::chrono::steady_clock::now();
+    for (int i = 0; i < batches; ++i) {
+      const auto w0 = std::chrono::steady_clock::now();
+      feed(b);
+      f.stages.data += Since(w0);
+      TrainBatch(net, ema, *setup.opt, b, o, ++counter % accumulate == 0, ema_updates, f.stages);
+      f.images += b.size;
+    }
+    f.seconds = Since(t0);
+    log::Info("speed: {}: {:.2f} images/s ({} images in {:.1f} s): {}", name, f.ImagesPerSecond(),
+              f.images, f.seconds, StagesText(f.stages));
+    feeds.push_back(f);
+  };
+  // The loop's ceiling: mosaic batches made before timing starts.
+  std::vector<Batch> premade(static_cast<std::size_t>(batches + kWarmup));
+  for (auto& b : premade) next(true, b);
+  std::size_t used = 0;
+  measure("pre-made batches", [&](Batch& b) { b = premade[used++]; });
+  loader.reset();
+  measure("loader, mosaic", [&](Batch& b) { next(true, b); });
+  loader.reset();
+  measure("loader, no mosaic", [&](Batch& b) { next(false, b); });
+  return feeds;
 }
 
 }  // namespace cad2skill::train_export

@@ -29,8 +29,24 @@ struct TrainOptions {
   int nbs = 64;           // nominal batch size (gradient accumulation)
   AugmentOptions augment;
   bool validate = true;
-  int threads = 0;      // 0: all cores
-  int max_batches = 0;  // per epoch, 0 = all (tests and smoke runs)
+  int threads = 0;              // 0: all cores
+  int max_batches = 0;          // per epoch, 0 = all (tests and smoke runs)
+  std::size_t cache_mb = 4096;  // decoded training images kept in memory up to this (0: none)
+  // Ultralytics 8.4's additions to v8's OBB loss (docs/training.md): the angle term's gain (0:
+  // off) and small boxes widened to 16 px for the assigner's candidate test.
+  double angle_gain = 0.0;
+  bool channels_last = true;  // the convolutions' memory layout (measured in docs/training.md)
+  bool enlarge_small_boxes = false;
+};
+
+// Where the seconds of training batches went.
+struct StageSeconds {
+  double data = 0;      // waiting for the loader's next batch
+  double forward = 0;   // the network's forward pass
+  double loss = 0;      // assignment and loss
+  double backward = 0;  // back-propagation
+  double step = 0;      // gradient clipping, optimizer step, EMA update
+  double Total() const { return data + forward + loss + backward + step; }
 };
 
 struct EpochRecord {
@@ -38,6 +54,8 @@ struct EpochRecord {
   double box_loss = 0, cls_loss = 0, dfl_loss = 0;
   double precision = 0, recall = 0, map50 = 0, map50_95 = 0;
   double lr = 0, seconds = 0, images_per_second = 0;
+  StageSeconds stages;    // of the epoch's training batches
+  double validate_s = 0;  // export + validation of the EMA weights
 };
 
 struct TrainSummary {
@@ -48,6 +66,19 @@ struct TrainSummary {
 };
 
 TrainSummary Train(const TrainOptions& options);
+
+// Training throughput on `options`' data and model, in three feeds of `batches` batches each
+// (after two warm-up batches): batches made before timing starts (the loop's own ceiling), the
+// loader with mosaic, and the loader without. Same step as `Train` (forward, loss, backward,
+// accumulated optimizer steps, EMA), no validation, nothing written.
+struct SpeedFeed {
+  std::string name;
+  int images = 0;
+  double seconds = 0;
+  StageSeconds stages;
+  double ImagesPerSecond() const { return seconds > 0 ? images / seconds : 0; }
+};
+std::vector<SpeedFeed> MeasureTrainingSpeed(const TrainOptions& options, int batches);
 
 // Writes the ONNX graph of a checkpoint (its EMA weights, batch norm folded).
 void ExportCheckpoint(const std::filesystem::path& checkpoint, const std::filesystem::path& onnx);

@@ -11,6 +11,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "core/error.h"
 #include "tests/support/oriented_boxes.h"
 
 namespace cad2skill::train_export {
@@ -94,6 +95,25 @@ TEST(TrainDataset, FlipAndLetterboxKeepBoxesOnTheirPixels) {
   ASSERT_TRUE(bl.Next(x2));
   EXPECT_EQ(x1.images, x2.images);
   EXPECT_FALSE(a.Next(x1));
+  // The in-memory cache: the same batches as from disk, each image decoded once; a cache too
+  // small for one image holds none; the image file gone after caching is not read again.
+  TrainDataset cached(set, 64, 1, 1 << 20), tiny(set, 64, 1, 100);
+  cached.Preload();
+  tiny.Preload();
+  EXPECT_EQ(cached.cached_images(), 1);
+  EXPECT_EQ(cached.cached_bytes(), 64u * 32u * 3u);
+  EXPECT_EQ(tiny.cached_images(), 0);
+  // Each batch's pixels: planar RGB, the red plane first.
+  const Batch from_cache = MakeBatch({cached.Load(0, false, false, none, rng)});
+  EXPECT_EQ(from_cache.images, MakeBatch({data.Load(0, false, false, none, rng)}).images);
+  const TrainSample plain = data.Load(0, false, false, none, rng);
+  const auto bgr = plain.image.at<cv::Vec3b>(31, 20);
+  EXPECT_FLOAT_EQ(from_cache.images[static_cast<std::size_t>(31 * 64 + 20)], bgr[2] / 255.0f);
+  EXPECT_FLOAT_EQ(from_cache.images[static_cast<std::size_t>(2 * 64 * 64 + 31 * 64 + 20)],
+                  bgr[0] / 255.0f);
+  fs::remove(dir / "images/a.png");
+  EXPECT_NO_THROW(cached.Load(0, true, false, none, rng));
+  EXPECT_THROW(tiny.Load(0, false, false, none, rng), Error);
   fs::remove_all(dir);
 }
 

@@ -217,6 +217,46 @@ fs::path MakeDataset(const fs::path& dir, int train_images, int val_images, int 
   return dir / "data.yaml";
 }
 
+TEST(Assigner, SparseEqualsTheDenseReferenceOnRandomBatches) {
+  // Random gt boxes (some of them padding), random class scores and predicted boxes near each
+  // anchor: the pairwise assigner gives what the dense (B, M, N) one gives.
+  torch::manual_seed(7);
+  torch::Tensor anchors, strides;
+  MakeAnchors(128, anchors, strides);
+  anchors = anchors * strides;  // pixels
+  const int64_t bs = 3, nm = 9, na = anchors.size(0), nc = 4;
+  for (const bool enlarge : {false, true}) {
+    auto gt = torch::zeros({bs, nm, 5});
+    gt.select(2, 0).uniform_(0, 128);
+    gt.select(2, 1).uniform_(0, 128);
+    gt.select(2, 2).uniform_(3, 40);
+    gt.select(2, 3).uniform_(3, 40);
+    gt.select(2, 4).uniform_(-0.78, 2.35);
+    auto labels = torch::randint(0, nc, {bs, nm, 1}).to(torch::kFloat32);
+    auto mask = (torch::rand({bs, nm, 1}) > 0.25).to(torch::kFloat32);
+    gt = gt * mask;  // padding rows are zero, as ObbLoss pads them
+    labels = labels * mask;
+    const auto scores = torch::rand({bs, na, nc}) * 0.98 + 0.01;
+    auto pd = torch::zeros({bs, na, 5});
+    pd.slice(2, 0, 2).copy_(anchors.unsqueeze(0).expand({bs, na, 2}) +
+                            torch::randn({bs, na, 2}) * 4);
+    pd.select(2, 2).uniform_(4, 40);
+    pd.select(2, 3).uniform_(4, 40);
+    pd.select(2, 4).uniform_(-0.78, 2.35);
+    const auto a = AssignTargets(scores, pd, anchors, labels, gt, mask, nc, 10, 0.5, 6.0, enlarge);
+    const auto d =
+        AssignTargetsDense(scores, pd, anchors, labels, gt, mask, nc, 10, 0.5, 6.0, enlarge);
+    ASSERT_TRUE(torch::equal(a.fg_mask, d.fg_mask)) << "enlarge " << enlarge;
+    const auto fg = a.fg_mask;
+    ASSERT_GT(fg.sum().item<int64_t>(), 20);
+    EXPECT_TRUE(torch::equal(a.target_gt_idx.index({fg}), d.target_gt_idx.index({fg})));
+    EXPECT_TRUE(torch::equal(a.target_labels.index({fg}), d.target_labels.index({fg})));
+    EXPECT_TRUE(torch::allclose(a.target_bboxes.index({fg}), d.target_bboxes.index({fg})));
+    EXPECT_TRUE(torch::allclose(a.target_scores, d.target_scores, 1e-5, 1e-7))
+        << (a.target_scores - d.target_scores).abs().max().item<float>();
+  }
+}
+
 TEST(Train, OverfitsOneImage) {
   const auto dir = TempDir("overfit");
   TrainOptions o;

@@ -1,6 +1,9 @@
 #include "train_export/torch/loss.h"
 
+#include <algorithm>
+#include <cmath>
 #include <numbers>
+#include <vector>
 
 namespace cad2skill::train_export {
 namespace F = torch::nn::functional;
@@ -54,10 +57,29 @@ torch::Tensor AnchorsInRotatedBoxes(const torch::Tensor& anchors, const torch::T
   return (ap_ab >= 0) & (ap_ab <= n_ab) & (ap_ad >= 0) & (ap_ad <= n_ad);
 }
 
-AssignResult AssignTargets(const torch::Tensor& pd_scores, const torch::Tensor& pd_bboxes,
-                           const torch::Tensor& anchors, const torch::Tensor& gt_labels,
-                           const torch::Tensor& gt_bboxes, const torch::Tensor& mask_gt,
-                           int num_classes, int topk, double alpha, double beta) {
+torch::Tensor EnlargeSmallBoxes(const torch::Tensor& gt_bboxes, const torch::Tensor& mask_gt,
+                                double min_px, double to_px) {
+  auto out = gt_bboxes.clone();
+  auto wh = out.slice(-1, 2, 4);
+  const auto small = (wh < min_px) & mask_gt.to(torch::kBool);
+  wh.masked_fill_(small, to_px);
+  return out;
+}
+
+torch::Tensor AngleLoss(const torch::Tensor& pred, const torch::Tensor& target) {
+  const auto w = target.select(-1, 2), h = target.select(-1, 3);
+  const auto log_ar = ((w + 1e-9) / (h + 1e-9)).log();
+  const auto scale = (-(log_ar.pow(2)) / 9.0).exp();
+  auto d = pred.select(-1, 4) - target.select(-1, 4);
+  d = d - (d / std::numbers::pi).round() * std::numbers::pi;
+  return scale * (2 * d).sin().pow(2);
+}
+
+AssignResult AssignTargetsDense(const torch::Tensor& pd_scores, const torch::Tensor& pd_bboxes,
+                                const torch::Tensor& anchors, const torch::Tensor& gt_labels,
+                                const torch::Tensor& gt_bboxes, const torch::Tensor& mask_gt,
+                                int num_classes, int topk, double alpha, double beta,
+                                bool enlarge_small_boxes) {
   torch::NoGradGuard no_grad;
   constexpr double kEps = 1e-9;
   const int64_t bs = pd_scores.size(0), na = pd_scores.size(1), nm = gt_bboxes.size(1);
@@ -70,17 +92,23 @@ AssignResult AssignTargets(const torch::Tensor& pd_scores, const torch::Tensor& 
     r.target_gt_idx = torch::zeros({bs, na}, torch::kLong);
     return r;
   }
-  auto mask_in = AnchorsInRotatedBoxes(anchors, gt_bboxes).to(torch::kFloat32);  // (B, M, N)
-  auto valid = (mask_in * mask_gt).to(torch::kBool);                             // (B, M, N)
-  // Box metrics: class score of the gt's class and probiou, where valid.
-  auto labels = gt_labels.squeeze(-1).to(torch::kLong).clamp_min(0);               // (B, M)
-  auto scores = pd_scores.permute({0, 2, 1});                                      // (B, nc, N)
-  auto bbox_scores = scores.gather(1, labels.unsqueeze(-1).expand({bs, nm, na}));  // (B, M, N)
-  auto pd = pd_bboxes.unsqueeze(1).expand({bs, nm, na, 5});
-  auto gtb = gt_bboxes.unsqueeze(2).expand({bs, nm, na, 5});
-  auto overlaps = ProbIouTorch(gtb, pd).clamp_min(0) * valid;
-  bbox_scores = bbox_scores * valid;
-  auto align = bbox_scores.pow(alpha) * overlaps.pow(beta);  // (B, M, N)
+  auto mask_in = AnchorsInRotatedBoxes(
+                     anchors, enlarge_small_boxes ? EnlargeSmallBoxes(gt_bboxes, mask_gt, 8.0, 16.0)
+                                                  : gt_bboxes)
+                     .to(torch::kFloat32);            // (B, M, N)
+  auto valid = (mask_in * mask_gt).to(torch::kBool);  // (B, M, N)
+  // Box metrics (class score of the gt's class and probiou) only on the valid pairs, as
+  // Ultralytics computes them: a few thousand pairs instead of B x M x N.
+  auto labels = gt_labels.squeeze(-1).to(torch::kLong).clamp_min(0);  // (B, M)
+  const auto pairs = valid.nonzero();                                 // (K, 3): b, m, n
+  const auto pb = pairs.select(1, 0), pm = pairs.select(1, 1), pn = pairs.select(1, 2);
+  const auto pair_scores = pd_scores.index({pb, pn, labels.index({pb, pm})});
+  const auto pair_overlaps =
+      ProbIouTorch(gt_bboxes.index({pb, pm}), pd_bboxes.index({pb, pn})).clamp_min(0);
+  auto overlaps = torch::zeros({bs, nm, na}, torch::kFloat32);
+  overlaps.index_put_({pb, pm, pn}, pair_overlaps);
+  auto align = torch::zeros({bs, nm, na}, torch::kFloat32);  // (B, M, N)
+  align.index_put_({pb, pm, pn}, pair_scores.pow(alpha) * pair_overlaps.pow(beta));
   // Top-k candidates per gt (masked gts pick index 0, then discarded by counting > 1).
   const int k = static_cast<int>(std::min<int64_t>(topk, na));
   auto topk_idx = std::get<1>(align.topk(k, -1, true));  // (B, M, k)
@@ -114,6 +142,131 @@ AssignResult AssignTargets(const torch::Tensor& pd_scores, const torch::Tensor& 
       std::get<0>((align * pos_overlap / (pos_align + kEps)).max(-2)).unsqueeze(-1);  // (B, N, 1)
   r.target_scores = r.target_scores * norm;
   r.target_gt_idx = gt_idx;
+  return r;
+}
+
+AssignResult AssignTargets(const torch::Tensor& pd_scores, const torch::Tensor& pd_bboxes,
+                           const torch::Tensor& anchors, const torch::Tensor& gt_labels,
+                           const torch::Tensor& gt_bboxes, const torch::Tensor& mask_gt,
+                           int num_classes, int topk, double alpha, double beta,
+                           bool enlarge_small_boxes) {
+  torch::NoGradGuard no_grad;
+  constexpr double kEps = 1e-9;
+  const int64_t bs = pd_scores.size(0), na = pd_scores.size(1), nm = gt_bboxes.size(1);
+  AssignResult r;
+  r.target_labels = torch::full({bs, na}, num_classes, torch::kLong);
+  r.target_bboxes = torch::zeros({bs, na, 5});
+  r.target_scores = torch::zeros({bs, na, num_classes});
+  r.fg_mask = torch::zeros({bs, na}, torch::kBool);
+  r.target_gt_idx = torch::zeros({bs, na}, torch::kLong);
+  if (nm == 0) return r;
+  const auto labels = gt_labels.squeeze(-1).to(torch::kLong).clamp_min(0).contiguous();  // (B, M)
+  const auto box_in =
+      (enlarge_small_boxes ? EnlargeSmallBoxes(gt_bboxes, mask_gt, 8.0, 16.0) : gt_bboxes)
+          .to(torch::kFloat32)
+          .contiguous();
+  const auto anc = anchors.to(torch::kFloat32).contiguous();
+  const auto valid_gt = mask_gt.to(torch::kFloat32).contiguous();
+  const auto A = anc.accessor<float, 2>();
+  const auto G = box_in.accessor<float, 3>();
+  const auto V = valid_gt.accessor<float, 3>();
+  // 1. Candidate pairs (b, m, n): anchor centres inside the gt's rotated box, the same test as
+  // AnchorsInRotatedBoxes in float, found per gt with its axis-aligned bounds first. Pairs come
+  // ordered by (b, m, n).
+  std::vector<int64_t> pb, pm, pn;
+  for (int64_t b = 0; b < bs; ++b)
+    for (int64_t m = 0; m < nm; ++m) {
+      if (V[b][m][0] <= 0) continue;
+      const float cx = G[b][m][0], cy = G[b][m][1], w = G[b][m][2], h = G[b][m][3];
+      const float cs = std::cos(G[b][m][4]), sn = std::sin(G[b][m][4]);
+      const float ux = cs * w / 2, uy = sn * w / 2, vx = -sn * h / 2, vy = cs * h / 2;
+      const float ax = cx - ux - vx, ay = cy - uy - vy;
+      const float abx = 2 * ux, aby = 2 * uy, adx = 2 * vx, ady = 2 * vy;
+      const float n_ab = abx * abx + aby * aby, n_ad = adx * adx + ady * ady;
+      const float ex = std::abs(ux) + std::abs(vx) + 1, ey = std::abs(uy) + std::abs(vy) + 1;
+      for (int64_t n = 0; n < na; ++n) {
+        const float x = A[n][0], y = A[n][1];
+        if (std::abs(x - cx) > ex || std::abs(y - cy) > ey) continue;
+        const float px = x - ax, py = y - ay;
+        const float ap_ab = px * abx + py * aby, ap_ad = px * adx + py * ady;
+        if (ap_ab >= 0 && ap_ab <= n_ab && ap_ad >= 0 && ap_ad <= n_ad) {
+          pb.push_back(b);
+          pm.push_back(m);
+          pn.push_back(n);
+        }
+      }
+    }
+  const auto k_pairs = static_cast<int64_t>(pb.size());
+  if (k_pairs == 0) return r;
+  const auto opts = torch::TensorOptions().dtype(torch::kLong);
+  const auto tb = torch::from_blob(pb.data(), {k_pairs}, opts).clone();
+  const auto tm = torch::from_blob(pm.data(), {k_pairs}, opts).clone();
+  const auto tn = torch::from_blob(pn.data(), {k_pairs}, opts).clone();
+  // 2. Their metrics, vectorised: class score of the gt's class, probiou, alignment.
+  const auto pair_scores = pd_scores.index({tb, tn, labels.index({tb, tm})}).to(torch::kFloat32);
+  const auto pair_overlaps = ProbIouTorch(gt_bboxes.index({tb, tm}).to(torch::kFloat32),
+                                          pd_bboxes.index({tb, tn}).to(torch::kFloat32))
+                                 .clamp_min(0)
+                                 .contiguous();
+  const auto pair_align = (pair_scores.pow(alpha) * pair_overlaps.pow(beta)).contiguous();
+  const float* ov = pair_overlaps.data_ptr<float>();
+  const float* al = pair_align.data_ptr<float>();
+  // 3. The top-k candidates of each gt by alignment (ties: the lower anchor index).
+  std::vector<char> chosen(static_cast<std::size_t>(k_pairs), 0);
+  std::vector<int64_t> idx;
+  for (int64_t s = 0; s < k_pairs;) {
+    int64_t e = s;
+    while (e < k_pairs && pb[e] == pb[s] && pm[e] == pm[s]) ++e;
+    idx.resize(static_cast<std::size_t>(e - s));
+    for (int64_t i = s; i < e; ++i) idx[static_cast<std::size_t>(i - s)] = i;
+    const auto k = std::min<std::size_t>(static_cast<std::size_t>(topk), idx.size());
+    std::partial_sort(
+        idx.begin(), idx.begin() + static_cast<std::ptrdiff_t>(k), idx.end(),
+        [&](int64_t a, int64_t b) { return al[a] > al[b] || (al[a] == al[b] && a < b); });
+    for (std::size_t i = 0; i < k; ++i) chosen[static_cast<std::size_t>(idx[i])] = 1;
+    s = e;
+  }
+  // 4. One gt per anchor: an anchor chosen by several keeps the gt it overlaps most among all
+  // its candidates (the first on ties), as Ultralytics' select_highest_overlaps.
+  std::vector<int> count(static_cast<std::size_t>(bs * na), 0);
+  for (int64_t i = 0; i < k_pairs; ++i)
+    if (chosen[static_cast<std::size_t>(i)]) ++count[static_cast<std::size_t>(pb[i] * na + pn[i])];
+  std::vector<int64_t> assigned(static_cast<std::size_t>(bs * na), -1);  // pair index per anchor
+  for (int64_t i = 0; i < k_pairs; ++i) {
+    const auto a = static_cast<std::size_t>(pb[i] * na + pn[i]);
+    if (count[a] == 1 && chosen[static_cast<std::size_t>(i)]) assigned[a] = i;
+    if (count[a] > 1 && (assigned[a] < 0 || ov[i] > ov[assigned[a]])) assigned[a] = i;
+  }
+  // 5. Targets, scores scaled by the alignment normalised per gt (its best alignment and best
+  // overlap over the anchors it got).
+  std::vector<float> pos_align(static_cast<std::size_t>(bs * nm), 0.f),
+      pos_overlap(static_cast<std::size_t>(bs * nm), 0.f);
+  for (const int64_t i : assigned) {
+    if (i < 0) continue;
+    const auto g = static_cast<std::size_t>(pb[i] * nm + pm[i]);
+    pos_align[g] = std::max(pos_align[g], al[i]);
+    pos_overlap[g] = std::max(pos_overlap[g], ov[i]);
+  }
+  std::vector<int64_t> gt_idx(static_cast<std::size_t>(bs * na), 0);
+  std::vector<float> norm(static_cast<std::size_t>(bs * na), 0.f);
+  std::vector<char> fg(static_cast<std::size_t>(bs * na), 0);
+  for (std::size_t a = 0; a < assigned.size(); ++a) {
+    const int64_t i = assigned[a];
+    if (i < 0) continue;
+    const auto g = static_cast<std::size_t>(pb[i] * nm + pm[i]);
+    gt_idx[a] = pm[i];
+    fg[a] = 1;
+    norm[a] = static_cast<float>(al[i] * pos_overlap[g] / (pos_align[g] + kEps));
+  }
+  const auto gi = torch::from_blob(gt_idx.data(), {bs, na}, opts).clone();
+  const auto flat_idx = gi + torch::arange(bs, torch::kLong).unsqueeze(-1) * nm;
+  r.target_labels = labels.flatten().index({flat_idx});                                // (B, N)
+  r.target_bboxes = gt_bboxes.reshape({-1, 5}).index({flat_idx}).to(torch::kFloat32);  // (B, N, 5)
+  r.fg_mask = torch::from_blob(fg.data(), {bs, na}, torch::kChar).to(torch::kBool);
+  const auto one_hot = F::one_hot(r.target_labels, num_classes).to(torch::kFloat32);
+  const auto nt = torch::from_blob(norm.data(), {bs, na, 1}, torch::kFloat32).clone();
+  r.target_scores = one_hot * nt * r.fg_mask.unsqueeze(-1);
+  r.target_gt_idx = gi;
   return r;
 }
 
@@ -176,15 +329,17 @@ LossValue ObbLoss(const YoloObbImpl& net, const HeadOutputs& out, const torch::T
   auto pred_bboxes = torch::cat({xy, lt + rb, pred_angle}, 2);  // (B, N, 5) grid units
   auto for_assigner = pred_bboxes.detach().clone();
   for_assigner.slice(2, 0, 4).mul_(strides.unsqueeze(0));
-  auto assigned = AssignTargets(pred_scores.detach().sigmoid(), for_assigner, anchors * strides,
-                                gt_labels, gt_bboxes, mask_gt, nc);
+  auto assigned =
+      AssignTargets(pred_scores.detach().sigmoid(), for_assigner, anchors * strides, gt_labels,
+                    gt_bboxes, mask_gt, nc, 10, 0.5, 6.0, gains.enlarge_small_boxes);
   const double score_sum = std::max(assigned.target_scores.sum().item<double>(), 1.0);
   auto loss_cls = F::binary_cross_entropy_with_logits(
                       pred_scores, assigned.target_scores,
                       F::BinaryCrossEntropyWithLogitsFuncOptions().reduction(torch::kNone))
                       .sum() /
                   score_sum;
-  torch::Tensor loss_box = (pred_angle * 0).sum(), loss_dfl = torch::zeros({});
+  torch::Tensor loss_box = (pred_angle * 0).sum(), loss_dfl = torch::zeros({}),
+                loss_angle = torch::zeros({});
   const auto fg = assigned.fg_mask;
   if (fg.sum().item<int64_t>() > 0) {
     auto target = assigned.target_bboxes.clone();
@@ -192,6 +347,10 @@ LossValue ObbLoss(const YoloObbImpl& net, const HeadOutputs& out, const torch::T
     auto weight = assigned.target_scores.sum(-1).index({fg}).unsqueeze(-1);  // (K, 1)
     auto iou = ProbIouTorch(pred_bboxes.index({fg}), target.index({fg})).unsqueeze(-1);
     loss_box = ((1.0 - iou) * weight).sum() / score_sum;
+    if (gains.angle > 0)
+      loss_angle =
+          (AngleLoss(pred_bboxes.index({fg}), target.index({fg})).unsqueeze(-1) * weight).sum() /
+          score_sum;
     // DFL on the axis-aligned extents of the target around the anchor.
     auto tx = target.select(2, 0), ty = target.select(2, 1), tw = target.select(2, 2),
          th = target.select(2, 3);
@@ -207,8 +366,10 @@ LossValue ObbLoss(const YoloObbImpl& net, const HeadOutputs& out, const torch::T
     loss_dfl = (dfl * weight).sum() / score_sum;
   }
   LossValue v;
-  auto lb = loss_box * gains.box, lc = loss_cls * gains.cls, ld = loss_dfl * gains.dfl;
-  v.total = (lb + lc + ld) * static_cast<double>(bs);
+  auto lb = loss_box * gains.box, lc = loss_cls * gains.cls, ld = loss_dfl * gains.dfl,
+       la = loss_angle * gains.angle;
+  v.total = (lb + lc + ld + la) * static_cast<double>(bs);
+  v.angle = la.item<double>();
   v.box = lb.item<double>();
   v.cls = lc.item<double>();
   v.dfl = ld.item<double>();

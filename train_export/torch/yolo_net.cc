@@ -245,4 +245,12 @@ std::vector<detect::ConvWeights> FoldedConvsInGraphOrder(YoloObbImpl& n) {
   return out;
 }
 
+void ToChannelsLast(torch::nn::Module& net) {
+  torch::NoGradGuard no_grad;
+  for (auto& p : net.parameters())
+    if (p.dim() == 4) p.set_data(p.contiguous(torch::MemoryFormat::ChannelsLast));
+  for (auto& b : net.buffers())
+    if (b.dim() == 4) b.set_data(b.contiguous(torch::MemoryFormat::ChannelsLast));
+}
+
 }  // namespace cad2skill::train_export
