@@ -113,6 +113,9 @@ ImitateConfig ReadImitateConfig(ConfigNode& root) {
     g.Read("confirm_window", &window, Range::Closed(0, 1000));
     t.confirm_window = static_cast<std::size_t>(window);
     g.Read("velocity_smoothing", &t.velocity_smoothing, Range::Closed(0, 1));
+    g.Read("hand_rule", &t.hand_rule);
+    g.Read("hand_reach_fraction", &t.hand_reach_fraction, Range::Closed(0, 10));
+    g.Read("hand_gap_frames", &t.hand_gap_frames, Range::Closed(1, 100000));
     g.Finish();
   }
   n.Read("tiles", &c.tiles, {"auto", "on", "off"});
@@ -467,14 +470,41 @@ ImitateResult RunImitation(const ImitateOptions& o) {
         if (keep[k]) kept.push_back(fd[k]);
       fd = std::move(kept);
     }
-  // One track per class through weak and missed detections.
+  // One track per class through weak and missed detections; then, with the hand known, once
+  // more with the hand rule (a lost piece is re-found only where the hand has been).
   {
     trajectory::GateOptions gate = cfg.gate;
     gate.start_confidence = std::max(gate.floor_confidence, cfg.confidence);
-    dets = trajectory::GateDetections(dets, static_cast<int>(names.size()), cam.width, gate,
+    const auto raw = dets;
+    dets = trajectory::GateDetections(raw, static_cast<int>(names.size()), cam.width, gate,
                                       &result.gate);
+    HandFromForeground(o, rec, source, dets, &result);
+    if (gate.hand_rule) {
+      std::vector<std::optional<Eigen::Vector2d>> hand(dets.size());
+      int seen = 0;
+      for (std::size_t f = 0; f < dets.size(); ++f)
+        for (const auto& d : dets[f])
+          if (d.class_id == 0) {
+            hand[f] = d.box.center;
+            ++seen;
+          }
+      if (seen > 0) {
+        const trajectory::GateStats first = result.gate;
+        auto gated = trajectory::GateDetections(raw, static_cast<int>(names.size()), cam.width,
+                                                gate, &result.gate, &hand, 0);
+        for (std::size_t f = 0; f < dets.size(); ++f) {  // the hand as found above
+          auto& g = gated[f];
+          g.erase(std::remove_if(g.begin(), g.end(), [](const auto& d) { return d.class_id == 0; }),
+                  g.end());
+          for (const auto& d : dets[f])
+            if (d.class_id == 0) g.push_back(d);
+        }
+        dets = std::move(gated);
+        result.gate.tracked[0] = first.tracked[0];
+        result.gate.confident[0] = first.confident[0];
+      }
+    }
   }
-  HandFromForeground(o, rec, source, dets, &result);
   // Only classes seen at least once become tracks (the others are reported).
   result.detections_per_class.assign(names.size(), 0);
   for (const auto& fd : dets) {
@@ -681,7 +711,8 @@ ImitateResult RunImitation(const ImitateOptions& o) {
                                 {"frames_detected", result.gate.confident[c]},
                                 {"rate", static_cast<double>(result.detections_per_class[c]) / n},
                                 {"gate_rejected_frames", result.gate.rejected[c]},
-                                {"restarts", result.gate.restarts[c]}});
+                                {"restarts", result.gate.restarts[c]},
+                                {"hand_rule_rejected", result.gate.hand_rejected[c]}});
   if (result.hand_compared > 0)
     rates["hand_agreement"] = {{"frames_compared", result.hand_compared},
                                {"frames_disagreeing", result.hand_disagreements}};

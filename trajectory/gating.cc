@@ -2,13 +2,39 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
+
+#include "core/error.h"
 
 namespace cad2skill::trajectory {
 namespace {
 
 struct Counts {
-  int tracked = 0, rejected = 0, restarts = 0;
+  int tracked = 0, rejected = 0, restarts = 0, hand_rejected = 0;
 };
+
+using HandPoints = std::vector<std::optional<Eigen::Vector2d>>;
+
+// The hand rule for a track last seen at `centre` in frame `last`, now at frame `f`: whether
+// the hand came within `reach` of `centre` in the frames between (and the `lookback` frames
+// before `last`: the hand covers a piece as it takes it), and from the first such frame on, the
+// hand's points (where a carried piece can be).
+bool HandVisited(const HandPoints& hand, int last, int f, int lookback,
+                 const Eigen::Vector2d& centre, double reach, std::vector<Eigen::Vector2d>& path) {
+  path.clear();
+  const int step = f >= last ? 1 : -1;
+  const int n = static_cast<int>(hand.size());
+  bool visited = false;
+  for (int g = std::clamp(last - step * lookback, 0, n - 1);; g += step) {
+    const auto& h = hand[static_cast<std::size_t>(g)];
+    if (h) {
+      visited = visited || (*h - centre).norm() <= reach;
+      if (visited) path.push_back(*h);
+    }
+    if (g == f) break;
+  }
+  return visited;
+}
 
 // Whether detections of class c near `d` follow in at least confirm_frames of the next
 // confirm_window frames of `order` after position i.
@@ -32,8 +58,10 @@ bool Confirmed(const std::vector<FrameDetections>& detections, int c, const dete
 // `order[0]` by `seed`. Accepted detections go into `out`.
 Counts GateClass(const std::vector<FrameDetections>& detections, int c, int image_width,
                  const GateOptions& o, const std::vector<int>& order, const detect::Detection& seed,
-                 std::vector<FrameDetections>& out) {
+                 const HandPoints* hand, std::vector<FrameDetections>& out) {
   Counts k;
+  const double reach = o.hand_reach_fraction * image_width;
+  std::vector<Eigen::Vector2d> path;
   int last = order[0];
   Eigen::Vector2d centre = seed.box.center, velocity = Eigen::Vector2d::Zero();
   double size = std::hypot(seed.box.width, seed.box.height);
@@ -61,16 +89,38 @@ Counts GateClass(const std::vector<FrameDetections>& detections, int c, int imag
     }
     if (!pick) {
       ++k.rejected;
-      if (gap <= o.max_gap_frames) continue;
-      // Lost for long: a confident detection anywhere restarts the track, if the detections of
-      // the next frames confirm it (a one-frame false positive does not).
-      for (const auto* d : mine)
-        if (d->confidence >= o.start_confidence && (!pick || d->confidence > pick->confidence) &&
-            Confirmed(detections, c, *d, order, i, image_width, o))
-          pick = d;
-      if (!pick) continue;
-      ++k.restarts;
-      velocity.setZero();
+      if (hand) {
+        // Only the hand moves pieces: re-found near the hand's path once the hand has come to
+        // it, never elsewhere.
+        if (gap < o.hand_gap_frames) continue;
+        const bool visited = HandVisited(*hand, last, f, o.hand_gap_frames, centre, reach, path);
+        for (const auto* d : mine) {
+          if (d->confidence < o.start_confidence) continue;
+          bool near_path = false;
+          for (const auto& h : path) near_path = near_path || (d->box.center - h).norm() <= reach;
+          if (!visited || !near_path) {
+            ++k.hand_rejected;
+            continue;
+          }
+          if ((!pick || d->confidence > pick->confidence) &&
+              Confirmed(detections, c, *d, order, i, image_width, o))
+            pick = d;
+        }
+        if (!pick) continue;
+        ++k.restarts;
+        velocity.setZero();
+      } else {
+        if (gap <= o.max_gap_frames) continue;
+        // Lost for long: a confident detection anywhere restarts the track, if the detections
+        // of the next frames confirm it (a one-frame false positive does not).
+        for (const auto* d : mine)
+          if (d->confidence >= o.start_confidence && (!pick || d->confidence > pick->confidence) &&
+              Confirmed(detections, c, *d, order, i, image_width, o))
+            pick = d;
+        if (!pick) continue;
+        ++k.restarts;
+        velocity.setZero();
+      }
     } else {
       const Eigen::Vector2d v = (pick->box.center - centre) / gap;
       velocity = o.velocity_smoothing * v + (1 - o.velocity_smoothing) * velocity;
@@ -88,12 +138,16 @@ Counts GateClass(const std::vector<FrameDetections>& detections, int c, int imag
 
 std::vector<FrameDetections> GateDetections(const std::vector<FrameDetections>& detections,
                                             int classes, int image_width, const GateOptions& o,
-                                            GateStats* stats) {
+                                            GateStats* stats, const HandPoints* hand,
+                                            int hand_class) {
+  if (hand && hand->size() != detections.size())
+    throw Error("gating: " + std::to_string(hand->size()) + " hand points for " +
+                std::to_string(detections.size()) + " frames");
   const int n = static_cast<int>(detections.size());
   std::vector<FrameDetections> out(detections.size());
   GateStats s;
   s.tracked.assign(static_cast<std::size_t>(classes), 0);
-  s.confident = s.rejected = s.restarts = s.tracked;
+  s.confident = s.rejected = s.restarts = s.hand_rejected = s.tracked;
   for (int c = 0; c < classes; ++c) {
     const auto cu = static_cast<std::size_t>(c);
     // The track starts at the class's first confident detection (the most confident in that
@@ -119,8 +173,10 @@ std::vector<FrameDetections> GateDetections(const std::vector<FrameDetections>& 
     for (int f = seed_frame; f < n; ++f) forward.push_back(f);
     for (int f = seed_frame; f >= 0; --f) backward.push_back(f);
     for (const auto* order : {&forward, &backward}) {
-      const Counts k = GateClass(detections, c, image_width, o, *order, *seed, out);
+      const Counts k = GateClass(detections, c, image_width, o, *order, *seed,
+                                 c == hand_class || !o.hand_rule ? nullptr : hand, out);
       s.tracked[cu] += k.tracked;
+      s.hand_rejected[cu] += k.hand_rejected;
       s.rejected[cu] += k.rejected;
       s.restarts[cu] += k.restarts;
     }
