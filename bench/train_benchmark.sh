@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Trains the detector on a generated dataset of the six built-in objects and scores the exported
-# ONNX with `cad2skill val`: the numbers docs/training.md reports. Not a test (it takes tens of
-# minutes on 2 cores).
+# ONNX with `cad2skill val`: the numbers docs/training.md reports. First, bench_train's images/s
+# fed from pre-made batches, from the loader with mosaic and without, with the per-stage split.
+# Not a test (it takes tens of minutes on 2 cores).
 #
 #   bench/train_benchmark.sh [OUT_DIR] [SCENES] [EPOCHS] [IMGSZ]
 # Defaults: out/bench_train, 40 scenes x 25 views at 320x240 (800 train / 200 val), 30 epochs, 320.
@@ -15,6 +16,9 @@ mkdir -p "$out"
 t0=$(date +%s)
 "$bin" generate --config configs/paper.yaml --scenes "$scenes" --views 25 --spp 8 --size 320x240 \
   --out "$out/data"
+bench=${BENCH_TRAIN:-build/bench/bench_train}
+"$bench" --data "$out/data/data.yaml" --imgsz "$imgsz" --batch 16 --batches 20 2> /dev/null \
+  | tee "$out/speed.txt"
 t1=$(date +%s)
 "$bin" train --data "$out/data/data.yaml" --epochs "$epochs" --imgsz "$imgsz" --batch 16 --model n \
   --out "$out/run" 2> "$out/train.log"

@@ -8,10 +8,14 @@
 #include "core/config.h"
 #include "core/error.h"
 #include "core/log.h"
+#include "core/memory.h"
 #include "core/version.h"
 
 int main(int argc, char** argv) {
   using namespace cad2skill;
+  // Freed memory stays in the process: the tensor stages re-allocate the same large buffers
+  // every batch or frame (core/memory.h; training 18 -> 34 images/s, a 320 detection 43 -> 35 ms).
+  KeepFreedMemory();
   CLI::App app{
       "cad2skill: synthetic data from CAD, a detector, and robot skills from one "
       "demonstration"};

@@ -14,11 +14,11 @@ pipeline:
     height: 240
     renderer: raster         # the EGL rasterizer; pathtrace is the reference and much slower
   train:
-    epochs: 11
+    epochs: 25
     imgsz: 320
     batch: 16
     model: n
-    close_mosaic: 4          # the last epochs without mosaic (twice as fast here)
+    close_mosaic: 5          # the last epochs without mosaic
   validate:
     conf: 0.01               # Ultralytics' validation threshold
   demo:
