@@ -20,6 +20,7 @@
 #include "detect/onnx_builder.h"
 #include "detect/plots.h"
 #include "train_export/torch/loss.h"
+#include "train_export/torch/start_weights.h"
 #include "train_export/torch/yolo_net.h"
 
 namespace cad2skill::train_export {
@@ -398,6 +399,33 @@ int SetThreads(const TrainOptions& o) {
 
 }  // namespace
 
+int LoadStartWeights(YoloObbImpl& net, const fs::path& checkpoint, const std::string& model) {
+  auto archive = OpenCheckpoint(checkpoint);
+  const Meta m = ReadMeta(archive, checkpoint);
+  if (m.model != model)
+    throw Error(checkpoint.string() + ": a '" + m.model + "' model (" +
+                std::to_string(m.names.size()) + " classes) cannot start a '" + model +
+                "' model: choose --model " + m.model + " or other weights");
+  YoloObb src = MakeNet(m.model, static_cast<int>(m.names.size()));
+  LoadModule(archive, "ema", *src, checkpoint);
+  torch::NoGradGuard no_grad;
+  int fresh = 0;
+  const auto copy = [&](const torch::OrderedDict<std::string, torch::Tensor>& from,
+                        torch::OrderedDict<std::string, torch::Tensor> to) {
+    for (auto& item : to) {
+      const torch::Tensor* s = from.find(item.key());
+      if (s && s->sizes() == item.value().sizes()) {
+        item.value().copy_(*s);
+      } else {
+        ++fresh;
+      }
+    }
+  };
+  copy(src->named_parameters(), net.named_parameters());
+  copy(src->named_buffers(), net.named_buffers());
+  return fresh;
+}
+
 TrainSummary Train(const TrainOptions& o) {
   if (o.data_yaml.empty()) throw UsageError("train needs --data DATA.yaml");
   if (o.out.empty()) throw UsageError("train needs --out runs/NAME");
@@ -443,14 +471,14 @@ TrainSummary Train(const TrainOptions& o) {
     LoadModule(*resume_archive, "ema", *ema, last);
     log::Info("train: resuming {} after epoch {}", last.string(), meta.epoch + 1);
   } else if (!o.weights.empty()) {
-    auto archive = OpenCheckpoint(o.weights);
-    const Meta m = ReadMeta(archive, o.weights);
-    if (m.names.size() != names.size() || m.model != o.model)
-      throw Error(o.weights.string() + ": a " + m.model + " model with " +
-                  std::to_string(m.names.size()) + " classes cannot start a " + o.model +
-                  " model with " + std::to_string(nc) + " classes");
-    LoadModule(archive, "ema", *net, o.weights);
-    log::Info("train: starting from {}", o.weights.string());
+    const int fresh = LoadStartWeights(*net, o.weights, o.model);
+    if (fresh == 0) {
+      log::Info("train: starting from {}", o.weights.string());
+    } else {
+      log::Info(
+          "train: starting from {}: {} tensors of the class head re-initialised for {} classes",
+          o.weights.string(), fresh, nc);
+    }
   }
   if (!o.resume) CopyWeights(ema, net);
   if (o.channels_last) {  // after loading: a loaded tensor comes in the default layout

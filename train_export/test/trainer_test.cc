@@ -17,6 +17,7 @@
 #include "detect/detector.h"
 #include "detect/run.h"
 #include "train_export/torch/loss.h"
+#include "train_export/torch/start_weights.h"
 #include "train_export/torch/yolo_net.h"
 #include "train_export/trainer.h"
 
@@ -337,6 +338,50 @@ TEST(Train, LossDecreasesOnATinyDatasetAndResumeContinues) {
   const auto det = detect::Detector::Load(dir / "again.onnx");
   EXPECT_THAT(det.names(), ::testing::ElementsAre("red", "blue"));
   EXPECT_EQ(det.task(), detect::ModelTask::kObb);
+  fs::remove_all(dir);
+}
+
+TEST(Train, StartsFromACheckpointWithAnyClassCount) {
+  // A 2-class checkpoint starts 1-, 6- and 20-class models: everything but the class head's last
+  // convolution (weight and bias at three levels) comes from it; another scale is refused.
+  const auto dir = TempDir("start");
+  const auto data = MakeDataset(dir / "data", 4, 1, 64, 5);
+  TrainOptions o = SmallRun(dir, data);
+  o.epochs = 1;
+  o.max_batches = 1;
+  o.validate = false;
+  Train(o);
+  const fs::path ckpt = dir / "run/weights/last.pt";
+  const auto make = [](int nc, const std::string& scale) {
+    NetSpec spec;
+    spec.num_classes = nc;
+    ModelScale(scale, spec.width, spec.depth);
+    return YoloObb(spec);
+  };
+  YoloObb same = make(2, "t");
+  EXPECT_EQ(LoadStartWeights(*same, ckpt, "t"), 0);
+  for (const int nc : {1, 6, 20}) {
+    YoloObb net = make(nc, "t");
+    EXPECT_EQ(LoadStartWeights(*net, ckpt, "t"), 6) << nc;
+    const auto want = same->named_parameters(), got = net->named_parameters();
+    int equal = 0;
+    for (const auto& item : want) {
+      const torch::Tensor* g = got.find(item.key());
+      ASSERT_NE(g, nullptr) << item.key();
+      if (g->sizes() == item.value().sizes()) {
+        EXPECT_TRUE(torch::equal(*g, item.value())) << item.key();
+        ++equal;
+      }
+    }
+    EXPECT_EQ(equal, static_cast<int>(want.size()) - 6);
+    EXPECT_EQ(net->cls[0]->out->weight.size(0), nc);
+  }
+  YoloObb bigger = make(2, "n");
+  EXPECT_THAT([&] { LoadStartWeights(*bigger, ckpt, "n"); },
+              ::testing::ThrowsMessage<Error>(::testing::HasSubstr("cannot start a 'n' model")));
+  std::ofstream(dir / "junk.pt") << "junk";
+  EXPECT_THAT([&] { LoadStartWeights(*same, dir / "junk.pt", "t"); },
+              ::testing::ThrowsMessage<Error>(::testing::HasSubstr("not a cad2skill checkpoint")));
   fs::remove_all(dir);
 }
 
