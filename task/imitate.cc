@@ -480,12 +480,12 @@ ImitateResult RunImitation(const ImitateOptions& o) {
                                       &result.gate);
     HandFromForeground(o, rec, source, dets, &result);
     if (gate.hand_rule) {
-      std::vector<std::optional<Eigen::Vector2d>> hand(dets.size());
+      std::vector<std::optional<OrientedBox>> hand(dets.size());
       int seen = 0;
       for (std::size_t f = 0; f < dets.size(); ++f)
         for (const auto& d : dets[f])
           if (d.class_id == 0) {
-            hand[f] = d.box.center;
+            hand[f] = d.box;
             ++seen;
           }
       if (seen > 0) {

@@ -4,7 +4,12 @@
 #include <cmath>
 #include <string>
 
+#include <limits>
+
+#include <fmt/format.h>
+
 #include "core/error.h"
+#include "core/log.h"
 
 namespace cad2skill::trajectory {
 namespace {
@@ -13,27 +18,15 @@ struct Counts {
   int tracked = 0, rejected = 0, restarts = 0, hand_rejected = 0;
 };
 
-using HandPoints = std::vector<std::optional<Eigen::Vector2d>>;
+using HandBoxes = std::vector<std::optional<OrientedBox>>;
 
-// The hand rule for a track last seen at `centre` in frame `last`, now at frame `f`: whether
-// the hand came within `reach` of `centre` in the frames between (and the `lookback` frames
-// before `last`: the hand covers a piece as it takes it), and from the first such frame on, the
-// hand's points (where a carried piece can be).
-bool HandVisited(const HandPoints& hand, int last, int f, int lookback,
-                 const Eigen::Vector2d& centre, double reach, std::vector<Eigen::Vector2d>& path) {
-  path.clear();
-  const int step = f >= last ? 1 : -1;
-  const int n = static_cast<int>(hand.size());
-  bool visited = false;
-  for (int g = std::clamp(last - step * lookback, 0, n - 1);; g += step) {
-    const auto& h = hand[static_cast<std::size_t>(g)];
-    if (h) {
-      visited = visited || (*h - centre).norm() <= reach;
-      if (visited) path.push_back(*h);
-    }
-    if (g == f) break;
-  }
-  return visited;
+// Distance from p to the box (0 inside it).
+double DistanceToBox(const Eigen::Vector2d& p, const OrientedBox& b) {
+  const Eigen::Vector2d u(std::cos(b.angle_rad), std::sin(b.angle_rad)), v(-u.y(), u.x());
+  const Eigen::Vector2d d = p - b.center;
+  const double x = std::max(std::abs(d.dot(u)) - b.width / 2, 0.0);
+  const double y = std::max(std::abs(d.dot(v)) - b.height / 2, 0.0);
+  return std::hypot(x, y);
 }
 
 // Whether detections of class c near `d` follow in at least confirm_frames of the next
@@ -58,15 +51,21 @@ bool Confirmed(const std::vector<FrameDetections>& detections, int c, const dete
 // `order[0]` by `seed`. Accepted detections go into `out`.
 Counts GateClass(const std::vector<FrameDetections>& detections, int c, int image_width,
                  const GateOptions& o, const std::vector<int>& order, const detect::Detection& seed,
-                 const HandPoints* hand, std::vector<FrameDetections>& out) {
+                 const HandBoxes* hand, std::vector<FrameDetections>& out) {
   Counts k;
   const double reach = o.hand_reach_fraction * image_width;
-  std::vector<Eigen::Vector2d> path;
+  int touched = -1;  // the last frame the hand was within reach of the track's position
   int last = order[0];
   Eigen::Vector2d centre = seed.box.center, velocity = Eigen::Vector2d::Zero();
   double size = std::hypot(seed.box.width, seed.box.height);
+  const auto near_hand = [&](int g, const Eigen::Vector2d& p) {
+    const auto& h = (*hand)[static_cast<std::size_t>(g)];
+    return h && DistanceToBox(p, *h) <= reach;
+  };
+  if (hand && near_hand(order[0], centre)) touched = order[0];
   for (std::size_t i = 1; i < order.size(); ++i) {
     const int f = order[i];
+    if (hand && near_hand(f, centre)) touched = f;
     std::vector<const detect::Detection*> mine;
     for (const auto& d : detections[static_cast<std::size_t>(f)])
       if (d.class_id == c && d.confidence >= o.floor_confidence) mine.push_back(&d);
@@ -93,13 +92,23 @@ Counts GateClass(const std::vector<FrameDetections>& detections, int c, int imag
         // Only the hand moves pieces: re-found near the hand's path once the hand has come to
         // it, never elsewhere.
         if (gap < o.hand_gap_frames) continue;
-        const bool visited = HandVisited(*hand, last, f, o.hand_gap_frames, centre, reach, path);
         for (const auto* d : mine) {
           if (d->confidence < o.start_confidence) continue;
-          bool near_path = false;
-          for (const auto& h : path) near_path = near_path || (d->box.center - h).norm() <= reach;
-          if (!visited || !near_path) {
+          // Where the hand has been since it last came to the piece: a carried piece is there.
+          bool on_path = false;
+          if (touched >= 0)
+            for (std::size_t j = i + 1; j-- > 0 && !on_path;) {
+              on_path = near_hand(order[j], d->box.center);
+              if (order[j] == touched) break;
+            }
+          if (!on_path) {
             ++k.hand_rejected;
+            log::Debug(
+                "gating: class {} frame {}: detection at ({:.0f}, {:.0f}) refused: not where the "
+                "hand has been since it {} the piece at ({:.0f}, {:.0f}, frame {})",
+                c, f, d->box.center.x(), d->box.center.y(),
+                touched >= 0 ? fmt::format("came to (frame {})", touched) : "never came to",
+                centre.x(), centre.y(), last);
             continue;
           }
           if ((!pick || d->confidence > pick->confidence) &&
@@ -138,10 +147,10 @@ Counts GateClass(const std::vector<FrameDetections>& detections, int c, int imag
 
 std::vector<FrameDetections> GateDetections(const std::vector<FrameDetections>& detections,
                                             int classes, int image_width, const GateOptions& o,
-                                            GateStats* stats, const HandPoints* hand,
+                                            GateStats* stats, const HandBoxes* hand,
                                             int hand_class) {
   if (hand && hand->size() != detections.size())
-    throw Error("gating: " + std::to_string(hand->size()) + " hand points for " +
+    throw Error("gating: " + std::to_string(hand->size()) + " hand boxes for " +
                 std::to_string(detections.size()) + " frames");
   const int n = static_cast<int>(detections.size());
   std::vector<FrameDetections> out(detections.size());

@@ -13,10 +13,10 @@
 // there, so weak detections before the first confident one count too. The result keeps at most one
 // detection per class and frame.
 //
-// With the hand's image point per frame, a lost track follows what only the hand can do: a piece
-// hidden for a while has either stayed where it was or was carried. While its track is lost it
-// is re-found only near where the hand has been since it was last seen (within
-// `hand_reach_fraction` of the width), and only if the hand came that near its last position;
+// With the hand's box per frame, a lost track follows what only the hand can do: a piece hidden
+// for a while has either stayed where it was or was carried. The track remembers the last frame
+// the hand came within `hand_reach_fraction` of the width of it; once lost, it is re-found only
+// near where the hand has been since then (within the same reach of the hand's boxes), at once;
 // a detection of its class elsewhere is a false one (another object, or the piece's twin) and
 // does not restart the track, however long the gap.
 #pragma once
@@ -24,7 +24,7 @@
 #include <optional>
 #include <vector>
 
-#include <Eigen/Core>
+#include "core/oriented_box.h"
 
 #include "trajectory/tracks.h"
 
@@ -46,10 +46,10 @@ struct GateOptions {
   int confirm_frames = 3;
   std::size_t confirm_window = 5;
   double velocity_smoothing = 0.5;  // weight of the newest velocity
-  // With the hand's points: how near (of the image width) the hand must come to a piece to move
-  // it, and how many missed frames make a track "lost" for the hand rule.
+  // With the hand's boxes: how near (of the image width, beyond the box) the hand must come to a
+  // piece to move it, and how many missed frames make a track "lost" for the hand rule.
   bool hand_rule = true;  // off: lost tracks restart anywhere after max_gap_frames
-  double hand_reach_fraction = 0.08;
+  double hand_reach_fraction = 0.04;
   int hand_gap_frames = 3;
 };
 
@@ -61,11 +61,11 @@ struct GateStats {
   std::vector<int> hand_rejected;  // per class: confident detections refused by the hand rule
 };
 
-// `hand`, when given, has one entry per frame: the hand's image point, or none where the hand
-// is not seen; `hand_class` (the hand's own class) is gated without it.
+// `hand`, when given, has one entry per frame: the hand's box in the image, or none where the
+// hand is not seen; `hand_class` (the hand's own class) is gated without it.
 std::vector<FrameDetections> GateDetections(
     const std::vector<FrameDetections>& detections, int classes, int image_width,
     const GateOptions& options, GateStats* stats = nullptr,
-    const std::vector<std::optional<Eigen::Vector2d>>* hand = nullptr, int hand_class = 0);
+    const std::vector<std::optional<OrientedBox>>* hand = nullptr, int hand_class = 0);
 
 }  // namespace cad2skill::trajectory

@@ -235,26 +235,31 @@ TEST(Gating, KeepsATrackThroughAGapAndRejectsADistractor) {
   EXPECT_GT(stats.rejected[0], 20);
 }
 
+OrientedBox HandAt(double x, double y) {
+  OrientedBox b;
+  b.center = {x, y};
+  b.width = b.height = 20;
+  return b;
+}
+
 TEST(Gating, TheHandRuleFollowsACarriedPieceAndRefusesAFalseOne) {
-  // A piece rests at (50, 100) in frames 0-15; the hand comes down to it by frame 15, carries it
-  // (hidden: no detection) along y = 100 to x = 250 by frame 40 and leaves upwards; the piece is
-  // seen again at (250, 100) from frame 42. A same-class false detection, more confident, sits
-  // at (150, 250) from frame 25 on, off the hand's path. The image is 320 wide: reach 0.08 * 320
-  // = 25.6 px.
+  // A piece rests at (50, 100) in frames 0-15; the hand (a 20 px box) comes down to it by frame
+  // 15, carries it (hidden: no detection) along y = 100 to x = 250 by frame 40 and leaves
+  // upwards; the piece is seen again at (250, 100) from frame 42. A same-class false detection,
+  // more confident, sits at (150, 250) from frame 25 on, off the hand's path. The image is 320
+  // wide: reach 0.04 * 320 = 12.8 px beyond the hand's box.
   const int n = 80;
   std::vector<FrameDetections> dets(n);
-  std::vector<std::optional<Eigen::Vector2d>> hand(n);
+  std::vector<std::optional<OrientedBox>> hand(n);
   for (int f = 0; f < n; ++f) {
     auto& d = dets[static_cast<std::size_t>(f)];
     if (f < 16) d.push_back(Det(50, 100, 0.9f));
     if (f >= 42) d.push_back(Det(250, 100, 0.9f));
     if (f >= 25) d.push_back(Det(150, 250, 0.95f));
-    if (f >= 10 && f < 15)
-      hand[static_cast<std::size_t>(f)] = Eigen::Vector2d(50, 40 + 12.0 * (f - 10));
-    if (f >= 15 && f <= 40)
-      hand[static_cast<std::size_t>(f)] = Eigen::Vector2d(50 + 8.0 * (f - 15), 100);
-    if (f > 40 && f < 60)
-      hand[static_cast<std::size_t>(f)] = Eigen::Vector2d(250, 100 - 4.0 * (f - 40));
+    auto& h = hand[static_cast<std::size_t>(f)];
+    if (f >= 10 && f < 15) h = HandAt(50, 40 + 12.0 * (f - 10));
+    if (f >= 15 && f <= 40) h = HandAt(50 + 8.0 * (f - 15), 100);
+    if (f > 40 && f < 60) h = HandAt(250, 100 - 4.0 * (f - 40));
   }
   GateStats stats;
   const auto kept = GateDetections(dets, 1, 320, GateOptions{}, &stats, &hand, -1);
@@ -271,19 +276,19 @@ TEST(Gating, TheHandRuleFollowsACarriedPieceAndRefusesAFalseOne) {
   EXPECT_GT(stats.hand_rejected[0], 10);
   // Without the hand rule the false detection takes the track once the gap exceeds 30 frames.
   GateOptions off;
-  off.hand_rule = false;  // (the rule needs hand points; without them it is off anyway)
-  const auto plain = GateDetections(dets, 1, 320, off, &stats);
+  off.hand_rule = false;  // (the rule needs hand boxes; without them it is off anyway)
+  const auto plain = GateDetections(dets, 1, 320, off, &stats, &hand, -1);
   EXPECT_TRUE(plain[42].empty());  // 26 frames: not yet lost for long
   ASSERT_EQ(plain[50].size(), 1u);
   EXPECT_EQ(plain[50][0].box.center.x(), 150);
   // A hand that never comes near the resting piece cannot have moved it: a confident detection
-  // of its class elsewhere, even on the hand's path, is refused.
+  // of its class elsewhere, even where the hand is, is refused.
   std::vector<FrameDetections> rest(n);
-  std::vector<std::optional<Eigen::Vector2d>> away(n);
+  std::vector<std::optional<OrientedBox>> away(n);
   for (int f = 0; f < n; ++f) {
     if (f < 20) rest[static_cast<std::size_t>(f)].push_back(Det(50, 100, 0.9f));
     if (f >= 30) rest[static_cast<std::size_t>(f)].push_back(Det(250, 100, 0.9f));
-    if (f >= 20) away[static_cast<std::size_t>(f)] = Eigen::Vector2d(250, 100);
+    if (f >= 20) away[static_cast<std::size_t>(f)] = HandAt(250, 100);
   }
   const auto refused = GateDetections(rest, 1, 320, GateOptions{}, &stats, &away, -1);
   for (int f = 20; f < n; ++f) EXPECT_TRUE(refused[static_cast<std::size_t>(f)].empty()) << f;
@@ -292,10 +297,17 @@ TEST(Gating, TheHandRuleFollowsACarriedPieceAndRefusesAFalseOne) {
   const auto own = GateDetections(rest, 1, 320, GateOptions{}, &stats, &away, 0);
   EXPECT_TRUE(own[40].empty());
   EXPECT_EQ(own[55].size(), 1u);  // restarted after max_gap_frames
-  // Hand points must cover every frame.
-  std::vector<std::optional<Eigen::Vector2d>> short_hand(3);
+  // A weak false detection keeping the track at the old place while the piece is carried: the
+  // hand came to the track (frame 15), so the release is still where the hand has been.
+  auto stuck = dets;
+  for (int f = 16; f < 45; ++f) stuck[static_cast<std::size_t>(f)].push_back(Det(52, 100, 0.06f));
+  const auto followed = GateDetections(stuck, 1, 320, GateOptions{}, &stats, &hand, -1);
+  ASSERT_EQ(followed[50].size(), 1u);
+  EXPECT_EQ(followed[50][0].box.center.x(), 250);
+  // Hand boxes must cover every frame.
+  std::vector<std::optional<OrientedBox>> short_hand(3);
   EXPECT_THAT([&] { GateDetections(rest, 1, 320, GateOptions{}, &stats, &short_hand); },
-              testing::ThrowsMessage<Error>(testing::HasSubstr("3 hand points for 80 frames")));
+              testing::ThrowsMessage<Error>(testing::HasSubstr("3 hand boxes for 80 frames")));
 }
 
 }  // namespace
