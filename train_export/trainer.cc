@@ -266,6 +266,19 @@ void WriteResults(const fs::path& out, const std::vector<EpochRecord>& records) 
                                            "Validation", "epoch", "value", 0, 1));
 }
 
+// Batches whose gradients add up to the nominal batch size before each optimizer step.
+int Accumulate(const TrainOptions& o) {
+  return std::max(static_cast<int>(std::lround(static_cast<double>(o.nbs) / o.batch)), 1);
+}
+
+// The training layout of the model and its EMA (after any weights are loaded: a loaded tensor
+// comes in the default layout).
+void UseTrainingLayout(const TrainOptions& o, YoloObb& net, YoloObb& ema) {
+  if (!o.channels_last) return;
+  ToChannelsLast(*net);
+  ToChannelsLast(*ema);
+}
+
 struct OptimizerSetup {
   std::unique_ptr<torch::optim::Optimizer> opt;
   std::string name;
@@ -286,8 +299,7 @@ OptimizerSetup MakeOptimizer(YoloObb& net, const TrainOptions& o, int nc, int im
       g_decay.push_back(item.value());
     }
   }
-  const int accumulate =
-      std::max(static_cast<int>(std::lround(static_cast<double>(o.nbs) / o.batch)), 1);
+  const int accumulate = Accumulate(o);
   const double decay = o.weight_decay * o.batch * accumulate / o.nbs;
   OptimizerSetup r;
   r.name = o.optimizer;
@@ -481,16 +493,12 @@ TrainSummary Train(const TrainOptions& o) {
     }
   }
   if (!o.resume) CopyWeights(ema, net);
-  if (o.channels_last) {  // after loading: a loaded tensor comes in the default layout
-    ToChannelsLast(*net);
-    ToChannelsLast(*ema);
-  }
+  UseTrainingLayout(o, net, ema);
 
   const int batches_per_epoch = o.max_batches > 0
                                     ? std::min(o.max_batches, (data.size() + o.batch - 1) / o.batch)
                                     : (data.size() + o.batch - 1) / o.batch;
-  const int accumulate =
-      std::max(static_cast<int>(std::lround(static_cast<double>(o.nbs) / o.batch)), 1);
+  const int accumulate = Accumulate(o);
   OptimizerSetup setup = MakeOptimizer(net, o, nc, data.size());
   auto& opt = setup.opt;
   const std::string& optimizer = setup.name;
@@ -671,13 +679,9 @@ std::vector<SpeedFeed> MeasureTrainingSpeed(const TrainOptions& o, int batches) 
   net->InitBiases(o.image_size);
   YoloObb ema = MakeNet(o.model, nc);
   CopyWeights(ema, net);
-  if (o.channels_last) {
-    ToChannelsLast(*net);
-    ToChannelsLast(*ema);
-  }
+  UseTrainingLayout(o, net, ema);
   OptimizerSetup setup = MakeOptimizer(net, o, nc, data.size());
-  const int accumulate =
-      std::max(static_cast<int>(std::lround(static_cast<double>(o.nbs) / o.batch)), 1);
+  const int accumulate = Accumulate(o);
   net->train();
   std::int64_t ema_updates = 0;
   int counter = 0;

@@ -88,48 +88,38 @@ Counts GateClass(const std::vector<FrameDetections>& detections, int c, int imag
     }
     if (!pick) {
       ++k.rejected;
-      if (hand) {
-        // Only the hand moves pieces: re-found near the hand's path once the hand has come to
-        // it, never elsewhere.
-        if (gap < o.hand_gap_frames) continue;
-        for (const auto* d : mine) {
-          if (d->confidence < o.start_confidence) continue;
-          // Where the hand has been since it last came to the piece: a carried piece is there.
-          bool on_path = false;
-          if (touched >= 0)
-            for (std::size_t j = i + 1; j-- > 0 && !on_path;) {
-              on_path = near_hand(order[j], d->box.center);
-              if (order[j] == touched) break;
-            }
-          if (!on_path) {
-            ++k.hand_rejected;
-            log::Debug(
-                "gating: class {} frame {}: detection at ({:.0f}, {:.0f}) refused: not where the "
-                "hand has been since it {} the piece at ({:.0f}, {:.0f}, frame {})",
-                c, f, d->box.center.x(), d->box.center.y(),
-                touched >= 0 ? fmt::format("came to (frame {})", touched) : "never came to",
-                centre.x(), centre.y(), last);
-            continue;
-          }
-          if ((!pick || d->confidence > pick->confidence) &&
-              Confirmed(detections, c, *d, order, i, image_width, o))
-            pick = d;
+      // A restart, confirmed by the detections of the next frames (a one-frame false positive
+      // does not restart it). Without the hand: after max_gap_frames, anywhere. With it: after
+      // hand_gap_frames, only where the hand has been since it last came to the piece (only the
+      // hand moves pieces: a carried piece is there).
+      if (hand ? gap < o.hand_gap_frames : gap <= o.max_gap_frames) continue;
+      const auto on_hand_path = [&](const detect::Detection& d) {
+        if (touched < 0) return false;
+        for (std::size_t j = i + 1; j-- > 0;) {
+          if (near_hand(order[j], d.box.center)) return true;
+          if (order[j] == touched) break;
         }
-        if (!pick) continue;
-        ++k.restarts;
-        velocity.setZero();
-      } else {
-        if (gap <= o.max_gap_frames) continue;
-        // Lost for long: a confident detection anywhere restarts the track, if the detections
-        // of the next frames confirm it (a one-frame false positive does not).
-        for (const auto* d : mine)
-          if (d->confidence >= o.start_confidence && (!pick || d->confidence > pick->confidence) &&
-              Confirmed(detections, c, *d, order, i, image_width, o))
-            pick = d;
-        if (!pick) continue;
-        ++k.restarts;
-        velocity.setZero();
+        return false;
+      };
+      for (const auto* d : mine) {
+        if (d->confidence < o.start_confidence) continue;
+        if (hand && !on_hand_path(*d)) {
+          ++k.hand_rejected;
+          log::Debug(
+              "gating: class {} frame {}: detection at ({:.0f}, {:.0f}) refused: not where the "
+              "hand has been since it {} the piece at ({:.0f}, {:.0f}, frame {})",
+              c, f, d->box.center.x(), d->box.center.y(),
+              touched >= 0 ? fmt::format("came to (frame {})", touched) : "never came to",
+              centre.x(), centre.y(), last);
+          continue;
+        }
+        if ((!pick || d->confidence > pick->confidence) &&
+            Confirmed(detections, c, *d, order, i, image_width, o))
+          pick = d;
       }
+      if (!pick) continue;
+      ++k.restarts;
+      velocity.setZero();
     } else {
       const Eigen::Vector2d v = (pick->box.center - centre) / gap;
       velocity = o.velocity_smoothing * v + (1 - o.velocity_smoothing) * velocity;
