@@ -1,0 +1,28 @@
+// Procedural CAD-like parts: extrusions of random polygons, boxes, cylinders, rings, stars, L-,
+// T- and U-profiles, plates with holes, gears, frustums. Two disjoint sets of families: one to
+// pretrain the detector on (none of them the paper's six objects) and one held out of it, to
+// measure how pretrained weights transfer to parts neither the pretraining nor the paper saw.
+#pragma once
+
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "core/mesh.h"
+#include "core/rng.h"
+
+namespace cad2skill::assets {
+
+enum class ShapeSet { kPretrain, kTransfer };
+
+// The family names of a set, in a fixed order.
+const std::vector<std::string>& ShapeFamilies(ShapeSet set);
+
+// Parses "pretrain" or "transfer"; throws UsageError naming the value otherwise.
+ShapeSet ParseShapeSet(std::string_view name);
+
+// One random part of `family` (any set's), in millimetres, bottom at z = 0: a closed, outward
+// wound mesh of 5-90 mm. Throws Error for an unknown family.
+Mesh MakeShape(std::string_view family, Rng& rng);
+
+}  // namespace cad2skill::assets
