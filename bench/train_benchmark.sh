@@ -1,34 +1,31 @@
 #!/usr/bin/env bash
-# Trains the detector on a generated dataset of the six built-in objects and scores the exported
-# ONNX with `cad2skill val`: the numbers docs/training.md reports. First, bench_train's images/s
+# Trains the detector on a generated dataset of the six built-in objects, once from the shipped
+# pretrained weights and once from random weights, and scores each exported ONNX with
+# `cad2skill val`: the numbers and curves docs/training.md reports. First, bench_train's images/s
 # fed from pre-made batches, from the loader with mosaic and without, with the per-stage split.
 # Not a test (it takes tens of minutes on 2 cores).
 #
 #   bench/train_benchmark.sh [OUT_DIR] [SCENES] [EPOCHS] [IMGSZ]
 # Defaults: out/bench_train, 40 scenes x 25 views at 320x240 (800 train / 200 val), 30 epochs, 320.
+# STARTS="pretrained none" (the default) chooses the starts; SPEED=0 skips bench_train.
 set -euo pipefail
 out=${1:-out/bench_train}
 scenes=${2:-40}
 epochs=${3:-30}
 imgsz=${4:-320}
+starts=${STARTS:-pretrained none}
 bin=${CAD2SKILL:-build/cad2skill}
 mkdir -p "$out"
 t0=$(date +%s)
 "$bin" generate --config configs/paper.yaml --scenes "$scenes" --views 25 --spp 8 --size 320x240 \
   --out "$out/data"
-bench=${BENCH_TRAIN:-build/bench/bench_train}
-"$bench" --data "$out/data/data.yaml" --imgsz "$imgsz" --batch 16 --batches 20 2> /dev/null \
-  | tee "$out/speed.txt"
 t1=$(date +%s)
-"$bin" train --data "$out/data/data.yaml" --epochs "$epochs" --imgsz "$imgsz" --batch 16 --model n \
-  --out "$out/run" 2> "$out/train.log"
-t2=$(date +%s)
-"$bin" val --model "$out/run/best.onnx" --data "$out/data/data.yaml" --split val --out "$out/val" \
-  | tee "$out/val.txt"
-t3=$(date +%s)
 train_images=$(find "$out/data/images/train" -type f | wc -l)
 val_images=$(find "$out/data/images/val" -type f | wc -l)
 echo "generate: $((t1 - t0)) s for $((train_images + val_images)) images ($train_images train / $val_images val)"
-echo "train: $((t2 - t1)) s for $epochs epochs at $imgsz ($(tail -n +2 "$out/run/results.csv" | \
-  awk -F, '{s += $11; n++} END {printf "%.1f", s / n}') train images/s on average)"
-echo "val: $((t3 - t2)) s"
+if [[ ${SPEED:-1} != 0 ]]; then
+  bench=${BENCH_TRAIN:-build/bench/bench_train}
+  "$bench" --data "$out/data/data.yaml" --imgsz "$imgsz" --batch 16 --batches 20 2> /dev/null \
+    | tee "$out/speed.txt"
+fi
+bench/finetune_curves.sh "$out/data/data.yaml" "$out" "$epochs" "$imgsz" $starts

@@ -25,6 +25,7 @@
 #include "segmentation/segment.h"
 #include "task/imitate.h"
 #include "task/task_model.h"
+#include "train_export/pretrained.h"
 #include "train_export/trainer.h"
 #include "train_export/yolo_dataset.h"
 #include "trajectory/tracks.h"
@@ -233,8 +234,8 @@ Command FinalizeCommand() {
 
 Command ExportCommand() {
   return {"export",
-          "export a trained checkpoint as ONNX (--weights), or convert a BOP dataset to the "
-          "YOLO-OBB layout (--from bop)",
+          "export a trained checkpoint as ONNX or as start weights (--weights, by --out's "
+          "extension: .onnx or .pt), or convert a BOP dataset to the YOLO-OBB layout (--from bop)",
           [](CLI::App& app) {
             auto from = std::make_shared<std::vector<std::string>>();
             auto weights = std::make_shared<std::filesystem::path>();
@@ -243,7 +244,9 @@ Command ExportCommand() {
             auto config = std::make_shared<train_export::LabelConfig>();
             auto seed = std::make_shared<std::uint64_t>(0);
             auto source = std::make_shared<std::string>("visible");
-            app.add_option("--weights", *weights, "checkpoint (weights/best.pt) to write as ONNX");
+            app.add_option("--weights", *weights,
+                           "checkpoint (weights/best.pt) to write as ONNX (--out X.onnx) or as "
+                           "start weights for train --weights (--out X.pt: EMA weights only)");
             app.add_option("--from", *from, "input format and folder: bop BOP_DIR")->expected(2);
             app.add_option("--out", *out, "ONNX file (--weights) or dataset folder (--from)")
                 ->required();
@@ -259,7 +262,16 @@ Command ExportCommand() {
             return [=] {
               if (!weights->empty()) {
                 if (!from->empty()) throw UsageError("give either --weights or --from, not both");
-                train_export::ExportCheckpoint(*weights, *out);
+                if (out->extension() == ".pt") {
+                  train_export::WriteStartWeights(*weights, *out);
+                } else if (out->extension() == ".onnx") {
+                  train_export::ExportCheckpoint(*weights, *out);
+                } else {
+                  throw UsageError(
+                      "export --weights: --out must end in .onnx (the detector) or "
+                      ".pt (start weights), got '" +
+                      out->string() + "'");
+                }
                 std::printf("%s\n", out->c_str());
                 return;
               }
@@ -285,7 +297,7 @@ Command TrainCommand() {
         auto o = std::make_shared<train_export::TrainOptions>();
         auto data = std::make_shared<std::string>();
         auto out = std::make_shared<std::string>();
-        auto weights = std::make_shared<std::string>();
+        auto weights = std::make_shared<std::string>("auto");
         app.add_option("--data", *data, "Ultralytics data.yaml")->required();
         app.add_option("--out", *out, "run folder (runs/NAME)")->required();
         app.add_option("--epochs", o->epochs, "epochs")->capture_default_str();
@@ -295,7 +307,10 @@ Command TrainCommand() {
         app.add_option("--model", o->model, "size: n, s, m (t: tiny)")
             ->check(CLI::IsMember({"n", "s", "m", "t"}))
             ->capture_default_str();
-        app.add_option("--weights", *weights, "our checkpoint to fine-tune from");
+        app.add_option("--weights", *weights,
+                       "start: auto (the shipped pretrained weights when there are some for "
+                       "--model, else random), pretrained, none, or one of our checkpoints")
+            ->capture_default_str();
         app.add_flag("--resume", o->resume, "continue OUT/weights/last.pt");
         app.add_option("--seed", o->seed, "seed")->capture_default_str();
         app.add_option("--optimizer", o->optimizer, "auto, sgd or adamw")
@@ -325,7 +340,7 @@ Command TrainCommand() {
         return [=] {
           o->data_yaml = *data;
           o->out = *out;
-          o->weights = *weights;
+          o->weights = train_export::ResolveStartWeights(*weights, o->model);
           const auto s = train_export::Train(*o);
           const auto& e = s.epochs.empty() ? train_export::EpochRecord{} : s.epochs.back();
           fmt::print("{} epoch(s); best epoch {}; last: mAP50 {:.3f} mAP50-95 {:.3f}; {}\n",
@@ -591,6 +606,15 @@ Command PlanCommand() {
             ->required();
         app.add_option("--objects", *objects, "new object positions name=x,y,z;name=x,y,z");
         app.add_option("--dt", *dt, "waypoint spacing of the DMP rollouts, seconds");
+        auto reach = std::make_shared<double>(task::PlanOptions{}.max_reach_m);
+        auto box_min = std::make_shared<std::string>();
+        auto box_max = std::make_shared<std::string>();
+        app.add_option("--max-reach", *reach,
+                       "every waypoint within this distance of the robot base, metres")
+            ->check(CLI::PositiveNumber)
+            ->capture_default_str();
+        app.add_option("--workspace-min", *box_min, "x,y,z: the workspace box's low corner");
+        app.add_option("--workspace-max", *box_max, "x,y,z: the workspace box's high corner");
         app.add_option("--out", *out, "output folder")->required();
         return [=] {
           const auto task = task::TaskModel::FromJson(ReadFile(*file), *file);
@@ -599,12 +623,24 @@ Command PlanCommand() {
             const auto eq = item.find('=');
             if (eq == std::string::npos)
               throw UsageError("--objects: expected name=x,y,z, got '" + item + "'");
-            moved[item.substr(0, eq)] =
-                ParsePoint(item.substr(eq + 1), "--objects " + item.substr(0, eq));
+            const std::string name = item.substr(0, eq);
+            if (moved.count(name)) throw UsageError("--objects: '" + name + "' is given twice");
+            moved[name] = ParsePoint(item.substr(eq + 1), "--objects " + name);
           }
           task::PlanOptions po;
           po.dt = *dt;
-          const auto w = task::Plan(task, ParsePoint(*start, "--start"), moved, po);
+          po.max_reach_m = *reach;
+          if (!box_min->empty()) po.workspace_min = ParsePoint(*box_min, "--workspace-min");
+          if (!box_max->empty()) po.workspace_max = ParsePoint(*box_max, "--workspace-max");
+          if (!(po.workspace_min.array() < po.workspace_max.array()).all())
+            throw UsageError("--workspace-min must lie below --workspace-max on every axis");
+          std::vector<task::SkillLanding> landings;
+          const auto w = task::Plan(task, ParsePoint(*start, "--start"), moved, po, &landings);
+          for (const auto& l : landings)
+            log::Info(
+                "plan: {} {}: {:.2f} mm from its goal at tau, {:.3f} mm after {:.2f} s more; "
+                "lands on it",
+                l.object, l.skill, l.gap_at_tau_m * 1e3, l.gap_m * 1e3, l.extra_s);
           std::filesystem::create_directories(*out);
           WriteFileAtomic(std::filesystem::path(*out) / "waypoints.csv", task::WaypointsCsv(w));
           WriteFileAtomic(std::filesystem::path(*out) / "program.script", task::UrScript(w));
@@ -669,8 +705,21 @@ Command DmpCommand() {
             fit->add_option("--csv", *csv, "trajectory CSV")->required()->check(CLI::ExistingFile);
             fit->add_option("--from", *from, "first row (default 0)");
             fit->add_option("--to", *to, "last row, inclusive (default: the last)");
-            fit->add_option("--basis", params->basis, "basis functions (default 20)");
-            fit->add_option("--ridge", params->ridge, "ridge coefficient lambda (default 0)");
+            fit->add_option("--basis", params->basis, "basis functions")
+                ->check(CLI::Range(2, dmp::kMaxBasis))
+                ->capture_default_str();
+            fit->add_option("--ridge", params->ridge, "ridge coefficient lambda")
+                ->check(CLI::NonNegativeNumber)
+                ->capture_default_str();
+            auto integrator = std::make_shared<std::string>("movement_primitives");
+            fit->add_option("--integrator", *integrator,
+                            "rollout integrator: movement_primitives (its RK4, the phase one step "
+                            "later) or rk4-textbook")
+                ->check(CLI::IsMember({"movement_primitives", "rk4-textbook"}))
+                ->capture_default_str();
+            fit->add_flag("--allow-final-velocity", params->allow_final_velocity,
+                          "keep the demonstration's last velocity (movement_primitives' "
+                          "allow_final_velocity)");
             fit->add_option("--out", *out, "DMP JSON")->required();
             auto file = std::make_shared<std::string>();
             auto start = std::make_shared<std::string>();
@@ -681,10 +730,22 @@ Command DmpCommand() {
                 ->check(CLI::ExistingFile);
             rollout->add_option("--start", *start, "x,y,z (default: the demonstration's)");
             rollout->add_option("--goal", *goal, "x,y,z (default: the demonstration's)");
-            rollout->add_option("--dt", *dt, "time step, seconds");
+            rollout->add_option("--dt", *dt, "time step, seconds")->capture_default_str();
+            auto duration = std::make_shared<double>(-1);
+            auto run_time = std::make_shared<double>(-1);
+            rollout
+                ->add_option("--duration", *duration,
+                             "execution time tau in seconds: the movement sped up or slowed "
+                             "down (default: the demonstration's)")
+                ->check(CLI::PositiveNumber);
+            rollout
+                ->add_option("--run-time", *run_time,
+                             "integrate this long, seconds (default: the duration)")
+                ->check(CLI::PositiveNumber);
             rollout->add_option("--out", *out, "rollout CSV")->required();
             return [=] {
               if (fit->parsed()) {
+                params->integrator = dmp::ParseIntegrator(*integrator);
                 const auto t = trajectory::ReadTrajectoryCsv(*csv);
                 const int last = *to < 0 ? static_cast<int>(t.times.size()) - 1 : *to;
                 if (*from < 0 || last >= static_cast<int>(t.times.size()) || last - *from < 2)
@@ -702,11 +763,14 @@ Command DmpCommand() {
                     start->empty() ? d.start() : Eigen::VectorXd(ParsePoint(*start, "--start"));
                 const Eigen::VectorXd g =
                     goal->empty() ? d.goal() : Eigen::VectorXd(ParsePoint(*goal, "--goal"));
-                const Eigen::MatrixXd r = d.Rollout(s, g, *dt);
-                std::vector<double> times;
-                for (int i = 0; i < r.rows(); ++i) times.push_back(i * *dt);
+                const Eigen::MatrixXd r = d.Rollout(s, g, *dt, *duration, *run_time);
+                const std::vector<double> times = dmp::Dmp::TimeGrid(*run_time > 0   ? *run_time
+                                                                     : *duration > 0 ? *duration
+                                                                                     : d.tau(),
+                                                                     *dt);
                 WriteFileAtomic(*out, trajectory::TrajectoryCsv(times, r));
-                std::printf("%ld samples over %.2f s -> %s\n", static_cast<long>(r.rows()), d.tau(),
+                std::printf("%ld samples over %.4g s (%s) -> %s\n", static_cast<long>(r.rows()),
+                            times.back(), dmp::IntegratorName(d.params().integrator).c_str(),
                             out->c_str());
               }
             };

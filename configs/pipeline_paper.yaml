@@ -18,6 +18,7 @@ pipeline:
     batch: 16
     model: n
     close_mosaic: 10
+    weights: auto            # the shipped pretrained weights (assets/models/); none: random
   validate:
     conf: 0.01
   demo:

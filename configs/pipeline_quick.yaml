@@ -19,6 +19,7 @@ pipeline:
     batch: 16
     model: n
     close_mosaic: 5          # the last epochs without mosaic
+    weights: auto            # the shipped pretrained weights (assets/models/); none: random
   validate:
     conf: 0.01               # Ultralytics' validation threshold
   demo:

@@ -153,8 +153,13 @@ cv::Mat Detector::Preprocess(const cv::Mat& bgr, PreprocessMode mode, Letterbox*
   }
   if (letterbox) *letterbox = l;
   const cv::Mat boxed = LetterboxImage(image, l, input_width_, input_height_, interpolation);
-  return cv::dnn::blobFromImage(boxed, 1.0 / 255.0, cv::Size(), cv::Scalar(), /*swapRB=*/true,
-                                /*crop=*/false, CV_32F);
+  // Ultralytics divides the letterboxed image by 255 (`im /= 255`); blobFromImage's scale
+  // multiplies by the rounded reciprocal, which differs in the last bit for most pixel values.
+  cv::Mat blob = cv::dnn::blobFromImage(boxed, 1.0, cv::Size(), cv::Scalar(), /*swapRB=*/true,
+                                        /*crop=*/false, CV_32F);
+  float* v = blob.ptr<float>();
+  for (std::size_t i = 0, n = blob.total(); i < n; ++i) v[i] = v[i] / 255.0f;
+  return blob;
 }
 
 cv::Mat Detector::Forward(const cv::Mat& blob) {

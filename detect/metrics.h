@@ -55,7 +55,9 @@ struct MetricsSummary {
   // precision envelope against recall at IoU 0.5.
   std::vector<double> x;
   std::vector<std::vector<double>> p_curve, r_curve, f1_curve, pr_curve;
-  double Fitness() const { return 0.1 * map50 + 0.9 * map50_95; }
+  // Ultralytics 8.4's fitness (the best epoch): mAP50-95 alone (8.3 weighted 0.1 mAP50 +
+  // 0.9 mAP50-95).
+  double Fitness() const { return map50_95; }
 };
 
 // Accumulates images, then computes the summary. Predictions of each image in descending

@@ -12,6 +12,7 @@
 #include "core/error.h"
 #include "core/io.h"
 #include "core/log.h"
+#include "core/sha256.h"
 #include "core/version.h"
 #include "demo/demo_config.h"
 #include "demo/simulate.h"
@@ -23,6 +24,7 @@
 #include "pipeline/report.h"
 #include "task/imitate.h"
 #include "task/task_model.h"
+#include "train_export/pretrained.h"
 #include "train_export/trainer.h"
 
 namespace cad2skill::pipeline {
@@ -73,6 +75,10 @@ PipelineConfig LoadPipelineConfig(const fs::path& file, const std::vector<std::s
     t.Read("threads", &c.train.threads, Range::Closed(0, 1024));
     t.Read("model", &c.train.model, {"n", "s", "m", "t"});
     t.Read("seed", &c.train.seed);
+    t.Read("weights", &c.train.weights);
+    if (c.train.weights != "auto" && c.train.weights != "pretrained" && c.train.weights != "none" &&
+        !c.train.weights.empty())
+      c.train.weights = (fs::absolute(file).parent_path() / c.train.weights).string();
     t.Finish();
   }
   {
@@ -204,10 +210,11 @@ PipelineSummary RunPipeline(const PipelineConfig& c, const PipelineOptions& o) {
       "{}|generate|{}|{}|{}|{} {} {} {} {} {}|{}", version, objects_text, Join(c.objects_set),
       c.hand ? c.hand_instances : 0, c.generate.scenes, c.generate.views, c.generate.width,
       c.generate.height, c.generate.spp, c.generate.renderer, c.hand ? demo_text : ""));
-  const std::string k_train =
-      HashHex(fmt::format("{}|train|{}|{} {} {} {} {} {} {} {}", version, k_generate,
-                          c.train.epochs, c.train.imgsz, c.train.batch, c.train.max_batches,
-                          c.train.close_mosaic, c.train.threads, c.train.model, c.train.seed));
+  const fs::path start_weights = train_export::ResolveStartWeights(c.train.weights, c.train.model);
+  const std::string k_train = HashHex(fmt::format(
+      "{}|train|{}|{} {} {} {} {} {} {} {}|{}", version, k_generate, c.train.epochs, c.train.imgsz,
+      c.train.batch, c.train.max_batches, c.train.close_mosaic, c.train.threads, c.train.model,
+      c.train.seed, start_weights.empty() ? "none" : Sha256File(start_weights)));
   const std::string k_validate =
       HashHex(fmt::format("{}|validate|{}|{}", version, k_train, c.validate.conf));
   std::string recording_identity;
@@ -277,6 +284,7 @@ PipelineSummary RunPipeline(const PipelineConfig& c, const PipelineOptions& o) {
                       t.threads = c.train.threads;
                       t.max_batches = c.train.max_batches;
                       t.close_mosaic = c.train.close_mosaic;
+                      t.weights = start_weights;
                       train_export::Train(t);
                     }});
   stages.push_back({"validate", validate, k_validate, [&] {
@@ -349,7 +357,14 @@ PipelineSummary RunPipeline(const PipelineConfig& c, const PipelineOptions& o) {
            moved[a.object] = a.object_initial + c.plan.shift;
            j["objects"][a.object] = {moved[a.object].x(), moved[a.object].y(), moved[a.object].z()};
          }
-         const auto w = task::Plan(task, c.plan.start, moved);
+         std::vector<task::SkillLanding> landings;
+         const auto w = task::Plan(task, c.plan.start, moved, {}, &landings);
+         for (const auto& l : landings)
+           j["landings"].push_back({{"object", l.object},
+                                    {"skill", l.skill},
+                                    {"gap_at_tau_m", l.gap_at_tau_m},
+                                    {"gap_m", l.gap_m},
+                                    {"extra_s", l.extra_s}});
          fs::create_directories(plan);
          WriteFileAtomic(plan / "waypoints.csv", task::WaypointsCsv(w));
          WriteFileAtomic(plan / "program.script", task::UrScript(w));

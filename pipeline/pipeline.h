@@ -36,6 +36,9 @@ struct PipelineConfig {
     int epochs = 10, imgsz = 320, batch = 16, max_batches = 0, close_mosaic = 2, threads = 0;
     std::string model = "n";
     std::uint64_t seed = 0;
+    // Start: auto (the shipped pretrained weights for `model` when there are some), pretrained,
+    // none, or a checkpoint path (relative to the config); train_export/pretrained.h.
+    std::string weights = "auto";
   } train;
   struct Validate {
     double conf = 0.01;

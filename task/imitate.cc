@@ -72,10 +72,14 @@ ImitateConfig ReadImitateConfig(ConfigNode& root) {
   }
   {
     auto d = n.Map("dmp");
-    d.Read("basis", &c.dmp.basis, Range::Closed(1, 1000));
+    d.Read("basis", &c.dmp.basis, Range::Closed(2, dmp::kMaxBasis));
     d.Read("ridge", &c.dmp.ridge, Range::NonNegative());
     d.Read("alpha_y", &c.dmp.alpha_y, Range::Positive());
     d.Read("beta_y", &c.dmp.beta_y, Range::Positive());
+    std::string integrator = dmp::IntegratorName(c.dmp.integrator);
+    d.Read("integrator", &integrator, {"movement_primitives", "rk4-textbook"});
+    c.dmp.integrator = dmp::ParseIntegrator(integrator);
+    d.Read("allow_final_velocity", &c.dmp.allow_final_velocity);
     d.Finish();
   }
   {

@@ -1,5 +1,7 @@
 #include "task/task_model.h"
 
+#include <algorithm>
+#include <cctype>
 #include <cmath>
 
 #include <fmt/format.h>
@@ -128,12 +130,25 @@ TaskModel TaskModel::FromJson(const std::string& text, const std::string& source
 
 std::vector<Waypoint> Plan(const TaskModel& task, const Eigen::Vector3d& start,
                            const std::map<std::string, Eigen::Vector3d>& objects,
-                           const PlanOptions& o) {
+                           const PlanOptions& o, std::vector<SkillLanding>* landings) {
   for (const auto& [name, p] : objects) {
     bool known = false;
     for (const auto& a : task.actions) known = known || a.object == name;
     if (!known) throw Error(fmt::format("plan: the task has no object '{}'", name));
   }
+  const auto vec = [](const Eigen::Vector3d& v) {
+    return fmt::format("[{}, {}, {}]", v.x(), v.y(), v.z());
+  };
+  if (!task.approach_axis.allFinite() || !(task.approach_axis.norm() > 1e-9))
+    throw Error(
+        fmt::format("plan: the task's approach_axis {} has no direction", vec(task.approach_axis)));
+  if (!std::isfinite(task.approach_offset_m) || task.approach_offset_m < 0)
+    throw Error(fmt::format("plan: the task's approach_offset_m {} must be finite and >= 0",
+                            task.approach_offset_m));
+  if (!start.allFinite()) throw Error(fmt::format("plan: the start {} is not finite", vec(start)));
+  for (const auto& [name, p] : objects)
+    if (!p.allFinite())
+      throw Error(fmt::format("plan: object '{}' at {} is not finite", name, vec(p)));
   std::vector<Waypoint> out;
   double t = 0;
   Eigen::Vector3d at = start;
@@ -152,11 +167,26 @@ std::vector<Waypoint> Plan(const TaskModel& task, const Eigen::Vector3d& start,
   };
   const auto rollout = [&](const dmp::Dmp& d, const Eigen::Vector3d& to, bool closed,
                            const std::string& phase, const std::string& object) {
-    const Eigen::MatrixXd r = d.Rollout(at, to, o.dt);
-    for (int k = 1; k < r.rows(); ++k)
-      out.push_back({t + k * o.dt, r.row(k).transpose(), closed, phase, object});
-    t += (r.rows() - 1) * o.dt;
-    at = r.row(r.rows() - 1).transpose();
+    // Past tau until within the tolerance of the goal (docs/imitation.md, "Plan").
+    const Eigen::MatrixXd r = d.Rollout(at, to, o.dt, -1, d.tau() * (1 + o.max_extra_tau));
+    const std::vector<double> grid = dmp::Dmp::TimeGrid(d.tau() * (1 + o.max_extra_tau), o.dt);
+    long end = 0;
+    while (end + 1 < r.rows() && grid[static_cast<std::size_t>(end)] < d.tau() - 1e-12) ++end;
+    SkillLanding landing{object, phase, (r.row(end).transpose() - to).norm(), 0, 0};
+    while (end + 1 < r.rows() && (r.row(end).transpose() - to).norm() > o.goal_tolerance_m) ++end;
+    landing.gap_m = (r.row(end).transpose() - to).norm();
+    landing.extra_s = std::max(0.0, grid[static_cast<std::size_t>(end)] - d.tau());
+    for (long k = 1; k <= end; ++k)
+      out.push_back(
+          {t + grid[static_cast<std::size_t>(k)], r.row(k).transpose(), closed, phase, object});
+    t += grid[static_cast<std::size_t>(end)];
+    at = r.row(end).transpose();
+    if (landing.gap_m > 1e-12) {  // the closing step: land on the goal
+      t += o.dt;
+      out.push_back({t, to, closed, phase, object});
+      at = to;
+    }
+    if (landings) landings->push_back(landing);
   };
   const auto hold = [&](bool closed, const std::string& phase, const std::string& object) {
     t += o.gripper_s;
@@ -178,6 +208,18 @@ std::vector<Waypoint> Plan(const TaskModel& task, const Eigen::Vector3d& start,
     hold(false, "release", a.object);
     straight(a.release + up, false, "retreat", a.object);
   }
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    const Waypoint& w = out[i];
+    const Eigen::Vector3d& p = w.position;
+    const bool inside = p.allFinite() && p.norm() <= o.max_reach_m &&
+                        (p.array() >= o.workspace_min.array()).all() &&
+                        (p.array() <= o.workspace_max.array()).all();
+    if (!inside)
+      throw Error(fmt::format(
+          "plan: waypoint {} ({} {}) at {} m is outside the workspace (reach {} m, box {} .. {}): "
+          "check the task's robot_from_camera transform, its skills and the object positions",
+          i, w.phase, w.object, vec(p), o.max_reach_m, vec(o.workspace_min), vec(o.workspace_max)));
+  }
   return out;
 }
 
@@ -190,31 +232,89 @@ std::string WaypointsCsv(const std::vector<Waypoint>& w) {
   return s;
 }
 
+namespace {
+
+// What may enter a URScript string literal: letters, digits and " _-.:/"; anything else
+// (quotes, backslashes, newlines, non-ASCII) becomes '_', so a name cannot end the literal.
+std::string ScriptText(const std::string& text) {
+  std::string out;
+  for (const unsigned char c : text) {
+    const bool ok =
+        std::isalnum(c) || c == ' ' || c == '_' || c == '-' || c == '.' || c == ':' || c == '/';
+    out += ok && c < 128 ? static_cast<char>(c) : '_';
+  }
+  return out;
+}
+
+// A URScript identifier: letters, digits and '_', not starting with a digit.
+std::string ScriptIdentifier(const std::string& name) {
+  std::string out;
+  for (const unsigned char c : name) out += std::isalnum(c) && c < 128 ? static_cast<char>(c) : '_';
+  if (out.empty() || std::isdigit(static_cast<unsigned char>(out[0]))) out = "task_" + out;
+  return out;
+}
+
+}  // namespace
+
 std::string UrScript(const std::vector<Waypoint>& w, const std::string& name) {
-  std::string s = fmt::format(
-      "# Generated by cad2skill: {} waypoints. Tool pointing down (rotation vector [0, pi, 0]),\n"
-      "# gripper on tool digital output 0 (True = closed). Check the workspace before running.\n"
-      "def {}():\n  set_tcp(p[0, 0, 0, 0, 0, 0])\n  set_tool_digital_out(0, False)\n",
-      w.size(), name);
+  // The program's steps first (messages, gripper, moves), then the blend radii: 2 mm, but never
+  // more than half the distance to the neighbouring move (URScript skips or faults on overlapping
+  // blends).
+  struct Step {
+    explicit Step(std::string line) : text(std::move(line)) {}
+    explicit Step(const Eigen::Vector3d& at) : move(true), p(at) {}
+    std::string text;  // a line other than a move
+    bool move = false;
+    Eigen::Vector3d p = Eigen::Vector3d::Zero();
+  };
+  std::vector<Step> steps;
   bool closed = false;
   std::string phase;
   for (std::size_t i = 0; i < w.size(); ++i) {
     const Waypoint& p = w[i];
     if (p.phase != phase) {
-      s += fmt::format("  textmsg(\"{} {}\")\n", p.phase, p.object);
+      steps.emplace_back(
+          fmt::format("  textmsg(\"{} {}\")\n", ScriptText(p.phase), ScriptText(p.object)));
       phase = p.phase;
     }
     if (p.gripper_closed != closed) {
-      s += fmt::format("  set_tool_digital_out(0, {})\n  sleep(0.5)\n",
-                       p.gripper_closed ? "True" : "False");
+      steps.emplace_back(fmt::format("  set_tool_digital_out(0, {})\n  sleep(0.5)\n",
+                                     p.gripper_closed ? "True" : "False"));
       closed = p.gripper_closed;
     }
-    // Every fifth DMP sample (and every straight-move sample), blended.
+    // Every fifth DMP sample (and every straight-move sample).
     if (i % 5 != 0 && i + 1 != w.size() && (p.phase == "reach" || p.phase == "move")) continue;
-    s += fmt::format("  movel(p[{:.5f}, {:.5f}, {:.5f}, 0, 3.14159, 0], a=0.5, v=0.25, r=0.002)\n",
-                     p.position.x(), p.position.y(), p.position.z());
+    steps.emplace_back(p.position);
   }
-  s += fmt::format("end\n{}()\n", name);
+  std::vector<std::size_t> moves;
+  for (std::size_t k = 0; k < steps.size(); ++k)
+    if (steps[k].move) moves.push_back(k);
+  std::string s = fmt::format(
+      "# Generated by cad2skill: {} waypoints. Tool pointing down (rotation vector [0, pi, 0]),\n"
+      "# gripper on tool digital output 0 (True = closed). Check the workspace before running.\n"
+      "def {}():\n  set_tcp(p[0, 0, 0, 0, 0, 0])\n  set_tool_digital_out(0, False)\n",
+      w.size(), ScriptIdentifier(name));
+  std::size_t m = 0;
+  for (std::size_t k = 0; k < steps.size(); ++k) {
+    if (!steps[k].move) {
+      s += steps[k].text;
+      continue;
+    }
+    double r = 0.002;
+    const Eigen::Vector3d& p = steps[k].p;
+    if (m > 0) r = std::min(r, 0.5 * (p - steps[moves[m - 1]].p).norm());
+    if (m + 1 < moves.size()) {
+      r = std::min(r, 0.5 * (steps[moves[m + 1]].p - p).norm());
+    } else {
+      r = 0;  // the last move stops there
+    }
+    // A stop for the gripper: no blend into a move that follows a gripper command.
+    if (k + 1 < steps.size() && !steps[k + 1].move) r = 0;
+    s += fmt::format("  movel(p[{:.5f}, {:.5f}, {:.5f}, 0, 3.14159, 0], a=0.5, v=0.25, r={:.5f})\n",
+                     p.x(), p.y(), p.z(), r);
+    ++m;
+  }
+  s += fmt::format("end\n{}()\n", ScriptIdentifier(name));
   return s;
 }
 

@@ -54,15 +54,36 @@ struct PlanOptions {
   double dt = 0.02;                  // waypoint spacing of the DMP rollouts
   double approach_speed_mps = 0.05;  // straight moves between pre/post poses and P
   double gripper_s = 0.5;            // pause while the gripper closes or opens
+  // A DMP's position at tau is not its goal (the forcing term has not died out): each rollout
+  // is integrated past tau, up to `max_extra_tau` times tau more, until it is within
+  // `goal_tolerance_m` of its goal; what is left is closed by a straight step to the goal.
+  double goal_tolerance_m = 5e-4;
+  double max_extra_tau = 2.0;
+  // Every waypoint must be finite, within `max_reach_m` of the robot frame's origin and inside
+  // the box [workspace_min, workspace_max] (robot frame, metres); otherwise Plan throws, naming
+  // the skill, the waypoint and the value.
+  double max_reach_m = 2.0;
+  Eigen::Vector3d workspace_min = Eigen::Vector3d::Constant(-1e9);
+  Eigen::Vector3d workspace_max = Eigen::Vector3d::Constant(1e9);
+};
+
+// How far each DMP rollout of a plan ended from its goal, and how long it ran past tau.
+struct SkillLanding {
+  std::string object, skill;  // skill: reach or move
+  double gap_at_tau_m = 0;    // distance to the goal at tau
+  double gap_m = 0;           // at the end of the rollout (before the closing step)
+  double extra_s = 0;         // integrated past tau
 };
 
 // Adapts the task: the reach DMP from the current position to the pre-grasp pose above the
 // object's new position (`objects`: name -> new initial position, robot frame; objects not
 // given keep theirs), approach, grasp, lift, the move DMP to the pre-release pose, lower,
-// release, retreat; the next action starts there. Throws Error for an unknown object name.
+// release, retreat; the next action starts there. Throws Error for an unknown object name, a
+// degenerate approach axis, and a waypoint outside the workspace (PlanOptions).
 std::vector<Waypoint> Plan(const TaskModel& task, const Eigen::Vector3d& start,
                            const std::map<std::string, Eigen::Vector3d>& objects,
-                           const PlanOptions& options = {});
+                           const PlanOptions& options = {},
+                           std::vector<SkillLanding>* landings = nullptr);
 
 // time_s,x,y,z,gripper,phase,object
 std::string WaypointsCsv(const std::vector<Waypoint>& waypoints);

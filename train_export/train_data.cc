@@ -246,11 +246,14 @@ Batch MakeBatch(const std::vector<TrainSample>& samples) {
     float* dst = b.images.data() + static_cast<std::size_t>(i) * 3 * S * S;
     // BGR 8-bit -> planar RGB in 0..1: one vectorised conversion, split into the batch's planes.
     cv::Mat scaled;
-    img.convertTo(scaled, CV_32FC3, 1.0 / 255.0);
+    img.convertTo(scaled, CV_32FC3);
     std::vector<cv::Mat> planes;
     for (int c = 2; c >= 0; --c)
       planes.emplace_back(S, S, CV_32F, dst + static_cast<std::size_t>(c) * S * S);
     cv::split(scaled, planes);
+    // Divided by 255 as Ultralytics and the detector do (not multiplied by its reciprocal).
+    for (std::size_t k = 0, n = 3u * static_cast<std::size_t>(S) * S; k < n; ++k)
+      dst[k] = dst[k] / 255.0f;
     for (const auto& l : samples[static_cast<std::size_t>(i)].boxes) {
       const OrientedBox r = detect::Regularize(l.box);
       b.targets.push_back({static_cast<float>(i), static_cast<float>(l.class_id),

@@ -520,10 +520,19 @@ TrainSummary Train(const TrainOptions& o) {
       lr0, threads);
 
   const auto lf = [&](double epoch) { return (1 - epoch / o.epochs) * (1.0 - o.lrf) + o.lrf; };
-  const int warmup_iters =
+  // Ultralytics' warm-up: max(warmup_epochs x batches, 100) iterations. A run shorter than that
+  // would train at a fraction of its learning rate throughout (a one-epoch run at nearly 0):
+  // then the warm-up takes the first half of the run.
+  const int total_iters = o.epochs * batches_per_epoch;
+  int warmup_iters =
       o.warmup_epochs > 0
           ? std::max(static_cast<int>(std::lround(o.warmup_epochs * batches_per_epoch)), 100)
           : -1;
+  if (warmup_iters >= total_iters) {
+    warmup_iters = total_iters / 2 >= 1 ? total_iters / 2 : -1;
+    log::Info("train: {} iterations in all, under the warm-up's; warm-up over the first {}",
+              total_iters, std::max(warmup_iters, 0));
+  }
   const auto interp = [](double x, double x0, double x1, double y0, double y1) {
     if (x <= x0) return y0;
     if (x >= x1) return y1;
@@ -656,6 +665,23 @@ void ExportCheckpoint(const fs::path& checkpoint, const fs::path& onnx) {
   WriteFileAtomic(onnx, ExportBytes(net, meta.names, meta.image_size));
   log::Info("export: {} ({} model, {} classes, {}x{}) -> {}", checkpoint.string(), meta.model,
             meta.names.size(), meta.image_size, meta.image_size, onnx.string());
+}
+
+void WriteStartWeights(const fs::path& checkpoint, const fs::path& out) {
+  auto archive = OpenCheckpoint(checkpoint);
+  Meta meta = ReadMeta(archive, checkpoint);
+  meta.records.clear();  // they carry timings: same weights, same bytes
+  YoloObb net = MakeNet(meta.model, static_cast<int>(meta.names.size()));
+  LoadModule(archive, "ema", *net, checkpoint);
+  torch::serialize::OutputArchive o, ema_archive;
+  net->save(ema_archive);
+  o.write("ema", ema_archive);
+  o.write("meta", c10::IValue(MetaJson(meta)));
+  const fs::path tmp = out.string() + ".tmp-" + std::to_string(::getpid());
+  o.save_to(tmp.string());
+  fs::rename(tmp, out);
+  log::Info("export: {} ({} model, {} classes): EMA weights -> {}", checkpoint.string(), meta.model,
+            meta.names.size(), out.string());
 }
 
 }  // namespace cad2skill::train_export

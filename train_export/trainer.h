@@ -83,6 +83,10 @@ std::vector<SpeedFeed> MeasureTrainingSpeed(const TrainOptions& options, int bat
 // Writes the ONNX graph of a checkpoint (its EMA weights, batch norm folded).
 void ExportCheckpoint(const std::filesystem::path& checkpoint, const std::filesystem::path& onnx);
 
+// Writes a checkpoint's EMA weights and metadata only (no optimizer state, no raw training
+// weights: a quarter of the checkpoint's bytes), as a start file for `train --weights`.
+void WriteStartWeights(const std::filesystem::path& checkpoint, const std::filesystem::path& out);
+
 // Model sizes as Ultralytics' scales: width and depth multipliers.
 void ModelScale(const std::string& name, double& width, double& depth);
 

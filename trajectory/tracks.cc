@@ -178,14 +178,14 @@ std::vector<FrameDetections> DropDetections(const std::vector<FrameDetections>& 
 std::string TrackCsv(const Track& t, const std::vector<double>& times) {
   std::string s = "frame,time_s,x,y,z,raw_x,raw_y,raw_z,u,v,depth,fill\n";
   const auto num = [](double v) {
-    return std::isfinite(v) ? fmt::format("{:.6f}", v) : std::string();
+    return std::isfinite(v) ? fmt::format("{}", v) : std::string();  // shortest round trip
   };
   for (int f = 0; f < t.smoothed.rows(); ++f) {
-    s += fmt::format(
-        "{},{:.6f},{},{},{},{},{},{},{},{},{},{}\n", f, times[static_cast<std::size_t>(f)],
-        num(t.smoothed(f, 0)), num(t.smoothed(f, 1)), num(t.smoothed(f, 2)), num(t.filled(f, 0)),
-        num(t.filled(f, 1)), num(t.filled(f, 2)), num(t.pixel(f, 0)), num(t.pixel(f, 1)),
-        num(t.depth[f]), FillName(t.fill[static_cast<std::size_t>(f)]));
+    s += fmt::format("{},{},{},{},{},{},{},{},{},{},{},{}\n", f, times[static_cast<std::size_t>(f)],
+                     num(t.smoothed(f, 0)), num(t.smoothed(f, 1)), num(t.smoothed(f, 2)),
+                     num(t.filled(f, 0)), num(t.filled(f, 1)), num(t.filled(f, 2)),
+                     num(t.pixel(f, 0)), num(t.pixel(f, 1)), num(t.depth[f]),
+                     FillName(t.fill[static_cast<std::size_t>(f)]));
   }
   return s;
 }
@@ -237,10 +237,11 @@ CsvTrajectory ReadTrajectoryCsv(const std::filesystem::path& file) {
 }
 
 std::string TrajectoryCsv(const std::vector<double>& times, const Eigen::MatrixXd& p) {
+  // Shortest representations that read back to the same doubles (round-trip precision).
   std::string s = "frame,time_s,x,y,z\n";
   for (int i = 0; i < p.rows(); ++i)
-    s += fmt::format("{},{:.6f},{:.6f},{:.6f},{:.6f}\n", i, times[static_cast<std::size_t>(i)],
-                     p(i, 0), p(i, 1), p(i, 2));
+    s += fmt::format("{},{},{},{},{}\n", i, times[static_cast<std::size_t>(i)], p(i, 0), p(i, 1),
+                     p(i, 2));
   return s;
 }
 

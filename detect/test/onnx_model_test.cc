@@ -344,8 +344,8 @@ TEST(Detector, PreprocessLetterboxesRgbOver255) {
   EXPECT_EQ(l.pad_bottom, 8);
   EXPECT_EQ(l.resized_width, 64);
   const auto at = [&](int c, int y, int x) { return blob.ptr<float>(0, c)[y * 64 + x]; };
-  EXPECT_FLOAT_EQ(at(0, 2, 10), 114.0f / 255.0f);  // padding
-  EXPECT_FLOAT_EQ(at(0, 32, 10), 1.0f);            // R channel first
+  EXPECT_EQ(at(0, 2, 10), 114.0f / 255.0f);  // padding, divided as Ultralytics divides
+  EXPECT_FLOAT_EQ(at(0, 32, 10), 1.0f);      // R channel first
   EXPECT_FLOAT_EQ(at(2, 32, 10), 0.0f);
   EXPECT_FLOAT_EQ(at(1, 32, 50), 1.0f);  // green on the right
   // Validation mode: the long side goes to 64 first, the other to ceil(w0 r0) (32 * 1.6 = 51.2).
@@ -358,6 +358,22 @@ TEST(Detector, PreprocessLetterboxesRgbOver255) {
   det.Preprocess(exact, PreprocessMode::kValidate, &l);
   EXPECT_DOUBLE_EQ(l.scale, 1.0);
   EXPECT_EQ(l.pad_left, 8);
+  // Every 8-bit value becomes exactly v / 255 in float (Ultralytics' `im /= 255`), not
+  // v * (1 / 255), which differs in the last bit for most values.
+  cv::Mat ramp(64, 64, CV_8UC3);
+  for (int y = 0; y < 64; ++y)
+    for (int x = 0; x < 64; ++x) ramp.at<cv::Vec3b>(y, x) = cv::Vec3b::all((y * 64 + x) % 256);
+  const cv::Mat rb = det.Preprocess(ramp, PreprocessMode::kPredict, &l);
+  int differs_from_reciprocal = 0;
+  for (int y = 0; y < 64; ++y) {
+    for (int x = 0; x < 64; ++x) {
+      const int value = (y * 64 + x) % 256;
+      const float got = rb.ptr<float>(0, 0)[y * 64 + x];
+      EXPECT_EQ(got, static_cast<float>(value) / 255.0f) << value;
+      if (got != static_cast<float>(value) * (1.0f / 255.0f)) ++differs_from_reciprocal;
+    }
+  }
+  EXPECT_GT(differs_from_reciprocal, 0) << "the test must tell the two apart";
 }
 
 TEST(Detector, PlainDetectContractDecodesAxisAlignedBoxes) {

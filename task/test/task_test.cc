@@ -5,7 +5,9 @@
 #include <unistd.h>
 
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
+#include <sstream>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -52,11 +54,77 @@ TaskModel KnownTask() {
   return t;
 }
 
+TEST(Plan, RefusesWhatARobotMustNotDo) {
+  const Eigen::Vector3d start(0.0, 0.35, 0.4);
+  TaskModel task = KnownTask();
+  task.approach_axis = Eigen::Vector3d::Zero();
+  EXPECT_THAT(
+      [&] { Plan(task, start, {}); },
+      ::testing::ThrowsMessage<Error>(HasSubstr("approach_axis [0, 0, 0] has no direction")));
+  // Weights of 1e308 put poses far outside any workspace: refused, naming the waypoint.
+  task = KnownTask();
+  dmp::Dmp& reach = task.actions[0].reach;
+  nlohmann::json j = nlohmann::json::parse(reach.ToJson());
+  for (auto& row : j["weights"])
+    for (auto& w : row) w = 1e308;
+  reach = dmp::Dmp::FromJson(j.dump(), "test");
+  EXPECT_THAT([&] { Plan(task, start, {}); },
+              ::testing::ThrowsMessage<Error>(HasSubstr("(reach star) at [")));
+  // A tighter workspace box than the plan needs.
+  PlanOptions o;
+  o.workspace_max = Eigen::Vector3d(1, 1, 0.2);
+  EXPECT_THAT([&] { Plan(KnownTask(), start, {}, o); },
+              ::testing::ThrowsMessage<Error>(HasSubstr("is outside the workspace")));
+  EXPECT_THROW(Plan(KnownTask(), Eigen::Vector3d(NAN, 0, 0), {}), Error);
+}
+
+TEST(Plan, ProgramBlendsWithinHalfTheNeighbourDistanceAndEscapesNames) {
+  TaskModel task = KnownTask();
+  task.actions[0].object = "a\"); movel(p[9.9, 9.9, 9.9, 0, 0, 0], a=5, v=5)\n#";
+  const auto w = Plan(task, Eigen::Vector3d(0.0, 0.35, 0.4), {});
+  const std::string ur = UrScript(w);
+  EXPECT_THAT(ur, ::testing::Not(HasSubstr("movel(p[9.9")));
+  EXPECT_THAT(ur, ::testing::Not(HasSubstr("a\")")));
+  // Blend radii: at most 2 mm and at most half the distance to either neighbouring move.
+  std::vector<Eigen::Vector3d> p;
+  std::vector<double> r;
+  std::istringstream in(ur);
+  for (std::string line; std::getline(in, line);) {
+    double x, y, z, radius;
+    if (std::sscanf(line.c_str(), "  movel(p[%lf, %lf, %lf, 0, 3.14159, 0], a=0.5, v=0.25, r=%lf)",
+                    &x, &y, &z, &radius) == 4) {
+      p.emplace_back(x, y, z);
+      r.push_back(radius);
+    }
+  }
+  ASSERT_GT(p.size(), 10u);
+  int blended = 0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    EXPECT_LE(r[i], 0.002 + 1e-9);
+    if (i > 0) {
+      EXPECT_LE(r[i], 0.5 * (p[i] - p[i - 1]).norm() + 1e-5) << i;
+    }
+    if (i + 1 < p.size()) {
+      EXPECT_LE(r[i], 0.5 * (p[i + 1] - p[i]).norm() + 1e-5) << i;
+    }
+    blended += r[i] > 0;
+  }
+  EXPECT_GT(blended, 0);
+  EXPECT_EQ(r.back(), 0.0);
+}
+
 TEST(Plan, ReachesTheMovedObjectAndPlacesItWhereTheDemonstrationDid) {
   const TaskModel task = KnownTask();
   const Eigen::Vector3d start(0.0, 0.35, 0.4), moved(0.25, 0.2, 0.02);
-  const auto w = Plan(task, start, {{"star", moved}});
+  std::vector<SkillLanding> landings;
+  const auto w = Plan(task, start, {{"star", moved}}, {}, &landings);
   EXPECT_EQ(w.front().position, start);
+  // Each DMP is integrated past tau until within 0.5 mm of its goal, then lands on it.
+  ASSERT_EQ(landings.size(), 2u);
+  for (const auto& l : landings) {
+    EXPECT_LE(l.gap_m, 5e-4 + 1e-12) << l.skill;
+    EXPECT_GE(l.gap_at_tau_m, l.gap_m) << l.skill;
+  }
   // The grasp happens above the object's new position, keeping the demonstrated offset.
   const Eigen::Vector3d grasp = moved + (task.actions[0].grasp - task.actions[0].object_initial);
   bool closed_at_grasp = false, opened_at_release = false;
@@ -76,7 +144,7 @@ TEST(Plan, ReachesTheMovedObjectAndPlacesItWhereTheDemonstrationDid) {
   // End of the reach: the pre-grasp pose 5 cm above.
   for (std::size_t i = 0; i + 1 < w.size(); ++i) {
     if (w[i].phase == "reach" && w[i + 1].phase == "approach") {
-      EXPECT_LT((w[i].position - (grasp + Eigen::Vector3d(0, 0, 0.05))).norm(), 0.001);
+      EXPECT_LT((w[i].position - (grasp + Eigen::Vector3d(0, 0, 0.05))).norm(), 1e-12);
     }
   }
   const std::string ur = UrScript(w);

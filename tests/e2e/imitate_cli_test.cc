@@ -113,6 +113,18 @@ TEST_F(ImitateCli, RecordingToTaskToRobotProgramAndTheStepsAlone) {
   EXPECT_THAT(r.out, HasSubstr("for 4 action(s)"));
   EXPECT_THAT(ReadFile(*dir_ / "plan" / "program.script"), HasSubstr("def cad2skill_task():"));
   EXPECT_THAT(ReadFile(*dir_ / "plan" / "waypoints.csv"), HasSubstr("closed,grasp,star"));
+  EXPECT_THAT(r.err, HasSubstr("lands on it"));
+  // One name twice, and a workspace the plan leaves, are refused.
+  r =
+      Run(fmt::format("plan --task {}/task.json --start 0.1,0.2,0.5 --objects "
+                      "'star=0.05,0.0,0.8;star=0.2,0.0,0.8' --out {}/plan2",
+                      Imitated(), dir_->string()));
+  EXPECT_EQ(r.code, 2);
+  EXPECT_THAT(r.err, HasSubstr("'star' is given twice"));
+  r = Run(fmt::format("plan --task {}/task.json --start 0.1,0.2,0.5 --max-reach 0.3 --out {}/plan3",
+                      Imitated(), dir_->string()));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_THAT(r.err, HasSubstr("is outside the workspace"));
   // The steps alone, on the trajectories imitate wrote.
   const std::string t = Imitated() + "/trajectories/";
   r = Run(fmt::format(

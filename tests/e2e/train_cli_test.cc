@@ -42,6 +42,27 @@ TEST(TrainCli, GenerateTrainExportValDetect) {
                       (dir / "last.onnx").string()));
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(ReadFile(dir / "last.onnx"), ReadFile(dir / "run/last.onnx"));
+  // Start weights: the EMA weights alone, a fraction of the checkpoint, that a run starts from.
+  r = run(fmt::format("export --weights {} --out {}", (dir / "run/weights/last.pt").string(),
+                      (dir / "start.pt").string()));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_LT(fs::file_size(dir / "start.pt"), fs::file_size(dir / "run/weights/last.pt") / 2);
+  r =
+      run(fmt::format("train --data {} --epochs 1 --imgsz 64 --batch 2 --model t --max-batches 1 "
+                      "--weights {} --out {}",
+                      (dir / "data/data.yaml").string(), (dir / "start.pt").string(),
+                      (dir / "run_start").string()));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("train: starting from " + (dir / "start.pt").string()));
+  r = run(fmt::format("export --weights {} --out {}", (dir / "run/weights/last.pt").string(),
+                      (dir / "x.txt").string()));
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_THAT(r.err, HasSubstr("--out must end in .onnx"));
+  r = run(
+      fmt::format("train --data {} --epochs 1 --imgsz 64 --model t --weights pretrained --out {}",
+                  (dir / "data/data.yaml").string(), (dir / "run_p").string()));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_THAT(r.err, HasSubstr("no pretrained weights for model 't'"));
   r = run(fmt::format("val --model {} --data {} --out {}", (dir / "last.onnx").string(),
                       (dir / "data/data.yaml").string(), (dir / "val").string()));
   ASSERT_EQ(r.code, 0) << r.err;

@@ -16,6 +16,7 @@
 #include "core/rng.h"
 #include "detect/detector.h"
 #include "detect/run.h"
+#include "train_export/pretrained.h"
 #include "train_export/torch/loss.h"
 #include "train_export/torch/start_weights.h"
 #include "train_export/torch/yolo_net.h"
@@ -383,6 +384,33 @@ TEST(Train, StartsFromACheckpointWithAnyClassCount) {
   EXPECT_THAT([&] { LoadStartWeights(*same, dir / "junk.pt", "t"); },
               ::testing::ThrowsMessage<Error>(::testing::HasSubstr("not a cad2skill checkpoint")));
   fs::remove_all(dir);
+}
+
+TEST(Train, ShippedPretrainedWeightsStartAnyClassCount) {
+  // The file in assets/models/ (bench/pretrain.sh): verified against its manifest, then loaded
+  // into `n` models of 1, 6 and 20 classes; a `s` model is refused.
+  ::unsetenv("CAD2SKILL_MODELS_DIR");
+  const fs::path shipped = ResolveStartWeights("pretrained", "n");
+  ASSERT_EQ(shipped, PretrainedWeightsPath("n"));
+  const auto manifest = ReadManifest(fs::path(shipped).replace_extension(".json"));
+  ASSERT_FALSE(manifest.classes.empty());
+  for (const int nc : {1, 6, 20}) {
+    NetSpec spec;
+    spec.num_classes = nc;
+    ModelScale("n", spec.width, spec.depth);
+    YoloObb net(spec);
+    const int fresh = LoadStartWeights(*net, shipped, "n");
+    EXPECT_EQ(fresh, nc == static_cast<int>(manifest.classes.size()) ? 0 : 6) << nc;
+    EXPECT_EQ(net->cls[0]->out->weight.size(0), nc);
+    for (const auto& p : net->parameters()) EXPECT_TRUE(torch::isfinite(p).all().item<bool>());
+  }
+  NetSpec s;
+  s.num_classes = 6;
+  ModelScale("s", s.width, s.depth);
+  YoloObb other(s);
+  EXPECT_THAT([&] { LoadStartWeights(*other, shipped, "s"); },
+              ::testing::ThrowsMessage<Error>(::testing::HasSubstr("cannot start a 's' model")));
+  EXPECT_EQ(manifest.model, "n");
 }
 
 TEST(Train, BadInputErrors) {

@@ -1,0 +1,22 @@
+# Everything but the objects for the pretraining set (bench/pretrain.sh): the BOP-challenge room
+# of configs/paper.yaml, with the parts' colours and materials drawn widely per instance, so that
+# the pretrained detector learns shapes, not one colour per class. bench/pretrain.sh appends this
+# to the `objects:` section that `make_shapes` writes for the procedural parts.
+seed: 1
+
+room:
+  half_extent_m: 2.0
+  wall_height_m: 4.0
+  light_height_m: 10.0
+
+drop:
+  step_hz: 480
+  solver_iterations: 20
+  min_time_s: 3
+  max_time_s: 5               # hull collisions settle well within this
+  spawn_min: [-0.2, -0.2, 0.05]
+  spawn_max: [0.2, 0.2, 0.6]
+
+materials:
+  color_jitter: 0.8            # each channel of the class colour times 1 + U(-0.8, 0.8)
+  object_metallic: {uniform: [0, 0.6]}
