@@ -2,7 +2,7 @@
 # Makes the detector's pretrained weights that ship in assets/models/ (docs/training.md,
 # "Pretrained weights"): procedural CAD-like parts (build/assets/make_shapes --set pretrain: ten
 # families, none of them the paper's six objects), dropped into the randomized BOP room of
-# configs/pretrain_scenes.yaml with colours and materials drawn per instance, rasterized and path
+# bench/pretrain_scenes.yaml with colours and materials drawn per instance, rasterized and path
 # traced at 320 x 240; a `n` model trained on them from random weights, validated, and written as
 # start weights with a manifest (how it was made, its metrics, its sha256). Same arguments, same
 # bytes. Not a test: about half an hour on this 2-core machine.
@@ -22,7 +22,7 @@ name=yolov8n-obb-shapes
 mkdir -p "$out" "$models"
 t0=$(date +%s)
 "$shapes" "$out/shapes" --set pretrain --per-family 2 --seed 1 --instances 1 2 --collision hull
-cat "$out/shapes/objects.yaml" configs/pretrain_scenes.yaml > "$out/shapes/pretrain.yaml"
+cat "$out/shapes/objects.yaml" bench/pretrain_scenes.yaml > "$out/shapes/pretrain.yaml"
 "$bin" generate --config "$out/shapes/pretrain.yaml" --scenes "$raster" --views 25 --size 320x240 \
   --renderer raster --out "$out/raster"
 "$bin" generate --config "$out/shapes/pretrain.yaml" --set seed=2 --scenes "$traced" --views 25 \
@@ -58,7 +58,7 @@ cat > "$models/$name.json" <<JSON
   "made_by": "bench/pretrain.sh $out $raster $traced $epochs $models",
   "commands": [
     "$shapes $out/shapes --set pretrain --per-family 2 --seed 1 --instances 1 2 --collision hull",
-    "cat $out/shapes/objects.yaml configs/pretrain_scenes.yaml > $out/shapes/pretrain.yaml",
+    "cat $out/shapes/objects.yaml bench/pretrain_scenes.yaml > $out/shapes/pretrain.yaml",
     "$bin generate --config $out/shapes/pretrain.yaml --scenes $raster --views 25 --size 320x240 --renderer raster --out $out/raster",
     "$bin generate --config $out/shapes/pretrain.yaml --set seed=2 --scenes $traced --views 25 --size 320x240 --renderer pathtrace --spp 8 --out $out/pathtrace",
     "$bin train --data $out/data.yaml --weights none --epochs $epochs --imgsz 320 --batch 16 --model n --close-mosaic 3 --seed 0 --out $out/run",

@@ -2,7 +2,7 @@
 # Do the pretrained weights transfer to parts that neither the pretraining set nor the paper has?
 # Five new parts (build/assets/make_shapes --set transfer: a cross, a Z-profile, a gear with a
 # bore, a frustum and a pyramid, written as binary STL and checked closed with `mesh-info`), in
-# the randomized BOP room (configs/pretrain_scenes.yaml, one colour per class as in the paper),
+# the randomized BOP room (bench/pretrain_scenes.yaml, one colour per class as in the paper),
 # rasterized at 320 x 240; then bench/finetune_curves.sh trains from the pretrained weights and
 # from random weights with the same recipe and prints both curves (docs/training.md).
 #
@@ -21,7 +21,7 @@ for f in "$out"/shapes/*.stl; do
   "$bin" mesh-info "$f" > "$f.info"
   grep -q '^closed: true' "$f.info" || { echo "$f: not a closed mesh" >&2; exit 1; }
 done
-cat "$out/shapes/objects.yaml" configs/pretrain_scenes.yaml > "$out/shapes/transfer.yaml"
+cat "$out/shapes/objects.yaml" bench/pretrain_scenes.yaml > "$out/shapes/transfer.yaml"
 t0=$(date +%s)
 "$bin" generate --config "$out/shapes/transfer.yaml" --set seed=3 --set materials.color_jitter=0.05 \
   --scenes "$scenes" --views 25 --size 320x240 --renderer raster --out "$out/data"
