@@ -764,10 +764,8 @@ Command DmpCommand() {
                 const Eigen::VectorXd g =
                     goal->empty() ? d.goal() : Eigen::VectorXd(ParsePoint(*goal, "--goal"));
                 const Eigen::MatrixXd r = d.Rollout(s, g, *dt, *duration, *run_time);
-                const std::vector<double> times = dmp::Dmp::TimeGrid(*run_time > 0   ? *run_time
-                                                                     : *duration > 0 ? *duration
-                                                                                     : d.tau(),
-                                                                     *dt);
+                std::vector<double> times;  // row i is at i dt (Dmp::TimeGrid)
+                for (long i = 0; i < r.rows(); ++i) times.push_back(static_cast<double>(i) * *dt);
                 WriteFileAtomic(*out, trajectory::TrajectoryCsv(times, r));
                 std::printf("%ld samples over %.4g s (%s) -> %s\n", static_cast<long>(r.rows()),
                             times.back(), dmp::IntegratorName(d.params().integrator).c_str(),

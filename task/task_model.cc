@@ -168,18 +168,18 @@ std::vector<Waypoint> Plan(const TaskModel& task, const Eigen::Vector3d& start,
   const auto rollout = [&](const dmp::Dmp& d, const Eigen::Vector3d& to, bool closed,
                            const std::string& phase, const std::string& object) {
     // Past tau until within the tolerance of the goal (docs/imitation.md, "Plan").
+    // Row k of a rollout is at time k dt (Dmp::TimeGrid).
     const Eigen::MatrixXd r = d.Rollout(at, to, o.dt, -1, d.tau() * (1 + o.max_extra_tau));
-    const std::vector<double> grid = dmp::Dmp::TimeGrid(d.tau() * (1 + o.max_extra_tau), o.dt);
+    const auto step_time = [&](long k) { return static_cast<double>(k) * o.dt; };
     long end = 0;
-    while (end + 1 < r.rows() && grid[static_cast<std::size_t>(end)] < d.tau() - 1e-12) ++end;
+    while (end + 1 < r.rows() && step_time(end) < d.tau() - 1e-12) ++end;
     SkillLanding landing{object, phase, (r.row(end).transpose() - to).norm(), 0, 0};
     while (end + 1 < r.rows() && (r.row(end).transpose() - to).norm() > o.goal_tolerance_m) ++end;
     landing.gap_m = (r.row(end).transpose() - to).norm();
-    landing.extra_s = std::max(0.0, grid[static_cast<std::size_t>(end)] - d.tau());
+    landing.extra_s = std::max(0.0, step_time(end) - d.tau());
     for (long k = 1; k <= end; ++k)
-      out.push_back(
-          {t + grid[static_cast<std::size_t>(k)], r.row(k).transpose(), closed, phase, object});
-    t += grid[static_cast<std::size_t>(end)];
+      out.push_back({t + step_time(k), r.row(k).transpose(), closed, phase, object});
+    t += step_time(end);
     at = r.row(end).transpose();
     if (landing.gap_m > 1e-12) {  // the closing step: land on the goal
       t += o.dt;
