@@ -1,6 +1,8 @@
 #include "cli/commands.h"
 
+#include <cmath>
 #include <cstdio>
+#include <set>
 #include <sstream>
 #include <thread>
 
@@ -89,6 +91,23 @@ Command MeshInfoCommand() {
           }};
 }
 
+namespace {
+
+// Counts a user types are bounded (a typo of 2000000000 scenes must not allocate for them).
+constexpr int kMaxScenes = 1000000, kMaxViews = 100000, kMaxSpp = 65536, kMaxSide = 16384;
+
+// "WxH" into width and height, each side 1 to kMaxSide pixels; throws UsageError.
+void ParseSize(const std::string& size, int* w, int* h) {
+  char x = 0;
+  std::istringstream in(size);
+  if (!(in >> *w >> x >> *h) || x != 'x' || *w <= 0 || *h <= 0 || !in.eof())
+    throw UsageError("--size: expected WxH with positive integers, got '" + size + "'");
+  if (*w > kMaxSide || *h > kMaxSide)
+    throw UsageError(fmt::format("--size: {}: each side at most {} pixels", size, kMaxSide));
+}
+
+}  // namespace
+
 Command DropCommand() {
   return {"drop", "drop the config's objects into the room with Bullet: one JSON per scene",
           [](CLI::App& app) {
@@ -96,12 +115,16 @@ Command DropCommand() {
             auto options = std::make_shared<pipeline::DropRunOptions>();
             options->jobs = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
             flags->Add(app);
-            app.add_option("--scenes", options->scenes, "number of scenes")->capture_default_str();
+            app.add_option("--scenes", options->scenes, "number of scenes")
+                ->check(CLI::Range(1, kMaxScenes))
+                ->capture_default_str();
             app.add_option("--first-scene", options->first_scene, "index of the first scene")
+                ->check(CLI::Range(0, kMaxScenes))
                 ->capture_default_str();
             app.add_option("--jobs,-j", options->jobs,
                            "worker threads (results do not depend "
                            "on it)")
+                ->check(CLI::Range(1, 1024))
                 ->capture_default_str();
             app.add_option("--out", options->out, "output folder")->required();
             return [=] {
@@ -115,46 +138,38 @@ Command DropCommand() {
 }
 
 Command RenderCommand() {
-  return {
-      "render",
-      "render dropped scenes (path tracer or rasterizer): images, depth and masks, BOP layout",
-      [](CLI::App& app) {
-        auto flags = std::make_shared<ConfigFlags>();
-        auto options = std::make_shared<pipeline::RenderRunOptions>();
-        auto size = std::make_shared<std::string>();
-        flags->Add(app, false);
-        app.add_option("--scene", options->scenes,
-                       "scene_NNNN.json file(s) from `drop`, or folder(s) of them")
-            ->required()
-            ->check(CLI::ExistingPath);
-        app.add_option("--out", options->out, "output folder")->required();
-        app.add_option("--views", options->views, "camera views per scene (default: config)");
-        app.add_option("--spp", options->spp, "samples per pixel (default: config)");
-        app.add_option("--renderer", options->renderer, "pathtrace or raster (default: config)")
-            ->check(CLI::IsMember({"pathtrace", "raster"}));
-        app.add_option("--size", *size, "image size WxH, e.g. 640x480 (default: config)");
-        return [=] {
-          if (!size->empty()) {
-            int w = 0, h = 0;
-            char x = 0;
-            std::istringstream in(*size);
-            if (!(in >> w >> x >> h) || x != 'x' || w <= 0 || h <= 0 || !in.eof()) {
-              throw UsageError("--size: expected WxH with positive integers, got '" + *size + "'");
-            }
-            options->width = w;
-            options->height = h;
-          }
-          render::RenderSetup setup;
-          if (!flags->file.empty()) {
-            setup = pipeline::LoadProjectConfig(flags->file, flags->overrides).render;
-          } else if (!flags->overrides.empty()) {
-            throw UsageError("--set needs --config");
-          }
-          const auto summary = pipeline::RunRender(setup, *options);
-          std::printf("%d image(s) of %d scene(s) in %s (%d scene(s) already there)\n",
-                      summary.images, summary.scenes, options->out.c_str(), summary.skipped);
-        };
-      }};
+  return {"render",
+          "render dropped scenes (path tracer or rasterizer): images, depth and masks, BOP layout",
+          [](CLI::App& app) {
+            auto flags = std::make_shared<ConfigFlags>();
+            auto options = std::make_shared<pipeline::RenderRunOptions>();
+            auto size = std::make_shared<std::string>();
+            flags->Add(app, false);
+            app.add_option("--scene", options->scenes,
+                           "scene_NNNN.json file(s) from `drop`, or folder(s) of them")
+                ->required()
+                ->check(CLI::ExistingPath);
+            app.add_option("--out", options->out, "output folder")->required();
+            app.add_option("--views", options->views, "camera views per scene (default: config)")
+                ->check(CLI::Range(1, kMaxViews));
+            app.add_option("--spp", options->spp, "samples per pixel (default: config)")
+                ->check(CLI::Range(1, kMaxSpp));
+            app.add_option("--renderer", options->renderer, "pathtrace or raster (default: config)")
+                ->check(CLI::IsMember({"pathtrace", "raster"}));
+            app.add_option("--size", *size, "image size WxH, e.g. 640x480 (default: config)");
+            return [=] {
+              if (!size->empty()) ParseSize(*size, &options->width, &options->height);
+              render::RenderSetup setup;
+              if (!flags->file.empty()) {
+                setup = pipeline::LoadProjectConfig(flags->file, flags->overrides).render;
+              } else if (!flags->overrides.empty()) {
+                throw UsageError("--set needs --config");
+              }
+              const auto summary = pipeline::RunRender(setup, *options);
+              std::printf("%d image(s) of %d scene(s) in %s (%d scene(s) already there)\n",
+                          summary.images, summary.scenes, options->out.c_str(), summary.skipped);
+            };
+          }};
 }
 
 namespace {
@@ -166,15 +181,6 @@ std::vector<std::string> SplitList(const std::string& text, char sep) {
   for (std::string item; std::getline(ss, item, sep);)
     if (!item.empty()) out.push_back(item);
   return out;
-}
-
-// "WxH" into width and height; throws UsageError.
-void ParseSize(const std::string& size, int* w, int* h) {
-  char x = 0;
-  std::istringstream in(size);
-  if (!(in >> *w >> x >> *h) || x != 'x' || *w <= 0 || *h <= 0 || !in.eof()) {
-    throw UsageError("--size: expected WxH with positive integers, got '" + size + "'");
-  }
 }
 
 }  // namespace
@@ -189,9 +195,13 @@ Command GenerateCommand() {
             auto shard_count = std::make_shared<int>(0);
             flags->Add(app);
             app.add_option("--out", options->out, "dataset folder")->required();
-            app.add_option("--scenes", options->scenes, "number of scenes (rooms)")->required();
-            app.add_option("--views", options->views, "camera views per scene (default: config)");
-            app.add_option("--spp", options->spp, "samples per pixel (default: config)");
+            app.add_option("--scenes", options->scenes, "number of scenes (rooms)")
+                ->required()
+                ->check(CLI::Range(1, kMaxScenes));
+            app.add_option("--views", options->views, "camera views per scene (default: config)")
+                ->check(CLI::Range(1, kMaxViews));
+            app.add_option("--spp", options->spp, "samples per pixel (default: config)")
+                ->check(CLI::Range(1, kMaxSpp));
             app.add_option("--renderer", options->renderer,
                            "pathtrace or raster (default: config render.renderer)")
                 ->check(CLI::IsMember({"pathtrace", "raster"}));
@@ -300,10 +310,15 @@ Command TrainCommand() {
         auto weights = std::make_shared<std::string>("auto");
         app.add_option("--data", *data, "Ultralytics data.yaml")->required();
         app.add_option("--out", *out, "run folder (runs/NAME)")->required();
-        app.add_option("--epochs", o->epochs, "epochs")->capture_default_str();
-        app.add_option("--imgsz", o->image_size, "square input size, a multiple of 32")
+        app.add_option("--epochs", o->epochs, "epochs")
+            ->check(CLI::Range(1, 100000))
             ->capture_default_str();
-        app.add_option("--batch", o->batch, "batch size")->capture_default_str();
+        app.add_option("--imgsz", o->image_size, "square input size, a multiple of 32")
+            ->check(CLI::Range(32, 4096))
+            ->capture_default_str();
+        app.add_option("--batch", o->batch, "batch size")
+            ->check(CLI::Range(1, 4096))
+            ->capture_default_str();
         app.add_option("--model", o->model, "size: n, s, m (t: tiny)")
             ->check(CLI::IsMember({"n", "s", "m", "t"}))
             ->capture_default_str();
@@ -327,7 +342,8 @@ Command TrainCommand() {
         app.add_option("--flipud", o->augment.flipud, "vertical flip probability")
             ->capture_default_str();
         app.add_option("--max-batches", o->max_batches, "batches per epoch at most (0: all)");
-        app.add_option("--threads", o->threads, "torch threads (0: all cores)");
+        app.add_option("--threads", o->threads, "torch threads (0: all cores)")
+            ->check(CLI::Range(0, 1024));
         app.add_option("--cache-mb", o->cache_mb,
                        "decoded training images kept in memory up to this many MB (0: none)")
             ->capture_default_str();
@@ -652,43 +668,116 @@ Command PlanCommand() {
 }
 
 Command SegmentCommand() {
-  return {"segment", "trajectories (CSV) to grasp and release frames and the skill sequence",
-          [](CLI::App& app) {
-            auto hand = std::make_shared<std::string>();
-            auto objects = std::make_shared<std::vector<std::string>>();
-            auto out = std::make_shared<std::string>();
-            app.add_option("--hand", *hand, "hand trajectory CSV (time_s, x, y, z)")
-                ->required()
-                ->check(CLI::ExistingFile);
-            app.add_option("--object", *objects, "NAME=FILE.csv, once per object")->required();
-            app.add_option("--out", *out, "write segmentation.json here");
-            return [=] {
-              const auto h = trajectory::ReadTrajectoryCsv(*hand);
-              std::vector<segmentation::Trajectory> objs;
-              for (const auto& item : *objects) {
-                const auto eq = item.find('=');
-                if (eq == std::string::npos)
-                  throw UsageError("--object: expected NAME=FILE.csv, got '" + item + "'");
-                const auto o = trajectory::ReadTrajectoryCsv(item.substr(eq + 1));
-                objs.push_back({item.substr(0, eq), o.position, {}});
+  return {
+      "segment", "trajectories (CSV) to grasp and release frames and the skill sequence",
+      [](CLI::App& app) {
+        auto hand = std::make_shared<std::string>();
+        auto objects = std::make_shared<std::vector<std::string>>();
+        auto out = std::make_shared<std::string>();
+        auto config = std::make_shared<std::string>();
+        auto overrides = std::make_shared<std::vector<std::string>>();
+        auto no_smooth = std::make_shared<bool>(false);
+        auto fps = std::make_shared<double>(0);
+        app.add_option("--hand", *hand, "hand trajectory CSV (time_s, x, y, z)")
+            ->required()
+            ->check(CLI::ExistingFile);
+        app.add_option("--object", *objects, "NAME=FILE.csv, once per object")->required();
+        app.add_option("--config", *config,
+                       "imitation config (imitate: keys): its kalman and segmentation settings");
+        app.add_option("--set", *overrides, "override a config key: key.path=value");
+        app.add_flag("--no-smooth", *no_smooth,
+                     "take the positions as they are: no gap filling, no Kalman/RTS smoothing "
+                     "(a row without a position is then an error)");
+        app.add_option("--fps", *fps, "frame rate the frame counts scale to (default: from time_s)")
+            ->check(CLI::PositiveNumber);
+        app.add_option("--out", *out, "write segmentation.json here");
+        return [=] {
+          task::ImitateConfig cfg;
+          if (!config->empty())
+            cfg = task::LoadImitateConfig(*config, *overrides);
+          else if (!overrides->empty())
+            throw UsageError("--set needs --config");
+          const bool smooth = !*no_smooth;
+          std::vector<double> times;
+          std::set<std::string> seen;
+          // As imitate: the positions before smoothing (TrackCsv's raw_ columns when present),
+          // gaps carried forward (the hand's backfilled start not valid), then the same
+          // Kalman/RTS smoother.
+          const auto load = [&](const std::string& name, const std::string& file, bool is_hand) {
+            trajectory::CsvReadOptions ro;
+            ro.allow_missing = true;
+            ro.prefer_raw = smooth;
+            auto csv = trajectory::ReadTrajectoryCsv(file, ro);
+            if (csv.times.size() < 2)
+              throw Error(fmt::format("{}: {} row(s); a trajectory needs at least 2", file,
+                                      csv.times.size()));
+            if (is_hand) {
+              times = csv.times;
+            } else {
+              if (csv.times.size() != times.size())
+                throw Error(fmt::format("{}: {} rows, the hand's {} has {}", file, csv.times.size(),
+                                        *hand, times.size()));
+              for (std::size_t i = 0; i < times.size(); ++i)
+                if (std::abs(csv.times[i] - times[i]) > 1e-6)
+                  throw Error(fmt::format("{}:{}: time_s {} but the hand's is {}", file, i + 2,
+                                          csv.times[i], times[i]));
+            }
+            segmentation::Trajectory t{name, csv.position, {}};
+            if (!smooth && csv.missing_rows > 0)
+              throw Error(fmt::format(
+                  "{}:{}: no position ({} row(s) in all); --no-smooth takes the positions as "
+                  "they are: without it, missed frames are filled and smoothed",
+                  file, csv.first_missing_line, csv.missing_rows));
+            if (smooth) {
+              std::vector<trajectory::Fill> fill = csv.fill;
+              try {
+                trajectory::FillGaps(t.position, fill);
+              } catch (const Error&) {
+                throw Error(fmt::format("{}: no row has a position", file));
               }
-              const auto seg = segmentation::Segment({"hand", h.position, {}}, objs);
-              std::string json = "{\n  \"sequence\": [\n";
-              for (std::size_t i = 0; i < seg.sequence.size(); ++i) {
-                const auto& s = seg.sequence[i];
-                std::printf("  %-8s %-14s frames %d-%d\n", s.skill.c_str(), s.object.c_str(),
-                            s.start, s.end);
-                json += fmt::format(
-                    "    {{\"skill\": \"{}\", \"object\": \"{}\", \"start\": {}, \"end\": {}}}{}\n",
-                    s.skill, s.object, s.start, s.end, i + 1 < seg.sequence.size() ? "," : "");
-              }
-              json += "  ]\n}\n";
-              if (!out->empty()) {
-                std::filesystem::create_directories(*out);
-                WriteFileAtomic(std::filesystem::path(*out) / "segmentation.json", json);
-              }
-            };
-          }};
+              t.position =
+                  trajectory::SmoothConstantVelocity(csv.times, t.position, cfg.tracks.kalman);
+              if (is_hand)
+                for (const auto f : fill) t.valid.push_back(f != trajectory::Fill::kBackfilled);
+            }
+            log::Info("segment: {} from {}{}: {} rows, {} without a position{}", name, file,
+                      csv.raw ? " (raw_x, raw_y, raw_z)" : "", csv.times.size(), csv.missing_rows,
+                      smooth ? ", filled and smoothed" : "");
+            return t;
+          };
+          const auto h = load("hand", *hand, true);
+          std::vector<segmentation::Trajectory> objs;
+          for (const auto& item : *objects) {
+            const auto eq = item.find('=');
+            if (eq == std::string::npos || eq == 0)
+              throw UsageError("--object: expected NAME=FILE.csv, got '" + item + "'");
+            const std::string name = item.substr(0, eq);
+            if (!seen.insert(name).second)
+              throw UsageError("--object: '" + name + "' is given twice");
+            if (!std::filesystem::is_regular_file(item.substr(eq + 1)))
+              throw UsageError("--object " + name + ": no file '" + item.substr(eq + 1) + "'");
+            objs.push_back(load(name, item.substr(eq + 1), false));
+          }
+          segmentation::SegmentOptions so = cfg.segment;
+          const double rate =
+              *fps > 0 ? *fps
+                       : static_cast<double>(times.size() - 1) / (times.back() - times.front());
+          const auto scale = [&](int frames) {  // the frame counts are for 30 FPS (as imitate)
+            return std::max(1, static_cast<int>(std::lround(frames * rate / 30.0)));
+          };
+          so.hand_search_frames = scale(so.hand_search_frames);
+          so.hand_lag_frames = scale(so.hand_lag_frames);
+          const auto seg = segmentation::Segment(h, objs, so);
+          for (const auto& s : seg.sequence)
+            std::printf("  %-8s %-14s frames %d-%d\n", s.skill.c_str(), s.object.c_str(), s.start,
+                        s.end);
+          if (!out->empty()) {
+            std::filesystem::create_directories(*out);
+            WriteFileAtomic(std::filesystem::path(*out) / "segmentation.json",
+                            segmentation::SegmentationJson(seg, {}));
+          }
+        };
+      }};
 }
 
 Command DmpCommand() {

@@ -6,6 +6,7 @@
 #include <numeric>
 
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 
 #include "core/error.h"
 
@@ -127,6 +128,29 @@ Segmentation Segment(const Trajectory& hand, const std::vector<Trajectory>& obje
   }
   out.objects = std::move(segs);
   return out;
+}
+
+std::string SegmentationJson(const Segmentation& segmentation,
+                             const std::vector<std::string>& static_objects) {
+  nlohmann::ordered_json seg;
+  seg["order"] = nlohmann::ordered_json::array();
+  seg["objects"] = nlohmann::ordered_json::object();
+  for (const auto& s : segmentation.objects) {
+    seg["order"].push_back(s.name);
+    seg["objects"][s.name] = {{"grasp_frame", s.grasp},
+                              {"grasp_nearest_frame", s.grasp_nearest},
+                              {"release_frame", s.release},
+                              {"release_mixture_frame", s.release_mixture},
+                              {"release_from_hand", s.release_from_hand},
+                              {"grasp_distance_m", s.grasp_distance_m},
+                              {"component", s.component}};
+  }
+  seg["static_objects"] = static_objects;
+  seg["sequence"] = nlohmann::ordered_json::array();
+  for (const auto& st : segmentation.sequence)
+    seg["sequence"].push_back(
+        {{"skill", st.skill}, {"object", st.object}, {"start", st.start}, {"end", st.end}});
+  return seg.dump(2) + "\n";
 }
 
 }  // namespace cad2skill::segmentation

@@ -83,4 +83,11 @@ struct Segmentation {
 Segmentation Segment(const Trajectory& hand, const std::vector<Trajectory>& objects,
                      const SegmentOptions& options = {});
 
+// segmentation.json, as `imitate` and `segment` write it: "order" (grasp order), per object
+// "grasp_frame", "grasp_nearest_frame", "release_frame", "release_mixture_frame",
+// "release_from_hand", "grasp_distance_m", "component" (per frame), "static_objects", and the
+// "sequence" of {skill, object, start, end} (frames, inclusive). Names are JSON-escaped.
+std::string SegmentationJson(const Segmentation& segmentation,
+                             const std::vector<std::string>& static_objects);
+
 }  // namespace cad2skill::segmentation

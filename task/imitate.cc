@@ -28,6 +28,8 @@ ImitateConfig ReadImitateConfig(ConfigNode& root) {
   auto n = root.Map("imitate");
   std::vector<double> m(16, 0.0);
   for (int i = 0; i < 4; ++i) m[static_cast<std::size_t>(i * 5)] = 1;
+  c.robot_from_camera_given = n.Has("robot_from_camera");
+  c.approach_axis_given = n.Has("approach_axis");
   n.Read("robot_from_camera", &m, 16, Range::Any());
   for (int r = 0; r < 4; ++r)
     for (int k = 0; k < 4; ++k)
@@ -37,6 +39,13 @@ ImitateConfig ReadImitateConfig(ConfigNode& root) {
   c.approach_axis = Eigen::Vector3d(axis[0], axis[1], axis[2]);
   if (c.approach_axis.norm() < 1e-9) n.Fail("approach_axis", "must not be zero");
   n.Read("approach_offset_m", &c.approach_offset_m, Range::NonNegative());
+  {
+    auto t = n.Map("table");
+    t.Read("inlier_m", &c.table.inlier_m, Range::Closed(1e-4, 1));
+    t.Read("min_inlier_fraction", &c.table.min_inlier_fraction, Range::Closed(0.01, 1));
+    t.Read("check", &c.table_check);
+    t.Finish();
+  }
   {
     auto k = n.Map("kalman");
     k.Read("process_accel_mps2", &c.tracks.kalman.process_accel_mps2, Range::Positive());
@@ -351,6 +360,75 @@ void HandFromForeground(const ImitateOptions& o, const recording::Recording& rec
               (o.out / "hand_agreement.csv").string());
 }
 
+// The approach direction (trajectory/table_plane.h): the config's axis, the robot's z when
+// robot_from_camera is given, or the table's normal from the hand-free frames' depth; never one
+// that points into the table.
+void ApproachFromTable(const ImitateOptions& o, const recording::Recording& rec, TaskModel* task) {
+  const ImitateConfig& c = o.config;
+  const int n = static_cast<int>(rec.frames.size());
+  const double fps = rec.fps() > 0 ? rec.fps() : 30.0;
+  const int frames =
+      std::clamp(static_cast<int>(std::lround(fps * c.foreground.background_s)), 1, n);
+  std::vector<Image<float>> depths;
+  for (int f = 0; f < frames; f += std::max(1, frames / 8))
+    depths.push_back(recording::ReadDepthMetres(rec, rec.frames[static_cast<std::size_t>(f)]));
+  std::string why;
+  try {
+    const auto t = trajectory::FitTablePlane(trajectory::MedianDepth(depths), rec.intrinsics.camera,
+                                             c.table, o.recording.string());
+    task->table_found = true;
+    task->table_normal_camera = t.normal;
+    task->table_distance_m = t.distance_m;
+    task->table_inlier_fraction = static_cast<double>(t.inliers) / t.points;
+    task->table_frames = static_cast<int>(depths.size());
+    log::Info(
+        "imitate: table plane from {} hand-free frame(s): normal {} (camera frame), {:.3f} m "
+        "from the camera, {:.0f}% of {} points within {:.0f} mm (rms {:.1f} mm)",
+        depths.size(),
+        fmt::format("[{:.3f}, {:.3f}, {:.3f}]", t.normal.x(), t.normal.y(), t.normal.z()),
+        t.distance_m, 100.0 * t.inliers / t.points, t.points, 1e3 * c.table.inlier_m,
+        1e3 * t.rms_m);
+  } catch (const Error& e) {
+    why = e.what();
+  }
+  const auto vec = [](const Eigen::Vector3d& v) {
+    return fmt::format("[{:.3f}, {:.3f}, {:.3f}]", v.x(), v.y(), v.z());
+  };
+  if (c.approach_axis_given) {
+    task->approach_axis = c.approach_axis.normalized();
+    task->approach_source = "config";
+  } else if (c.robot_from_camera_given) {
+    task->approach_axis = Eigen::Vector3d::UnitZ();
+    task->approach_source = "robot_z";
+  } else if (task->table_found) {
+    task->approach_axis = task->robot_from_camera.linear() * task->table_normal_camera;
+    task->approach_source = "table_plane";
+  } else {
+    throw Error(fmt::format(
+        "imitate: no approach direction: {}; give imitate.robot_from_camera (the camera's pose "
+        "in the robot's base frame, 16 numbers row-major: the robot's z is then the approach) or "
+        "imitate.approach_axis",
+        why));
+  }
+  if (!task->table_found) {
+    log::Warn("imitate: no table plane to check the approach axis against: {}", why);
+    return;
+  }
+  const Eigen::Vector3d up = task->robot_from_camera.linear() * task->table_normal_camera;
+  const double cosine = task->approach_axis.dot(up);
+  const double degrees = std::acos(std::clamp(cosine, -1.0, 1.0)) * 180 / M_PI;
+  if (c.table_check && cosine <= 0)
+    throw Error(fmt::format(
+        "imitate: the approach axis {} (robot frame, from {}) points into the table: the table's "
+        "normal from the recording's depth is {} there, {:.0f} degrees apart, so the pre-grasp "
+        "and pre-release poses would lie below the table; check imitate.robot_from_camera and "
+        "imitate.approach_axis (imitate.table.check: false skips this)",
+        vec(task->approach_axis), task->approach_source, vec(up), degrees));
+  if (cosine < std::cos(30 * M_PI / 180))
+    log::Warn("imitate: the approach axis {} is {:.0f} degrees from the table's normal {}",
+              vec(task->approach_axis), degrees, vec(up));
+}
+
 }  // namespace
 
 ImitateResult RunImitation(const ImitateOptions& o) {
@@ -610,9 +688,9 @@ ImitateResult RunImitation(const ImitateOptions& o) {
   task.recording = o.recording.string();
   task.fps = rec.fps();
   task.robot_from_camera = o.config.robot_from_camera;
-  task.approach_axis = o.config.approach_axis.normalized();
   task.approach_offset_m = o.config.approach_offset_m;
   const Pose& rc = task.robot_from_camera;
+  ApproachFromTable(o, rec, &task);
   Eigen::MatrixXd hand_robot(n, 3);
   for (int f = 0; f < n; ++f)
     hand_robot.row(f) = Robot(rc, result.tracks[0].smoothed, f).transpose();
@@ -669,24 +747,8 @@ ImitateResult RunImitation(const ImitateOptions& o) {
   for (const auto& t : result.tracks)
     WriteFileAtomic(o.out / "trajectories" / (t.name + ".csv"),
                     trajectory::TrackCsv(t, result.times));
-  nlohmann::ordered_json seg;
-  seg["order"] = nlohmann::ordered_json::array();
-  for (const auto& s : result.segmentation.objects) {
-    seg["order"].push_back(s.name);
-    seg["objects"][s.name] = {{"grasp_frame", s.grasp},
-                              {"grasp_nearest_frame", s.grasp_nearest},
-                              {"release_frame", s.release},
-                              {"release_mixture_frame", s.release_mixture},
-                              {"release_from_hand", s.release_from_hand},
-                              {"grasp_distance_m", s.grasp_distance_m},
-                              {"component", s.component}};
-  }
-  seg["static_objects"] = result.static_objects;
-  seg["sequence"] = nlohmann::ordered_json::array();
-  for (const auto& st : result.segmentation.sequence)
-    seg["sequence"].push_back(
-        {{"skill", st.skill}, {"object", st.object}, {"start", st.start}, {"end", st.end}});
-  WriteFileAtomic(o.out / "segmentation.json", seg.dump(2) + "\n");
+  WriteFileAtomic(o.out / "segmentation.json",
+                  segmentation::SegmentationJson(result.segmentation, result.static_objects));
   WriteFileAtomic(o.out / "task.json", task.ToJson());
   std::string md = fmt::format(
       "# Imitation of {}\n\n{} frames at {:.1f} FPS; the hand from {}.\n\n"
@@ -736,7 +798,16 @@ TruthComparison CompareWithTruth(const ImitateResult& result, const fs::path& ev
     throw Error(fmt::format("{}: missing 'pieces'", events_json.string()));
   TruthComparison c;
   for (const auto& a : result.task.actions) c.found_order.push_back(a.object);
-  for (const auto& p : ev["pieces"]) {
+  for (std::size_t i = 0; i < ev["pieces"].size(); ++i) {
+    const auto& p = ev["pieces"][i];
+    const auto need = [&](const char* key, bool text) {
+      if (!p.is_object() || !p.contains(key) || (text ? !p[key].is_string() : !p[key].is_number()))
+        throw Error(fmt::format("{}: pieces[{}]: '{}' must be {}", events_json.string(), i, key,
+                                text ? "a name" : "a frame number"));
+    };
+    need("name", true);
+    need("grasp_frame", false);
+    need("release_frame", false);
     TruthComparison::Piece piece;
     piece.name = p.at("name").get<std::string>();
     c.true_order.push_back(piece.name);

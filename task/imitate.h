@@ -16,6 +16,7 @@
 #include "trajectory/foreground.h"
 #include "trajectory/gating.h"
 #include "trajectory/mono_depth.h"
+#include "trajectory/table_plane.h"
 #include "trajectory/tracks.h"
 
 namespace cad2skill::task {
@@ -24,6 +25,12 @@ struct ImitateConfig {
   Pose robot_from_camera = Pose::Identity();
   Eigen::Vector3d approach_axis{0, 0, 1};  // robot frame
   double approach_offset_m = 0.05;
+  // Which of the two the config gave. The approach direction: approach_axis when given; else the
+  // robot's z when robot_from_camera is given; else the table's normal from the recording's
+  // depth (toward the camera). An axis that points into the table is refused (table_check).
+  bool robot_from_camera_given = false, approach_axis_given = false;
+  trajectory::PlaneFitOptions table;
+  bool table_check = true;
   trajectory::TrackOptions tracks;
   segmentation::SegmentOptions segment;
   dmp::DmpParams dmp;
@@ -45,8 +52,8 @@ struct ImitateConfig {
 };
 
 // Reads `imitate:` keys (robot_from_camera as 16 numbers row-major, approach_axis,
-// approach_offset_m, kalman, gmm, release, dmp, depth_model, foreground, gate, tiles,
-// min_travel_m, confidence). Violations are recorded.
+// approach_offset_m, table {inlier_m, min_inlier_fraction, check}, kalman, gmm, release, dmp,
+// depth_model, foreground, gate, tiles, min_travel_m, confidence). Violations are recorded.
 ImitateConfig ReadImitateConfig(ConfigNode& root);
 ImitateConfig LoadImitateConfig(const std::filesystem::path& file,
                                 const std::vector<std::string>& overrides = {});

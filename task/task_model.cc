@@ -48,6 +48,13 @@ std::string TaskModel::ToJson() const {
   j["robot_from_camera"] = m;
   j["approach_axis"] = V(approach_axis);
   j["approach_offset_m"] = approach_offset_m;
+  j["approach_source"] = approach_source;
+  if (table_found)
+    j["table"] = {{"normal_camera", V(table_normal_camera)},
+                  {"normal_robot", V(robot_from_camera.linear() * table_normal_camera)},
+                  {"distance_m", table_distance_m},
+                  {"inlier_fraction", table_inlier_fraction},
+                  {"frames", table_frames}};
   j["actions"] = nlohmann::ordered_json::array();
   for (const auto& a : actions) {
     nlohmann::ordered_json x;
@@ -81,27 +88,55 @@ TaskModel TaskModel::FromJson(const std::string& text, const std::string& source
   } catch (const nlohmann::json::parse_error& e) {
     throw Error(fmt::format("{}: not valid JSON: {}", source, e.what()));
   }
-  if (j.value("format", "") != "cad2skill-task-1")
+  if (!j.is_object() || !j.contains("format") || !j["format"].is_string() ||
+      j["format"].get<std::string>() != "cad2skill-task-1")
     throw Error(
         fmt::format("{}: not a cad2skill task model (format must be cad2skill-task-1)", source));
   TaskModel t;
+  if (j.contains("recording") && !j["recording"].is_string())
+    throw Error(fmt::format("{}: 'recording' must be a string", source));
   t.recording = j.value("recording", "");
   t.fps = ReadD(j, "fps", source);
   const auto& m = j["robot_from_camera"];
   if (!m.is_array() || m.size() != 4)
     throw Error(fmt::format("{}: 'robot_from_camera' must be 4 x 4", source));
-  for (int r = 0; r < 4; ++r)
-    for (int c = 0; c < 4; ++c)
-      t.robot_from_camera.matrix()(r, c) =
-          m[static_cast<std::size_t>(r)][static_cast<std::size_t>(c)].get<double>();
+  for (int r = 0; r < 4; ++r) {
+    const auto& row = m[static_cast<std::size_t>(r)];
+    if (!row.is_array() || row.size() != 4)
+      throw Error(fmt::format("{}: 'robot_from_camera' row {} must hold 4 numbers", source, r));
+    for (int c = 0; c < 4; ++c) {
+      const auto& v = row[static_cast<std::size_t>(c)];
+      if (!v.is_number() || !std::isfinite(v.get<double>()))
+        throw Error(fmt::format("{}: 'robot_from_camera'[{}][{}] is {}, not a finite number",
+                                source, r, c, v.dump()));
+      t.robot_from_camera.matrix()(r, c) = v.get<double>();
+    }
+  }
   t.approach_axis = ReadV(j, "approach_axis", source);
   t.approach_offset_m = ReadD(j, "approach_offset_m", source);
+  if (j.contains("approach_source")) {
+    if (!j["approach_source"].is_string())
+      throw Error(fmt::format("{}: 'approach_source' must be a string", source));
+    t.approach_source = j["approach_source"].get<std::string>();
+  }
+  if (j.contains("table")) {
+    const auto& tb = j["table"];
+    const std::string where = source + ": table";
+    if (!tb.is_object()) throw Error(where + " must be an object");
+    t.table_found = true;
+    t.table_normal_camera = ReadV(tb, "normal_camera", where);
+    t.table_distance_m = ReadD(tb, "distance_m", where);
+    t.table_inlier_fraction = ReadD(tb, "inlier_fraction", where);
+    t.table_frames = static_cast<int>(ReadD(tb, "frames", where));
+  }
   if (!j.contains("actions") || !j["actions"].is_array())
     throw Error(fmt::format("{}: 'actions' must be a list", source));
   for (std::size_t i = 0; i < j["actions"].size(); ++i) {
     const auto& x = j["actions"][i];
     const std::string where = fmt::format("{}: actions[{}]", source, i);
     Action a;
+    if (!x.is_object() || !x.contains("object") || !x["object"].is_string())
+      throw Error(where + ": missing 'object' (a name)");
     a.object = x.value("object", "");
     if (a.object.empty()) throw Error(where + ": missing 'object'");
     a.reach_start_frame = static_cast<int>(ReadD(x, "reach_start_frame", where));

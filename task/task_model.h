@@ -35,6 +35,13 @@ struct TaskModel {
   Pose robot_from_camera = Pose::Identity();
   Eigen::Vector3d approach_axis{0, 0, 1};  // robot frame, unit; pre/post = P + delta * axis
   double approach_offset_m = 0.05;
+  // Where the axis came from: "config", "robot_z" (robot_from_camera given) or "table_plane"
+  // (the table's normal estimated from the recording's depth, toward the camera).
+  std::string approach_source = "config";
+  bool table_found = false;  // the table plane's estimate (trajectory/table_plane.h)
+  Eigen::Vector3d table_normal_camera = Eigen::Vector3d::Zero();
+  double table_distance_m = 0, table_inlier_fraction = 0;
+  int table_frames = 0;
   std::vector<Action> actions;  // in order
 
   std::string ToJson() const;

@@ -1,6 +1,6 @@
 find_package(OpenCV 4 CONFIG REQUIRED COMPONENTS core imgproc dnn)
 cad2skill_library(cad2skill_trajectory
-  SOURCES kalman.cc tracks.cc mono_depth.cc foreground.cc gating.cc
+  SOURCES kalman.cc tracks.cc mono_depth.cc foreground.cc gating.cc table_plane.cc
   PUBLIC cad2skill_core cad2skill_detect
   PRIVATE opencv_core opencv_imgproc opencv_dnn)
 if(CAD2SKILL_TESTS)

@@ -1,6 +1,7 @@
 #include "trajectory/tracks.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <sstream>
@@ -152,17 +153,29 @@ std::vector<Track> BuildTracks(const std::vector<std::string>& names,
       t.filled.row(f) = camera.Unproject(t.pixel(f, 0), t.pixel(f, 1), z).transpose();
       t.fill[static_cast<std::size_t>(f)] = kind;
     }
-    int first = 0;
-    while (!std::isfinite(t.filled(first, 0))) ++first;
-    for (int f = 0; f < first; ++f) {
-      t.filled.row(f) = t.filled.row(first);
-      t.fill[static_cast<std::size_t>(f)] = Fill::kBackfilled;
-    }
-    for (int f = first + 1; f < n; ++f)
-      if (!std::isfinite(t.filled(f, 0))) t.filled.row(f) = t.filled.row(f - 1);
+    FillGaps(t.filled, t.fill);
     t.smoothed = SmoothConstantVelocity(times, t.filled, options.kalman);
   }
   return tracks;
+}
+
+void FillGaps(Eigen::MatrixXd& p, std::vector<Fill>& fill) {
+  const int n = static_cast<int>(p.rows());
+  if (fill.size() != static_cast<std::size_t>(n))
+    fill.assign(static_cast<std::size_t>(n), Fill::kMeasured);
+  const auto complete = [&](int f) { return p.row(f).array().isFinite().all(); };
+  int first = 0;
+  while (first < n && !complete(first)) ++first;
+  if (first == n) throw Error(fmt::format("tracks: none of the {} rows has a value", n));
+  for (int f = 0; f < first; ++f) {
+    p.row(f) = p.row(first);
+    fill[static_cast<std::size_t>(f)] = Fill::kBackfilled;
+  }
+  for (int f = first + 1; f < n; ++f)
+    if (!complete(f)) {
+      p.row(f) = p.row(f - 1);
+      fill[static_cast<std::size_t>(f)] = Fill::kCarriedForward;
+    }
 }
 
 std::vector<FrameDetections> DropDetections(const std::vector<FrameDetections>& detections,
@@ -190,46 +203,96 @@ std::string TrackCsv(const Track& t, const std::vector<double>& times) {
   return s;
 }
 
-CsvTrajectory ReadTrajectoryCsv(const std::filesystem::path& file) {
+CsvTrajectory ReadTrajectoryCsv(const std::filesystem::path& file, const CsvReadOptions& options) {
   std::istringstream in(ReadFile(file));
   std::string line;
   if (!std::getline(in, line)) throw Error(fmt::format("{}: empty file", file.string()));
+  if (!line.empty() && line.back() == '\r') line.pop_back();
   std::vector<std::string> header;
   {
     std::stringstream ls(line);
     for (std::string cell; std::getline(ls, cell, ',');) header.push_back(cell);
   }
-  const auto column = [&](const char* name) {
+  const auto find = [&](const std::string& name) -> std::ptrdiff_t {
     const auto it = std::find(header.begin(), header.end(), name);
-    if (it == header.end())
+    return it == header.end() ? -1 : it - header.begin();
+  };
+  const auto column = [&](const std::string& name) {
+    const auto c = find(name);
+    if (c < 0)
       throw Error(fmt::format("{}:1: no '{}' column (the header needs time_s, x, y, z)",
                               file.string(), name));
-    return static_cast<std::size_t>(it - header.begin());
+    return static_cast<std::size_t>(c);
   };
-  const std::size_t ct = column("time_s"), cx = column("x"), cy = column("y"), cz = column("z");
   CsvTrajectory out;
+  out.raw = options.prefer_raw && find("raw_x") >= 0 && find("raw_y") >= 0 && find("raw_z") >= 0;
+  const std::string prefix = out.raw ? "raw_" : "";
+  const std::size_t ct = column("time_s");
+  const std::array<std::size_t, 3> cxyz = {column(prefix + "x"), column(prefix + "y"),
+                                           column(prefix + "z")};
+  const std::ptrdiff_t cfill = options.prefer_raw ? find("fill") : -1;
   std::vector<Eigen::Vector3d> rows;
   for (int no = 2; std::getline(in, line); ++no) {
+    if (!line.empty() && line.back() == '\r') line.pop_back();
     if (line.empty()) continue;
     std::vector<std::string> cells;
     std::stringstream ls(line);
     for (std::string cell; std::getline(ls, cell, ',');) cells.push_back(cell);
-    const auto value = [&](std::size_t c, const char* name) {
-      if (c >= cells.size() || cells[c].empty())
-        throw Error(fmt::format("{}:{}: '{}' is empty", file.string(), no, name));
+    if (!line.empty() && line.back() == ',') cells.emplace_back();
+    const auto cell = [&](std::size_t c) { return c < cells.size() ? cells[c] : std::string(); };
+    const auto is_missing = [](const std::string& v) {
+      return v.empty() || v == "nan" || v == "NaN" || v == "NAN";
+    };
+    const auto value = [&](std::size_t c, const std::string& name) {
+      const std::string v = cell(c);
+      if (v.empty()) throw Error(fmt::format("{}:{}: '{}' is empty", file.string(), no, name));
       try {
         std::size_t used = 0;
-        const double v = std::stod(cells[c], &used);
-        if (used != cells[c].size() || !std::isfinite(v)) throw std::invalid_argument("");
-        return v;
+        const double d = std::stod(v, &used);
+        if (used != v.size() || !std::isfinite(d)) throw std::invalid_argument("");
+        return d;
       } catch (const std::exception&) {
-        throw Error(
-            fmt::format("{}:{}: '{}' is not a number: '{}'", file.string(), no, name, cells[c]));
+        throw Error(fmt::format("{}:{}: '{}' is not a number: '{}'", file.string(), no, name, v));
       }
     };
     out.times.push_back(value(ct, "time_s"));
-    rows.emplace_back(value(cx, "x"), value(cy, "y"), value(cz, "z"));
+    const int missing = static_cast<int>(is_missing(cell(cxyz[0]))) +
+                        static_cast<int>(is_missing(cell(cxyz[1]))) +
+                        static_cast<int>(is_missing(cell(cxyz[2])));
+    if (missing == 3 && options.allow_missing) {
+      rows.emplace_back(Eigen::Vector3d::Constant(std::numeric_limits<double>::quiet_NaN()));
+      if (out.missing_rows++ == 0) out.first_missing_line = no;
+    } else if (missing > 0 && missing < 3 && options.allow_missing) {
+      throw Error(fmt::format(
+          "{}:{}: {}x, {}y, {}z: some are missing, some not (a missed frame has all three "
+          "empty or nan)",
+          file.string(), no, prefix, prefix, prefix));
+    } else {
+      const double x = value(cxyz[0], prefix + "x");  // in order: the first bad one is named
+      const double y = value(cxyz[1], prefix + "y");
+      const double z = value(cxyz[2], prefix + "z");
+      rows.emplace_back(x, y, z);
+    }
+    if (cfill >= 0) {
+      const std::string f = cell(static_cast<std::size_t>(cfill));
+      bool known = false;
+      for (const Fill kind : {Fill::kMeasured, Fill::kDepthInterpolated, Fill::kCarriedForward,
+                              Fill::kBackfilled, Fill::kDepthModel})
+        if (f == FillName(kind)) {
+          out.fill.push_back(kind);
+          known = true;
+        }
+      if (!known)
+        throw Error(
+            fmt::format("{}:{}: 'fill' is '{}', not one of measured, depth_interpolated, "
+                        "carried_forward, backfilled, depth_model",
+                        file.string(), no, f));
+    }
   }
+  for (std::size_t i = 1; i < out.times.size(); ++i)
+    if (!(out.times[i] > out.times[i - 1]))
+      throw Error(fmt::format("{}: time_s does not increase at row {} ({} after {})", file.string(),
+                              i + 1, out.times[i], out.times[i - 1]));
   out.position.resize(static_cast<long>(rows.size()), 3);
   for (std::size_t i = 0; i < rows.size(); ++i)
     out.position.row(static_cast<long>(i)) = rows[i].transpose();

@@ -73,6 +73,13 @@ std::vector<Track> BuildTracks(const std::vector<std::string>& names,
                                const ModelDepthOfFrame& model_depth_of_frame = {},
                                const std::vector<std::vector<double>>& measured_depth = {});
 
+// Fills the rows of `positions` that hold NaN (frames x 3, a row missing when any of its values
+// is): rows before the first complete one take its value (Fill::kBackfilled), later ones the last
+// complete row's (Fill::kCarriedForward, the paper's rule); `fill` (one per row, resized when its
+// size differs) keeps its value on complete rows. What BuildTracks does before smoothing, and
+// `segment` on raw CSVs. Throws Error when no row is complete.
+void FillGaps(Eigen::MatrixXd& positions, std::vector<Fill>& fill);
+
 // Drops each detection with probability `fraction` (seeded): robustness studies.
 std::vector<FrameDetections> DropDetections(const std::vector<FrameDetections>& detections,
                                             double fraction, std::uint64_t seed);
@@ -82,11 +89,24 @@ std::string TrackCsv(const Track& track, const std::vector<double>& times);
 
 // Reads a trajectory CSV with a header naming at least time_s, x, y, z (other columns are
 // ignored; TrackCsv's output qualifies). Throws Error naming the file, line and column.
+// With `missing` allowed, a row whose x, y and z are all empty or "nan" is a frame without a
+// measurement (NaN in `position`); a row with some of them missing is still an error. With
+// `prefer_raw`, the columns raw_x, raw_y, raw_z are read instead when the header has them
+// (TrackCsv's positions before smoothing), and its `fill` column when present.
+struct CsvReadOptions {
+  bool allow_missing = false;
+  bool prefer_raw = false;
+};
 struct CsvTrajectory {
   std::vector<double> times;
   Eigen::MatrixXd position;  // rows x 3
+  bool raw = false;          // read from raw_x, raw_y, raw_z
+  std::vector<Fill> fill;    // from a `fill` column (prefer_raw only); empty: none
+  int missing_rows = 0;
+  int first_missing_line = 0;  // 0: none
 };
-CsvTrajectory ReadTrajectoryCsv(const std::filesystem::path& file);
+CsvTrajectory ReadTrajectoryCsv(const std::filesystem::path& file,
+                                const CsvReadOptions& options = {});
 std::string TrajectoryCsv(const std::vector<double>& times, const Eigen::MatrixXd& position);
 
 }  // namespace cad2skill::trajectory

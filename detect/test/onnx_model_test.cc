@@ -376,6 +376,55 @@ TEST(Detector, PreprocessLetterboxesRgbOver255) {
   EXPECT_GT(differs_from_reciprocal, 0) << "the test must tell the two apart";
 }
 
+// A model whose scores are the input's red channel: detect's boxes are those of a direct
+// forward of the image divided by 255 (as Ultralytics divides), near-tied scores included.
+TEST(Detector, DetectEqualsAForwardOfTheInputDividedBy255) {
+  constexpr int kSize = 64, kC = 7;  // 4 box + 2 classes + angle
+  const int n = NumAnchors(kSize);
+  std::vector<float> v(static_cast<std::size_t>(kC * n), 0.0f);
+  int a = 0;
+  for (int s : {8, 16, 32})
+    for (int gy = 0; gy < kSize / s; ++gy)
+      for (int gx = 0; gx < kSize / s; ++gx, ++a) {  // small boxes on their cells: no overlaps
+        v[static_cast<std::size_t>(0 * n + a)] = s * gx + 0.5f * s;
+        v[static_cast<std::size_t>(1 * n + a)] = s * gy + 0.5f * s;
+        v[static_cast<std::size_t>(2 * n + a)] = 1.5f;
+        v[static_cast<std::size_t>(3 * n + a)] = 1.0f;
+      }
+  Detector det = Detector::FromModel(OnnxModel::FromBytes(
+      cad2skill::testing::ConstantOutputModel(kSize, kC, v, "{0: 'a', 1: 'b'}", "obb", false, 0,
+                                              /*score_from_red=*/4),
+      "m"));
+  cv::Mat image(kSize, kSize, CV_8UC3, cv::Scalar(0, 0, 0));
+  for (int y = 0; y < kSize; ++y)
+    for (int x = 0; x < kSize; ++x)
+      image.at<cv::Vec3b>(y, x)[2] = static_cast<std::uint8_t>((x * 7 + y * 13) % 256);  // red
+  DecodeOptions o;
+  o.conf = 0.001f;
+  const auto got = det.Detect(image, o);
+  cv::Mat rgb, f;
+  cv::cvtColor(image, rgb, cv::COLOR_BGR2RGB);
+  rgb.convertTo(f, CV_32FC3);
+  cv::Mat blob = cv::dnn::blobFromImage(f);  // (1, 3, H, W), not scaled
+  for (std::size_t i = 0; i < blob.total(); ++i) blob.ptr<float>()[i] /= 255.0f;
+  const cv::Mat out = det.Forward(blob);
+  Letterbox l;
+  l.resized_width = l.resized_height = kSize;
+  const auto want = DecodeObb(out.ptr<float>(), 2, n, l, o);
+  ASSERT_EQ(got.size(), want.size());
+  ASSERT_GT(got.size(), 50u);
+  int differs_from_reciprocal = 0;
+  for (std::size_t i = 0; i < got.size(); ++i) {
+    EXPECT_EQ(got[i].confidence, want[i].confidence) << i;
+    EXPECT_EQ(got[i].box.center, want[i].box.center) << i;
+    EXPECT_EQ(got[i].box.width, want[i].box.width) << i;
+    const float r = std::round(got[i].confidence * 255.0f);
+    EXPECT_EQ(got[i].confidence, r / 255.0f);
+    differs_from_reciprocal += got[i].confidence != r * (1.0f / 255.0f);
+  }
+  EXPECT_GT(differs_from_reciprocal, 0) << "the test must tell the two scalings apart";
+}
+
 TEST(Detector, PlainDetectContractDecodesAxisAlignedBoxes) {
   const int n = NumAnchors(64);
   std::vector<float> v(6u * static_cast<std::size_t>(n), 0.0f);

@@ -21,6 +21,7 @@
 #include "recording/recording.h"
 #include "task/imitate.h"
 #include "task/task_model.h"
+#include "trajectory/table_plane.h"
 
 namespace cad2skill::task {
 namespace {
@@ -172,6 +173,45 @@ TEST(TaskModel, JsonRoundTrip) {
               ::testing::ThrowsMessage<Error>(HasSubstr("t.json: not a cad2skill task model")));
 }
 
+Eigen::Matrix3d WorldFromCameraRotation(const fs::path& demo) {
+  const auto cam = nlohmann::json::parse(ReadFile(demo / "truth" / "camera.json"));
+  Eigen::Matrix3d r;
+  for (int i = 0; i < 3; ++i)
+    for (int k = 0; k < 3; ++k) r(i, k) = cam["world_from_camera"][i][k].get<double>();
+  return r;
+}
+
+// With no robot_from_camera, the approach is the table's normal from the hand-free frames'
+// depth: up in the world (the table is the room's floor, world z up) from every camera preset.
+TEST(TablePlane, ApproachIsUpInTheWorldFromEveryCameraPreset) {
+  for (const auto& preset : demo::CameraPresets()) {
+    SCOPED_TRACE(preset);
+    demo::SimulateOptions o;
+    o.out = fs::temp_directory_path() /
+            ("cad2skill_table_" + preset + "_" + std::to_string(::getpid()));
+    fs::remove_all(o.out);
+    o.width = 192;
+    o.height = 108;
+    o.first_frame = 0;
+    o.end_frame = 4;
+    demo::SimulateDemo(
+        demo::LoadDemoConfig(fs::path(CAD2SKILL_SOURCE_DIR) / "configs/demo_paper.yaml",
+                             {"camera.preset=" + preset}),
+        o);
+    const auto rec = recording::OpenRecording(o.out);
+    std::vector<Image<float>> depths;
+    for (int f = 0; f < 4; ++f) depths.push_back(recording::ReadDepthMetres(rec, rec.frames[f]));
+    const auto t = trajectory::FitTablePlane(trajectory::MedianDepth(depths), rec.intrinsics.camera,
+                                             {}, "demo");
+    const Eigen::Vector3d up = WorldFromCameraRotation(o.out) * t.normal;
+    EXPECT_GT(up.z(), std::cos(2 * M_PI / 180)) << up.transpose();
+    EXPECT_GT(t.inliers, 0.5 * t.points);
+    // The camera's own z points into the table: the old default approach was below it.
+    EXPECT_LT((WorldFromCameraRotation(o.out) * Eigen::Vector3d::UnitZ()).z(), 0);
+    fs::remove_all(o.out);
+  }
+}
+
 // A four-piece demonstration at 320 x 180 with truth labels as the detections.
 class Imitation : public ::testing::Test {
  protected:
@@ -231,6 +271,15 @@ TEST_F(Imitation, FindsThePiecesInOrderWithTheirGraspAndReleaseFrames) {
   const TaskModel back =
       TaskModel::FromJson(ReadFile(*dir_ / "imitate_1" / "task.json"), "task.json");
   EXPECT_EQ(back.actions.size(), 4u);
+  // No robot_from_camera: the approach is the table's normal, and every pre-grasp and
+  // pre-release lies above its grasp and release in the world.
+  EXPECT_EQ(back.approach_source, "table_plane");
+  EXPECT_TRUE(back.table_found);
+  const Eigen::Matrix3d world_from_camera = WorldFromCameraRotation(*dir_ / "demo");
+  for (const auto& a : back.actions) {
+    EXPECT_GT((world_from_camera * (a.pre_grasp - a.grasp)).z(), 0.049) << a.object;
+    EXPECT_GT((world_from_camera * (a.pre_release - a.release)).z(), 0.049) << a.object;
+  }
 
   // The same recording as a RealSense bag gives the same task.
   const fs::path bag = *dir_ / "demo.bag";
@@ -242,6 +291,21 @@ TEST_F(Imitation, FindsThePiecesInOrderWithTheirGraspAndReleaseFrames) {
     EXPECT_EQ(from_bag.task.actions[i].grasp_frame, r.task.actions[i].grasp_frame);
     EXPECT_EQ(from_bag.task.actions[i].release_frame, r.task.actions[i].release_frame);
   }
+}
+
+TEST_F(Imitation, RefusesAnApproachAxisIntoTheTable) {
+  ImitateOptions o;
+  o.recording = *dir_ / "demo";
+  o.out = *dir_ / "imitate_axis";
+  o.detections = *dir_ / "demo" / "truth" / "labels";
+  o.names = {"grayBox", "blueBox", "cuboid", "parallelogram", "star", "octagon", "hand"};
+  o.config.approach_axis = Eigen::Vector3d::UnitZ();  // the camera's z: into the table
+  o.config.approach_axis_given = true;
+  EXPECT_THAT([&] { RunImitation(o); },
+              ::testing::ThrowsMessage<Error>(HasSubstr("points into the table")));
+  EXPECT_FALSE(fs::exists(o.out / "task.json"));
+  o.config.table_check = false;  // the user's own responsibility
+  EXPECT_EQ(RunImitation(o).task.approach_source, "config");
 }
 
 TEST_F(Imitation, StillWithAFifthOfTheDetectionsDropped) {

@@ -56,6 +56,26 @@ TEST_F(Cli, HelpAndUsageExitCodes) {
   EXPECT_THAT(Run("version").out, HasSubstr("cad2skill 0.1.0"));
 }
 
+// Counts a user types are bounded before anything is allocated for them.
+TEST_F(Cli, TypedCountsAreBounded) {
+  const std::string out = " --out " + (dir_ / "x").string();
+  for (const std::string args :
+       {"generate --config " + Paper() + " --scenes 2000000000" + out,
+        "generate --config " + Paper() + " --scenes 1 --views 2000000000" + out,
+        "generate --config " + Paper() + " --scenes 1 --spp 0" + out,
+        "drop --config " + Paper() + " --scenes 1 --jobs 0" + out,
+        "train --data d.yaml --epochs 2000000000" + out, "train --data d.yaml --batch 0" + out,
+        "train --data d.yaml --imgsz 100000" + out}) {
+    const Result r = Run(args);
+    EXPECT_EQ(r.code, 2) << args;
+    EXPECT_THAT(r.err, HasSubstr("not in range")) << args;
+  }
+  const Result r = Run("generate --config " + Paper() + " --scenes 1 --size 100000x100000" + out);
+  EXPECT_EQ(r.code, 2);
+  EXPECT_THAT(r.err, HasSubstr("--size: 100000x100000: each side at most 16384 pixels"));
+  EXPECT_FALSE(fs::exists(dir_ / "x"));
+}
+
 TEST_F(Cli, ValidateConfigReportsEveryProblemWithItsLocation) {
   EXPECT_EQ(Run("validate-config -q " + Paper()).code, 0);
   WriteFileAtomic(dir_ / "bad.yaml",

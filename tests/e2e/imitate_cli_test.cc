@@ -5,6 +5,7 @@
 #include <array>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 
 #include <fmt/format.h>
 #include <gmock/gmock.h>
@@ -134,6 +135,53 @@ TEST_F(ImitateCli, RecordingToTaskToRobotProgramAndTheStepsAlone) {
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_THAT(r.out, HasSubstr("release  octagon"));
   EXPECT_THAT(ReadFile(*dir_ / "seg" / "segmentation.json"), HasSubstr("\"skill\": \"move\""));
+  // On raw trajectories with the missed frames as nan (imitate's positions before smoothing,
+  // the carried and backfilled rows blanked), segment fills and smooths as imitate does and
+  // gives imitate's segmentation, frame for frame.
+  {
+    const auto imitated = nlohmann::json::parse(ReadFile(Imitated() + "/segmentation.json"));
+    std::string objects;
+    for (const std::string name : {"hand", "cuboid", "star", "parallelogram", "octagon"}) {
+      std::istringstream in(ReadFile(t + name + ".csv"));
+      std::string line, raw = "time_s,x,y,z\n";
+      std::getline(in, line);
+      while (std::getline(in, line)) {
+        std::vector<std::string> c;
+        std::stringstream ls(line);
+        for (std::string cell; std::getline(ls, cell, ',');) c.push_back(cell);
+        const bool missed = c[11] == "carried_forward" || c[11] == "backfilled";
+        raw += c[1] + "," + (missed ? "nan,nan,nan" : c[5] + "," + c[6] + "," + c[7]) + "\n";
+      }
+      WriteFileAtomic(*dir_ / ("raw_" + name + ".csv"), raw);
+      if (name != "hand")
+        objects += fmt::format(" --object {0}={1}/raw_{0}.csv", name, dir_->string());
+    }
+    r = Run(fmt::format("segment --hand {0}/raw_hand.csv{1} --out {0}/seg_raw", dir_->string(),
+                        objects));
+    ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_THAT(r.err, HasSubstr("without a position, filled and smoothed"));
+    const auto raw = nlohmann::json::parse(ReadFile(*dir_ / "seg_raw" / "segmentation.json"));
+    for (const char* key : {"order", "objects", "sequence"})
+      EXPECT_EQ(raw[key], imitated[key]) << key;
+    // imitate's own CSVs give it too (their raw_ columns and fill flags).
+    std::string own;
+    for (const std::string name : {"cuboid", "star", "parallelogram", "octagon"})
+      own += fmt::format(" --object {0}={1}{0}.csv", name, t);
+    r = Run(fmt::format("segment --hand {0}hand.csv{1} --out {2}/seg_own", t, own, dir_->string()));
+    ASSERT_EQ(r.code, 0) << r.err;
+    const auto mine = nlohmann::json::parse(ReadFile(*dir_ / "seg_own" / "segmentation.json"));
+    EXPECT_EQ(mine["sequence"], imitated["sequence"]);
+    // Without smoothing, a missed frame is an error naming the file and line.
+    r = Run(fmt::format("segment --no-smooth --hand {0}/raw_hand.csv{1}", dir_->string(), objects));
+    EXPECT_EQ(r.code, 1);
+    EXPECT_THAT(r.err, HasSubstr("raw_hand.csv:2: no position"));
+    r =
+        Run(fmt::format("segment --hand {0}/raw_hand.csv --object star={0}/raw_star.csv "
+                        "--object star={0}/raw_star.csv",
+                        dir_->string()));
+    EXPECT_EQ(r.code, 2);
+    EXPECT_THAT(r.err, HasSubstr("'star' is given twice"));
+  }
   r = Run(
       fmt::format("dmp fit --csv {0}hand.csv --from 100 --to 200 --ridge 0.1 --out {1}/reach.json",
                   t, dir_->string()));

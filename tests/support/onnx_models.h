@@ -14,16 +14,19 @@ namespace cad2skill::testing {
 // `dynamic` writes symbolic input axes.
 inline std::string ConstantOutputModel(int size, int channels, const std::vector<float>& values,
                                        const std::string& names, const std::string& task = "obb",
-                                       bool dynamic = false, int anchors_override = 0) {
+                                       bool dynamic = false, int anchors_override = 0,
+                                       int score_from_red = -1) {
   detect::OnnxGraphBuilder b;
   b.Input("images", {1, 3, dynamic ? -1 : size, dynamic ? -1 : size});
   std::vector<std::string> levels;
   int n = 0;
   for (int s : {8, 16, 32}) {
     const std::int64_t g = size / s;
-    const std::string w =
-        b.Initializer(b.UniqueName("w"), {channels, 3, 1, 1},
-                      std::vector<float>(static_cast<std::size_t>(channels * 3), 0.0f));
+    // score_from_red >= 0: that output channel is the input's first (red) channel at each
+    // anchor's pixel, so the output depends on the preprocessing.
+    std::vector<float> weights(static_cast<std::size_t>(channels * 3), 0.0f);
+    if (score_from_red >= 0) weights[static_cast<std::size_t>(score_from_red * 3)] = 1.0f;
+    const std::string w = b.Initializer(b.UniqueName("w"), {channels, 3, 1, 1}, weights);
     const std::string c = b.Node("Conv", {"images", w},
                                  {{"kernel_shape", std::vector<std::int64_t>{1, 1}},
                                   {"strides", std::vector<std::int64_t>{s, s}}});

@@ -1,6 +1,9 @@
 // Known answers: back-projection of known points, the window median, the Kalman/RTS smoother on
 // a noisy straight line, and tracks with missing detections and missing depth.
+#include <unistd.h>
 #include <cmath>
+#include <filesystem>
+#include <fstream>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -8,6 +11,7 @@
 #include "core/error.h"
 #include "core/rng.h"
 #include "trajectory/kalman.h"
+#include "trajectory/table_plane.h"
 #include "trajectory/tracks.h"
 
 namespace cad2skill::trajectory {
@@ -128,6 +132,125 @@ TEST(Tracks, FillsAndFlagsMissingDetectionsAndDepth) {
   }
   EXPECT_LT(after, before);
   EXPECT_GT(after, 0);
+}
+
+TEST(FillGaps, CarriesForwardAndBackfillsKnownRows) {
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  Eigen::MatrixXd p(6, 3);
+  p << nan, nan, nan,  //
+      1, 2, 3,         //
+      nan, nan, nan,   //
+      4, 5, 6,         //
+      7, nan, 9,       // one value missing: the row is missing
+      nan, nan, nan;
+  std::vector<Fill> fill;
+  FillGaps(p, fill);
+  Eigen::MatrixXd want(6, 3);
+  want << 1, 2, 3, 1, 2, 3, 1, 2, 3, 4, 5, 6, 4, 5, 6, 4, 5, 6;
+  EXPECT_EQ(p, want);
+  EXPECT_EQ(fill,
+            (std::vector<Fill>{Fill::kBackfilled, Fill::kMeasured, Fill::kCarriedForward,
+                               Fill::kMeasured, Fill::kCarriedForward, Fill::kCarriedForward}));
+  Eigen::MatrixXd none = Eigen::MatrixXd::Constant(3, 3, nan);
+  EXPECT_THAT([&] { FillGaps(none, fill); },
+              ::testing::ThrowsMessage<Error>(::testing::HasSubstr("none of the 3 rows")));
+}
+
+class CsvFile : public ::testing::Test {
+ protected:
+  std::filesystem::path Write(const std::string& text) {
+    const auto p =
+        std::filesystem::temp_directory_path() /
+        ("cad2skill_csv_" + std::to_string(::getpid()) + "_" + std::to_string(n_++) + ".csv");
+    std::ofstream(p) << text;
+    files_.push_back(p);
+    return p;
+  }
+  void TearDown() override {
+    for (const auto& f : files_) std::filesystem::remove(f);
+  }
+  std::vector<std::filesystem::path> files_;
+  int n_ = 0;
+};
+
+TEST_F(CsvFile, MissedFramesAreNaNWhenAllowedAndRawColumnsArePreferred) {
+  const auto f = Write("frame,time_s,x,y,z\n0,0,1,2,3\n1,0.5,nan,nan,nan\n2,1,,,\n3,1.5,4,5,6\n");
+  EXPECT_THAT([&] { ReadTrajectoryCsv(f); },
+              ::testing::ThrowsMessage<Error>(::testing::HasSubstr(":3: 'x' is not a number")));
+  CsvReadOptions o;
+  o.allow_missing = true;
+  const auto c = ReadTrajectoryCsv(f, o);
+  ASSERT_EQ(c.position.rows(), 4);
+  EXPECT_EQ(c.missing_rows, 2);
+  EXPECT_EQ(c.first_missing_line, 3);
+  EXPECT_TRUE(std::isnan(c.position(1, 0)) && std::isnan(c.position(2, 2)));
+  EXPECT_EQ(c.position(3, 1), 5);
+  const auto partial = Write("time_s,x,y,z\n0,1,2,3\n1,1,nan,3\n");
+  EXPECT_THAT([&] { ReadTrajectoryCsv(partial, o); },
+              ::testing::ThrowsMessage<Error>(::testing::HasSubstr(":3: x, y, z: some are")));
+  const auto back = Write("time_s,x,y,z\n0,1,2,3\n0,1,2,3\n");
+  EXPECT_THAT([&] { ReadTrajectoryCsv(back, o); },
+              ::testing::ThrowsMessage<Error>(::testing::HasSubstr("time_s does not increase")));
+  // TrackCsv's columns: the positions before smoothing and the fill flags.
+  const auto track = Write(
+      "frame,time_s,x,y,z,raw_x,raw_y,raw_z,u,v,depth,fill\n"
+      "0,0,9,9,9,1,2,3,,,,backfilled\n1,0.1,9,9,9,1,2,3,5,5,0.7,measured\n");
+  o.prefer_raw = true;
+  const auto r = ReadTrajectoryCsv(track, o);
+  EXPECT_TRUE(r.raw);
+  EXPECT_EQ(r.position(0, 2), 3);
+  EXPECT_EQ(r.fill, (std::vector<Fill>{Fill::kBackfilled, Fill::kMeasured}));
+  const auto bad_fill = Write("time_s,x,y,z,raw_x,raw_y,raw_z,fill\n0,1,2,3,1,2,3,guessed\n");
+  EXPECT_THAT([&] { ReadTrajectoryCsv(bad_fill, o); },
+              ::testing::ThrowsMessage<Error>(::testing::HasSubstr(":2: 'fill' is 'guessed'")));
+}
+
+// A table 0.8 m below a camera tilted 35 degrees down, two boxes on it, sensor noise and
+// dropouts: the plane's normal (to the camera) and distance.
+TEST(TablePlane, FitsAKnownPlaneUnderBoxesNoiseAndHoles) {
+  CameraIntrinsics cam;
+  cam.width = 320;
+  cam.height = 240;
+  cam.fx = cam.fy = 300;
+  cam.cx = 160;
+  cam.cy = 120;
+  const double tilt = 35 * M_PI / 180;
+  // Camera frame: the table's normal toward the camera, n . p = -d on the table.
+  const Eigen::Vector3d n(0, -std::cos(tilt), -std::sin(tilt));
+  const double d = 0.8;
+  Rng rng(4);
+  Image<float> depth(320, 240, 1, 0.f);
+  for (int v = 0; v < 240; ++v)
+    for (int u = 0; u < 320; ++u) {
+      const Eigen::Vector3d ray((u - cam.cx) / cam.fx, (v - cam.cy) / cam.fy, 1);
+      const double denom = n.dot(ray);
+      if (denom >= 0) continue;  // above the horizon
+      double z = -d / denom;
+      const bool box = (u > 60 && u < 120 && v > 150 && v < 200) || (u > 200 && u < 260 && v > 140);
+      if (box) z -= 0.06;                 // a box's top, 6 cm nearer
+      if (rng.Uniform() < 0.1) continue;  // dropouts
+      depth.at(u, v) = static_cast<float>(z + rng.Normal(0, 0.002 * z * z));
+    }
+  const TablePlane t = FitTablePlane(depth, cam, {}, "synthetic");
+  EXPECT_GT(t.normal.dot(n), std::cos(0.5 * M_PI / 180)) << t.normal.transpose();
+  EXPECT_NEAR(t.distance_m, d, 0.003);
+  EXPECT_GT(t.inliers, 0.6 * t.points);
+  // Same input and seed: the same plane.
+  EXPECT_EQ(FitTablePlane(depth, cam, {}, "synthetic").normal, t.normal);
+  // The median of frames keeps a pixel that half of them see; no depth at all is an error.
+  Image<float> hole(320, 240, 1, 0.f);
+  const Image<float> med = MedianDepth({depth, depth, hole});
+  EXPECT_EQ(med.at(160, 200), depth.at(160, 200));
+  EXPECT_EQ(MedianDepth({depth, hole, hole}).at(160, 200), 0.f);
+  EXPECT_THAT(
+      [&] { FitTablePlane(hole, cam, {}, "rec.bag"); },
+      ::testing::ThrowsMessage<Error>(::testing::HasSubstr("rec.bag: 0 pixel(s) with depth")));
+  // Depth that is no plane (random): refused, naming the share.
+  Image<float> noise(320, 240, 1, 0.f);
+  for (int v = 0; v < 240; ++v)
+    for (int u = 0; u < 320; ++u) noise.at(u, v) = static_cast<float>(rng.Uniform(0.5, 3.0));
+  EXPECT_THAT([&] { FitTablePlane(noise, cam, {}, "rec.bag"); },
+              ::testing::ThrowsMessage<Error>(::testing::HasSubstr("no table plane")));
 }
 
 }  // namespace
