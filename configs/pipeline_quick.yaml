@@ -14,7 +14,7 @@ pipeline:
     height: 240
     renderer: raster         # the EGL rasterizer; pathtrace is the reference and much slower
   train:
-    epochs: 25
+    epochs: 35
     imgsz: 320
     batch: 16
     model: n

@@ -47,6 +47,14 @@ ImitateConfig ReadImitateConfig(ConfigNode& root) {
     t.Finish();
   }
   {
+    auto b = n.Map("depth_background");
+    b.Read("margin_m", &c.tracks.background_margin_m, Range::Closed(0, 1));
+    b.Read("min_speed_px", &c.tracks.background_min_speed_px, Range::Closed(0, 10000));
+    b.Read("speed_fraction", &c.tracks.background_speed_fraction, Range::Closed(0, 100));
+    b.Read("moving_min_valid_fraction", &c.tracks.moving_min_valid_fraction, Range::Closed(0, 1));
+    b.Finish();
+  }
+  {
     auto k = n.Map("kalman");
     k.Read("process_accel_mps2", &c.tracks.kalman.process_accel_mps2, Range::Positive());
     k.Read("measurement_sigma_m", &c.tracks.kalman.measurement_sigma_m, Range::Positive());
@@ -363,28 +371,36 @@ void HandFromForeground(const ImitateOptions& o, const recording::Recording& rec
 // The approach direction (trajectory/table_plane.h): the config's axis, the robot's z when
 // robot_from_camera is given, or the table's normal from the hand-free frames' depth; never one
 // that points into the table.
-void ApproachFromTable(const ImitateOptions& o, const recording::Recording& rec, TaskModel* task) {
-  const ImitateConfig& c = o.config;
+// The static scene's depth: the per-pixel median of up to 8 of the hand-free frames at the
+// start (foreground.background_s); `frames` the number used.
+Image<float> StaticDepth(const ImitateOptions& o, const recording::Recording& rec, int* frames) {
   const int n = static_cast<int>(rec.frames.size());
   const double fps = rec.fps() > 0 ? rec.fps() : 30.0;
-  const int frames =
-      std::clamp(static_cast<int>(std::lround(fps * c.foreground.background_s)), 1, n);
+  const int span =
+      std::clamp(static_cast<int>(std::lround(fps * o.config.foreground.background_s)), 1, n);
   std::vector<Image<float>> depths;
-  for (int f = 0; f < frames; f += std::max(1, frames / 8))
+  for (int f = 0; f < span; f += std::max(1, span / 8))
     depths.push_back(recording::ReadDepthMetres(rec, rec.frames[static_cast<std::size_t>(f)]));
+  *frames = static_cast<int>(depths.size());
+  return trajectory::MedianDepth(depths);
+}
+
+void ApproachFromTable(const ImitateOptions& o, const recording::Recording& rec,
+                       const Image<float>& static_depth, int static_frames, TaskModel* task) {
+  const ImitateConfig& c = o.config;
   std::string why;
   try {
-    const auto t = trajectory::FitTablePlane(trajectory::MedianDepth(depths), rec.intrinsics.camera,
-                                             c.table, o.recording.string());
+    const auto t = trajectory::FitTablePlane(static_depth, rec.intrinsics.camera, c.table,
+                                             o.recording.string());
     task->table_found = true;
     task->table_normal_camera = t.normal;
     task->table_distance_m = t.distance_m;
     task->table_inlier_fraction = static_cast<double>(t.inliers) / t.points;
-    task->table_frames = static_cast<int>(depths.size());
+    task->table_frames = static_frames;
     log::Info(
         "imitate: table plane from {} hand-free frame(s): normal {} (camera frame), {:.3f} m "
         "from the camera, {:.0f}% of {} points within {:.0f} mm (rms {:.1f} mm)",
-        depths.size(),
+        static_frames,
         fmt::format("[{:.3f}, {:.3f}, {:.3f}]", t.normal.x(), t.normal.y(), t.normal.z()),
         t.distance_m, 100.0 * t.inliers / t.points, t.points, 1e3 * c.table.inlier_m,
         1e3 * t.rms_m);
@@ -643,8 +659,15 @@ ImitateResult RunImitation(const ImitateOptions& o) {
   std::vector<std::vector<double>> measured;  // by track: the foreground hand's own depth
   if (!result.hand_depth_m.empty() && !class_of_track.empty() && class_of_track[0] == 0)
     measured.push_back(result.hand_depth_m);
-  result.tracks = trajectory::BuildTracks(track_names, compact, depth_of, cam, result.times,
-                                          o.config.tracks, model_depth_of, measured);
+  int static_frames = 0;
+  const Image<float> static_depth = StaticDepth(o, rec, &static_frames);
+  result.tracks = trajectory::BuildTracks(
+      track_names, compact, depth_of, cam, result.times, o.config.tracks, model_depth_of, measured,
+      o.config.tracks.background_margin_m > 0 ? static_depth : Image<float>());
+  for (const auto& t : result.tracks)
+    if (t.background_frames > 0)
+      log::Info("imitate: {}: {} window depth(s) were the static scene behind the moving box",
+                t.name, t.background_frames);
   if (model_failures > 0)
     log::Warn("imitate: the depth model could not be scaled on {} frame(s)", model_failures);
 
@@ -690,7 +713,7 @@ ImitateResult RunImitation(const ImitateOptions& o) {
   task.robot_from_camera = o.config.robot_from_camera;
   task.approach_offset_m = o.config.approach_offset_m;
   const Pose& rc = task.robot_from_camera;
-  ApproachFromTable(o, rec, &task);
+  ApproachFromTable(o, rec, static_depth, static_frames, &task);
   Eigen::MatrixXd hand_robot(n, 3);
   for (int f = 0; f < n; ++f)
     hand_robot.row(f) = Robot(rc, result.tracks[0].smoothed, f).transpose();

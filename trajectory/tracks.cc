@@ -30,14 +30,19 @@ const char* FillName(Fill f) {
   return "?";
 }
 
-double WindowMedianDepth(const Image<float>& depth, double u, double v, int half) {
+double WindowMedianDepth(const Image<float>& depth, double u, double v, int half,
+                         double* valid_fraction) {
   const int cx = static_cast<int>(std::lround(u)), cy = static_cast<int>(std::lround(v));
   std::vector<float> values;
+  int pixels = 0;
   for (int y = std::max(0, cy - half); y <= std::min(depth.height() - 1, cy + half); ++y)
     for (int x = std::max(0, cx - half); x <= std::min(depth.width() - 1, cx + half); ++x) {
       const float z = depth.at(x, y);
+      ++pixels;
       if (z > 0 && std::isfinite(z)) values.push_back(z);
     }
+  if (valid_fraction)
+    *valid_fraction = pixels > 0 ? static_cast<double>(values.size()) / pixels : 0.0;
   if (values.empty()) return std::numeric_limits<double>::quiet_NaN();
   const std::size_t m = values.size() / 2;
   std::nth_element(values.begin(), values.begin() + static_cast<long>(m), values.end());
@@ -52,7 +57,8 @@ std::vector<Track> BuildTracks(const std::vector<std::string>& names,
                                const DepthOfFrame& depth_of_frame, const CameraIntrinsics& camera,
                                const std::vector<double>& times, const TrackOptions& options,
                                const ModelDepthOfFrame& model_depth_of_frame,
-                               const std::vector<std::vector<double>>& measured_depth) {
+                               const std::vector<std::vector<double>>& measured_depth,
+                               const Image<float>& static_depth) {
   const int n = static_cast<int>(detections.size());
   if (static_cast<int>(times.size()) != n)
     throw Error(fmt::format("tracks: {} frames of detections but {} timestamps", n, times.size()));
@@ -65,6 +71,8 @@ std::vector<Track> BuildTracks(const std::vector<std::string>& names,
     tracks[c].depth = Eigen::VectorXd::Constant(n, nan);
     tracks[c].model_depth = Eigen::VectorXd::Constant(n, nan);
   }
+  const bool check_background = static_depth.width() > 0;
+  std::vector<int> previous_frame(names.size(), -1);  // the last frame with a detection
   // Pass 1: the best detection per class and frame, and its window depth.
   for (int f = 0; f < n; ++f) {
     std::vector<const detect::Detection*> best(names.size(), nullptr);
@@ -93,9 +101,26 @@ std::vector<Track> BuildTracks(const std::vector<std::string>& names,
                             std::isfinite(measured_depth[c][static_cast<std::size_t>(f)]);
       const double nan = std::numeric_limits<double>::quiet_NaN();
       const double m = measured ? measured_depth[c][static_cast<std::size_t>(f)] : nan;
-      t.depth[f] = measured
-                       ? (m > 0 ? m : nan)
-                       : WindowMedianDepth(depth, box.center.x(), box.center.y(), half_of(box));
+      double valid_fraction = 1;
+      t.depth[f] = measured ? (m > 0 ? m : nan)
+                            : WindowMedianDepth(depth, box.center.x(), box.center.y(), half_of(box),
+                                                &valid_fraction);
+      if (check_background && !measured && std::isfinite(t.depth[f]) && previous_frame[c] >= 0) {
+        const int p = previous_frame[c];
+        const double speed = (box.center - t.pixel.row(p).transpose()).norm() / (f - p);
+        const double moving =
+            std::max(options.background_min_speed_px,
+                     options.background_speed_fraction * std::max<double>(box.width, box.height));
+        const double behind =
+            WindowMedianDepth(static_depth, box.center.x(), box.center.y(), half_of(box));
+        const bool background =
+            std::isfinite(behind) && t.depth[f] > behind - options.background_margin_m;
+        if (speed > moving && (background || valid_fraction < options.moving_min_valid_fraction)) {
+          t.depth[f] = nan;
+          ++t.background_frames;
+        }
+      }
+      previous_frame[c] = f;
       if (std::isfinite(t.depth[f]))
         ++t.depth_frames;
       else

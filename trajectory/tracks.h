@@ -37,6 +37,18 @@ struct TrackOptions {
   int min_window_px = 2, max_window_px = 12;  // half sizes
   double min_confidence = 0.0;
   KalmanParams kalman;
+  // A moving piece is in front of the static scene: with the hand-free frames' depth given, a
+  // window depth that is not nearer than the static scene's there by `background_margin_m`,
+  // while the box moves more than max(background_min_speed_px, background_speed_fraction x its
+  // larger side) per frame, is the table seen through the piece's lost readings (fast motion
+  // drops them), not the piece: it is taken as no depth (interpolated in time). So is the
+  // depth of a moving box whose window has valid depth on fewer than `moving_min_valid_fraction`
+  // of its pixels: what fast motion leaves is the edges' mixed readings (flying pixels between
+  // the piece and what is behind it). A piece at rest keeps its depth, the static scene's or not.
+  double background_margin_m = 0.012;
+  double background_min_speed_px = 2.0;
+  double background_speed_fraction = 0.1;
+  double moving_min_valid_fraction = 0;  // off: 0.5 measured worse (docs/imitation.md)
 };
 
 struct Track {
@@ -49,10 +61,13 @@ struct Track {
   Eigen::MatrixXd smoothed;     // frames x 3 after the Kalman/RTS smoother
   std::vector<Fill> fill;
   int detected_frames = 0, depth_frames = 0, model_depth_frames = 0;
+  int background_frames = 0;  // window depths refused as the static scene behind a moving box
 };
 
 // Median of the valid (> 0, finite) depths within `half` pixels of (u, v); NaN when none.
-double WindowMedianDepth(const Image<float>& depth_m, double u, double v, int half);
+// `valid_fraction`, when given, receives the share of the window's pixels with a valid depth.
+double WindowMedianDepth(const Image<float>& depth_m, double u, double v, int half,
+                         double* valid_fraction = nullptr);
 
 // Builds one track per entry of `names` (class id = index) from the detections of every frame.
 // `depth_of_frame(f)` returns frame f's depth in metres. `model_depth_of_frame(f, depth)`, when
@@ -64,6 +79,8 @@ double WindowMedianDepth(const Image<float>& depth_m, double u, double v, int ha
 // `measured_depth[c][f]`, when given and finite, is class c's depth in frame f measured by its
 // source (the foreground hand's median over its own pixels), used instead of the window median;
 // 0 or less: the source saw no depth there (interpolated like a detection without depth).
+// `static_depth_m`, when given (the hand-free frames' median depth, frame-sized), refuses the
+// static scene's depth behind a moving box (TrackOptions::background_margin_m).
 using DepthOfFrame = std::function<Image<float>(int)>;
 using ModelDepthOfFrame = std::function<Image<float>(int, const Image<float>& sensor_depth_m)>;
 std::vector<Track> BuildTracks(const std::vector<std::string>& names,
@@ -71,7 +88,8 @@ std::vector<Track> BuildTracks(const std::vector<std::string>& names,
                                const DepthOfFrame& depth_of_frame, const CameraIntrinsics& camera,
                                const std::vector<double>& times, const TrackOptions& options,
                                const ModelDepthOfFrame& model_depth_of_frame = {},
-                               const std::vector<std::vector<double>>& measured_depth = {});
+                               const std::vector<std::vector<double>>& measured_depth = {},
+                               const Image<float>& static_depth_m = {});
 
 // Fills the rows of `positions` that hold NaN (frames x 3, a row missing when any of its values
 // is): rows before the first complete one take its value (Fill::kBackfilled), later ones the last

@@ -134,6 +134,45 @@ TEST(Tracks, FillsAndFlagsMissingDetectionsAndDepth) {
   EXPECT_GT(after, 0);
 }
 
+// A piece rests on the table (its depth the static scene's), is lifted 20 cm and carried fast;
+// in four frames of the carry its readings are lost and the window sees the table behind it.
+// Those four are refused (interpolated between the carry's own depths); at rest, before and
+// after, the static scene's depth is the piece's and is kept.
+TEST(Tracks, RefusesTheStaticSceneBehindAMovingBox) {
+  const CameraIntrinsics cam = Camera();
+  const int n = 16;
+  std::vector<double> t;
+  std::vector<FrameDetections> dets(n);
+  std::vector<double> u(n);
+  for (int f = 0; f < n; ++f) {
+    t.push_back(f / 30.0);
+    u[f] = f < 3 ? 400 : (f < 12 ? 400 + 25.0 * (f - 2) : 625);
+    detect::Detection d;
+    d.class_id = 0;
+    d.confidence = 0.9f;
+    d.box.center = {u[f], 300.0};
+    d.box.width = d.box.height = 30;
+    dets[static_cast<std::size_t>(f)].push_back(d);
+  }
+  const Image<float> table(1280, 720, 1, 0.86f);
+  const auto depth_of = [&](int f) {
+    const bool lifted = f >= 3 && f < 12, lost = f >= 5 && f <= 8;
+    return Image<float>(1280, 720, 1, lifted && !lost ? 0.66f : 0.86f);
+  };
+  const auto without = BuildTracks({"star"}, dets, depth_of, cam, t, {});
+  EXPECT_NEAR(without[0].filled(6, 2), 0.86, 1e-6);  // the table, 20 cm behind the piece
+  const auto with = BuildTracks({"star"}, dets, depth_of, cam, t, {}, {}, {}, table);
+  const Track& s = with[0];
+  EXPECT_EQ(s.background_frames, 4);
+  for (int f = 5; f <= 8; ++f) {
+    EXPECT_EQ(s.fill[static_cast<std::size_t>(f)], Fill::kDepthInterpolated) << f;
+    EXPECT_NEAR(s.filled(f, 2), 0.66, 1e-6) << f;
+  }
+  EXPECT_EQ(s.fill[0], Fill::kMeasured);  // at rest on the table: the table's depth is its own
+  EXPECT_NEAR(s.filled(1, 2), 0.86, 1e-6);
+  EXPECT_NEAR(s.filled(14, 2), 0.86, 1e-6);  // placed, at rest again
+}
+
 TEST(FillGaps, CarriesForwardAndBackfillsKnownRows) {
   const double nan = std::numeric_limits<double>::quiet_NaN();
   Eigen::MatrixXd p(6, 3);
