@@ -409,7 +409,10 @@ PipelineSummary RunPipeline(const PipelineConfig& c, const PipelineOptions& o) {
       summary.stages.push_back(rec);
       continue;
     }
-    if (StageDone(s)) {
+    // --from STAGE re-runs that stage and the later ones even when unchanged (the settings are
+    // in the stage key, the code is not); without it, a stage done with these settings is kept.
+    const bool forced = !o.from.empty() && i >= from;
+    if (StageDone(s) && !forced) {
       rec.status = "skipped";
       log::Info("pipeline: {}: unchanged, skipped", s.name);
       summary.stages.push_back(rec);

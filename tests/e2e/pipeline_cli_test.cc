@@ -124,6 +124,13 @@ TEST_F(PipelineCli, QuickPipelineAtTestSizeEndToEndThenSkippedThenPartly) {
   EXPECT_EQ(Stages(run)["plan"], "ran");
   EXPECT_EQ(Stages(run)["imitate"], "skipped");
   EXPECT_NE(ReadFile(run / "plan" / "waypoints.csv"), before);
+  // --from re-runs its stage even when nothing changed (e.g. a new build), not the earlier ones.
+  r = Run(
+      fmt::format("pipeline --config {} --out {}{} --set pipeline.plan.shift=[0.1,0,0] --from plan",
+                  Config(), run.string(), TestSize()));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(Stages(run)["plan"], "ran");
+  EXPECT_EQ(Stages(run)["imitate"], "skipped");
 
   // The page in a real browser: every image decodes, the tables are there.
   const std::string chromium = Chromium();
