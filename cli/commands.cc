@@ -96,6 +96,25 @@ namespace {
 // Counts a user types are bounded (a typo of 2000000000 scenes must not allocate for them).
 constexpr int kMaxScenes = 1000000, kMaxViews = 100000, kMaxSpp = 65536, kMaxSide = 16384;
 
+// A real number in [lo, hi], NaN and infinities refused (CLI::Range lets NaN through).
+CLI::Validator FiniteRange(double lo, double hi) {
+  return CLI::Validator(
+      [lo, hi](std::string& text) -> std::string {
+        double v = 0;
+        try {
+          std::size_t used = 0;
+          v = std::stod(text, &used);
+          if (used != text.size()) return "not a number: " + text;
+        } catch (const std::exception&) {
+          return "not a number: " + text;
+        }
+        if (!std::isfinite(v) || v < lo || v > hi)
+          return fmt::format("Value {} not in range [{} - {}]", text, lo, hi);
+        return {};
+      },
+      fmt::format("FLOAT in [{} - {}]", lo, hi));
+}
+
 // "WxH" into width and height, each side 1 to kMaxSide pixels; throws UsageError.
 void ParseSize(const std::string& size, int* w, int* h) {
   char x = 0;
@@ -264,6 +283,7 @@ Command ExportCommand() {
                            "class names by obj_id (1, 2, ...), comma-separated (default: "
                            "obj_NNNNNN)");
             app.add_option("--val-fraction", config->val_fraction, "share of scenes for val")
+                ->check(FiniteRange(0, 1))
                 ->capture_default_str();
             app.add_option("--seed", *seed, "seed of the scene split")->capture_default_str();
             app.add_option("--obb-source", *source, "visible or full (mask)")
@@ -301,68 +321,79 @@ Command ExportCommand() {
 }
 
 Command TrainCommand() {
-  return {
-      "train", "train a YOLOv8-OBB detector (libtorch, CPU) and export best.onnx",
-      [](CLI::App& app) {
-        auto o = std::make_shared<train_export::TrainOptions>();
-        auto data = std::make_shared<std::string>();
-        auto out = std::make_shared<std::string>();
-        auto weights = std::make_shared<std::string>("auto");
-        app.add_option("--data", *data, "Ultralytics data.yaml")->required();
-        app.add_option("--out", *out, "run folder (runs/NAME)")->required();
-        app.add_option("--epochs", o->epochs, "epochs")
-            ->check(CLI::Range(1, 100000))
-            ->capture_default_str();
-        app.add_option("--imgsz", o->image_size, "square input size, a multiple of 32")
-            ->check(CLI::Range(32, 4096))
-            ->capture_default_str();
-        app.add_option("--batch", o->batch, "batch size")
-            ->check(CLI::Range(1, 4096))
-            ->capture_default_str();
-        app.add_option("--model", o->model, "size: n, s, m (t: tiny)")
-            ->check(CLI::IsMember({"n", "s", "m", "t"}))
-            ->capture_default_str();
-        app.add_option("--weights", *weights,
-                       "start: auto (the shipped pretrained weights when there are some for "
-                       "--model, else random), pretrained, none, or one of our checkpoints")
-            ->capture_default_str();
-        app.add_flag("--resume", o->resume, "continue OUT/weights/last.pt");
-        app.add_option("--seed", o->seed, "seed")->capture_default_str();
-        app.add_option("--optimizer", o->optimizer, "auto, sgd or adamw")
-            ->check(CLI::IsMember({"auto", "sgd", "adamw"}))
-            ->capture_default_str();
-        app.add_option("--lr0", o->lr0, "initial learning rate (sgd/adamw)")->capture_default_str();
-        app.add_option("--close-mosaic", o->close_mosaic, "last epochs without mosaic")
-            ->capture_default_str();
-        app.add_option("--mosaic", o->augment.mosaic, "mosaic probability")->capture_default_str();
-        app.add_option("--degrees", o->augment.degrees, "random rotation (degrees)")
-            ->capture_default_str();
-        app.add_option("--fliplr", o->augment.fliplr, "horizontal flip probability")
-            ->capture_default_str();
-        app.add_option("--flipud", o->augment.flipud, "vertical flip probability")
-            ->capture_default_str();
-        app.add_option("--max-batches", o->max_batches, "batches per epoch at most (0: all)");
-        app.add_option("--threads", o->threads, "torch threads (0: all cores)")
-            ->check(CLI::Range(0, 1024));
-        app.add_option("--cache-mb", o->cache_mb,
-                       "decoded training images kept in memory up to this many MB (0: none)")
-            ->capture_default_str();
-        app.add_option("--angle-gain", o->angle_gain,
-                       "gain of Ultralytics 8.4's angle loss term (0: off, v8's loss)")
-            ->capture_default_str();
-        app.add_flag("--enlarge-small-boxes", o->enlarge_small_boxes,
-                     "Ultralytics 8.4's assigner rule: boxes under 8 px count as 16 px when "
-                     "choosing candidate anchors");
-        return [=] {
-          o->data_yaml = *data;
-          o->out = *out;
-          o->weights = train_export::ResolveStartWeights(*weights, o->model);
-          const auto s = train_export::Train(*o);
-          const auto& e = s.epochs.empty() ? train_export::EpochRecord{} : s.epochs.back();
-          fmt::print("{} epoch(s); best epoch {}; last: mAP50 {:.3f} mAP50-95 {:.3f}; {}\n",
-                     s.epochs.size(), s.best_epoch + 1, e.map50, e.map50_95, s.best_onnx.string());
-        };
-      }};
+  return {"train", "train a YOLOv8-OBB detector (libtorch, CPU) and export best.onnx",
+          [](CLI::App& app) {
+            auto o = std::make_shared<train_export::TrainOptions>();
+            auto data = std::make_shared<std::string>();
+            auto out = std::make_shared<std::string>();
+            auto weights = std::make_shared<std::string>("auto");
+            app.add_option("--data", *data, "Ultralytics data.yaml")->required();
+            app.add_option("--out", *out, "run folder (runs/NAME)")->required();
+            app.add_option("--epochs", o->epochs, "epochs")
+                ->check(CLI::Range(1, 100000))
+                ->capture_default_str();
+            app.add_option("--imgsz", o->image_size, "square input size, a multiple of 32")
+                ->check(CLI::Range(32, 4096))
+                ->capture_default_str();
+            app.add_option("--batch", o->batch, "batch size")
+                ->check(CLI::Range(1, 4096))
+                ->capture_default_str();
+            app.add_option("--model", o->model, "size: n, s, m (t: tiny)")
+                ->check(CLI::IsMember({"n", "s", "m", "t"}))
+                ->capture_default_str();
+            app.add_option("--weights", *weights,
+                           "start: auto (the shipped pretrained weights when there are some for "
+                           "--model, else random), pretrained, none, or one of our checkpoints")
+                ->capture_default_str();
+            app.add_flag("--resume", o->resume, "continue OUT/weights/last.pt");
+            app.add_option("--seed", o->seed, "seed")->capture_default_str();
+            app.add_option("--optimizer", o->optimizer, "auto, sgd or adamw")
+                ->check(CLI::IsMember({"auto", "sgd", "adamw"}))
+                ->capture_default_str();
+            app.add_option("--lr0", o->lr0, "initial learning rate (sgd/adamw)")
+                ->check(FiniteRange(1e-9, 10))
+                ->capture_default_str();
+            app.add_option("--close-mosaic", o->close_mosaic, "last epochs without mosaic")
+                ->check(CLI::Range(0, 100000))
+                ->capture_default_str();
+            app.add_option("--mosaic", o->augment.mosaic, "mosaic probability")
+                ->check(FiniteRange(0, 1))
+                ->capture_default_str();
+            app.add_option("--degrees", o->augment.degrees, "random rotation (degrees)")
+                ->check(FiniteRange(0, 180))
+                ->capture_default_str();
+            app.add_option("--fliplr", o->augment.fliplr, "horizontal flip probability")
+                ->check(FiniteRange(0, 1))
+                ->capture_default_str();
+            app.add_option("--flipud", o->augment.flipud, "vertical flip probability")
+                ->check(FiniteRange(0, 1))
+                ->capture_default_str();
+            app.add_option("--max-batches", o->max_batches, "batches per epoch at most (0: all)")
+                ->check(CLI::Range(0, 1000000000));
+            app.add_option("--threads", o->threads, "torch threads (0: all cores)")
+                ->check(CLI::Range(0, 1024));
+            app.add_option("--cache-mb", o->cache_mb,
+                           "decoded training images kept in memory up to this many MB (0: none)")
+                ->check(CLI::Range(0, 1 << 24))
+                ->capture_default_str();
+            app.add_option("--angle-gain", o->angle_gain,
+                           "gain of Ultralytics 8.4's angle loss term (0: off, v8's loss)")
+                ->check(FiniteRange(0, 1000))
+                ->capture_default_str();
+            app.add_flag("--enlarge-small-boxes", o->enlarge_small_boxes,
+                         "Ultralytics 8.4's assigner rule: boxes under 8 px count as 16 px when "
+                         "choosing candidate anchors");
+            return [=] {
+              o->data_yaml = *data;
+              o->out = *out;
+              o->weights = train_export::ResolveStartWeights(*weights, o->model);
+              const auto s = train_export::Train(*o);
+              const auto& e = s.epochs.empty() ? train_export::EpochRecord{} : s.epochs.back();
+              fmt::print("{} epoch(s); best epoch {}; last: mAP50 {:.3f} mAP50-95 {:.3f}; {}\n",
+                         s.epochs.size(), s.best_epoch + 1, e.map50, e.map50_95,
+                         s.best_onnx.string());
+            };
+          }};
 }
 
 Command DetectCommand() {
@@ -380,10 +411,13 @@ Command DetectCommand() {
                 ->required();
             app.add_option("--out", *out, "output folder")->capture_default_str();
             app.add_option("--conf", o->decode.conf, "confidence threshold (strictly above)")
+                ->check(FiniteRange(0, 1))
                 ->capture_default_str();
             app.add_option("--iou", o->decode.iou, "NMS IoU threshold (probiou)")
+                ->check(FiniteRange(0, 1))
                 ->capture_default_str();
             app.add_option("--max-det", o->decode.max_det, "detections per frame at most")
+                ->check(CLI::Range(1, 100000))
                 ->capture_default_str();
             app.add_option("--names", *names, "class names a,b,c when the model has none");
             app.add_option("--data", *data, "data.yaml to take class names from");
@@ -424,9 +458,15 @@ Command ValCommand() {
                            "folder of saved predictions (class x1 y1 ... x4 y4 conf) to score");
             app.add_option("--out", *out, "output folder")->capture_default_str();
             app.add_option("--names", *names, "class names a,b,c");
-            app.add_option("--conf", o->conf, "confidence threshold")->capture_default_str();
-            app.add_option("--nms-iou", o->iou, "NMS IoU threshold")->capture_default_str();
-            app.add_option("--max-det", o->max_det, "detections per image")->capture_default_str();
+            app.add_option("--conf", o->conf, "confidence threshold")
+                ->check(FiniteRange(0, 1))
+                ->capture_default_str();
+            app.add_option("--nms-iou", o->iou, "NMS IoU threshold")
+                ->check(FiniteRange(0, 1))
+                ->capture_default_str();
+            app.add_option("--max-det", o->max_det, "detections per image")
+                ->check(CLI::Range(1, 100000))
+                ->capture_default_str();
             app.add_option("--iou", *iou_kind,
                            "matching IoU: probiou (Ultralytics), or polygon to add DOTA-style "
                            "polygon-IoU metrics")
@@ -621,7 +661,8 @@ Command PlanCommand() {
         app.add_option("--start", *start, "end-effector start x,y,z (robot frame, metres)")
             ->required();
         app.add_option("--objects", *objects, "new object positions name=x,y,z;name=x,y,z");
-        app.add_option("--dt", *dt, "waypoint spacing of the DMP rollouts, seconds");
+        app.add_option("--dt", *dt, "waypoint spacing of the DMP rollouts, seconds")
+            ->check(FiniteRange(1e-4, 10));
         auto reach = std::make_shared<double>(task::PlanOptions{}.max_reach_m);
         auto box_min = std::make_shared<std::string>();
         auto box_max = std::make_shared<std::string>();
@@ -798,7 +839,7 @@ Command DmpCommand() {
                 ->check(CLI::Range(2, dmp::kMaxBasis))
                 ->capture_default_str();
             fit->add_option("--ridge", params->ridge, "ridge coefficient lambda")
-                ->check(CLI::NonNegativeNumber)
+                ->check(FiniteRange(0, 1e12))
                 ->capture_default_str();
             auto integrator = std::make_shared<std::string>("movement_primitives");
             fit->add_option("--integrator", *integrator,
@@ -819,7 +860,9 @@ Command DmpCommand() {
                 ->check(CLI::ExistingFile);
             rollout->add_option("--start", *start, "x,y,z (default: the demonstration's)");
             rollout->add_option("--goal", *goal, "x,y,z (default: the demonstration's)");
-            rollout->add_option("--dt", *dt, "time step, seconds")->capture_default_str();
+            rollout->add_option("--dt", *dt, "time step, seconds")
+                ->check(FiniteRange(1e-6, 10))
+                ->capture_default_str();
             auto duration = std::make_shared<double>(-1);
             auto run_time = std::make_shared<double>(-1);
             rollout

@@ -65,7 +65,12 @@ TEST_F(Cli, TypedCountsAreBounded) {
         "generate --config " + Paper() + " --scenes 1 --spp 0" + out,
         "drop --config " + Paper() + " --scenes 1 --jobs 0" + out,
         "train --data d.yaml --epochs 2000000000" + out, "train --data d.yaml --batch 0" + out,
-        "train --data d.yaml --imgsz 100000" + out}) {
+        "train --data d.yaml --imgsz 100000" + out, "train --data d.yaml --lr0 nan" + out,
+        "train --data d.yaml --mosaic 5" + out, "train --data d.yaml --fliplr -3" + out,
+        "detect --model m.onnx s.png --conf nan" + out, "detect --model m.onnx s.png --iou 7" + out,
+        "detect --model m.onnx s.png --max-det -1" + out,
+        "export --from bop d --val-fraction 1000000" + out,
+        "dmp fit --csv " + Paper() + " --ridge -1" + out}) {
     const Result r = Run(args);
     EXPECT_EQ(r.code, 2) << args;
     EXPECT_THAT(r.err, HasSubstr("not in range")) << args;
