@@ -799,16 +799,16 @@ Command SegmentCommand() {
               throw UsageError("--object " + name + ": no file '" + item.substr(eq + 1) + "'");
             objs.push_back(load(name, item.substr(eq + 1), false));
           }
-          segmentation::SegmentOptions so = cfg.segment;
-          const double rate =
-              *fps > 0 ? *fps
-                       : static_cast<double>(times.size() - 1) / (times.back() - times.front());
-          const auto scale = [&](int frames) {  // the frame counts are for 30 FPS (as imitate)
-            return std::max(1, static_cast<int>(std::lround(frames * rate / 30.0)));
-          };
-          so.hand_search_frames = scale(so.hand_search_frames);
-          so.hand_lag_frames = scale(so.hand_lag_frames);
-          const auto seg = segmentation::Segment(h, objs, so);
+          double rate = *fps;
+          if (!(rate > 0)) {  // as a recording's rate: one over the median frame step
+            std::vector<double> steps;
+            for (std::size_t i = 1; i < times.size(); ++i) steps.push_back(times[i] - times[i - 1]);
+            std::nth_element(steps.begin(), steps.begin() + static_cast<long>(steps.size() / 2),
+                             steps.end());
+            rate = 1.0 / steps[steps.size() / 2];
+          }
+          const auto seg =
+              segmentation::Segment(h, objs, segmentation::AtFrameRate(cfg.segment, rate));
           for (const auto& s : seg.sequence)
             std::printf("  %-8s %-14s frames %d-%d\n", s.skill.c_str(), s.object.c_str(), s.start,
                         s.end);

@@ -130,6 +130,16 @@ Segmentation Segment(const Trajectory& hand, const std::vector<Trajectory>& obje
   return out;
 }
 
+SegmentOptions AtFrameRate(SegmentOptions o, double fps) {
+  if (!(fps > 0)) return o;
+  const auto scale = [&](int frames) {
+    return std::max(1, static_cast<int>(std::lround(frames * fps / 30.0)));
+  };
+  o.hand_search_frames = scale(o.hand_search_frames);
+  o.hand_lag_frames = scale(o.hand_lag_frames);
+  return o;
+}
+
 std::string SegmentationJson(const Segmentation& segmentation,
                              const std::vector<std::string>& static_objects) {
   nlohmann::ordered_json seg;

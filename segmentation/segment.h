@@ -52,6 +52,10 @@ struct SegmentOptions {
   double hand_tolerance_m = 0.003;
 };
 
+// The frame counts of SegmentOptions are for 30 FPS: the same options at `fps` (each count
+// scaled and rounded, at least 1; fps 0 or less: unchanged). imitate and segment both use it.
+SegmentOptions AtFrameRate(SegmentOptions options, double fps);
+
 enum class Phase { kBeforePick = 0, kMoving = 1, kAfterPlace = 2 };
 
 struct ObjectSegmentation {

@@ -696,15 +696,8 @@ ImitateResult RunImitation(const ImitateOptions& o) {
   }
   if (moving.empty())
     throw Error("imitate: no detected object moves; nothing was picked and placed");
-  segmentation::SegmentOptions seg_options = o.config.segment;
-  if (const double fps = rec.fps(); fps > 0) {  // the frame counts are for 30 FPS
-    const auto scale = [&](int frames) {
-      return std::max(1, static_cast<int>(std::lround(frames * fps / 30.0)));
-    };
-    seg_options.hand_search_frames = scale(seg_options.hand_search_frames);
-    seg_options.hand_lag_frames = scale(seg_options.hand_lag_frames);
-  }
-  result.segmentation = segmentation::Segment(hand, moving, seg_options);
+  result.segmentation =
+      segmentation::Segment(hand, moving, segmentation::AtFrameRate(o.config.segment, rec.fps()));
 
   // Skills and the task model (robot frame).
   TaskModel& task = result.task;

@@ -178,5 +178,14 @@ TEST(Segment, BadInputIsReported) {
               ::testing::ThrowsMessage<Error>(::testing::HasSubstr("too few")));
 }
 
+TEST(SegmentOptions, FrameCountsScaleFrom30Fps) {
+  const SegmentOptions d;  // 60 and 10 frames at 30 FPS
+  EXPECT_EQ(AtFrameRate(d, 15).hand_search_frames, 30);
+  EXPECT_EQ(AtFrameRate(d, 15).hand_lag_frames, 5);
+  EXPECT_EQ(AtFrameRate(d, 60).hand_lag_frames, 20);
+  EXPECT_EQ(AtFrameRate(d, 1).hand_lag_frames, 1);      // at least one frame
+  EXPECT_EQ(AtFrameRate(d, 0).hand_search_frames, 60);  // no rate: unchanged
+}
+
 }  // namespace
 }  // namespace cad2skill::segmentation
