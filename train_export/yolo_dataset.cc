@@ -15,6 +15,7 @@
 #include "core/io.h"
 #include "core/log.h"
 #include "core/rng.h"
+#include "core/temp_files.h"
 #include "render/image_io.h"
 
 namespace cad2skill::train_export {
@@ -394,7 +395,7 @@ FinalizeSummary Finalize(const fs::path& out, const std::vector<std::string>& na
   // Temporaries left by killed runs (every shard is done by now, so none is being written).
   std::vector<fs::path> stale;
   for (const auto& e : fs::recursive_directory_iterator(out)) {
-    if (e.is_regular_file() && e.path().filename().string().find(".tmp-") != std::string::npos) {
+    if (e.is_regular_file() && IsOurTemporary(e.path())) {  // never a user's "x.tmp-draft"
       stale.push_back(e.path());
     }
   }

@@ -81,7 +81,13 @@ TEST_F(GenerateCli, OneShardAndThreeShardsGiveTheSameDataset) {
       EXPECT_THAT(early.err, HasSubstr("scenes are not finished"));
     }
   }
+  // A killed writer's temporary goes; a user's file that merely contains ".tmp-" stays.
+  WriteFileAtomic(three / "meta" / "000000.json.tmp-4242", "{");
+  WriteFileAtomic(three / "report.tmp-2024-draft.txt", "mine");
   ASSERT_EQ(Run("finalize " + three.string()).code, 0);
+  EXPECT_FALSE(fs::exists(three / "meta" / "000000.json.tmp-4242"));
+  EXPECT_EQ(ReadFile(three / "report.tmp-2024-draft.txt"), "mine");
+  fs::remove(three / "report.tmp-2024-draft.txt");
   ExpectSameTree(one, three);
   // The split keeps scenes whole: every image of a scene is in the split of its meta file.
   int val = 0;
