@@ -387,6 +387,9 @@ Image<float> StaticDepth(const ImitateOptions& o, const recording::Recording& re
 
 void ApproachFromTable(const ImitateOptions& o, const recording::Recording& rec,
                        const Image<float>& static_depth, int static_frames, TaskModel* task) {
+  const auto vec = [](const Eigen::Vector3d& v) {
+    return fmt::format("[{:.3f}, {:.3f}, {:.3f}]", v.x(), v.y(), v.z());
+  };
   const ImitateConfig& c = o.config;
   std::string why;
   try {
@@ -400,16 +403,11 @@ void ApproachFromTable(const ImitateOptions& o, const recording::Recording& rec,
     log::Info(
         "imitate: table plane from {} hand-free frame(s): normal {} (camera frame), {:.3f} m "
         "from the camera, {:.0f}% of {} points within {:.0f} mm (rms {:.1f} mm)",
-        static_frames,
-        fmt::format("[{:.3f}, {:.3f}, {:.3f}]", t.normal.x(), t.normal.y(), t.normal.z()),
-        t.distance_m, 100.0 * t.inliers / t.points, t.points, 1e3 * c.table.inlier_m,
-        1e3 * t.rms_m);
+        static_frames, vec(t.normal), t.distance_m, 100.0 * t.inliers / t.points, t.points,
+        1e3 * c.table.inlier_m, 1e3 * t.rms_m);
   } catch (const Error& e) {
     why = e.what();
   }
-  const auto vec = [](const Eigen::Vector3d& v) {
-    return fmt::format("[{:.3f}, {:.3f}, {:.3f}]", v.x(), v.y(), v.z());
-  };
   if (c.approach_axis_given) {
     task->approach_axis = c.approach_axis.normalized();
     task->approach_source = "config";

@@ -116,21 +116,18 @@ TEST_F(PipelineCli, QuickPipelineAtTestSizeEndToEndThenSkippedThenPartly) {
       EXPECT_EQ(status, "skipped") << stage;
     }
   // A new plan setting, from the plan on: only the plan runs.
+  // The second time nothing changed (e.g. a new build): --from still re-runs its stage, not the
+  // earlier ones.
   const std::string before = ReadFile(run / "plan" / "waypoints.csv");
-  r = Run(
-      fmt::format("pipeline --config {} --out {}{} --set pipeline.plan.shift=[0.1,0,0] --from plan",
-                  Config(), run.string(), TestSize()));
-  ASSERT_EQ(r.code, 0) << r.err;
-  EXPECT_EQ(Stages(run)["plan"], "ran");
-  EXPECT_EQ(Stages(run)["imitate"], "skipped");
-  EXPECT_NE(ReadFile(run / "plan" / "waypoints.csv"), before);
-  // --from re-runs its stage even when nothing changed (e.g. a new build), not the earlier ones.
-  r = Run(
-      fmt::format("pipeline --config {} --out {}{} --set pipeline.plan.shift=[0.1,0,0] --from plan",
-                  Config(), run.string(), TestSize()));
-  ASSERT_EQ(r.code, 0) << r.err;
-  EXPECT_EQ(Stages(run)["plan"], "ran");
-  EXPECT_EQ(Stages(run)["imitate"], "skipped");
+  for (int pass = 0; pass < 2; ++pass) {
+    r = Run(fmt::format(
+        "pipeline --config {} --out {}{} --set pipeline.plan.shift=[0.1,0,0] --from plan", Config(),
+        run.string(), TestSize()));
+    ASSERT_EQ(r.code, 0) << r.err;
+    EXPECT_EQ(Stages(run)["plan"], "ran") << pass;
+    EXPECT_EQ(Stages(run)["imitate"], "skipped") << pass;
+    if (pass == 0) EXPECT_NE(ReadFile(run / "plan" / "waypoints.csv"), before);
+  }
 
   // The page in a real browser: every image decodes, the tables are there.
   const std::string chromium = Chromium();
