@@ -610,10 +610,8 @@ Command ImitateCommand() {
               if (!data->empty()) o->names = detect::ReadDataYaml(*data, "").names;
               if (!pieces->empty()) o->pieces = SplitList(*pieces, ',');
               if (!fixtures->empty()) o->fixtures = SplitList(*fixtures, ',');
-              if (!config->empty())
+              if (!config->empty() || !overrides->empty())
                 o->config = task::LoadImitateConfig(*config, *overrides);
-              else if (!overrides->empty())
-                throw UsageError("--set needs --config");
               if (!depth_model->empty()) o->config.depth_model.model = *depth_model;
               if (!depth_output->empty()) o->config.depth_model.output = *depth_output;
               const auto r = task::RunImitation(*o);
@@ -734,10 +732,8 @@ Command SegmentCommand() {
         app.add_option("--out", *out, "write segmentation.json here");
         return [=] {
           task::ImitateConfig cfg;
-          if (!config->empty())
+          if (!config->empty() || !overrides->empty())
             cfg = task::LoadImitateConfig(*config, *overrides);
-          else if (!overrides->empty())
-            throw UsageError("--set needs --config");
           const bool smooth = !*no_smooth;
           std::vector<double> times;
           std::set<std::string> seen;

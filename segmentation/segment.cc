@@ -11,6 +11,108 @@
 #include "core/error.h"
 
 namespace cad2skill::segmentation {
+namespace {
+
+// A run of still hand frames, inclusive.
+struct Stop {
+  int first = 0, last = 0;
+};
+
+// Frames where every hand position within `half_window` frames lies within `radius` of the
+// frame's own (a frame whose window holds an unseen hand frame is not still), as runs.
+std::vector<Stop> HandStops(const Trajectory& hand, double radius, int half_window) {
+  const int n = static_cast<int>(hand.position.rows());
+  const auto ok = [&](int f) {
+    return hand.valid.empty() || hand.valid[static_cast<std::size_t>(f)];
+  };
+  std::vector<Stop> stops;
+  int run_start = -1;
+  for (int f = 0; f <= n; ++f) {
+    bool still = f < n && ok(f);
+    for (int g = std::max(0, f - half_window); still && g <= std::min(n - 1, f + half_window); ++g)
+      still = ok(g) && (hand.position.row(g) - hand.position.row(f)).norm() <= radius;
+    if (still && run_start < 0) run_start = f;
+    if (!still && run_start >= 0) {
+      stops.push_back({run_start, f - 1});
+      run_start = -1;
+    }
+  }
+  return stops;
+}
+
+double Median(std::vector<double> v) {
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2), v.end());
+  return v[v.size() / 2];
+}
+
+// The grasps, each searched between the previous release (by release order) and its own: the
+// hand's nearest approach to the piece's initial position, then the end of its stay there (the
+// end of the stop that holds it, or lies within stop_after_frames of it, where `stops` are
+// given; else the last frame within grasp_tolerance_m of the nearest distance).
+void FindGrasps(const Trajectory& hand, int first_hand, const SegmentOptions& options,
+                const std::vector<Stop>& stops, std::vector<ObjectSegmentation>& segs) {
+  const int n = static_cast<int>(hand.position.rows());
+  const auto hand_ok = [&](int f) {
+    return hand.valid.empty() || hand.valid[static_cast<std::size_t>(f)];
+  };
+  std::vector<int> by_release(segs.size());
+  std::iota(by_release.begin(), by_release.end(), 0);
+  std::stable_sort(by_release.begin(), by_release.end(), [&](int a, int b) {
+    return segs[static_cast<std::size_t>(a)].release < segs[static_cast<std::size_t>(b)].release;
+  });
+  int from = first_hand;
+  for (int idx : by_release) {
+    ObjectSegmentation& s = segs[static_cast<std::size_t>(idx)];
+    if (s.release <= first_hand)
+      throw Error(
+          fmt::format("segment: object '{}' is released (frame {}) before the hand is "
+                      "first seen (frame {})",
+                      s.name, s.release, first_hand));
+    double best = std::numeric_limits<double>::infinity();
+    s.grasp = -1;
+    for (int f = std::min(from, s.release - 1); f <= s.release; ++f) {
+      if (f < 0 || f >= n || !hand_ok(f)) continue;
+      const double d = (hand.position.row(f).transpose() - s.initial).norm();
+      if (d < best) {
+        best = d;
+        s.grasp = f;
+      }
+    }
+    if (s.grasp < 0)
+      throw Error(fmt::format("segment: no hand frame between {} and the release of '{}' ({})",
+                              from, s.name, s.release));
+    s.grasp_distance_m = best;
+    s.grasp_nearest = s.grasp;
+    s.grasp_source = "nearest";
+    // The stop at the piece: the one holding the nearest approach, else the nearest one within
+    // stop_after_frames of it; it must end before the release.
+    const Stop* at = nullptr;
+    int gap = options.stop_after_frames + 1;
+    for (const Stop& stop : stops) {
+      const int d = s.grasp < stop.first  ? stop.first - s.grasp
+                    : s.grasp > stop.last ? s.grasp - stop.last
+                                          : 0;
+      if (d < gap && stop.last + 1 < s.release) {
+        gap = d;
+        at = &stop;
+      }
+    }
+    if (at != nullptr) {
+      s.grasp = at->last + 1;
+      s.grasp_source = "hand_stop";
+    } else if (options.grasp_tolerance_m > 0) {
+      // The hand stays at the piece while the fingers close; the pick starts as it leaves.
+      while (s.grasp + 1 < s.release && hand_ok(s.grasp + 1) &&
+             (hand.position.row(s.grasp + 1).transpose() - s.initial).norm() <=
+                 best + options.grasp_tolerance_m)
+        ++s.grasp;
+      if (s.grasp != s.grasp_nearest) s.grasp_source = "stay";
+    }
+    from = s.release;
+  }
+}
+
+}  // namespace
 
 Segmentation Segment(const Trajectory& hand, const std::vector<Trajectory>& objects,
                      const SegmentOptions& options) {
@@ -23,7 +125,11 @@ Segmentation Segment(const Trajectory& hand, const std::vector<Trajectory>& obje
     if (hand_ok(f)) first_hand = f;
   if (first_hand < 0) throw Error("segment: the hand is never seen");
   if (objects.empty()) throw Error("segment: no object trajectories");
+  const std::vector<Stop> stops =
+      options.hand_stops ? HandStops(hand, options.stop_radius_m, options.stop_half_window_frames)
+                         : std::vector<Stop>{};
   std::vector<ObjectSegmentation> segs;
+  std::vector<int> last_before_of;  // per object: its last pre-pick frame
   for (const auto& o : objects) {
     if (o.position.rows() != n)
       throw Error(fmt::format("segment: object '{}' has {} frames, the hand {}", o.name,
@@ -75,45 +181,52 @@ Segmentation Segment(const Trajectory& hand, const std::vector<Trajectory>& obje
       if (std::abs(s.release - arrival) > options.hand_lag_frames) {
         s.release = arrival;
         s.release_from_hand = true;
+        s.release_source = "hand_arrival";
       }
+    }
+    // The piece settles: the first frame after the pick from which it stays at its place.
+    const int stay = options.initial_frames;
+    for (int f = last_before + 1, run = 0; f < n && s.settle < 0; ++f) {
+      run = (o.position.row(f).transpose() - s.final).norm() <= options.settle_tolerance_m ? run + 1
+                                                                                           : 0;
+      if (run == stay) s.settle = f - stay + 1;
     }
     segs.push_back(std::move(s));
+    last_before_of.push_back(last_before);
   }
-  // Grasps, searched between consecutive releases.
-  std::vector<int> by_release(segs.size());
-  std::iota(by_release.begin(), by_release.end(), 0);
-  std::stable_sort(by_release.begin(), by_release.end(), [&](int a, int b) {
-    return segs[static_cast<std::size_t>(a)].release < segs[static_cast<std::size_t>(b)].release;
-  });
-  int from = first_hand;
-  for (int idx : by_release) {
-    ObjectSegmentation& s = segs[static_cast<std::size_t>(idx)];
-    if (s.release <= first_hand)
-      throw Error(
-          fmt::format("segment: object '{}' is released (frame {}) before the hand is "
-                      "first seen (frame {})",
-                      s.name, s.release, first_hand));
-    double best = std::numeric_limits<double>::infinity();
-    for (int f = std::min(from, s.release - 1); f <= s.release; ++f) {
-      if (f < 0 || f >= n || !hand_ok(f)) continue;
-      const double d = (hand.position.row(f).transpose() - s.initial).norm();
-      if (d < best) {
-        best = d;
-        s.grasp = f;
+  FindGrasps(hand, first_hand, options, {}, segs);
+  if (!stops.empty()) {
+    // The release: the stop at the place (see SegmentOptions), with the grasp distances found
+    // from the releases above; then the grasps again between the new releases.
+    for (std::size_t i = 0; i < segs.size(); ++i) {
+      ObjectSegmentation& s = segs[i];
+      const int last_before = last_before_of[i];
+      const int settled = s.settle >= 0
+                              ? std::min(s.settle, s.release_mixture + options.hand_search_frames)
+                              : s.release_mixture + options.hand_search_frames;
+      const int lo = last_before - options.stop_before_frames;
+      const int hi = settled + options.stop_after_frames;
+      double best = std::numeric_limits<double>::infinity();
+      const Stop* at = nullptr;
+      for (const Stop& stop : stops) {
+        if (stop.first <= std::max(lo, first_hand) || stop.first > hi) continue;
+        std::vector<double> mismatch;
+        for (int f = stop.first; f <= stop.last; ++f)
+          mismatch.push_back(
+              std::abs((hand.position.row(f).transpose() - s.final).norm() - s.grasp_distance_m));
+        const double m = Median(std::move(mismatch));
+        if (m < best) {
+          best = m;
+          at = &stop;
+        }
+      }
+      if (at != nullptr && best <= options.stop_match_m) {
+        s.release = at->first;
+        s.release_from_hand = true;
+        s.release_source = "hand_stop";
       }
     }
-    if (s.grasp < 0)
-      throw Error(fmt::format("segment: no hand frame between {} and the release of '{}' ({})",
-                              from, s.name, s.release));
-    s.grasp_distance_m = best;
-    s.grasp_nearest = s.grasp;
-    // The hand stays at the piece while the fingers close; the pick starts as it leaves.
-    if (options.grasp_tolerance_m > 0)
-      while (s.grasp + 1 < s.release && hand_ok(s.grasp + 1) &&
-             (hand.position.row(s.grasp + 1).transpose() - s.initial).norm() <=
-                 best + options.grasp_tolerance_m)
-        ++s.grasp;
-    from = s.release;
+    FindGrasps(hand, first_hand, options, stops, segs);
   }
   std::stable_sort(segs.begin(), segs.end(),
                    [](const auto& a, const auto& b) { return a.grasp < b.grasp; });
@@ -137,6 +250,9 @@ SegmentOptions AtFrameRate(SegmentOptions o, double fps) {
   };
   o.hand_search_frames = scale(o.hand_search_frames);
   o.hand_lag_frames = scale(o.hand_lag_frames);
+  o.stop_half_window_frames = scale(o.stop_half_window_frames);
+  o.stop_before_frames = scale(o.stop_before_frames);
+  o.stop_after_frames = scale(o.stop_after_frames);
   return o;
 }
 
@@ -149,9 +265,12 @@ std::string SegmentationJson(const Segmentation& segmentation,
     seg["order"].push_back(s.name);
     seg["objects"][s.name] = {{"grasp_frame", s.grasp},
                               {"grasp_nearest_frame", s.grasp_nearest},
+                              {"grasp_source", s.grasp_source},
                               {"release_frame", s.release},
                               {"release_mixture_frame", s.release_mixture},
                               {"release_from_hand", s.release_from_hand},
+                              {"release_source", s.release_source},
+                              {"settle_frame", s.settle},
                               {"grasp_distance_m", s.grasp_distance_m},
                               {"component", s.component}};
   }

@@ -50,6 +50,29 @@ struct SegmentOptions {
   int hand_search_frames = 60;
   int hand_lag_frames = 10;
   double hand_tolerance_m = 0.003;
+  // The hand's stops (zero-velocity segmentation): a person pauses to close the fingers on a
+  // piece and again to open them at its place. A frame is still when every hand position within
+  // `stop_half_window_frames` of it lies within `stop_radius_m` of it; a stop is a run of still
+  // frames. Measured on the simulated demonstrations (docs/imitation.md) they mark grasp and
+  // release within a few frames where the mixture and the hand's nearest approach are 30-50
+  // frames off (a lifted piece hovering over its place from the side and high views, a hand that
+  // hides the placed piece).
+  // The release is the start of the stop at the place: among the stops that start from
+  // `stop_before_frames` before the last pre-pick frame up to `stop_after_frames` after the
+  // piece settles (stays `initial_frames` within `settle_tolerance_m` of its final position; at
+  // most `hand_search_frames` after the mixture's release), the one where the hand is as far
+  // from the piece's final position as it was from its initial one at the grasp (a rigid grasp:
+  // the hovering before the descent and the pause after the lift are farther), if that
+  // difference's median over the stop is within `stop_match_m`; else the rules above stand.
+  // The grasp is the end of the stop that holds (or lies within `stop_after_frames` of) the
+  // hand's nearest approach to the piece.
+  bool hand_stops = true;
+  double stop_radius_m = 0.010;
+  int stop_half_window_frames = 3;
+  int stop_before_frames = 30;
+  int stop_after_frames = 15;
+  double stop_match_m = 0.05;
+  double settle_tolerance_m = 0.015;
 };
 
 // The frame counts of SegmentOptions are for 30 FPS: the same options at `fps` (each count
@@ -65,7 +88,10 @@ struct ObjectSegmentation {
   int grasp = -1, release = -1;
   int grasp_nearest = -1;          // the frame of the hand's nearest approach (the stay's start)
   int release_mixture = -1;        // the mixture's release frame
-  bool release_from_hand = false;  // release moved to the hand's arrival (occluded placing)
+  bool release_from_hand = false;  // release taken from the hand (its arrival or its stop)
+  std::string release_source = "mixture";  // mixture, hand_arrival or hand_stop
+  std::string grasp_source = "nearest";    // nearest, stay or hand_stop
+  int settle = -1;  // the first frame of the piece's stay at its final position (-1: none)
   Eigen::Vector3d initial = Eigen::Vector3d::Zero(), final = Eigen::Vector3d::Zero();
   double grasp_distance_m = 0;  // hand to the initial position at the grasp frame
 };
@@ -88,9 +114,10 @@ Segmentation Segment(const Trajectory& hand, const std::vector<Trajectory>& obje
                      const SegmentOptions& options = {});
 
 // segmentation.json, as `imitate` and `segment` write it: "order" (grasp order), per object
-// "grasp_frame", "grasp_nearest_frame", "release_frame", "release_mixture_frame",
-// "release_from_hand", "grasp_distance_m", "component" (per frame), "static_objects", and the
-// "sequence" of {skill, object, start, end} (frames, inclusive). Names are JSON-escaped.
+// "grasp_frame", "grasp_nearest_frame", "grasp_source", "release_frame",
+// "release_mixture_frame", "release_from_hand", "release_source", "settle_frame",
+// "grasp_distance_m", "component" (per frame), "static_objects", and the "sequence" of {skill,
+// object, start, end} (frames, inclusive). Names are JSON-escaped.
 std::string SegmentationJson(const Segmentation& segmentation,
                              const std::vector<std::string>& static_objects);
 

@@ -88,6 +88,17 @@ ImitateConfig ReadImitateConfig(ConfigNode& root) {
     g.Finish();
   }
   {
+    auto h = n.Map("hand_stops");
+    h.Read("enabled", &c.segment.hand_stops);
+    h.Read("radius_m", &c.segment.stop_radius_m, Range::Positive());
+    h.Read("half_window_frames", &c.segment.stop_half_window_frames, Range::Closed(1, 1000));
+    h.Read("before_frames", &c.segment.stop_before_frames, Range::Closed(0, 100000));
+    h.Read("after_frames", &c.segment.stop_after_frames, Range::Closed(0, 100000));
+    h.Read("match_m", &c.segment.stop_match_m, Range::Positive());
+    h.Read("settle_tolerance_m", &c.segment.settle_tolerance_m, Range::Positive());
+    h.Finish();
+  }
+  {
     auto d = n.Map("dmp");
     d.Read("basis", &c.dmp.basis, Range::Closed(2, dmp::kMaxBasis));
     d.Read("ridge", &c.dmp.ridge, Range::NonNegative());
@@ -151,7 +162,10 @@ ImitateConfig ReadImitateConfig(ConfigNode& root) {
 }
 
 ImitateConfig LoadImitateConfig(const fs::path& file, const std::vector<std::string>& overrides) {
-  ConfigDocument doc = ConfigDocument::LoadFile(file, overrides);
+  // No file: the defaults, with the overrides applied to them.
+  ConfigDocument doc = file.empty()
+                           ? ConfigDocument::LoadString("imitate: {}\n", "--set", overrides)
+                           : ConfigDocument::LoadFile(file, overrides);
   ConfigNode root = doc.Root();
   ImitateConfig c = ReadImitateConfig(root);
   root.Finish();

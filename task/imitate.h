@@ -55,6 +55,7 @@ struct ImitateConfig {
 // approach_offset_m, table {inlier_m, min_inlier_fraction, check}, kalman, gmm, release, dmp,
 // depth_model, foreground, gate, tiles, min_travel_m, confidence). Violations are recorded.
 ImitateConfig ReadImitateConfig(ConfigNode& root);
+// An empty `file`: the defaults with the overrides applied (`--set` without `--config`).
 ImitateConfig LoadImitateConfig(const std::filesystem::path& file,
                                 const std::vector<std::string>& overrides = {});
 

@@ -106,6 +106,7 @@ TEST(Segment, TheGraspIsTheEndOfTheHandsStayAtThePiece) {
   EXPECT_NEAR(seg.objects[0].grasp, 72, 1);
   SegmentOptions paper;
   paper.grasp_tolerance_m = 0;  // the nearest frame itself
+  paper.hand_stops = false;
   EXPECT_EQ(Segment(s.hand, s.objects, paper).objects[0].grasp, 60);
 }
 
@@ -158,6 +159,108 @@ TEST(Segment, OccludedPlacingTakesTheReleaseFromTheHand) {
   EXPECT_EQ(plain.objects[0].release, seg.objects[0].release_mixture);
 }
 
+// A hand that moves as people do: minimum-jerk moves between waypoints, a pause to close the
+// fingers at the piece and one to open them at its place. The piece is carried 8 cm below and
+// 3 cm beside the hand point (a rigid grasp), lifted 12 cm and lowered into its place. Truth:
+// grasp 85 (the hand leaves the piece), release 160 (the hand stops at the place).
+struct Waypoint {
+  int frame;
+  Eigen::Vector3d hand;
+};
+
+Eigen::MatrixXd MinimumJerk(const std::vector<Waypoint>& w, int n) {
+  Eigen::MatrixXd out(n, 3);
+  for (int f = 0; f < n; ++f) {
+    std::size_t k = 0;
+    while (k + 1 < w.size() && w[k + 1].frame <= f) ++k;
+    if (k + 1 == w.size()) {
+      out.row(f) = w[k].hand.transpose();
+      continue;
+    }
+    const double t = double(f - w[k].frame) / (w[k + 1].frame - w[k].frame);
+    const double s = t * t * t * (10 - 15 * t + 6 * t * t);
+    out.row(f) = (w[k].hand + s * (w[k + 1].hand - w[k].hand)).transpose();
+  }
+  return out;
+}
+
+struct PausedScenario {
+  Trajectory hand{"hand", {}, {}};
+  Trajectory piece{"star", {}, {}};
+};
+
+PausedScenario Paused(bool hover_over_place, bool hide_place) {
+  const Eigen::Vector3d grip(0.03, 0.0, 0.08);  // hand point from the piece's centre
+  const Eigen::Vector3d a(0.0, 0.0, 0.0), b(0.3, 0.05, 0.0), up(0, 0, 0.12);
+  std::vector<Waypoint> w = {{0, a + grip + Eigen::Vector3d(-0.4, 0, 0.3)},
+                             {50, a + grip + up},
+                             {70, a + grip},  // lowered onto the piece
+                             {85, a + grip},  // fingers closed: the grasp
+                             {100, a + grip + up}};
+  if (hover_over_place) {
+    w.push_back({120, b + grip + up});  // carried over the place, stops there,
+    w.push_back({140, b + grip + up});
+  } else {
+    w.push_back({140, b + grip + up});
+  }
+  w.push_back({160, b + grip});  // lowered: the release
+  w.push_back({170, b + grip});  // fingers open
+  w.push_back({185, b + grip + up});
+  w.push_back({195, b + grip + up});  // a pause above the place
+  w.push_back({240, b + grip + Eigen::Vector3d(0.4, 0, 0.3)});
+  const int n = 300;
+  PausedScenario s;
+  s.hand.position = MinimumJerk(w, n);
+  s.piece.position.resize(n, 3);
+  Rng rng(7);
+  for (int f = 0; f < n; ++f) {
+    Eigen::Vector3d p = f < 85    ? a
+                        : f < 160 ? Eigen::Vector3d(s.hand.position.row(f).transpose() - grip)
+                                  : b;
+    // The hand hides the placed piece until it has lifted: the piece's box is the hand's.
+    if (hide_place && f >= 150 && f < 195) p = s.hand.position.row(f).transpose() - 0.3 * grip;
+    s.piece.position.row(f) =
+        (p + 0.001 * Eigen::Vector3d(rng.Normal(), rng.Normal(), rng.Normal())).transpose();
+  }
+  return s;
+}
+
+TEST(Segment, TheHandsStopsMarkGraspAndRelease) {
+  for (const bool hover : {false, true}) {
+    for (const bool hide : {false, true}) {
+      SCOPED_TRACE(::testing::Message() << "hover " << hover << " hide " << hide);
+      const PausedScenario s = Paused(hover, hide);
+      const Segmentation seg = Segment(s.hand, {s.piece});
+      const ObjectSegmentation& o = seg.objects[0];
+      EXPECT_EQ(o.grasp_source, "hand_stop");
+      EXPECT_EQ(o.release_source, "hand_stop");
+      EXPECT_NEAR(o.grasp, 85, 2);
+      EXPECT_NEAR(o.release, 160, 2);
+      // The hover over the place, the hidden place and the pause after the lift are not taken.
+      if (hide) EXPECT_GT(o.settle, 180);
+      // Without the stops the mixture and the hand's approach rules decide.
+      SegmentOptions off;
+      off.hand_stops = false;
+      const ObjectSegmentation plain = Segment(s.hand, {s.piece}, off).objects[0];
+      EXPECT_NE(plain.release_source, "hand_stop");
+      EXPECT_NE(plain.grasp_source, "hand_stop");
+    }
+  }
+}
+
+TEST(Segment, AStopFarFromTheGraspsDistanceIsNotTheRelease) {
+  // The hand never pauses at the place: it leaves at once and rests far away. The far rest is a
+  // stop, but its distance to the place is nothing like the grasp's; the mixture's rules stand.
+  PausedScenario s = Paused(false, false);
+  for (int f = 160; f < 300; ++f)
+    s.hand.position.row(f) =
+        s.hand.position.row(159) + Eigen::RowVector3d(0.02 * (f - 159), 0, 0.01 * (f - 159));
+  for (int f = 200; f < 300; ++f) s.hand.position.row(f) = s.hand.position.row(199);
+  const ObjectSegmentation o = Segment(s.hand, {s.piece}).objects[0];
+  EXPECT_NE(o.release_source, "hand_stop");
+  EXPECT_NEAR(o.release, 160, 10);
+}
+
 TEST(Segment, BadInputIsReported) {
   Scenario s;
   AddObject(s, "star", {0.1, 0.0, 0.0}, {0.4, 0.0, 0.0}, 210, 240, 290);
@@ -185,6 +288,8 @@ TEST(SegmentOptions, FrameCountsScaleFrom30Fps) {
   EXPECT_EQ(AtFrameRate(d, 60).hand_lag_frames, 20);
   EXPECT_EQ(AtFrameRate(d, 1).hand_lag_frames, 1);      // at least one frame
   EXPECT_EQ(AtFrameRate(d, 0).hand_search_frames, 60);  // no rate: unchanged
+  EXPECT_EQ(AtFrameRate(d, 60).stop_half_window_frames, 6);
+  EXPECT_EQ(AtFrameRate(d, 15).stop_after_frames, 8);
 }
 
 }  // namespace

@@ -171,6 +171,23 @@ TEST_F(ImitateCli, RecordingToTaskToRobotProgramAndTheStepsAlone) {
     ASSERT_EQ(r.code, 0) << r.err;
     const auto mine = nlohmann::json::parse(ReadFile(*dir_ / "seg_own" / "segmentation.json"));
     EXPECT_EQ(mine["sequence"], imitated["sequence"]);
+    // --set without --config overrides the defaults: the hand's stops off, no frame comes from
+    // them; a key that does not exist is named.
+    r =
+        Run(fmt::format("segment --hand {0}hand.csv{1} --set imitate.hand_stops.enabled=false "
+                        "--out {2}/seg_nostops",
+                        t, own, dir_->string()));
+    ASSERT_EQ(r.code, 0) << r.err;
+    const auto nostops =
+        nlohmann::json::parse(ReadFile(*dir_ / "seg_nostops" / "segmentation.json"));
+    for (const auto& [name, o] : nostops["objects"].items()) {
+      EXPECT_NE(o["release_source"], "hand_stop") << name;
+      EXPECT_NE(o["grasp_source"], "hand_stop") << name;
+    }
+    r = Run(
+        fmt::format("segment --hand {0}hand.csv{1} --set imitate.hand_stops.radius=0.01", t, own));
+    EXPECT_EQ(r.code, 1);
+    EXPECT_THAT(r.err, HasSubstr("radius"));
     // Without smoothing, a missed frame is an error naming the file and line.
     r = Run(fmt::format("segment --no-smooth --hand {0}/raw_hand.csv{1}", dir_->string(), objects));
     EXPECT_EQ(r.code, 1);
