@@ -17,6 +17,7 @@
 #include "core/io.h"
 #include "core/log.h"
 #include "core/rng.h"
+#include "core/yaml_text.h"
 #include "demo/sensor.h"
 #include "demo/timeline.h"
 #include "physics_drop/drop.h"
@@ -469,9 +470,8 @@ SimulateSummary SimulateDemo(const DemoConfig& config_in, const SimulateOptions&
   WriteFileAtomic(out / "truth" / "camera.json", camera.dump(2) + "\n");
   std::string yaml =
       "# Classes of truth/labels (YOLO-OBB). Validate a detector with\n"
-      "# cad2skill val --model M.onnx --images color --labels truth/labels\n"
-      "names:\n";
-  for (std::size_t c = 0; c < names.size(); ++c) yaml += fmt::format("  {}: {}\n", c, names[c]);
+      "# cad2skill val --model M.onnx --images color --labels truth/labels\n" +
+      YamlNamesMap(names);
   WriteFileAtomic(out / "truth" / "data.yaml", yaml);
   log::Info("simulate-demo: {} frames ({:.1f} s) in {}: {} rendered, {} already there", tl.frames,
             summary.duration_s, out.string(), summary.written, summary.skipped);

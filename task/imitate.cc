@@ -15,6 +15,7 @@
 #include "core/error.h"
 #include "core/io.h"
 #include "core/log.h"
+#include "core/yaml_text.h"
 #include "detect/dataset.h"
 #include "detect/detector.h"
 #include "recording/recording.h"
@@ -219,6 +220,29 @@ Eigen::Vector3d Robot(const Pose& robot_from_camera, const Eigen::MatrixXd& m, i
 
 // The hand's source, resolved: the foreground tracker, a separate model, or the objects' class.
 enum class HandSource { kForeground, kModel, kObjects };
+
+// The models' detections per frame, before any tracking: OUT/detections/NNNNNN.txt (YOLO-OBB
+// corners normalised, then the confidence) and its data.yaml, so that the chain can run again
+// from them (`--detections OUT/detections --data OUT/detections/data.yaml`) without the models.
+void WriteDetections(const fs::path& dir, const recording::Recording& rec,
+                     const std::vector<std::string>& names,
+                     const std::vector<trajectory::FrameDetections>& dets,
+                     const CameraIntrinsics& cam) {
+  fs::create_directories(dir);
+  for (std::size_t f = 0; f < dets.size(); ++f) {
+    std::string text;
+    for (const auto& d : dets[f]) {
+      text += std::to_string(d.class_id);
+      for (const auto& c : d.box.Corners())
+        text += fmt::format(" {:.6f} {:.6f}", c.x() / cam.width, c.y() / cam.height);
+      text += fmt::format(" {:.5f}\n", d.confidence);
+    }
+    WriteFileAtomic(dir / (recording::FrameName(rec.frames[f].index) + ".txt"), text);
+  }
+  WriteFileAtomic(dir / "data.yaml",
+                  "# Classes of the detections beside this file (YOLO-OBB with a confidence)\n" +
+                      YamlNamesMap(names));
+}
 
 // One frame's BGR image.
 cv::Mat FrameBgr(const recording::Recording& rec, int f) {
@@ -556,6 +580,7 @@ ImitateResult RunImitation(const ImitateOptions& o) {
           if (d.class_id == hand_id) add(f, d, 0);
     }
   }
+  if (objects || hand_model) WriteDetections(o.out / "detections", rec, names, dets, cam);
   if (o.drop_detections > 0) dets = trajectory::DropDetections(dets, o.drop_detections, o.seed);
   // One object at one place: where boxes of different classes overlap (probiou >= cross_class_iou),
   // the most confident stays (a resting octagon also seen as a weak cuboid must not restart the

@@ -16,6 +16,7 @@
 #include "core/log.h"
 #include "core/rng.h"
 #include "core/temp_files.h"
+#include "core/yaml_text.h"
 #include "render/image_io.h"
 
 namespace cad2skill::train_export {
@@ -412,8 +413,7 @@ FinalizeSummary Finalize(const fs::path& out, const std::vector<std::string>& na
   std::string yaml =
       "# Ultralytics YOLO-OBB dataset written by cad2skill. Paths are relative to this file.\n"
       "train: images/train\nval: images/val\n";
-  yaml += fmt::format("nc: {}\nnames:\n", names.size());
-  for (std::size_t c = 0; c < names.size(); ++c) yaml += fmt::format("  {}: {}\n", c, names[c]);
+  yaml += fmt::format("nc: {}\n", names.size()) + YamlNamesMap(names);
   // Both splits exist even when one has no scene (a tiny run), as data.yaml names them.
   for (const char* split : {"train", "val"}) {
     fs::create_directories(out / "images" / split, ec);

@@ -105,6 +105,23 @@ TEST_F(ImitateCli, RecordingToTaskToRobotProgramAndTheStepsAlone) {
     EXPECT_THAT(csv,
                 HasSubstr("frame,model_u,model_v,foreground_u,foreground_v,distance_px,agree"));
   }
+  // The detections as the models gave them, one file a frame, run again from them (the hand
+  // model's own class in them is dropped when a hand model is given): the same segmentation.
+  EXPECT_THAT(ReadFile(*dir_ / "model" / "detections" / "000010.txt"), HasSubstr("0 0."));
+  EXPECT_THAT(ReadFile(*dir_ / "model" / "detections" / "data.yaml"), HasSubstr("  0: hand\n"));
+  r = Run(
+      fmt::format("imitate {0} --detections {1}/model/detections --data "
+                  "{1}/model/detections/data.yaml --hand {1}/hand.onnx --fixtures grayBox,blueBox "
+                  "--out "
+                  "{1}/model_again",
+                  Demo(), dir_->string()));
+  ASSERT_EQ(r.code, 0) << r.err;
+  {
+    const auto a = nlohmann::json::parse(ReadFile(*dir_ / "model" / "segmentation.json"));
+    const auto b = nlohmann::json::parse(ReadFile(*dir_ / "model_again" / "segmentation.json"));
+    EXPECT_EQ(a["order"], b["order"]);
+    EXPECT_EQ(a["sequence"], b["sequence"]);
+  }
   r =
       Run(fmt::format("plan --task {}/task.json --start 0.1,0.2,0.5 --objects "
                       "'star=0.05,0.0,0.8;cuboid=0.2,0.0,0.8' "
