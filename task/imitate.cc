@@ -13,6 +13,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
+#include "core/file_names.h"
 #include "core/io.h"
 #include "core/log.h"
 #include "core/yaml_text.h"
@@ -149,6 +150,11 @@ ImitateConfig ReadImitateConfig(ConfigNode& root) {
     g.Read("hand_rule", &t.hand_rule);
     g.Read("hand_reach_fraction", &t.hand_reach_fraction, Range::Closed(0, 10));
     g.Read("hand_gap_frames", &t.hand_gap_frames, Range::Closed(1, 100000));
+    std::string seed = t.seed == trajectory::GateOptions::Seed::kBest ? "best" : "first";
+    g.Read("seed", &seed, {"first", "best"});
+    t.seed = seed == "best" ? trajectory::GateOptions::Seed::kBest
+                            : trajectory::GateOptions::Seed::kFirst;
+    g.Read("seed_window", &t.seed_window, Range::Closed(0, 100000));
     g.Finish();
   }
   n.Read("tiles", &c.tiles, {"auto", "on", "off"});
@@ -533,6 +539,8 @@ ImitateResult RunImitation(const ImitateOptions& o) {
     names.push_back(name);
   }
 
+  // Names become file names (trajectories/NAME.csv, plots): two must not share one.
+  CheckFileNames(names, "imitate: class names");
   std::vector<trajectory::FrameDetections> dets(static_cast<std::size_t>(n));
   const auto add = [&](int f, detect::Detection d, int cls) {
     if (cls < 0) return;
@@ -798,7 +806,7 @@ ImitateResult RunImitation(const ImitateOptions& o) {
   // Files.
   fs::create_directories(o.out / "trajectories");
   for (const auto& t : result.tracks)
-    WriteFileAtomic(o.out / "trajectories" / (t.name + ".csv"),
+    WriteFileAtomic(o.out / "trajectories" / (FileNameFor(t.name) + ".csv"),
                     trajectory::TrackCsv(t, result.times));
   WriteFileAtomic(o.out / "segmentation.json",
                   segmentation::SegmentationJson(result.segmentation, result.static_objects));

@@ -7,6 +7,7 @@
 #include <fmt/format.h>
 #include <opencv2/core.hpp>
 
+#include "core/file_names.h"
 #include "detect/plots.h"
 
 namespace cad2skill::task {
@@ -92,7 +93,7 @@ std::vector<fs::path> WriteImitationPlots(const ImitateResult& r, const fs::path
         {"hand", hand, {90, 90, 90}, 1},
         {fmt::format("grasp (frame {})", s.grasp), grasp, {0, 0, 220}, 9, true},
         {fmt::format("release (frame {})", s.release), release, {220, 0, 160}, 9, true}};
-    files.push_back(dir / fmt::format("segmentation_{}.png", s.name));
+    files.push_back(dir / fmt::format("segmentation_{}.png", FileNameFor(s.name)));
     detect::WriteImageFile(files.back(),
                            Panel(t, series, fmt::format("{}: GMM segmentation", s.name), "time (s)",
                                  "distance from its initial position (m)"));
@@ -130,7 +131,7 @@ std::vector<fs::path> WriteImitationPlots(const ImitateResult& r, const fs::path
       }
       cv::Mat img;
       cv::vconcat(panels, img);
-      files.push_back(dir / fmt::format("dmp_{}_{}.png", a.object, name));
+      files.push_back(dir / fmt::format("dmp_{}_{}.png", FileNameFor(a.object), name));
       detect::WriteImageFile(files.back(), img);
     }
   }

@@ -278,6 +278,31 @@ TEST_F(ImitateCli, BadInputIsNamed) {
                       Demo(), dir_->string()));
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_THAT(ReadFile(*dir_ / "m" / "trajectories" / "hand.csv"), HasSubstr(",depth_model\n"));
+  // A class named to climb out of --out writes its files under it, under a plain name; two names
+  // that would share a file are refused.
+  {
+    std::string yaml = ReadFile(Demo() + "/truth/data.yaml");
+    const auto at = yaml.find(": star\n");
+    ASSERT_NE(at, std::string::npos) << yaml;
+    std::string evil = yaml, twins = yaml;
+    evil.replace(at, 7, ": \"../../evil\"\n");
+    twins.replace(at, 7, ": \"a/b\"\n");
+    twins.replace(twins.find(": blueBox\n"), 10, ": a_b\n");
+    WriteFileAtomic(*dir_ / "evil.yaml", evil);
+    WriteFileAtomic(*dir_ / "twins.yaml", twins);
+  }
+  r = Run(fmt::format("imitate {0} --detections {0}/truth/labels --data {1}/evil.yaml --out {1}/e",
+                      Demo(), dir_->string()));
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_TRUE(fs::exists(*dir_ / "e" / "trajectories" / "_.._.._evil.csv"));
+  EXPECT_TRUE(fs::exists(*dir_ / "e" / "plots" / "segmentation__.._.._evil.png"));
+  EXPECT_FALSE(fs::exists(*dir_ / "evil.csv"));
+  EXPECT_FALSE(fs::exists(dir_->parent_path() / "evil.csv"));
+  EXPECT_THAT(ReadFile(*dir_ / "e" / "segmentation.json"), HasSubstr("\"../../evil\""));
+  r = Run(fmt::format("imitate {0} --detections {0}/truth/labels --data {1}/twins.yaml --out {1}/t",
+                      Demo(), dir_->string()));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_THAT(r.err, HasSubstr("'a_b' and 'a/b' would share the file name 'a_b'"));
   r = Run(fmt::format("plan --task {0}/demo/demo.json --start 0.1,0.2,0.3 --out {0}/p",
                       dir_->string()));
   EXPECT_EQ(r.code, 1);
