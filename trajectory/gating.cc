@@ -47,6 +47,25 @@ bool Confirmed(const std::vector<FrameDetections>& detections, int c, const dete
   return support >= o.confirm_frames;
 }
 
+// The sum, over the seed_window frames either side of frame f (f included), of the most
+// confident detection of class c within the gate radius of `d`.
+double Support(const std::vector<FrameDetections>& detections, int c, const detect::Detection& d,
+               int f, int image_width, const GateOptions& o) {
+  const double radius = std::max(o.gate_min_px_fraction * image_width,
+                                 o.gate_box_sizes * std::hypot(d.box.width, d.box.height));
+  const int n = static_cast<int>(detections.size());
+  double sum = 0;
+  for (int g = std::max(0, f - o.seed_window); g <= std::min(n - 1, f + o.seed_window); ++g) {
+    float best = 0;
+    for (const auto& e : detections[static_cast<std::size_t>(g)])
+      if (e.class_id == c && e.confidence >= o.floor_confidence &&
+          (e.box.center - d.box.center).norm() <= radius)
+        best = std::max(best, e.confidence);
+    sum += best;
+  }
+  return sum;
+}
+
 // One class over the frames in `order` (forward or backward in time), the track started at
 // `order[0]` by `seed`. Accepted detections go into `out`.
 Counts GateClass(const std::vector<FrameDetections>& detections, int c, int image_width,
@@ -153,12 +172,20 @@ std::vector<FrameDetections> GateDetections(const std::vector<FrameDetections>& 
     // frame) and runs forwards, and backwards from there over the frames before it.
     const detect::Detection* seed = nullptr;
     int seed_frame = -1;
+    double seed_support = -1;
     for (int f = 0; f < n; ++f) {
       bool confident = false;
       for (const auto& d : detections[static_cast<std::size_t>(f)]) {
         if (d.class_id != c || d.confidence < o.start_confidence) continue;
         confident = true;
-        if (seed_frame < 0 || (seed_frame == f && d.confidence > seed->confidence)) {
+        if (o.seed == GateOptions::Seed::kBest) {
+          const double support = Support(detections, c, d, f, image_width, o);
+          if (support > seed_support) {
+            seed_support = support;
+            seed = &d;
+            seed_frame = f;
+          }
+        } else if (seed_frame < 0 || (seed_frame == f && d.confidence > seed->confidence)) {
           seed = &d;
           seed_frame = f;
         }

@@ -49,6 +49,13 @@ struct GateOptions {
   // With the hand's boxes: how near (of the image width, beyond the box) the hand must come to a
   // piece to move it, and how many missed frames make a track "lost" for the hand rule.
   bool hand_rule = true;  // off: lost tracks restart anywhere after max_gap_frames
+  // Where a class's track starts: at its first confident detection (`first`), or at its best
+  // sustained one (`best`: the confident detection with the highest sum, over the `seed_window`
+  // frames either side, of the most confident detection of its class within its gate); the
+  // track runs forwards and backwards from there.
+  enum class Seed { kFirst, kBest };
+  Seed seed = Seed::kFirst;
+  int seed_window = 15;
   double hand_reach_fraction = 0.04;
   int hand_gap_frames = 3;
 };
