@@ -158,11 +158,16 @@ Segmentation Segment(const Trajectory& hand, const std::vector<Trajectory>& obje
     }
     // The first post-place frame after the last pre-pick one: occlusions that briefly move a
     // resting object's box into another component later on do not delay the release.
+    // A pre-pick frame is in the first frame's component and near the initial position (a broad
+    // component can also hold a blip long after the place: the hand hiding the placed piece).
+    s.initial = o.position.topRows(options.initial_frames).colwise().mean().transpose();
     int last_before = n - 1;
-    while (s.component[static_cast<std::size_t>(last_before)] != c_first) --last_before;
+    while (last_before > 0 &&
+           (s.component[static_cast<std::size_t>(last_before)] != c_first ||
+            (o.position.row(last_before).transpose() - s.initial).norm() > options.pick_radius_m))
+      --last_before;
     s.release = last_before + 1;
     while (s.component[static_cast<std::size_t>(s.release)] != c_last) ++s.release;
-    s.initial = o.position.topRows(options.initial_frames).colwise().mean().transpose();
     s.final = o.position.bottomRows(options.initial_frames).colwise().mean().transpose();
     s.release_mixture = s.release;
     // The hand's arrival at the place (see SegmentOptions).

@@ -35,6 +35,9 @@ struct SegmentOptions {
     return g;
   }();
   int initial_frames = 10;  // frames averaged for an object's initial and final positions
+  // The last pre-pick frame is the last one in the first frame's component within this distance
+  // of the initial position.
+  double pick_radius_m = 0.03;
   // Occluded placing: when the hand stays over a placed piece (a piece held at its top, or the
   // hand between it and the camera as it withdraws), the piece's box and depth are the hand's
   // until it has gone, and the mixture's release comes late, or the mixture takes the end of the

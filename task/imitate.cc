@@ -82,6 +82,7 @@ ImitateConfig ReadImitateConfig(ConfigNode& root) {
     r.Read("hand_search_frames", &c.segment.hand_search_frames, Range::Closed(1, 100000));
     r.Read("hand_lag_frames", &c.segment.hand_lag_frames, Range::Closed(0, 100000));
     r.Read("hand_tolerance_m", &c.segment.hand_tolerance_m, Range::Positive());
+    r.Read("pick_radius_m", &c.segment.pick_radius_m, Range::Positive());
     r.Finish();
   }
   {
@@ -155,6 +156,8 @@ ImitateConfig ReadImitateConfig(ConfigNode& root) {
     t.seed = seed == "best" ? trajectory::GateOptions::Seed::kBest
                             : trajectory::GateOptions::Seed::kFirst;
     g.Read("seed_window", &t.seed_window, Range::Closed(0, 100000));
+    g.Read("seed_off_hand", &t.seed_off_hand);
+    g.Read("stay_frames", &t.stay_frames, Range::Closed(0, 100000));
     g.Finish();
   }
   n.Read("tiles", &c.tiles, {"auto", "on", "off"});

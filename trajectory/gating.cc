@@ -15,7 +15,7 @@ namespace cad2skill::trajectory {
 namespace {
 
 struct Counts {
-  int tracked = 0, rejected = 0, restarts = 0, hand_rejected = 0;
+  int tracked = 0, rejected = 0, restarts = 0, hand_rejected = 0, stayed = 0;
 };
 
 using HandBoxes = std::vector<std::optional<OrientedBox>>;
@@ -120,6 +120,21 @@ Counts GateClass(const std::vector<FrameDetections>& detections, int c, int imag
         }
         return false;
       };
+      // The piece still at its place: its class seen again there (within the gate) in the next
+      // stay_frames frames. Then it was hidden, not carried, and no restart on the hand's path
+      // (the detector's false positives on the hand and the arm) takes the track away.
+      const auto still_there = [&] {
+        for (std::size_t j = i + 1; j < order.size() && j <= i + o.stay_frames; ++j)
+          for (const auto& e : detections[static_cast<std::size_t>(order[j])])
+            if (e.class_id == c && e.confidence >= o.floor_confidence &&
+                (e.box.center - centre).norm() <= radius)
+              return true;
+        return false;
+      };
+      if (hand && o.stay_frames > 0 && velocity.norm() <= o.static_px_per_frame && still_there()) {
+        ++k.stayed;
+        continue;
+      }
       for (const auto* d : mine) {
         if (d->confidence < o.start_confidence) continue;
         if (hand && !on_hand_path(*d)) {
@@ -165,7 +180,7 @@ std::vector<FrameDetections> GateDetections(const std::vector<FrameDetections>& 
   std::vector<FrameDetections> out(detections.size());
   GateStats s;
   s.tracked.assign(static_cast<std::size_t>(classes), 0);
-  s.confident = s.rejected = s.restarts = s.hand_rejected = s.tracked;
+  s.confident = s.rejected = s.restarts = s.hand_rejected = s.stayed = s.tracked;
   for (int c = 0; c < classes; ++c) {
     const auto cu = static_cast<std::size_t>(c);
     // The track starts at the class's first confident detection (the most confident in that
@@ -178,6 +193,12 @@ std::vector<FrameDetections> GateDetections(const std::vector<FrameDetections>& 
       for (const auto& d : detections[static_cast<std::size_t>(f)]) {
         if (d.class_id != c || d.confidence < o.start_confidence) continue;
         confident = true;
+        // A piece's track does not start on the hand (where the detector's false positives
+        // are, and where a piece is carried, not at rest).
+        if (hand && c != hand_class && o.hand_rule && o.seed_off_hand) {
+          const auto& h = (*hand)[static_cast<std::size_t>(f)];
+          if (h && DistanceToBox(d.box.center, *h) <= o.hand_reach_fraction * image_width) continue;
+        }
         if (o.seed == GateOptions::Seed::kBest) {
           const double support = Support(detections, c, d, f, image_width, o);
           if (support > seed_support) {
@@ -193,6 +214,10 @@ std::vector<FrameDetections> GateDetections(const std::vector<FrameDetections>& 
       s.confident[cu] += confident;
     }
     if (!seed) continue;
+    log::Debug("gating: class {}{} starts at frame {} at ({:.0f}, {:.0f}), confidence {:.2f}{}", c,
+               hand ? " (with the hand)" : "", seed_frame, seed->box.center.x(),
+               seed->box.center.y(), seed->confidence,
+               seed_support >= 0 ? fmt::format(", support {:.1f}", seed_support) : "");
     out[static_cast<std::size_t>(seed_frame)].push_back(*seed);
     ++s.tracked[cu];
     std::vector<int> forward, backward;
@@ -205,6 +230,7 @@ std::vector<FrameDetections> GateDetections(const std::vector<FrameDetections>& 
       s.hand_rejected[cu] += k.hand_rejected;
       s.rejected[cu] += k.rejected;
       s.restarts[cu] += k.restarts;
+      s.stayed[cu] += k.stayed;
     }
   }
   if (stats) *stats = s;

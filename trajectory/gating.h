@@ -53,6 +53,11 @@ struct GateOptions {
   // sustained one (`best`: the confident detection with the highest sum, over the `seed_window`
   // frames either side, of the most confident detection of its class within its gate); the
   // track runs forwards and backwards from there.
+  // With the hand: a piece's track does not start at a detection within hand_reach_fraction of
+  // the hand's box (seed_off_hand); and a resting track that has lost its detections is not
+  // restarted elsewhere while its class is seen again at its place within stay_frames (0: off).
+  bool seed_off_hand = false;
+  int stay_frames = 0;
   enum class Seed { kFirst, kBest };
   Seed seed = Seed::kFirst;
   int seed_window = 15;
@@ -66,6 +71,7 @@ struct GateStats {
   std::vector<int> rejected;       // per class: frames whose detections all fell outside the gate
   std::vector<int> restarts;       // per class: restarts after a long gap (or near the hand)
   std::vector<int> hand_rejected;  // per class: confident detections refused by the hand rule
+  std::vector<int> stayed;  // per class: frames a restart waited, the piece seen at its place
 };
 
 // `hand`, when given, has one entry per frame: the hand's box in the image, or none where the

@@ -261,6 +261,24 @@ TEST(Segment, AStopFarFromTheGraspsDistanceIsNotTheRelease) {
   EXPECT_NEAR(o.release, 160, 10);
 }
 
+TEST(Segment, ABlipLongAfterThePlaceIsNotBeforeThePick) {
+  // The piece rests at a (frames 0-59), is carried in a line to b (60-119), rests there; from 300
+  // to 320 the hand hides it and its box reads 5 cm from where it began (a blip that the
+  // mixture puts in the component of the rest before the pick). The release stays at the place.
+  Scenario s;
+  s.hand.position.setConstant(1.0);
+  AddObject(s, "cuboid", {0.0, 0.1, 0.0}, {0.3, 0.1, 0.0}, 30, 60, 120);
+  for (int f = 300; f < 320; ++f)
+    s.objects[0].position.row(f) = Eigen::RowVector3d(0.05 + 0.001 * (f % 3), 0.1, 0.0);
+  const Segmentation seg = Segment(s.hand, s.objects);
+  EXPECT_NEAR(seg.objects[0].release, 120, 3);
+  EXPECT_NEAR(seg.objects[0].grasp, 60, 3);
+  SegmentOptions any;
+  any.pick_radius_m = 1e9;  // any frame of the first component counts as before the pick
+  const Segmentation old = Segment(s.hand, s.objects, any);
+  EXPECT_GT(old.objects[0].release, 300);  // after the blip
+}
+
 TEST(Segment, BadInputIsReported) {
   Scenario s;
   AddObject(s, "star", {0.1, 0.0, 0.0}, {0.4, 0.0, 0.0}, 210, 240, 290);
