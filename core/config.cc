@@ -113,6 +113,22 @@ struct ConfigNode::Impl {
     return Child(key);
   }
 
+  // Looks a value up (a scalar, a list): a key with no value (`key:`, `key: ~`, `--set key=`) is
+  // an error, not the default.
+  YAML::Node LookupValue(std::string_view key) {
+    YAML::Node v = Lookup(key);
+    if (v.IsDefined() && v.IsNull()) {
+      // A null value's mark is the next token's: name the key's line (reset rebinds; yaml-cpp's
+      // assignment would overwrite the node's value).
+      YAML::Node at;
+      at.reset(v);
+      for (const auto& kv : node)
+        if (kv.first.IsScalar() && kv.first.Scalar() == key) at.reset(kv.first);
+      Fail(key, at, "no value (give one, or leave the key out for the default)");
+    }
+    return v;
+  }
+
   void Record(std::string_view key, const std::string& text) { resolved[std::string(key)] = text; }
 };
 
@@ -129,7 +145,7 @@ bool ConfigNode::Has(std::string_view key) const {
 }
 
 void ConfigNode::Read(std::string_view key, double* out, Range range) {
-  const YAML::Node v = impl_->Lookup(key);
+  const YAML::Node v = impl_->LookupValue(key);
   if (v.IsDefined() && !v.IsNull()) {
     double x = 0;
     if (!v.IsScalar() || !YAML::convert<double>::decode(v, x)) {
@@ -144,7 +160,7 @@ void ConfigNode::Read(std::string_view key, double* out, Range range) {
 }
 
 void ConfigNode::Read(std::string_view key, int* out, Range range) {
-  const YAML::Node v = impl_->Lookup(key);
+  const YAML::Node v = impl_->LookupValue(key);
   if (v.IsDefined() && !v.IsNull()) {
     long long x = 0;
     if (!v.IsScalar() || !YAML::convert<long long>::decode(v, x)) {
@@ -160,7 +176,7 @@ void ConfigNode::Read(std::string_view key, int* out, Range range) {
 }
 
 void ConfigNode::Read(std::string_view key, std::uint64_t* out) {
-  const YAML::Node v = impl_->Lookup(key);
+  const YAML::Node v = impl_->LookupValue(key);
   if (v.IsDefined() && !v.IsNull()) {
     unsigned long long x = 0;
     if (!v.IsScalar() || v.Scalar().starts_with("-") ||
@@ -174,7 +190,7 @@ void ConfigNode::Read(std::string_view key, std::uint64_t* out) {
 }
 
 void ConfigNode::Read(std::string_view key, bool* out) {
-  const YAML::Node v = impl_->Lookup(key);
+  const YAML::Node v = impl_->LookupValue(key);
   if (v.IsDefined() && !v.IsNull()) {
     bool x = false;
     if (!v.IsScalar() || !YAML::convert<bool>::decode(v, x)) {
@@ -188,7 +204,7 @@ void ConfigNode::Read(std::string_view key, bool* out) {
 
 void ConfigNode::Read(std::string_view key, std::string* out,
                       const std::vector<std::string>& choices) {
-  const YAML::Node v = impl_->Lookup(key);
+  const YAML::Node v = impl_->LookupValue(key);
   if (v.IsDefined() && !v.IsNull()) {
     if (!v.IsScalar()) {
       impl_->Fail(key, v, "expected a string, got " + Describe(v));
@@ -204,7 +220,7 @@ void ConfigNode::Read(std::string_view key, std::string* out,
 
 void ConfigNode::Read(std::string_view key, std::vector<std::string>* out,
                       const std::vector<std::string>& choices) {
-  const YAML::Node v = impl_->Lookup(key);
+  const YAML::Node v = impl_->LookupValue(key);
   if (v.IsDefined() && !v.IsNull()) {
     std::vector<std::string> values;
     bool ok = v.IsSequence() && v.size() > 0;
@@ -233,7 +249,7 @@ void ConfigNode::Read(std::string_view key, std::vector<std::string>* out,
 
 void ConfigNode::Read(std::string_view key, std::vector<double>* out, std::size_t size,
                       Range range) {
-  const YAML::Node v = impl_->Lookup(key);
+  const YAML::Node v = impl_->LookupValue(key);
   if (v.IsDefined() && !v.IsNull()) {
     std::vector<double> values;
     bool ok = v.IsSequence() && v.size() == size;
@@ -265,7 +281,7 @@ void ConfigNode::Read(std::string_view key, std::vector<double>* out, std::size_
 
 void ConfigNode::Read(std::string_view key, Distribution* out, Range range) {
   static const std::vector<std::string> kKinds = {"uniform", "normal", "choice", "integers"};
-  const YAML::Node v = impl_->Lookup(key);
+  const YAML::Node v = impl_->LookupValue(key);
   if (v.IsDefined() && !v.IsNull()) {
     double x = 0;
     std::optional<Distribution> parsed;
@@ -504,6 +520,35 @@ ConfigDocument Finalize(std::unique_ptr<ConfigDocument::State> state,
 
 }  // namespace
 
+namespace {
+
+// Keys given twice in one mapping (yaml-cpp keeps both and reads the first, so the second value
+// would never be checked), anywhere in the tree: "NAME:LINE:COL: PATH: KEY given twice (first at
+// line L)".
+void FindDuplicateKeys(const YAML::Node& node, const std::string& path, const std::string& name,
+                       std::vector<std::string>& issues) {
+  if (node.IsMap()) {
+    std::map<std::string, int> seen;
+    for (const auto& kv : node) {
+      const std::string key = kv.first.IsScalar() ? kv.first.Scalar() : "";
+      const std::string at = path.empty() ? key : path + "." + key;
+      if (kv.first.IsScalar()) {
+        const auto [it, fresh] = seen.emplace(key, kv.first.Mark().line + 1);
+        if (!fresh)
+          issues.push_back(fmt::format("{}:{}:{}: {}: given twice (first at line {})", name,
+                                       kv.first.Mark().line + 1, kv.first.Mark().column + 1, at,
+                                       it->second));
+      }
+      FindDuplicateKeys(kv.second, at, name, issues);
+    }
+  } else if (node.IsSequence()) {
+    for (std::size_t i = 0; i < node.size(); ++i)
+      FindDuplicateKeys(node[i], fmt::format("{}[{}]", path, i), name, issues);
+  }
+}
+
+}  // namespace
+
 ConfigDocument ConfigDocument::LoadString(const std::string& text, const std::string& name,
                                           const std::vector<std::string>& overrides) {
   auto state = std::make_unique<State>();
@@ -515,6 +560,7 @@ ConfigDocument ConfigDocument::LoadString(const std::string& text, const std::st
     throw Error(fmt::format("{}:{}:{}: YAML syntax error: {}", name, e.mark.line + 1,
                             e.mark.column + 1, e.msg));
   }
+  FindDuplicateKeys(state->root, "", name, state->issues);
   return Finalize(std::move(state), overrides);
 }
 

@@ -1,5 +1,6 @@
 #include "core/io.h"
 
+#include <fcntl.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -26,7 +27,10 @@ void WriteFileAtomic(const std::filesystem::path& path, std::string_view bytes) 
   const std::filesystem::path tmp = path.string() + fmt::format(".tmp-{}", ::getpid());
   std::FILE* f = std::fopen(tmp.c_str(), "wb");
   if (!f) throw Error(fmt::format("{}: cannot write: {}", path.string(), std::strerror(errno)));
-  const bool written = std::fwrite(bytes.data(), 1, bytes.size(), f) == bytes.size();
+  // The bytes reach the disk before the rename makes them the file (a crash or a power cut
+  // then leaves the old file or the new one, never a torn one).
+  const bool written = std::fwrite(bytes.data(), 1, bytes.size(), f) == bytes.size() &&
+                       std::fflush(f) == 0 && ::fsync(::fileno(f)) == 0;
   const int saved_errno = errno;
   const bool closed = std::fclose(f) == 0;
   if (!written || !closed) {
@@ -40,6 +44,13 @@ void WriteFileAtomic(const std::filesystem::path& path, std::string_view bytes) 
     std::filesystem::remove(tmp, ec);
     throw Error(
         fmt::format("{}: cannot rename temporary file into place: {}", path.string(), reason));
+  }
+  // And the rename itself: the folder's entry synced (best effort; not every file system can).
+  const std::filesystem::path folder = path.has_parent_path() ? path.parent_path() : ".";
+  const int dir = ::open(folder.c_str(), O_RDONLY | O_DIRECTORY);
+  if (dir >= 0) {
+    ::fsync(dir);
+    ::close(dir);
   }
 }
 

@@ -153,3 +153,25 @@ TEST(Config, ResolvedYamlHoldsDefaultsAndReloads) {
 
 }  // namespace
 }  // namespace cad2skill
+
+namespace cad2skill {
+namespace {
+
+TEST(Config, DuplicateKeysAndKeysWithoutAValueAreErrors) {
+  // The second value of a key given twice would never be checked: both are named.
+  EXPECT_THAT(Issues("sim:\n  rate_hz: 100\n  rate_hz: abc\n"),
+              ElementsAre("test.yaml:3:3: sim.rate_hz: given twice (first at line 2)"));
+  EXPECT_THAT(Issues("sim:\n  rate_hz: 1\nlight: {}\nsim:\n  mode: hull\n"),
+              ElementsAre(HasSubstr("test.yaml:4:1: sim: given twice (first at line 1)")));
+  // A key with no value is not the default.
+  EXPECT_THAT(Issues("sim:\n  rate_hz:\n"),
+              ElementsAre(HasSubstr("test.yaml:2:3: sim.rate_hz: no value")));
+  EXPECT_THAT(Issues("sim:\n  mode: ~\n"), ElementsAre(HasSubstr("sim.mode: no value")));
+  EXPECT_THAT(Issues("sim: {}\n", {"sim.iterations="}),
+              ElementsAre(HasSubstr("--set sim.iterations=: sim.iterations: no value")));
+  // An empty mapping stays an empty mapping (its defaults).
+  EXPECT_THAT(Issues("sim:\nlight: {}\n"), ElementsAre());
+}
+
+}  // namespace
+}  // namespace cad2skill
