@@ -13,6 +13,8 @@
 #
 #   bench/imitation_benchmark.sh [OUT_DIR] [SEEDS] [DROP]
 #   CAMERAS="left side" MODES="own" MODEL=runs/quick/train/best.onnx SIZE=640x360 ...
+#   REUSE=1 SET="imitate.gate.seed=best" MODES=own ...: own runs from the detections that the
+#     last own run saved (kept in OUT/saved/), with --set overrides
 set -euo pipefail
 out=${1:-out/bench_imitation}
 seeds=${2:-2}
@@ -38,11 +40,25 @@ for camera in ${CAMERAS:-front high left right side}; do
         truth) args=(--detections "$demo/truth/labels" --data "$demo/truth/data.yaml" --hand none
                      --drop-detections "$drop" --seed "$seed") ;;
         auto) args=(--detections "$demo/truth/labels" --data "$demo/truth/data.yaml" --hand auto) ;;
-        own) args=(--objects "$model" --hand auto) ;;
+        own)
+          # REUSE=1: the detections an earlier own run saved (imitate writes them), not the
+          # model again: the same chain in a tenth of the time, for trying settings (SET).
+          if [ "${REUSE:-0}" = 1 ] && [ -f "$run/detections/data.yaml" ]; then
+            mkdir -p "$out/saved" && rm -rf "$out/saved/${camera}_$seed" &&
+              mv "$run/detections" "$out/saved/${camera}_$seed"
+          fi
+          if [ "${REUSE:-0}" = 1 ] && [ -f "$out/saved/${camera}_$seed/data.yaml" ]; then
+            args=(--detections "$out/saved/${camera}_$seed"
+                  --data "$out/saved/${camera}_$seed/data.yaml" --hand auto)
+          else
+            args=(--objects "$model" --hand auto)
+          fi ;;
         *) echo "unknown mode $mode" >&2; exit 2 ;;
       esac
       start=$(date +%s.%N)
-      "$bin" imitate "$demo" "${args[@]}" --fixtures grayBox,blueBox \
+      # SET="key=value ...": --set overrides for every run.
+      sets=(); for kv in ${SET:-}; do sets+=(--set "$kv"); done
+      "$bin" imitate "$demo" "${args[@]}" "${sets[@]}" --fixtures grayBox,blueBox \
         --truth "$demo/truth/events.json" --out "$run" > "$run.txt" 2>&1 || true
       seconds=$(echo "$(date +%s.%N) - $start" | bc)
       line=$(grep '^truth:' "$run.txt" || echo "truth: FAILED")

@@ -151,13 +151,6 @@ ImitateConfig ReadImitateConfig(ConfigNode& root) {
     g.Read("hand_rule", &t.hand_rule);
     g.Read("hand_reach_fraction", &t.hand_reach_fraction, Range::Closed(0, 10));
     g.Read("hand_gap_frames", &t.hand_gap_frames, Range::Closed(1, 100000));
-    std::string seed = t.seed == trajectory::GateOptions::Seed::kBest ? "best" : "first";
-    g.Read("seed", &seed, {"first", "best"});
-    t.seed = seed == "best" ? trajectory::GateOptions::Seed::kBest
-                            : trajectory::GateOptions::Seed::kFirst;
-    g.Read("seed_window", &t.seed_window, Range::Closed(0, 100000));
-    g.Read("seed_off_hand", &t.seed_off_hand);
-    g.Read("stay_frames", &t.stay_frames, Range::Closed(0, 100000));
     g.Finish();
   }
   n.Read("tiles", &c.tiles, {"auto", "on", "off"});

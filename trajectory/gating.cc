@@ -15,7 +15,7 @@ namespace cad2skill::trajectory {
 namespace {
 
 struct Counts {
-  int tracked = 0, rejected = 0, restarts = 0, hand_rejected = 0, stayed = 0;
+  int tracked = 0, rejected = 0, restarts = 0, hand_rejected = 0;
 };
 
 using HandBoxes = std::vector<std::optional<OrientedBox>>;
@@ -45,25 +45,6 @@ bool Confirmed(const std::vector<FrameDetections>& detections, int c, const dete
         break;
       }
   return support >= o.confirm_frames;
-}
-
-// The sum, over the seed_window frames either side of frame f (f included), of the most
-// confident detection of class c within the gate radius of `d`.
-double Support(const std::vector<FrameDetections>& detections, int c, const detect::Detection& d,
-               int f, int image_width, const GateOptions& o) {
-  const double radius = std::max(o.gate_min_px_fraction * image_width,
-                                 o.gate_box_sizes * std::hypot(d.box.width, d.box.height));
-  const int n = static_cast<int>(detections.size());
-  double sum = 0;
-  for (int g = std::max(0, f - o.seed_window); g <= std::min(n - 1, f + o.seed_window); ++g) {
-    float best = 0;
-    for (const auto& e : detections[static_cast<std::size_t>(g)])
-      if (e.class_id == c && e.confidence >= o.floor_confidence &&
-          (e.box.center - d.box.center).norm() <= radius)
-        best = std::max(best, e.confidence);
-    sum += best;
-  }
-  return sum;
 }
 
 // One class over the frames in `order` (forward or backward in time), the track started at
@@ -120,21 +101,6 @@ Counts GateClass(const std::vector<FrameDetections>& detections, int c, int imag
         }
         return false;
       };
-      // The piece still at its place: its class seen again there (within the gate) in the next
-      // stay_frames frames. Then it was hidden, not carried, and no restart on the hand's path
-      // (the detector's false positives on the hand and the arm) takes the track away.
-      const auto still_there = [&] {
-        for (std::size_t j = i + 1; j < order.size() && j <= i + o.stay_frames; ++j)
-          for (const auto& e : detections[static_cast<std::size_t>(order[j])])
-            if (e.class_id == c && e.confidence >= o.floor_confidence &&
-                (e.box.center - centre).norm() <= radius)
-              return true;
-        return false;
-      };
-      if (hand && o.stay_frames > 0 && velocity.norm() <= o.static_px_per_frame && still_there()) {
-        ++k.stayed;
-        continue;
-      }
       for (const auto* d : mine) {
         if (d->confidence < o.start_confidence) continue;
         if (hand && !on_hand_path(*d)) {
@@ -180,33 +146,19 @@ std::vector<FrameDetections> GateDetections(const std::vector<FrameDetections>& 
   std::vector<FrameDetections> out(detections.size());
   GateStats s;
   s.tracked.assign(static_cast<std::size_t>(classes), 0);
-  s.confident = s.rejected = s.restarts = s.hand_rejected = s.stayed = s.tracked;
+  s.confident = s.rejected = s.restarts = s.hand_rejected = s.tracked;
   for (int c = 0; c < classes; ++c) {
     const auto cu = static_cast<std::size_t>(c);
     // The track starts at the class's first confident detection (the most confident in that
     // frame) and runs forwards, and backwards from there over the frames before it.
     const detect::Detection* seed = nullptr;
     int seed_frame = -1;
-    double seed_support = -1;
     for (int f = 0; f < n; ++f) {
       bool confident = false;
       for (const auto& d : detections[static_cast<std::size_t>(f)]) {
         if (d.class_id != c || d.confidence < o.start_confidence) continue;
         confident = true;
-        // A piece's track does not start on the hand (where the detector's false positives
-        // are, and where a piece is carried, not at rest).
-        if (hand && c != hand_class && o.hand_rule && o.seed_off_hand) {
-          const auto& h = (*hand)[static_cast<std::size_t>(f)];
-          if (h && DistanceToBox(d.box.center, *h) <= o.hand_reach_fraction * image_width) continue;
-        }
-        if (o.seed == GateOptions::Seed::kBest) {
-          const double support = Support(detections, c, d, f, image_width, o);
-          if (support > seed_support) {
-            seed_support = support;
-            seed = &d;
-            seed_frame = f;
-          }
-        } else if (seed_frame < 0 || (seed_frame == f && d.confidence > seed->confidence)) {
+        if (seed_frame < 0 || (seed_frame == f && d.confidence > seed->confidence)) {
           seed = &d;
           seed_frame = f;
         }
@@ -214,10 +166,9 @@ std::vector<FrameDetections> GateDetections(const std::vector<FrameDetections>& 
       s.confident[cu] += confident;
     }
     if (!seed) continue;
-    log::Debug("gating: class {}{} starts at frame {} at ({:.0f}, {:.0f}), confidence {:.2f}{}", c,
+    log::Debug("gating: class {}{} starts at frame {} at ({:.0f}, {:.0f}), confidence {:.2f}", c,
                hand ? " (with the hand)" : "", seed_frame, seed->box.center.x(),
-               seed->box.center.y(), seed->confidence,
-               seed_support >= 0 ? fmt::format(", support {:.1f}", seed_support) : "");
+               seed->box.center.y(), seed->confidence);
     out[static_cast<std::size_t>(seed_frame)].push_back(*seed);
     ++s.tracked[cu];
     std::vector<int> forward, backward;
@@ -230,7 +181,6 @@ std::vector<FrameDetections> GateDetections(const std::vector<FrameDetections>& 
       s.hand_rejected[cu] += k.hand_rejected;
       s.rejected[cu] += k.rejected;
       s.restarts[cu] += k.restarts;
-      s.stayed[cu] += k.stayed;
     }
   }
   if (stats) *stats = s;

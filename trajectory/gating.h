@@ -49,18 +49,6 @@ struct GateOptions {
   // With the hand's boxes: how near (of the image width, beyond the box) the hand must come to a
   // piece to move it, and how many missed frames make a track "lost" for the hand rule.
   bool hand_rule = true;  // off: lost tracks restart anywhere after max_gap_frames
-  // Where a class's track starts: at its first confident detection (`first`), or at its best
-  // sustained one (`best`: the confident detection with the highest sum, over the `seed_window`
-  // frames either side, of the most confident detection of its class within its gate); the
-  // track runs forwards and backwards from there.
-  // With the hand: a piece's track does not start at a detection within hand_reach_fraction of
-  // the hand's box (seed_off_hand); and a resting track that has lost its detections is not
-  // restarted elsewhere while its class is seen again at its place within stay_frames (0: off).
-  bool seed_off_hand = false;
-  int stay_frames = 0;
-  enum class Seed { kFirst, kBest };
-  Seed seed = Seed::kFirst;
-  int seed_window = 15;
   double hand_reach_fraction = 0.04;
   int hand_gap_frames = 3;
 };
@@ -71,7 +59,6 @@ struct GateStats {
   std::vector<int> rejected;       // per class: frames whose detections all fell outside the gate
   std::vector<int> restarts;       // per class: restarts after a long gap (or near the hand)
   std::vector<int> hand_rejected;  // per class: confident detections refused by the hand rule
-  std::vector<int> stayed;  // per class: frames a restart waited, the piece seen at its place
 };
 
 // `hand`, when given, has one entry per frame: the hand's box in the image, or none where the
