@@ -9,6 +9,7 @@
 #include "core/error.h"
 #include "core/log.h"
 #include "core/memory.h"
+#include "core/temp_files.h"
 #include "core/version.h"
 
 int main(int argc, char** argv) {
@@ -16,6 +17,8 @@ int main(int argc, char** argv) {
   // Freed memory stays in the process: the tensor stages re-allocate the same large buffers
   // every batch or frame (core/memory.h; training 18 -> 34 images/s, a 320 detection 43 -> 35 ms).
   KeepFreedMemory();
+  // SIGINT and SIGTERM: the temporaries being written removed, a message, exit 130 / 143.
+  InstallStopHandlers();
   CLI::App app{
       "cad2skill: synthetic data from CAD, a detector, and robot skills from one "
       "demonstration"};

@@ -12,6 +12,7 @@
 #include <fmt/format.h>
 
 #include "core/error.h"
+#include "core/temp_files.h"
 
 namespace cad2skill {
 
@@ -25,6 +26,7 @@ void WriteFileAtomic(const std::filesystem::path& path, std::string_view bytes) 
     }
   }
   const std::filesystem::path tmp = path.string() + fmt::format(".tmp-{}", ::getpid());
+  const TemporaryGuard guard(tmp);  // a stop on SIGINT/SIGTERM removes it
   std::FILE* f = std::fopen(tmp.c_str(), "wb");
   if (!f) throw Error(fmt::format("{}: cannot write: {}", path.string(), std::strerror(errno)));
   // The bytes reach the disk before the rename makes them the file (a crash or a power cut

@@ -10,4 +10,23 @@ namespace cad2skill {
 
 bool IsOurTemporary(const std::filesystem::path& file);
 
+// A temporary being written, for a clean stop: while a guard lives, the stop handler removes its
+// file. At most 64 at once (more are written unguarded; a kill then leaves them to the next
+// clean-up, as a SIGKILL does).
+class TemporaryGuard {
+ public:
+  explicit TemporaryGuard(const std::filesystem::path& tmp);
+  ~TemporaryGuard();
+  TemporaryGuard(const TemporaryGuard&) = delete;
+  TemporaryGuard& operator=(const TemporaryGuard&) = delete;
+
+ private:
+  int slot_ = -1;
+};
+
+// SIGINT and SIGTERM stop the run cleanly: the guarded temporaries are removed, stderr says which
+// signal stopped it and that the finished outputs are kept (running the same command again
+// resumes), and the process exits with 128 + the signal (130, 143).
+void InstallStopHandlers();
+
 }  // namespace cad2skill

@@ -122,6 +122,34 @@ TEST_F(GenerateCli, AKilledRunResumesToTheSameDataset) {
   ExpectSameTree(whole, killed);
 }
 
+TEST_F(GenerateCli, SigtermStopsCleanlyAndTheRunResumes) {
+  const auto whole = dir_ / "whole", stopped = dir_ / "stopped";
+  ASSERT_EQ(Run(Tiny(3) + "--out " + whole.string()).code, 0);
+  // The binary in the background, its pid and then its exit status written by the shell.
+  const std::string cmd = fmt::format(
+      "sh -c '{} {}--out {} 2> {} & echo $! > {}; wait $!; echo $? > {}' >/dev/null 2>&1 &",
+      CAD2SKILL_BINARY, Tiny(3), stopped.string(), (dir_ / "err").string(), (dir_ / "pid").string(),
+      (dir_ / "rc").string());
+  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (!fs::exists(stopped / "meta" / "000000.json") && !fs::exists(dir_ / "rc") &&
+         std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  ASSERT_FALSE(fs::exists(dir_ / "rc")) << "finished before the signal";
+  ::kill(std::stoi(ReadFile(dir_ / "pid")), SIGTERM);
+  while (!fs::exists(dir_ / "rc") && std::chrono::steady_clock::now() < deadline)
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));  // the shell's write
+  EXPECT_EQ(std::stoi(ReadFile(dir_ / "rc")), 143);
+  EXPECT_THAT(ReadFile(dir_ / "err"), HasSubstr("cad2skill: stopped by SIGTERM"));
+  EXPECT_FALSE(fs::exists(stopped / "data.yaml"));
+  for (const auto& e : fs::recursive_directory_iterator(stopped))
+    EXPECT_EQ(e.path().filename().string().find(".tmp-"), std::string::npos) << e.path();
+  const Result r = Run(Tiny(3) + "--out " + stopped.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  ExpectSameTree(whole, stopped);
+}
+
 TEST_F(GenerateCli, ExportFromBopRecoversTheLabels) {
   const auto gen = dir_ / "gen", exported = dir_ / "exported";
   ASSERT_EQ(Run(Tiny(2) + "--out " + gen.string()).code, 0);
