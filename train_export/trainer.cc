@@ -17,6 +17,7 @@
 #include "core/io.h"
 #include "core/log.h"
 #include "core/memory.h"
+#include "core/temp_files.h"
 #include "detect/onnx_builder.h"
 #include "detect/plots.h"
 #include "train_export/torch/loss.h"
@@ -152,6 +153,7 @@ void SaveCheckpoint(const fs::path& path, YoloObb& net, YoloObb& ema, torch::opt
   archive.write("optimizer", opt_archive);
   archive.write("meta", c10::IValue(MetaJson(meta)));
   const fs::path tmp = path.string() + ".tmp-" + std::to_string(::getpid());
+  const TemporaryGuard guard(tmp);  // a stop on SIGINT/SIGTERM removes it
   archive.save_to(tmp.string());
   fs::rename(tmp, path);
 }
@@ -640,6 +642,7 @@ TrainSummary Train(const TrainOptions& o) {
     WriteFileAtomic(o.out / "last.onnx", onnx);
     if (is_best) {
       const fs::path tmp = best.string() + ".tmp-" + std::to_string(::getpid());
+      const TemporaryGuard guard(tmp);
       fs::copy_file(last, tmp, fs::copy_options::overwrite_existing);
       fs::rename(tmp, best);
       WriteFileAtomic(o.out / "best.onnx", onnx);
@@ -678,6 +681,7 @@ void WriteStartWeights(const fs::path& checkpoint, const fs::path& out) {
   o.write("ema", ema_archive);
   o.write("meta", c10::IValue(MetaJson(meta)));
   const fs::path tmp = out.string() + ".tmp-" + std::to_string(::getpid());
+  const TemporaryGuard guard(tmp);
   o.save_to(tmp.string());
   fs::rename(tmp, out);
   log::Info("export: {} ({} model, {} classes): EMA weights -> {}", checkpoint.string(), meta.model,
