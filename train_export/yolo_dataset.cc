@@ -104,7 +104,11 @@ LabelConfig ReadLabelConfig(ConfigNode& root) {
 }
 
 bool IsValScene(std::uint64_t seed, int scene, int n_scenes, double val_fraction) {
-  const int n_val = static_cast<int>(std::lround(n_scenes * val_fraction));
+  int n_val = static_cast<int>(std::lround(n_scenes * val_fraction));
+  // Two scenes or more and a fraction strictly between 0 and 1: both splits get one at least
+  // (Ultralytics refuses a data.yaml whose val folder is empty).
+  if (n_scenes >= 2 && val_fraction > 0 && val_fraction < 1)
+    n_val = std::clamp(n_val, 1, n_scenes - 1);
   if (n_val <= 0 || scene < 0 || scene >= n_scenes) return false;
   std::vector<std::pair<std::uint64_t, int>> ranked;
   ranked.reserve(static_cast<std::size_t>(n_scenes));
@@ -410,6 +414,11 @@ FinalizeSummary Finalize(const fs::path& out, const std::vector<std::string>& na
     (loaded.back()["split"] == "val" ? summary.val_images : summary.train_images) += n;
   }
   summary.scenes = static_cast<int>(metas.size());
+  for (const auto& [split, images] :
+       {std::pair{"val", summary.val_images}, std::pair{"train", summary.train_images}})
+    if (summary.scenes > 0 && images == 0)
+      log::Warn("dataset: the {} split is empty ({} scene(s)); Ultralytics will not train on it",
+                split, summary.scenes);
   std::string yaml =
       "# Ultralytics YOLO-OBB dataset written by cad2skill. Paths are relative to this file.\n"
       "train: images/train\nval: images/val\n";

@@ -35,7 +35,8 @@ struct LabelConfig {
 LabelConfig ReadLabelConfig(ConfigNode& root);
 
 // Validation scenes: the round(n * val_fraction) scenes of [0, n) with the smallest hash of
-// (seed, scene). Depends only on (seed, n, val_fraction), never on shards.
+// (seed, scene), at least 1 and at most n - 1 when n >= 2 and 0 < val_fraction < 1. Depends only
+// on (seed, n, val_fraction), never on shards.
 bool IsValScene(std::uint64_t seed, int scene, int n_scenes, double val_fraction);
 
 struct SceneLabels {

@@ -23,6 +23,15 @@ TEST(Split, KeepsScenesWholeWithTheExactFraction) {
   for (int s = 0; s < 750; ++s) other += IsValScene(1, s, 750, 0.2) != IsValScene(2, s, 750, 0.2);
   EXPECT_GT(other, 0);                     // the seed chooses which
   EXPECT_FALSE(IsValScene(1, 0, 1, 0.2));  // round(0.2) = 0 validation scenes
+  // Two to four scenes at 0.2: one validation scene, not round(0.4) = 0 (an empty val split that
+  // Ultralytics refuses); 0.9 of two: still one training scene.
+  for (const double f : {0.2, 0.9})
+    for (int n = 2; n <= 4; ++n) {
+      int v = 0;
+      for (int s = 0; s < n; ++s) v += IsValScene(7, s, n, f);
+      EXPECT_EQ(v, f < 0.5 ? 1 : n - 1) << n << " scenes, fraction " << f;
+    }
+  EXPECT_FALSE(IsValScene(1, 0, 2, 0.0));  // no validation asked for: none
 }
 
 class Bop : public ::testing::Test {
