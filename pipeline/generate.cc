@@ -4,8 +4,10 @@
 
 #include <chrono>
 #include <cstdio>
+#include <sstream>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
@@ -87,6 +89,60 @@ Shard ResolveShard(const std::string& flag, int shard_count,
   return {0, 1};
 }
 
+namespace {
+
+// A run resumes only into a folder that a run with the same settings made (or an empty one):
+// another seed, config, scene or view count, size, renderer or set of objects would mix two
+// datasets in one folder (the old images kept, the record rewritten to claim the new settings).
+// Returns "" for an empty folder or the same settings, else a message naming each setting that
+// differs, and the config lines that differ.
+std::string OtherRun(const std::filesystem::path& out, const nlohmann::ordered_json& manifest,
+                     const std::string& resolved_yaml) {
+  const auto file = out / "manifest.json";
+  if (!std::filesystem::exists(file)) return "";
+  nlohmann::json old;
+  try {
+    old = nlohmann::json::parse(ReadFile(file));
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(fmt::format("{}: not a JSON manifest ({}); is --out another tool's folder?",
+                            file.string(), e.what()));
+  }
+  std::vector<std::string> differ;
+  for (const char* key :
+       {"command", "seed", "config_hash", "scenes", "views", "spp", "renderer", "size", "names"}) {
+    const auto now = nlohmann::json(manifest[key]);
+    if (!old.contains(key) || old[key] != now)
+      differ.push_back(fmt::format("{}: {} in the folder, {} now", key,
+                                   old.contains(key) ? old[key].dump() : "none", now.dump()));
+  }
+  if (differ.empty()) return "";
+  // The config's lines that differ (config.resolved.yaml holds every value read).
+  std::string lines;
+  const auto resolved = out / "config.resolved.yaml";
+  if (std::filesystem::exists(resolved)) {
+    const auto split = [](const std::string& text) {
+      std::vector<std::string> v;
+      std::istringstream in(text);
+      for (std::string l; std::getline(in, l);) v.push_back(l);
+      return v;
+    };
+    const auto before = split(ReadFile(resolved)), after = split(resolved_yaml);
+    int shown = 0;
+    for (std::size_t i = 0; i < std::max(before.size(), after.size()) && shown < 8; ++i) {
+      const std::string a = i < before.size() ? before[i] : "",
+                        b = i < after.size() ? after[i] : "";
+      if (a != b) {
+        lines += fmt::format("\n  config line {}: '{}' in the folder, '{}' now", i + 1, a, b);
+        ++shown;
+      }
+    }
+  }
+  return fmt::format("{}: made by a run with other settings. Differing: {}{}", out.string(),
+                     fmt::join(differ, "; "), lines);
+}
+
+}  // namespace
+
 GenerateSummary RunGenerate(const ProjectConfig& config, const GenerateOptions& options) {
   if (options.scenes < 1) throw UsageError("--scenes must be at least 1");
   const auto t_start = Clock::now();
@@ -109,7 +165,6 @@ GenerateSummary RunGenerate(const ProjectConfig& config, const GenerateOptions& 
   const int views = options.views > 0 ? options.views : config.render.render.views;
 
   // The run record: the same bytes from every shard.
-  WriteFileAtomic(options.out / "config.resolved.yaml", config.resolved_yaml);
   nlohmann::ordered_json manifest;
   manifest["tool"] = "cad2skill";
   manifest["version"] = kVersion;
@@ -123,6 +178,17 @@ GenerateSummary RunGenerate(const ProjectConfig& config, const GenerateOptions& 
       options.renderer.empty() ? config.render.render.renderer : options.renderer;
   manifest["size"] = {options.width, options.height};
   manifest["names"] = names;
+  if (const std::string other = OtherRun(options.out, manifest, config.resolved_yaml);
+      !other.empty()) {
+    if (!options.restart_if_changed)
+      throw Error(other +
+                  "\nResuming would mix two datasets: use another --out, or the folder's own "
+                  "settings (its config.resolved.yaml).");
+    log::Warn("{}\ngenerate: the settings changed: the dataset is made again", other);
+    std::filesystem::remove_all(options.out);
+    std::filesystem::create_directories(options.out);
+  }
+  WriteFileAtomic(options.out / "config.resolved.yaml", config.resolved_yaml);
   WriteFileAtomic(options.out / "manifest.json", manifest.dump(2) + "\n");
 
   train_export::LabelConfig label_config = config.dataset;

@@ -39,6 +39,9 @@ struct GenerateOptions {
   bool finalize = true;  // after a single-shard run
   std::filesystem::path out;
   bool progress = false;  // a progress line on the terminal
+  // A folder made by a run with other settings (manifest.json): an error naming what differs
+  // (false), or emptied and made again (true: the pipeline's one-process generate stage).
+  bool restart_if_changed = false;
 };
 
 struct GenerateSummary {

@@ -270,8 +270,11 @@ PipelineSummary RunPipeline(const PipelineConfig& c, const PipelineOptions& o) {
     g.progress = o.progress;
     return g;
   };
-  stages.push_back({"generate", dataset, k_generate,
-                    [&] { RunGenerate(DatasetConfig(c, dataset), generate_options()); }});
+  stages.push_back({"generate", dataset, k_generate, [&] {
+                      GenerateOptions g = generate_options();
+                      g.restart_if_changed = true;  // one process: the stage starts afresh
+                      RunGenerate(DatasetConfig(c, dataset), g);
+                    }});
   stages.push_back({"train", train, k_train, [&] {
                       train_export::TrainOptions t;
                       t.data_yaml = dataset / "data.yaml";

@@ -186,6 +186,28 @@ TEST_F(GenerateCli, RasterRendererGivesALabelledDatasetWithTheSameBytesTwice) {
   EXPECT_NE(Run(Tiny(1) + "--renderer opengl --out " + (dir_ / "c").string()).code, 0);
 }
 
+TEST_F(GenerateCli, ARunResumesOnlyIntoAFolderWithItsOwnSettings) {
+  const auto out = dir_ / "one";
+  ASSERT_EQ(Run(Tiny(1) + "--out " + out.string()).code, 0);
+  const std::string manifest = ReadFile(out / "manifest.json");
+  // Another seed (through the config) or another scene count (it moves the split): refused,
+  // naming what differs; the
+  // folder's record is not rewritten to claim the new settings.
+  Result r = Run(Tiny(1) + "--set seed=5 --out " + out.string());
+  EXPECT_EQ(r.code, 1);
+  EXPECT_THAT(r.err, HasSubstr("made by a run with other settings. Differing: seed: 1 in the "
+                               "folder, 5 now; config_hash:"));
+  EXPECT_THAT(r.err, HasSubstr("config line 1: 'seed: 1' in the folder, 'seed: 5' now"));
+  r = Run(Tiny(2) + "--out " + out.string());
+  EXPECT_EQ(r.code, 1);
+  EXPECT_THAT(r.err, HasSubstr("scenes: 1 in the folder, 2 now"));
+  EXPECT_EQ(ReadFile(out / "manifest.json"), manifest);
+  // The same settings resume (nothing to do).
+  r = Run(Tiny(1) + "--out " + out.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(ReadFile(out / "manifest.json"), manifest);
+}
+
 TEST_F(GenerateCli, BadInput) {
   Result r = Run(Tiny(1) + "--out /proc/cad2skill_cannot_write");
   EXPECT_EQ(r.code, 1);
