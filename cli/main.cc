@@ -1,4 +1,5 @@
 // cad2skill: CAD files and one demonstration to robot skills. One binary, many subcommands.
+#include <algorithm>
 #include <cstdio>
 #include <exception>
 
@@ -52,6 +53,18 @@ int main(int argc, char** argv) {
   for (const auto& c : commands) {
     CLI::App* sub = app.add_subcommand(c.name, c.help);
     actions.emplace_back(sub, c.setup(*sub));
+  }
+  // A first word that is no command: say so (CLI11 would answer "A subcommand is required").
+  if (argc > 1 && argv[1][0] != '-') {
+    std::vector<std::string> known;
+    for (const auto& c : commands) known.push_back(c.name);
+    if (std::find(known.begin(), known.end(), argv[1]) == known.end()) {
+      std::string list;
+      for (const auto& k : known) list += (list.empty() ? "" : ", ") + k;
+      std::fprintf(stderr, "cad2skill: unknown command '%s' (commands: %s)\n", argv[1],
+                   list.c_str());
+      return 2;
+    }
   }
   try {
     app.parse(argc, argv);

@@ -91,6 +91,11 @@ struct ConfigNode::Impl {
   std::string Where(std::string_view key, const YAML::Node& value) const {
     // An override wins when it set this key or any mapping above it.
     std::string p = KeyPath(key);
+    // ... or a key below it (a mapping that only an override made: `--set nonexist.key=1`).
+    for (const auto& [path, where] : doc->overrides)
+      if (path.size() > p.size() && path.compare(0, p.size(), p) == 0 &&
+          (path[p.size()] == '.' || path[p.size()] == '['))
+        return where;
     for (;;) {
       auto it = doc->overrides.find(p);
       if (it != doc->overrides.end()) return it->second;
@@ -566,6 +571,8 @@ ConfigDocument ConfigDocument::LoadString(const std::string& text, const std::st
 
 ConfigDocument ConfigDocument::LoadFile(const std::filesystem::path& file,
                                         const std::vector<std::string>& overrides) {
+  if (std::filesystem::is_directory(file))
+    throw Error(fmt::format("{}: is a folder, not a config file", file.string()));
   std::ifstream in(file, std::ios::binary);
   if (!in) {
     throw Error(fmt::format("{}: cannot open config file ({})", file.string(),

@@ -1,7 +1,11 @@
 #include "core/config.h"
 
+#include <filesystem>
+
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+
+#include "core/error.h"
 
 namespace cad2skill {
 namespace {
@@ -169,6 +173,12 @@ TEST(Config, DuplicateKeysAndKeysWithoutAValueAreErrors) {
   EXPECT_THAT(Issues("sim:\n  mode: ~\n"), ElementsAre(HasSubstr("sim.mode: no value")));
   EXPECT_THAT(Issues("sim: {}\n", {"sim.iterations="}),
               ElementsAre(HasSubstr("--set sim.iterations=: sim.iterations: no value")));
+  // A key that only an override made is blamed on the override, not on the file.
+  EXPECT_THAT(Issues("sim: {}\n", {"nonexist.key=1"}),
+              ElementsAre(HasSubstr("--set nonexist.key=1: nonexist: unknown key")));
+  // A folder given as the config file.
+  EXPECT_THAT([] { ConfigDocument::LoadFile(std::filesystem::temp_directory_path()); },
+              ::testing::ThrowsMessage<Error>(HasSubstr("is a folder, not a config file")));
   // An empty mapping stays an empty mapping (its defaults).
   EXPECT_THAT(Issues("sim:\nlight: {}\n"), ElementsAre());
 }

@@ -47,8 +47,10 @@ TEST_F(Cli, HelpAndUsageExitCodes) {
     EXPECT_EQ(r.code, 0) << sub;
     EXPECT_THAT(r.out, HasSubstr("Usage")) << sub;
   }
-  EXPECT_EQ(Run("").code, 2);                 // no subcommand
-  EXPECT_EQ(Run("frobnicate").code, 2);       // unknown subcommand
+  EXPECT_EQ(Run("").code, 2);                // no subcommand
+  const Result unknown = Run("frobnicate");  // unknown subcommand: named, with the commands
+  EXPECT_EQ(unknown.code, 2);
+  EXPECT_THAT(unknown.err, HasSubstr("unknown command 'frobnicate' (commands: validate-config,"));
   EXPECT_EQ(Run("drop --scenes 2").code, 2);  // missing required flags
   const Result bad_level = Run("--log-level loud version");
   EXPECT_EQ(bad_level.code, 2);
