@@ -1,5 +1,7 @@
 #include "scene/scene_config.h"
 
+#include <cmath>
+
 #include <set>
 
 #include <fmt/format.h>
@@ -38,6 +40,13 @@ SceneSpec ReadSceneSpec(ConfigNode& root) {
         o.instances.kind() != Distribution::Kind::kIntegers &&
         o.instances.kind() != Distribution::Kind::kChoice) {
       node.Fail("instances", "must be an integer, {integers: [lo, hi]} or {choice: [...]}");
+    } else {
+      // Counts are whole numbers: 1.5 is an error, not 2 (or 1).
+      for (const double v : o.instances.params())
+        if (v != std::floor(v)) {
+          node.Fail("instances", fmt::format("counts are whole numbers, got {}", v));
+          break;
+        }
     }
     std::string collision = "auto";
     node.Read("collision", &collision, {"auto", "hull", "decomposition"});

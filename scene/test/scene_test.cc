@@ -56,6 +56,10 @@ TEST(SceneSpec, ErrorsArePinned) {
   EXPECT_THAT(Issues("objects:\n  - {name: a, mesh: a.obj, instances: {uniform: [1, 2]}}\n"),
               ElementsAre("s.yaml:2:39: objects[0].instances: must be an integer, "
                           "{integers: [lo, hi]} or {choice: [...]}"));
+  EXPECT_THAT(Issues("objects:\n  - {name: a, mesh: a.obj, instances: 1.5}\n"),
+              ElementsAre("s.yaml:2:39: objects[0].instances: counts are whole numbers, got 1.5"));
+  EXPECT_THAT(Issues("objects:\n  - {name: a, mesh: a.obj, instances: {choice: [1, 2.5]}}\n"),
+              ElementsAre(::testing::HasSubstr("counts are whole numbers, got 2.5")));
 }
 
 TEST(SceneRecord, JsonRoundTrip) {
