@@ -1,5 +1,6 @@
 #include "detect/dataset.h"
 
+#include <fmt/format.h>
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
@@ -210,6 +211,14 @@ std::vector<LabelCorners> ReadObbCorners(const fs::path& path, int num_classes) 
   ForEachLine(path, [&](const std::string& line, int no) {
     const auto v = ParseLine(line, path, no, 9, 9);
     CheckClass(v[0], num_classes, path, no);
+    // Normalised corners. A rotated box near the border can have a corner a little outside the
+    // image, but one outside [-1, 2] is no corner of a box that overlaps the image (1e30 was
+    // scored).
+    for (std::size_t k = 1; k < 9; ++k)
+      if (v[k] < -1 || v[k] > 2)
+        throw Error(fmt::format(
+            "{}:{}: corner coordinate {} is not normalised (outside [-1, 2] of the image size)",
+            path.string(), no, v[k]));
     out.push_back({Corners(v, 1, 1), static_cast<int>(v[0])});
   });
   return out;

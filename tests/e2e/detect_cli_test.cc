@@ -161,6 +161,11 @@ TEST_F(DetectCli, BadInputGetsClearErrors) {
       dir_, "val --model " + P("model.onnx") + " --data " + P("ds/data.yaml") + " --out " + P("x"));
   EXPECT_EQ(r.code, 1);
   EXPECT_THAT(r.err, HasSubstr("img2.txt:1"));
+  std::ofstream(dir_ / "ds/labels/val/img2.txt") << "0 0.1 0.1 0.2 0.1 0.2 1e30 0.1 0.2\n";
+  r = RunCli(
+      dir_, "val --model " + P("model.onnx") + " --data " + P("ds/data.yaml") + " --out " + P("x"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_THAT(r.err, HasSubstr("img2.txt:1: corner coordinate 1e+30 is not normalised"));
   r = RunCli(dir_,
              "detect --model " + P("model.onnx") + " " + P("nothing_here") + " --out " + P("x"));
   EXPECT_EQ(r.code, 1);
