@@ -13,6 +13,11 @@
 namespace cad2skill::segmentation {
 namespace {
 
+// Whether trajectory `t` has a value at frame f (the hand before it is first seen has none).
+bool Seen(const Trajectory& t, int f) {
+  return t.valid.empty() || t.valid[static_cast<std::size_t>(f)];
+}
+
 // A run of still hand frames, inclusive.
 struct Stop {
   int first = 0, last = 0;
@@ -22,15 +27,12 @@ struct Stop {
 // frame's own (a frame whose window holds an unseen hand frame is not still), as runs.
 std::vector<Stop> HandStops(const Trajectory& hand, double radius, int half_window) {
   const int n = static_cast<int>(hand.position.rows());
-  const auto ok = [&](int f) {
-    return hand.valid.empty() || hand.valid[static_cast<std::size_t>(f)];
-  };
   std::vector<Stop> stops;
   int run_start = -1;
   for (int f = 0; f <= n; ++f) {
-    bool still = f < n && ok(f);
+    bool still = f < n && Seen(hand, f);
     for (int g = std::max(0, f - half_window); still && g <= std::min(n - 1, f + half_window); ++g)
-      still = ok(g) && (hand.position.row(g) - hand.position.row(f)).norm() <= radius;
+      still = Seen(hand, g) && (hand.position.row(g) - hand.position.row(f)).norm() <= radius;
     if (still && run_start < 0) run_start = f;
     if (!still && run_start >= 0) {
       stops.push_back({run_start, f - 1});
@@ -52,9 +54,6 @@ double Median(std::vector<double> v) {
 void FindGrasps(const Trajectory& hand, int first_hand, const SegmentOptions& options,
                 const std::vector<Stop>& stops, std::vector<ObjectSegmentation>& segs) {
   const int n = static_cast<int>(hand.position.rows());
-  const auto hand_ok = [&](int f) {
-    return hand.valid.empty() || hand.valid[static_cast<std::size_t>(f)];
-  };
   std::vector<int> by_release(segs.size());
   std::iota(by_release.begin(), by_release.end(), 0);
   std::stable_sort(by_release.begin(), by_release.end(), [&](int a, int b) {
@@ -71,7 +70,7 @@ void FindGrasps(const Trajectory& hand, int first_hand, const SegmentOptions& op
     double best = std::numeric_limits<double>::infinity();
     s.grasp = -1;
     for (int f = std::min(from, s.release - 1); f <= s.release; ++f) {
-      if (f < 0 || f >= n || !hand_ok(f)) continue;
+      if (f < 0 || f >= n || !Seen(hand, f)) continue;
       const double d = (hand.position.row(f).transpose() - s.initial).norm();
       if (d < best) {
         best = d;
@@ -102,7 +101,7 @@ void FindGrasps(const Trajectory& hand, int first_hand, const SegmentOptions& op
       s.grasp_source = "hand_stop";
     } else if (options.grasp_tolerance_m > 0) {
       // The hand stays at the piece while the fingers close; the pick starts as it leaves.
-      while (s.grasp + 1 < s.release && hand_ok(s.grasp + 1) &&
+      while (s.grasp + 1 < s.release && Seen(hand, s.grasp + 1) &&
              (hand.position.row(s.grasp + 1).transpose() - s.initial).norm() <=
                  best + options.grasp_tolerance_m)
         ++s.grasp;
@@ -117,12 +116,9 @@ void FindGrasps(const Trajectory& hand, int first_hand, const SegmentOptions& op
 Segmentation Segment(const Trajectory& hand, const std::vector<Trajectory>& objects,
                      const SegmentOptions& options) {
   const int n = static_cast<int>(hand.position.rows());
-  const auto hand_ok = [&](int f) {
-    return hand.valid.empty() || hand.valid[static_cast<std::size_t>(f)];
-  };
   int first_hand = -1;
   for (int f = 0; f < n && first_hand < 0; ++f)
-    if (hand_ok(f)) first_hand = f;
+    if (Seen(hand, f)) first_hand = f;
   if (first_hand < 0) throw Error("segment: the hand is never seen");
   if (objects.empty()) throw Error("segment: no object trajectories");
   const std::vector<Stop> stops =
@@ -176,7 +172,7 @@ Segmentation Segment(const Trajectory& hand, const std::vector<Trajectory>& obje
     std::vector<double> d(static_cast<std::size_t>(hi - lo + 1),
                           std::numeric_limits<double>::infinity());
     for (int f = lo; f <= hi; ++f)
-      if (hand_ok(f))
+      if (Seen(hand, f))
         d[static_cast<std::size_t>(f - lo)] = (hand.position.row(f).transpose() - s.final).norm();
     const double nearest = *std::min_element(d.begin(), d.end());
     if (std::isfinite(nearest)) {
