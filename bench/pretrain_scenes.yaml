@@ -14,6 +14,13 @@ drop:
   solver_iterations: 20
   min_time_s: 3
   max_time_s: 5               # hull collisions settle well within this
+  # The rest test the shipped weights' scenes were made with: poses 1 s apart within 2 mm and
+  # 0.02 rad, Bullet's own deactivation (docs/physics-drop.md).
+  rest_window_s: 1
+  rest_samples: 1
+  rest_position_m: 0.002
+  rest_rotation_rad: 0.02
+  sleep_at_rest: false
   spawn_min: [-0.2, -0.2, 0.05]
   spawn_max: [0.2, 0.2, 0.6]
 

@@ -45,9 +45,9 @@ room:
   light_height_m: 10.0
 
 drop:
-  step_hz: 480
+  step_hz: 240
   solver_iterations: 20
-  min_time_s: 3
+  min_time_s: 0.5
   max_time_s: 10
   spawn_min: [-0.2, -0.2, 0.05]
   spawn_max: [0.2, 0.2, 0.6]

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <deque>
 #include <limits>
 
 #include <BulletCollision/CollisionShapes/btConvexPolyhedron.h>
@@ -149,7 +150,8 @@ DropConfig ReadDropConfig(ConfigNode& root) {
   if (c.max_time_s < c.min_time_s) {
     n.Fail("max_time_s", fmt::format("{} is below min_time_s ({})", c.max_time_s, c.min_time_s));
   }
-  n.Read("check_interval_s", &c.check_interval_s, Range::Positive());
+  n.Read("rest_window_s", &c.rest_window_s, Range::Positive());
+  n.Read("rest_samples", &c.rest_samples, Range::Closed(1, 1000));
   n.Read("rest_position_m", &c.rest_position_m, Range::Positive());
   n.Read("rest_rotation_rad", &c.rest_rotation_rad, Range::Positive());
   n.Read("mass_kg", &c.mass_kg, Range::Positive());
@@ -159,6 +161,7 @@ DropConfig ReadDropConfig(ConfigNode& root) {
   n.Read("margin_m", &c.margin_m, Range{0, 0.05, true});
   n.Read("sleep_linear_mps", &c.sleep_linear_mps, Range::NonNegative());
   n.Read("sleep_angular_radps", &c.sleep_angular_radps, Range::NonNegative());
+  n.Read("sleep_at_rest", &c.sleep_at_rest);
   std::vector<double> lo(c.spawn_min.data(), c.spawn_min.data() + 3);
   std::vector<double> hi(c.spawn_max.data(), c.spawn_max.data() + 3);
   n.Read("spawn_min", &lo, 3, Range::Any());
@@ -365,38 +368,56 @@ class Dropper::World {
   DropResult Run(DropResult result) {
     const DropConfig& cfg = impl_.config;
     const btScalar dt = static_cast<btScalar>(1.0 / cfg.step_hz);
-    const long long steps_per_check =
-        std::max(1LL, std::llround(cfg.check_interval_s * cfg.step_hz));
+    const long long window_steps = std::max(1LL, std::llround(cfg.rest_window_s * cfg.step_hz));
+    const long long sample_steps = std::max(1LL, window_steps / cfg.rest_samples);
+    const std::size_t samples = static_cast<std::size_t>(window_steps / sample_steps);
     const long long min_steps = std::llround(cfg.min_time_s * cfg.step_hz);
     const long long max_steps = std::max(1LL, std::llround(cfg.max_time_s * cfg.step_hz));
-    std::vector<btTransform> last(bodies_.size());
-    for (std::size_t i = 0; i < bodies_.size(); ++i) last[i] = bodies_[i]->getWorldTransform();
+    // history[i]: body i's poses at the last `samples` + 1 sample steps, oldest first.
+    std::vector<std::deque<btTransform>> history(bodies_.size());
+    for (std::size_t i = 0; i < bodies_.size(); ++i)
+      history[i].push_back(bodies_[i]->getWorldTransform());
     std::vector<bool> still(bodies_.size(), false);
     long long step = 0;
     bool all_still = bodies_.empty();
     while (step < max_steps) {
       world_.stepSimulation(dt, 0, dt);
       ++step;
-      if (step % steps_per_check != 0) continue;
+      if (step % sample_steps != 0) continue;
       all_still = true;
+      bool all_asleep = true;
       for (std::size_t i = 0; i < bodies_.size(); ++i) {
-        const btTransform now = bodies_[i]->getWorldTransform();
-        const double moved = (now.getOrigin() - last[i].getOrigin()).length();
-        const btQuaternion dq = now.getRotation() * last[i].getRotation().inverse();
-        const double turned = 2.0 * std::acos(std::min(1.0, std::abs(double(dq.getW()))));
-        still[i] = moved <= cfg.rest_position_m && turned <= cfg.rest_rotation_rad;
-        if (!still[i] && step + steps_per_check > max_steps) {
+        btRigidBody& body = *bodies_[i];
+        const btTransform now = body.getWorldTransform();
+        auto& h = history[i];
+        h.push_back(now);
+        if (h.size() > samples + 1) h.pop_front();
+        double moved = 0, turned = 0;
+        for (const btTransform& then : h) {
+          moved = std::max(moved, double((now.getOrigin() - then.getOrigin()).length()));
+          const btQuaternion dq = now.getRotation() * then.getRotation().inverse();
+          turned = std::max(turned, 2.0 * std::acos(std::min(1.0, std::abs(double(dq.getW())))));
+        }
+        const bool asleep = cfg.sleep_at_rest && body.getActivationState() == ISLAND_SLEEPING;
+        still[i] = asleep || (h.size() == samples + 1 && moved <= cfg.rest_position_m &&
+                              turned <= cfg.rest_rotation_rad);
+        if (still[i] && !asleep && cfg.sleep_at_rest && body.getActivationState() == ACTIVE_TAG) {
+          // Bullet sends the island to sleep once all of its bodies want to; a body faster
+          // than the sleep speeds turns itself active again.
+          body.setActivationState(WANTS_DEACTIVATION);
+        }
+        if (!still[i] && step + sample_steps > max_steps) {
           log::Debug(
               "drop: '{}' still moving after {:.1f} s: {:.2f} mm and {:.3f} rad in the "
-              "last {:.1f} s, at z = {:.3f} m, {}",
+              "last {:.2f} s, at z = {:.3f} m, {}",
               impl_.names[static_cast<std::size_t>(objects_[i])],
-              static_cast<double>(step) / cfg.step_hz, 1000 * moved, turned, cfg.check_interval_s,
-              now.getOrigin().z(), bodies_[i]->isActive() ? "awake" : "asleep");
+              static_cast<double>(step) / cfg.step_hz, 1000 * moved, turned, cfg.rest_window_s,
+              now.getOrigin().z(), body.isActive() ? "awake" : "asleep");
         }
         all_still = all_still && still[i];
-        last[i] = now;
+        all_asleep = all_asleep && asleep;
       }
-      if (all_still && step >= min_steps) break;
+      if ((all_still || all_asleep) && step >= min_steps) break;
     }
     result.diagnostics.simulated_time_s = static_cast<double>(step) / cfg.step_hz;
     result.diagnostics.all_at_rest = all_still;

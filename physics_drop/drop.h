@@ -18,19 +18,28 @@
 namespace cad2skill::physics_drop {
 
 struct DropConfig {
-  double step_hz = 480;  // fixed simulation rate
+  double step_hz = 240;  // fixed simulation rate
   int solver_iterations = 20;
-  double min_time_s = 3;            // simulate at least this long
-  double max_time_s = 10;           // and at most this long
-  double check_interval_s = 1;      // "at rest" compares poses this far apart
-  double rest_position_m = 0.002;   // largest position change over one interval at rest
-  double rest_rotation_rad = 0.02;  // largest rotation change over one interval at rest
+  double min_time_s = 0.5;  // simulate at least this long
+  double max_time_s = 10;   // and at most this long
+  // At rest: over the last `rest_window_s`, no pose sampled `rest_samples` times per window
+  // (evenly, the window's start included) is farther than `rest_position_m` or turned more than
+  // `rest_rotation_rad` from the current one. rest_samples 1 compares the window's ends only.
+  double rest_window_s = 0.25;
+  int rest_samples = 8;
+  double rest_position_m = 0.002;
+  double rest_rotation_rad = 0.01;
+  // A body found at rest is handed to Bullet's deactivation at once (instead of after its two
+  // seconds below the sleep speeds): its island sleeps when all of its bodies are slow, and
+  // wakes when hit. The scene also ends when every body sleeps.
+  bool sleep_at_rest = true;
   double mass_kg = 1.0;
   double friction = 1.0;
   double linear_damping = 0.99;
   double angular_damping = 0.99;
   double margin_m = 0.001;  // collision margin (hulls are shrunk by it)
-  // A body slower than these for two seconds is put to sleep (frozen until hit).
+  // A body slower than these for two seconds (or at rest, with sleep_at_rest) sleeps: frozen
+  // until hit.
   double sleep_linear_mps = 0.01;
   double sleep_angular_radps = 0.05;
   Eigen::Vector3d spawn_min{-0.2, -0.2, 0.05};  // spawn box (world frame, metres)

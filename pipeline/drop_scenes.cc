@@ -1,5 +1,6 @@
 #include "pipeline/drop_scenes.h"
 
+#include <algorithm>
 #include <atomic>
 #include <mutex>
 #include <thread>
@@ -83,7 +84,8 @@ DropRunSummary RunDrop(const ProjectConfig& config, const DropRunOptions& option
         WriteFileAtomic(file, scene::SceneToJson(record));
         std::lock_guard lock(mutex);
         ++summary.written;
-        summary.not_at_rest += record.diagnostics.all_at_rest ? 0 : 1;
+        if (!record.diagnostics.all_at_rest) summary.not_at_rest.push_back(index);
+        summary.simulated_s += record.diagnostics.simulated_time_s;
         summary.max_penetration_m =
             std::max(summary.max_penetration_m, record.diagnostics.max_penetration_m);
         log::Debug("scene {}: {} instances, {:.2f} s simulated, at rest: {}, penetration {:.2f} mm",
@@ -102,11 +104,23 @@ DropRunSummary RunDrop(const ProjectConfig& config, const DropRunOptions& option
   worker();
   for (auto& t : threads) t.join();
   if (failure) std::rethrow_exception(failure);
+  std::sort(summary.not_at_rest.begin(), summary.not_at_rest.end());
   log::Info(
-      "drop: {} scene(s) written, {} already done, {} not at rest, deepest penetration "
-      "{:.2f} mm -> {}",
-      summary.written, summary.skipped, summary.not_at_rest, 1000 * summary.max_penetration_m,
+      "drop: {} scene(s) written ({:.2f} s simulated on average), {} already done, {} not at "
+      "rest, deepest penetration {:.2f} mm -> {}",
+      summary.written, summary.written ? summary.simulated_s / summary.written : 0.0,
+      summary.skipped, summary.not_at_rest.size(), 1000 * summary.max_penetration_m,
       options.out.string());
+  if (!summary.not_at_rest.empty()) {
+    std::string list;
+    for (std::size_t i = 0; i < summary.not_at_rest.size() && i < 20; ++i)
+      list += (i ? ", " : "") + std::to_string(summary.not_at_rest[i]);
+    if (summary.not_at_rest.size() > 20) list += ", ...";
+    log::Warn(
+        "drop: {} scene(s) reached drop.max_time_s ({} s) with a body still moving (scene {}); "
+        "they keep the poses of that moment (--log-level debug names the bodies)",
+        summary.not_at_rest.size(), config.drop.max_time_s, list);
+  }
   return summary;
 }
 

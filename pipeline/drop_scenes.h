@@ -3,6 +3,7 @@
 
 #include <filesystem>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json_fwd.hpp>
 
@@ -21,8 +22,9 @@ struct DropRunOptions {
 
 struct DropRunSummary {
   int written = 0;
-  int skipped = 0;  // already present with the same config hash (resumed run)
-  int not_at_rest = 0;
+  int skipped = 0;               // already present with the same config hash (resumed run)
+  std::vector<int> not_at_rest;  // scenes that reached drop.max_time_s still moving, sorted
+  double simulated_s = 0;        // over the written scenes
   double max_penetration_m = 0;
 };
 

@@ -1,5 +1,7 @@
 #include "physics_drop/drop.h"
 
+#include <cmath>
+
 #include <gtest/gtest.h>
 
 #include "assets/builtin_objects.h"
@@ -75,6 +77,92 @@ TEST(Drop, TwentyFiveInstancesOfTheSixObjectsSettleInsideTheRoom) {
     EXPECT_GT(inst.world_from_object.translation().z(), 0.0);
     EXPECT_LT(inst.world_from_object.translation().head<2>().norm(), 2.0);
   }
+}
+
+// Continues a settled scene for `seconds` at 480 Hz with no early stop and no sleep hint: the
+// largest distance any instance then moves.
+double LargestMoveAfter(const std::vector<scene::LoadedObject>& objects, const DropResult& r,
+                        double seconds) {
+  DropConfig reference;
+  reference.step_hz = 480;
+  reference.sleep_at_rest = false;
+  reference.min_time_s = reference.max_time_s = seconds;
+  const Dropper later(objects, scene::RoomSpec{}, reference);
+  const DropResult l = later.Settle(r.instances);
+  double moved = 0;
+  for (std::size_t i = 0; i < r.instances.size(); ++i) {
+    moved = std::max(moved, (l.instances[i].world_from_object.translation() -
+                             r.instances[i].world_from_object.translation())
+                                .norm());
+  }
+  return moved;
+}
+
+TEST(Drop, ASceneEndsWhenItIsAtRestAndThePosesStayPut) {
+  const auto objects = PaperObjects();
+  const DropConfig cfg;
+  const Dropper dropper(objects, scene::RoomSpec{}, cfg);
+  std::vector<int> instances = {0, 1};
+  for (int i = 0; i < 23; ++i) instances.push_back(2 + i % 4);
+  for (std::uint64_t seed : {11, 12, 13}) {
+    Rng rng(seed);
+    const DropResult r = dropper.Drop(instances, rng);
+    EXPECT_TRUE(r.diagnostics.all_at_rest) << "seed " << seed;
+    // Falling from up to 0.6 m and tumbling takes about a second; far from max_time_s.
+    EXPECT_LT(r.diagnostics.simulated_time_s, 4.0) << "seed " << seed;
+    EXPECT_GE(r.diagnostics.simulated_time_s, cfg.min_time_s);
+    // Resting, not frozen mid-fall: another second of simulation moves nothing by 5 mm.
+    const double moved = LargestMoveAfter(objects, r, 1.0);
+    EXPECT_LT(moved, 0.005) << "seed " << seed;
+  }
+}
+
+TEST(Drop, RestIsJudgedOverAWholeWindow) {
+  // A box released 30 cm up with no minimum time, sampled every step: in its first step it
+  // moves far less than rest_position_m, so a test that did not wait for a full window of
+  // samples would stop it in the air.
+  const Eigen::Vector3d size(0.10, 0.06, 0.04);
+  std::vector<scene::LoadedObject> objects = {FromMesh("box", assets::MakeBox(size))};
+  DropConfig cfg;
+  cfg.min_time_s = 0;
+  cfg.rest_samples = static_cast<int>(cfg.rest_window_s * cfg.step_hz);
+  const Dropper dropper(objects, scene::RoomSpec{}, cfg);
+  scene::PlacedInstance box;
+  box.object = 0;
+  box.world_from_object.translation() = Eigen::Vector3d(0, 0, 0.3);
+  const DropResult r = dropper.Settle({box});
+  EXPECT_TRUE(r.diagnostics.all_at_rest);
+  EXPECT_NEAR(r.instances[0].world_from_object.translation().z(), 0.02, 1e-3);
+  EXPECT_GE(r.diagnostics.simulated_time_s, 0.25 + cfg.rest_window_s);
+
+  // One sample a window compares the window's ends: the scene ends on a window boundary.
+  cfg.rest_window_s = 1;
+  cfg.rest_samples = 1;
+  cfg.sleep_at_rest = false;
+  const DropResult ends = Dropper(objects, scene::RoomSpec{}, cfg).Settle({box});
+  EXPECT_TRUE(ends.diagnostics.all_at_rest);
+  EXPECT_DOUBLE_EQ(ends.diagnostics.simulated_time_s,
+                   std::round(ends.diagnostics.simulated_time_s));
+  EXPECT_NEAR(ends.instances[0].world_from_object.translation().z(), 0.02, 1e-3);
+}
+
+TEST(Drop, RestSettingsAreChecked) {
+  auto issues = [](const std::string& yaml) -> std::string {
+    try {
+      auto doc = ConfigDocument::LoadString(yaml, "d.yaml");
+      auto root = doc.Root();
+      ReadDropConfig(root);
+      doc.ThrowIfErrors();
+    } catch (const ConfigError& e) {
+      return e.what();
+    }
+    return "";
+  };
+  EXPECT_EQ(issues("drop: {rest_window_s: 0.5, rest_samples: 4, sleep_at_rest: false}\n"), "");
+  EXPECT_NE(issues("drop: {rest_samples: 0}\n").find("drop.rest_samples"), std::string::npos);
+  EXPECT_NE(issues("drop: {rest_window_s: 0}\n").find("drop.rest_window_s"), std::string::npos);
+  EXPECT_NE(issues("drop: {sleep_at_rest: maybe}\n").find("drop.sleep_at_rest"), std::string::npos);
+  EXPECT_NE(issues("drop: {check_interval_s: 1}\n").find("unknown key"), std::string::npos);
 }
 
 TEST(Drop, OpenBoxIsDecomposedAndACuboidDroppedOverItEndsInside) {
