@@ -1,5 +1,5 @@
 cad2skill_library(cad2skill_assets
-  SOURCES mesh_loader.cc occt_import.cc primitives.cc builtin_objects.cc shapes.cc
+  SOURCES mesh_loader.cc import_guard.cc occt_import.cc primitives.cc builtin_objects.cc shapes.cc
   PUBLIC cad2skill_core
   PRIVATE assimp::assimp ${OCCT_LIBRARIES})
 target_include_directories(cad2skill_assets SYSTEM PRIVATE ${OCCT_INCLUDE_DIR})

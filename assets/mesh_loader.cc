@@ -9,6 +9,7 @@
 #include <fmt/format.h>
 #include <assimp/Importer.hpp>
 
+#include "assets/import_guard.h"
 #include "assets/occt_import.h"
 #include "core/error.h"
 #include "core/log.h"
@@ -164,12 +165,25 @@ Mesh LoadMesh(const std::filesystem::path& file, const LoadOptions& options, Loa
   if (ext == ".step" || ext == ".stp" || ext == ".iges" || ext == ".igs") {
     const bool step = ext == ".step" || ext == ".stp";
     // OpenCASCADE converts the file's declared units to millimetres.
-    mesh = TessellateCad(file, step ? CadFormat::kStep : CadFormat::kIges,
-                         options.linear_deflection_m * 1000.0, options.angular_deflection_rad,
-                         &r.source_meshes);
+    ImportResult imported = ImportInChild(file, "OpenCASCADE", options.import_timeout_s, [&] {
+      ImportResult i;
+      i.mesh = TessellateCad(file, step ? CadFormat::kStep : CadFormat::kIges,
+                             options.linear_deflection_m * 1000.0, options.angular_deflection_rad,
+                             &i.source_meshes);
+      return i;
+    });
+    mesh = std::move(imported.mesh);
+    r.source_meshes = imported.source_meshes;
     scale = 0.001;
   } else {
-    mesh = LoadWithAssimp(file, &r.source_meshes);
+    if (ext == ".ply") CheckPlyHeader(file);
+    ImportResult imported = ImportInChild(file, "assimp", options.import_timeout_s, [&] {
+      ImportResult i;
+      i.mesh = LoadWithAssimp(file, &i.source_meshes);
+      return i;
+    });
+    mesh = std::move(imported.mesh);
+    r.source_meshes = imported.source_meshes;
   }
   if (mesh.triangles.empty()) {
     throw Error(fmt::format("{}: no triangles in file", file.string()));

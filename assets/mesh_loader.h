@@ -26,6 +26,9 @@ struct LoadOptions {
   // STEP/IGES tessellation: maximum chord deviation (metres) and angular deflection (radians).
   double linear_deflection_m = 1e-4;
   double angular_deflection_rad = 0.2;
+  // The third-party import (assimp, OpenCASCADE) runs in a child process and is stopped after
+  // this long (import_guard.h).
+  double import_timeout_s = 300;
 };
 
 struct LoadReport {
@@ -41,7 +44,9 @@ const std::vector<std::string>& SupportedExtensions();
 // Loads every mesh of a file, merged into one object in metres (scene-graph transforms baked in),
 // keeping per-vertex normals and UVs where the file has them. Degenerate triangles are dropped
 // and counted; an open mesh gets a warning. Throws Error naming the file when it is missing,
-// unreadable, of an unsupported format, has no triangles or non-finite coordinates.
+// unreadable, of an unsupported format, has no triangles or non-finite coordinates, when its
+// PLY header does not match its body, or when the importer crashes or runs past
+// `import_timeout_s` (it runs in a child process).
 Mesh LoadMesh(const std::filesystem::path& file, const LoadOptions& options,
               LoadReport* report = nullptr);
 

@@ -12,8 +12,12 @@
 #include <assimp/Exporter.hpp>
 #include <assimp/Importer.hpp>
 
+#include <unistd.h>
+
+#include <csignal>
 #include <numbers>
 
+#include "assets/import_guard.h"
 #include "assets/primitives.h"
 #include "core/error.h"
 #include "core/io.h"
@@ -192,6 +196,107 @@ TEST_F(MeshLoaderTest, BadInputGetsClearErrors) {
   expect_error(dir_ / "broken.step", "STEP");
   std::filesystem::create_directories(dir_ / "folder.obj");
   expect_error(dir_ / "folder.obj", "not a regular file");
+}
+
+// The cases that crashed libassimp or made it spin (issue 21), and more: each is an error naming
+// the file before assimp sees it.
+TEST_F(MeshLoaderTest, DamagedPlyHeadersAndBodiesAreErrors) {
+  const auto expect_error = [](const std::filesystem::path& p, const std::string& text) {
+    try {
+      LoadMesh(p, {});
+      ADD_FAILURE() << "no error for " << p;
+    } catch (const Error& e) {
+      EXPECT_THAT(e.what(), HasSubstr(text)) << p;
+      EXPECT_THAT(e.what(), HasSubstr(p.string()));
+    }
+  };
+  const std::string header =
+      "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n"
+      "property float z\nelement face 1\nproperty list uchar int vertex_indices\n";
+  const std::string body = "0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+  // A valid one loads (the guard does not refuse good files).
+  WriteFileAtomic(dir_ / "good.ply", header + "end_header\n" + body);
+  EXPECT_EQ(LoadMesh(dir_ / "good.ply", {}).NumTriangles(), 1u);
+  // ASCII without end_header (spun forever in assimp), cut inside its header.
+  WriteFileAtomic(dir_ / "no_end.ply", header + body);
+  expect_error(dir_ / "no_end.ply", "unknown header line");
+  WriteFileAtomic(dir_ / "cut_header.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty flo");
+  expect_error(dir_ / "cut_header.ply", "no 'end_header' line");
+  // end_header misspelt in a binary file (crashed assimp).
+  std::string binary =
+      "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\n"
+      "property float y\nproperty float z\nelement face 1\n"
+      "property list uchar int vertex_indices\nend_headr\n";
+  binary.append(200, '\x7f');
+  WriteFileAtomic(dir_ / "misspelt.ply", binary);
+  expect_error(dir_ / "misspelt.ply", ":9: PLY header: unknown header line ('end_headr')");
+  // ASCII missing its last bytes (loaded with a warning before).
+  WriteFileAtomic(dir_ / "cut_body.ply", header + "end_header\n" + body.substr(0, body.size() - 3));
+  expect_error(dir_ / "cut_body.ply", "ends inside element 'face' row 1 of 1");
+  WriteFileAtomic(dir_ / "word.ply", header + "end_header\n0 0 zero\n1 0 0\n0 1 0\n3 0 1 2\n");
+  expect_error(dir_ / "word.ply",
+               ":10: PLY value 'zero' of element 'vertex' row 1 is not a number");
+  // Binary declaring more than it holds.
+  std::string big =
+      "ply\nformat binary_little_endian 1.0\nelement vertex 4000000000\nproperty float x\n"
+      "property float y\nproperty float z\nend_header\n";
+  big.append(36, '\0');
+  WriteFileAtomic(dir_ / "big.ply", big);
+  expect_error(dir_ / "big.ply", "element 'vertex' needs 4000000000 rows of 12 bytes");
+  std::string lists =
+      "ply\nformat binary_little_endian 1.0\nelement face 2\n"
+      "property list uchar int vertex_indices\nend_header\n";
+  lists += std::string("\x03", 1) + std::string(12, '\0') + std::string("\x03", 1);
+  WriteFileAtomic(dir_ / "lists.ply", lists);
+  expect_error(dir_ / "lists.ply", "ends inside element 'face' row 2 of 2");
+  WriteFileAtomic(dir_ / "type.ply",
+                  "ply\nformat ascii 1.0\nelement vertex 1\nproperty float3 x\n"
+                  "end_header\n0\n");
+  expect_error(dir_ / "type.ply", ":4: PLY header: unknown property type 'float3'");
+  WriteFileAtomic(dir_ / "count.ply", "ply\nformat ascii 1.0\nelement vertex -3\nend_header\n");
+  expect_error(dir_ / "count.ply", "element count '-3' is not a whole number");
+  WriteFileAtomic(dir_ / "magic.ply", "PLY!\n");
+  expect_error(dir_ / "magic.ply", "not a PLY file");
+}
+
+TEST(ImportGuard, ACrashAHangAndAnErrorInTheImporterBecomeErrorsNamingTheFile) {
+  const std::filesystem::path f = "/parts/bad.ply";
+  const auto message = [&](const std::function<ImportResult()>& import, double timeout_s) {
+    try {
+      ImportInChild(f, "assimp", timeout_s, import);
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  const std::string crash = message(
+      [] {
+        std::raise(SIGSEGV);
+        return ImportResult{};
+      },
+      30);
+  EXPECT_THAT(crash, HasSubstr("/parts/bad.ply: the mesh importer (assimp) crashed"));
+  EXPECT_THAT(crash, HasSubstr("SIGSEGV"));
+  const std::string hang = message(
+      [] {
+        for (;;) pause();
+        return ImportResult{};
+      },
+      0.5);
+  EXPECT_THAT(hang, HasSubstr("/parts/bad.ply: the mesh importer (assimp) did not finish within "
+                              "0.5 s"));
+  EXPECT_EQ(message([]() -> ImportResult { throw Error("x.ply: assimp: no faces"); }, 30),
+            "x.ply: assimp: no faces");
+  // What the child makes arrives whole.
+  ImportResult made;
+  made.mesh = MakeBox({1, 2, 3});
+  made.source_meshes = 7;
+  const ImportResult got = ImportInChild(f, "assimp", 30, [&] { return made; });
+  EXPECT_EQ(got.source_meshes, 7u);
+  EXPECT_EQ(got.mesh.positions, made.mesh.positions);
+  EXPECT_EQ(got.mesh.normals, made.mesh.normals);
+  EXPECT_EQ(got.mesh.uvs, made.mesh.uvs);
+  EXPECT_EQ(got.mesh.triangles, made.mesh.triangles);
 }
 
 TEST_F(MeshLoaderTest, DegenerateTrianglesAreDroppedAndOpenMeshesCounted) {

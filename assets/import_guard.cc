@@ -1,0 +1,438 @@
+#include "assets/import_guard.h"
+
+#include <poll.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <charconv>
+#include <chrono>
+#include <cstdint>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <string_view>
+#include <vector>
+
+#include <fmt/format.h>
+
+#include "core/error.h"
+
+namespace cad2skill::assets {
+namespace {
+
+// Buffered sequential reads of a file, for walking a PLY body without loading it whole.
+class Reader {
+ public:
+  Reader(std::ifstream& in, std::uint64_t offset) : in_(in), buf_(1 << 20) {
+    in_.clear();
+    in_.seekg(static_cast<std::streamoff>(offset));
+  }
+  // The next byte, or -1 at the end of the file.
+  int Get() {
+    if (pos_ == len_ && !Fill()) return -1;
+    return static_cast<unsigned char>(buf_[pos_++]);
+  }
+  // Skips `n` bytes; false when the file ends first.
+  bool Skip(std::uint64_t n) {
+    while (n > 0) {
+      if (pos_ == len_ && !Fill()) return false;
+      const std::uint64_t take = std::min<std::uint64_t>(n, len_ - pos_);
+      pos_ += static_cast<std::size_t>(take);
+      n -= take;
+    }
+    return true;
+  }
+  // Reads `n` (at most 8) bytes into `out`; false when the file ends first.
+  bool Read(unsigned char* out, int n) {
+    for (int i = 0; i < n; ++i) {
+      const int c = Get();
+      if (c < 0) return false;
+      out[i] = static_cast<unsigned char>(c);
+    }
+    return true;
+  }
+
+ private:
+  bool Fill() {
+    in_.read(buf_.data(), static_cast<std::streamsize>(buf_.size()));
+    len_ = static_cast<std::size_t>(in_.gcount());
+    pos_ = 0;
+    return len_ > 0;
+  }
+  std::ifstream& in_;
+  std::vector<char> buf_;
+  std::size_t pos_ = 0, len_ = 0;
+};
+
+// Bytes of a PLY scalar type, or 0 for an unknown name.
+int PlyTypeBytes(std::string_view t) {
+  if (t == "char" || t == "uchar" || t == "int8" || t == "uint8") return 1;
+  if (t == "short" || t == "ushort" || t == "int16" || t == "uint16") return 2;
+  if (t == "int" || t == "uint" || t == "int32" || t == "uint32" || t == "float" || t == "float32")
+    return 4;
+  if (t == "double" || t == "float64") return 8;
+  return 0;
+}
+
+bool PlyTypeIsInteger(std::string_view t) {
+  return t != "float" && t != "float32" && t != "double" && t != "float64";
+}
+
+struct PlyProperty {
+  std::string name;
+  int bytes = 0;        // the scalar's, or the list items'
+  int count_bytes = 0;  // > 0 for a list: bytes of its count
+  bool count_signed = false;
+};
+
+struct PlyElement {
+  std::string name;
+  std::uint64_t count = 0;
+  std::vector<PlyProperty> properties;
+};
+
+std::vector<std::string_view> Words(std::string_view line) {
+  std::vector<std::string_view> out;
+  std::size_t i = 0;
+  while (i < line.size()) {
+    while (i < line.size() && (line[i] == ' ' || line[i] == '\t')) ++i;
+    const std::size_t start = i;
+    while (i < line.size() && line[i] != ' ' && line[i] != '\t') ++i;
+    if (i > start) out.push_back(line.substr(start, i - start));
+  }
+  return out;
+}
+
+// The list count of a binary row as an unsigned number (a negative count is an error).
+bool ListCount(const unsigned char* b, const PlyProperty& p, bool big_endian, std::uint64_t* n) {
+  std::uint64_t v = 0;
+  for (int i = 0; i < p.count_bytes; ++i) {
+    const int k = big_endian ? i : p.count_bytes - 1 - i;
+    v = (v << 8) | b[k];
+  }
+  if (p.count_signed && (v >> (8 * p.count_bytes - 1)) != 0) return false;
+  *n = v;
+  return true;
+}
+
+std::string SignalName(int sig) {
+  const char* name = sigabbrev_np(sig);
+  return name ? fmt::format("SIG{}", name) : fmt::format("signal {}", sig);
+}
+
+bool WriteAll(int fd, const void* data, std::size_t n) {
+  const char* p = static_cast<const char*>(data);
+  while (n > 0) {
+    const ssize_t w = ::write(fd, p, n);
+    if (w < 0 && errno == EINTR) continue;
+    if (w <= 0) return false;
+    p += w;
+    n -= static_cast<std::size_t>(w);
+  }
+  return true;
+}
+
+template <typename T>
+bool WriteVector(int fd, const std::vector<T>& v) {
+  const std::uint64_t n = v.size();
+  return WriteAll(fd, &n, sizeof n) && WriteAll(fd, v.data(), n * sizeof(T));
+}
+
+// Reads a result written by WriteVector from `bytes` at `*at`.
+template <typename T>
+bool ReadVector(const std::string& bytes, std::size_t* at, std::vector<T>* v) {
+  std::uint64_t n = 0;
+  if (bytes.size() - *at < sizeof n) return false;
+  std::memcpy(&n, bytes.data() + *at, sizeof n);
+  *at += sizeof n;
+  if (n > (bytes.size() - *at) / sizeof(T)) return false;
+  v->resize(static_cast<std::size_t>(n));
+  std::memcpy(static_cast<void*>(v->data()), bytes.data() + *at, n * sizeof(T));
+  *at += n * sizeof(T);
+  return true;
+}
+
+}  // namespace
+
+void CheckPlyHeader(const std::filesystem::path& file) {
+  const std::string f = file.string();
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw Error(fmt::format("{}: cannot open", f));
+  constexpr std::size_t kMaxHeader = 64 * 1024;
+  std::string head(kMaxHeader, '\0');
+  in.read(head.data(), static_cast<std::streamsize>(head.size()));
+  head.resize(static_cast<std::size_t>(in.gcount()));
+
+  std::vector<PlyElement> elements;
+  std::string format;
+  std::size_t pos = 0;
+  int line_no = 0;
+  bool ended = false;
+  while (pos < head.size()) {
+    const std::size_t nl = head.find('\n', pos);
+    if (nl == std::string::npos) break;
+    std::string_view line(head.data() + pos, nl - pos);
+    if (!line.empty() && line.back() == '\r') line.remove_suffix(1);
+    pos = nl + 1;
+    ++line_no;
+    const auto w = Words(line);
+    auto fail = [&](const std::string& what) {
+      return Error(fmt::format("{}:{}: PLY header: {} ('{}')", f, line_no, what, line));
+    };
+    if (line_no == 1) {
+      if (line != "ply") throw Error(fmt::format("{}: not a PLY file (no 'ply' on line 1)", f));
+      continue;
+    }
+    if (w.empty()) continue;
+    if (w[0] == "comment" || w[0] == "obj_info") continue;
+    if (w[0] == "format") {
+      if (w.size() != 3 ||
+          (w[1] != "ascii" && w[1] != "binary_little_endian" && w[1] != "binary_big_endian"))
+        throw fail("format must be ascii, binary_little_endian or binary_big_endian");
+      format = std::string(w[1]);
+    } else if (w[0] == "element") {
+      PlyElement e;
+      if (w.size() != 3) throw fail("an element needs a name and a count");
+      const auto r = std::from_chars(w[2].data(), w[2].data() + w[2].size(), e.count);
+      if (r.ec != std::errc() || r.ptr != w[2].data() + w[2].size())
+        throw fail(fmt::format("element count '{}' is not a whole number", w[2]));
+      e.name = std::string(w[1]);
+      elements.push_back(std::move(e));
+    } else if (w[0] == "property") {
+      if (elements.empty()) throw fail("a property before any element");
+      PlyProperty p;
+      if (w.size() == 5 && w[1] == "list") {
+        p.count_bytes = PlyTypeBytes(w[2]);
+        p.bytes = PlyTypeBytes(w[3]);
+        if (p.count_bytes == 0 || !PlyTypeIsInteger(w[2]) || p.bytes == 0)
+          throw fail("unknown or non-integer list count type");
+        p.count_signed = w[2][0] != 'u';
+        p.name = std::string(w[4]);
+      } else if (w.size() == 3) {
+        p.bytes = PlyTypeBytes(w[1]);
+        if (p.bytes == 0) throw fail(fmt::format("unknown property type '{}'", w[1]));
+        p.name = std::string(w[2]);
+      } else {
+        throw fail("a property is 'property TYPE NAME' or 'property list COUNT ITEM NAME'");
+      }
+      elements.back().properties.push_back(std::move(p));
+    } else if (w[0] == "end_header" && w.size() == 1) {
+      ended = true;
+      break;
+    } else {
+      throw fail("unknown header line");
+    }
+  }
+  if (!ended) {
+    throw Error(fmt::format("{}: PLY header has no 'end_header' line{} (a damaged or cut file)", f,
+                            head.size() == kMaxHeader
+                                ? fmt::format(" within its first {} KiB", kMaxHeader / 1024)
+                                : ""));
+  }
+  if (format.empty()) throw Error(fmt::format("{}: PLY header has no 'format' line", f));
+  if (elements.empty()) throw Error(fmt::format("{}: PLY header declares no elements", f));
+  for (const auto& e : elements) {
+    if (e.count > 0 && e.properties.empty())
+      throw Error(
+          fmt::format("{}: PLY element '{}' has {} rows but no properties", f, e.name, e.count));
+  }
+
+  // The body: walk every declared row, so that a cut file is found here and not in the parser.
+  Reader body(in, pos);
+  auto cut = [&](const PlyElement& e, std::uint64_t row) {
+    return Error(fmt::format(
+        "{}: PLY file ends inside element '{}' row {} of {} (the header declares more data than "
+        "the file holds: a cut or damaged file)",
+        f, e.name, row + 1, e.count));
+  };
+  if (format == "ascii") {
+    // One token at a time; a list's first token says how many follow.
+    std::uint64_t line = static_cast<std::uint64_t>(line_no) + 1;
+    std::string token;
+    std::uint64_t token_line = line;
+    auto next = [&]() {
+      token.clear();
+      int c = body.Get();
+      while (c == ' ' || c == '\t' || c == '\r' || c == '\n') {
+        if (c == '\n') ++line;
+        c = body.Get();
+      }
+      token_line = line;
+      while (c >= 0 && c != ' ' && c != '\t' && c != '\r' && c != '\n') {
+        token.push_back(static_cast<char>(c));
+        if (token.size() > 64) break;
+        c = body.Get();
+      }
+      if (c == '\n') ++line;
+      return !token.empty();
+    };
+    for (const auto& e : elements) {
+      for (std::uint64_t row = 0; row < e.count; ++row) {
+        for (const auto& p : e.properties) {
+          std::uint64_t items = 1;
+          if (p.count_bytes > 0) {
+            if (!next()) throw cut(e, row);
+            const auto r = std::from_chars(token.data(), token.data() + token.size(), items);
+            if (r.ec != std::errc() || r.ptr != token.data() + token.size())
+              throw Error(
+                  fmt::format("{}:{}: PLY list count '{}' of element '{}' row {} is not "
+                              "a whole number",
+                              f, token_line, token, e.name, row + 1));
+          }
+          for (std::uint64_t k = 0; k < items; ++k) {
+            if (!next()) throw cut(e, row);
+            char* end = nullptr;
+            std::strtod(token.c_str(), &end);
+            if (end != token.c_str() + token.size())
+              throw Error(
+                  fmt::format("{}:{}: PLY value '{}' of element '{}' row {} is not a "
+                              "number",
+                              f, token_line, token, e.name, row + 1));
+          }
+        }
+      }
+    }
+    return;
+  }
+  const bool big_endian = format == "binary_big_endian";
+  for (const auto& e : elements) {
+    bool fixed = true;
+    std::uint64_t row_bytes = 0;
+    for (const auto& p : e.properties) {
+      fixed = fixed && p.count_bytes == 0;
+      row_bytes += static_cast<std::uint64_t>(p.bytes);
+    }
+    if (fixed) {
+      if (e.count > 0 && (row_bytes > UINT64_MAX / e.count || !body.Skip(e.count * row_bytes))) {
+        throw Error(fmt::format(
+            "{}: PLY body is shorter than its header declares: element '{}' needs {} rows of {} "
+            "bytes (a cut or damaged file)",
+            f, e.name, e.count, row_bytes));
+      }
+      continue;
+    }
+    for (std::uint64_t row = 0; row < e.count; ++row) {
+      for (const auto& p : e.properties) {
+        if (p.count_bytes == 0) {
+          if (!body.Skip(static_cast<std::uint64_t>(p.bytes))) throw cut(e, row);
+          continue;
+        }
+        unsigned char b[8];
+        std::uint64_t items = 0;
+        if (!body.Read(b, p.count_bytes)) throw cut(e, row);
+        if (!ListCount(b, p, big_endian, &items))
+          throw Error(
+              fmt::format("{}: PLY element '{}' row {}: negative list count", f, e.name, row + 1));
+        if (!body.Skip(items * static_cast<std::uint64_t>(p.bytes))) throw cut(e, row);
+      }
+    }
+  }
+}
+
+ImportResult ImportInChild(const std::filesystem::path& file, const std::string& importer,
+                           double timeout_s, const std::function<ImportResult()>& import) {
+  int fds[2];
+  if (::pipe(fds) != 0)
+    throw Error(
+        fmt::format("{}: cannot start the import: {}", file.string(), std::strerror(errno)));
+  const pid_t pid = ::fork();
+  if (pid < 0) {
+    ::close(fds[0]);
+    ::close(fds[1]);
+    throw Error(
+        fmt::format("{}: cannot start the import: {}", file.string(), std::strerror(errno)));
+  }
+  if (pid == 0) {
+    // The child: the parent's stop handlers would remove the parent's temporaries; a signal
+    // simply ends the child. Exits with _exit: no destructors of the parent's state.
+    ::signal(SIGINT, SIG_DFL);
+    ::signal(SIGTERM, SIG_DFL);
+    ::close(fds[0]);
+    const int out = fds[1];
+    std::uint8_t status = 0;
+    try {
+      const ImportResult r = import();
+      const std::uint64_t meshes = r.source_meshes;
+      const bool ok = WriteAll(out, &status, 1) && WriteAll(out, &meshes, sizeof meshes) &&
+                      WriteVector(out, r.mesh.positions) && WriteVector(out, r.mesh.normals) &&
+                      WriteVector(out, r.mesh.uvs) && WriteVector(out, r.mesh.triangles);
+      ::_exit(ok ? 0 : 3);
+    } catch (const std::exception& e) {
+      status = 1;
+      const std::string what = e.what();
+      const std::uint64_t n = what.size();
+      WriteAll(out, &status, 1);
+      WriteAll(out, &n, sizeof n);
+      WriteAll(out, what.data(), what.size());
+      ::_exit(0);
+    } catch (...) {
+      ::_exit(4);
+    }
+  }
+  ::close(fds[1]);
+  std::string bytes;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
+  bool timed_out = false;
+  char buf[1 << 16];
+  for (;;) {
+    const double left =
+        std::chrono::duration<double>(deadline - std::chrono::steady_clock::now()).count();
+    if (left <= 0) {
+      timed_out = true;
+      break;
+    }
+    pollfd p{fds[0], POLLIN, 0};
+    const int ready = ::poll(&p, 1, static_cast<int>(std::min(left * 1000.0, 1000.0)) + 1);
+    if (ready < 0 && errno == EINTR) continue;
+    if (ready <= 0) continue;
+    const ssize_t n = ::read(fds[0], buf, sizeof buf);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) break;
+    bytes.append(buf, static_cast<std::size_t>(n));
+  }
+  ::close(fds[0]);
+  if (timed_out) ::kill(pid, SIGKILL);
+  int wstatus = 0;
+  while (::waitpid(pid, &wstatus, 0) < 0 && errno == EINTR) {
+  }
+  const std::string f = file.string();
+  if (timed_out) {
+    throw Error(fmt::format(
+        "{}: the mesh importer ({}) did not finish within {} s and was stopped (a damaged file "
+        "can make it loop; convert or repair the file)",
+        f, importer, timeout_s));
+  }
+  if (WIFSIGNALED(wstatus)) {
+    throw Error(
+        fmt::format("{}: the mesh importer ({}) crashed on this file ({}); the file is "
+                    "damaged or uses a variant it cannot read",
+                    f, importer, SignalName(WTERMSIG(wstatus))));
+  }
+  if (!WIFEXITED(wstatus) || WEXITSTATUS(wstatus) != 0 || bytes.empty()) {
+    throw Error(fmt::format("{}: the mesh importer ({}) failed (exit status {})", f, importer,
+                            WIFEXITED(wstatus) ? WEXITSTATUS(wstatus) : -1));
+  }
+  std::size_t at = 1;
+  if (bytes[0] == 1) {
+    std::vector<char> what;
+    if (!ReadVector(bytes, &at, &what))
+      throw Error(fmt::format("{}: the mesh importer ({}) failed", f, importer));
+    throw Error(std::string(what.begin(), what.end()));
+  }
+  ImportResult r;
+  std::uint64_t meshes = 0;
+  bool ok = bytes.size() >= at + sizeof meshes;
+  if (ok) {
+    std::memcpy(&meshes, bytes.data() + at, sizeof meshes);
+    at += sizeof meshes;
+  }
+  ok = ok && ReadVector(bytes, &at, &r.mesh.positions) && ReadVector(bytes, &at, &r.mesh.normals) &&
+       ReadVector(bytes, &at, &r.mesh.uvs) && ReadVector(bytes, &at, &r.mesh.triangles);
+  if (!ok) throw Error(fmt::format("{}: the mesh importer ({}) sent a short result", f, importer));
+  r.source_meshes = static_cast<std::size_t>(meshes);
+  return r;
+}
+
+}  // namespace cad2skill::assets
