@@ -13,7 +13,15 @@
 namespace cad2skill {
 
 bool IsOurTemporary(const std::filesystem::path& file) {
-  const std::string name = file.filename().string();
+  std::string name = file.filename().string();
+  // Video writers choose the container by the extension: `NAME.tmp-PID.avi` (detect's overlays).
+  if (name.size() > 4 && name.compare(name.size() - 4, 4, ".avi") == 0) {
+    name = name.substr(0, name.size() - 4);
+    const auto at = name.rfind(".tmp-");
+    if (at == std::string::npos || at == 0 || at + 5 >= name.size()) return false;
+    return std::all_of(name.begin() + static_cast<long>(at) + 5, name.end(),
+                       [](unsigned char c) { return std::isdigit(c); });
+  }
   const auto at = name.rfind(".tmp-");
   if (at == std::string::npos || at + 5 >= name.size()) return false;
   const std::string pid = name.substr(at + 5);

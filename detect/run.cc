@@ -1,6 +1,7 @@
 #include "detect/run.h"
 
 #include <fnmatch.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <chrono>
@@ -14,8 +15,10 @@
 #include <opencv2/videoio.hpp>
 
 #include "core/error.h"
+#include "core/image_check.h"
 #include "core/io.h"
 #include "core/log.h"
+#include "core/temp_files.h"
 #include "detect/dataset.h"
 #include "detect/plots.h"
 
@@ -131,8 +134,15 @@ bool FrameSource::Next(Frame& frame) {
       ++next_item_;
       frame.source = item.path;
       frame.index = 0;
-      frame.bgr = cv::imread(item.path.string(), cv::IMREAD_COLOR);
-      if (frame.bgr.empty()) throw Error("cannot read image " + item.path.string());
+      try {
+        CheckImageFile(item.path);
+        frame.bgr = cv::imread(item.path.string(), cv::IMREAD_COLOR);
+        if (frame.bgr.empty()) throw Error(item.path.string() + ": cannot decode image");
+      } catch (const Error& e) {
+        log::Warn("detect: skipped: {}", e.what());
+        skipped_.push_back(e.what());
+        continue;
+      }
       frame.name = UniqueName(item.path.stem().string());
       return true;
     }
@@ -204,8 +214,17 @@ DetectRunSummary RunDetect(const DetectRunOptions& options) {
   fs::create_directories(out / "json");
   if (options.overlays) fs::create_directories(out / "overlays");
   DetectRunSummary summary;
+  // A video overlay is written under a temporary name (guarded for a clean stop) and renamed
+  // when its video ends: a stopped run leaves no half-written video under the final name.
   std::unique_ptr<cv::VideoWriter> writer;
-  fs::path writer_source;
+  std::unique_ptr<TemporaryGuard> writer_guard;
+  fs::path writer_source, writer_tmp, writer_final;
+  auto finish_video = [&] {
+    if (!writer) return;
+    writer.reset();
+    fs::rename(writer_tmp, writer_final);
+    writer_guard.reset();
+  };
   Frame frame;
   const auto start = std::chrono::steady_clock::now();
   auto last_report = start;
@@ -231,12 +250,17 @@ DetectRunSummary RunDetect(const DetectRunOptions& options) {
       DrawDetections(overlay, dets, detector.names());
       if (IsVideoFile(frame.source)) {
         if (!writer || writer_source != frame.source) {
+          finish_video();
           writer_source = frame.source;
-          const fs::path video_out = out / "overlays" / (frame.source.stem().string() + ".avi");
-          writer = std::make_unique<cv::VideoWriter>(video_out.string(),
+          writer_final = out / "overlays" / (frame.source.stem().string() + ".avi");
+          writer_tmp =
+              out / "overlays" /
+              (frame.source.stem().string() + ".tmp-" + std::to_string(::getpid()) + ".avi");
+          writer_guard = std::make_unique<TemporaryGuard>(writer_tmp);
+          writer = std::make_unique<cv::VideoWriter>(writer_tmp.string(), cv::CAP_OPENCV_MJPEG,
                                                      cv::VideoWriter::fourcc('M', 'J', 'P', 'G'),
                                                      30.0, overlay.size());
-          if (!writer->isOpened()) throw Error("cannot write video " + video_out.string());
+          if (!writer->isOpened()) throw Error("cannot write video " + writer_final.string());
         }
         writer->write(overlay);
       } else {
@@ -253,7 +277,8 @@ DetectRunSummary RunDetect(const DetectRunOptions& options) {
                 summary.frames / s);
     }
   }
-  writer.reset();
+  finish_video();
+  summary.skipped = frames.skipped();
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   summary.ms_per_frame = summary.frames ? 1000.0 * seconds / summary.frames : 0.0;
@@ -267,10 +292,17 @@ DetectRunSummary RunDetect(const DetectRunOptions& options) {
                   {"per_class", per_class},
                   {"ms_per_frame", summary.ms_per_frame},
                   {"conf", options.decode.conf},
-                  {"iou", options.decode.iou}};
+                  {"iou", options.decode.iou},
+                  {"skipped", summary.skipped}};
   WriteFileAtomic(out / "summary.json", j.dump(2) + "\n");
   log::Info("detect: {} frame(s), {} detection(s), {:.1f} ms/frame -> {}", summary.frames,
             summary.detections, summary.ms_per_frame, out.string());
+  if (!summary.skipped.empty()) {
+    throw Error(fmt::format(
+        "detect: {} image(s) could not be read and were skipped (each named above and in {}); "
+        "the other {} frame(s) are done",
+        summary.skipped.size(), (out / "summary.json").string(), summary.frames));
+  }
   return summary;
 }
 
@@ -287,8 +319,9 @@ ValidationReport Score(
   auto last_report = start;
   int done = 0;
   for (const auto& item : set.images) {
+    CheckImageFile(item.image);
     const cv::Mat img = cv::imread(item.image.string(), cv::IMREAD_COLOR);
-    if (img.empty()) throw Error("cannot read image " + item.image.string());
+    if (img.empty()) throw Error(item.image.string() + ": cannot decode image");
     const auto labels =
         ReadObbLabels(item.label, img.cols, img.rows, static_cast<int>(names.size()));
     auto preds = predict(img, item);

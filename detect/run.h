@@ -39,8 +39,11 @@ class FrameSource {
   FrameSource(const FrameSource&) = delete;
   FrameSource& operator=(const FrameSource&) = delete;
 
+  // The next frame. An image that cannot be read (missing, cut short, too large, undecodable)
+  // is skipped with a warning naming it, and listed in skipped().
   bool Next(Frame& frame);
   int total() const { return total_; }  // frames expected (videos by their frame count)
+  const std::vector<std::string>& skipped() const { return skipped_; }
 
  private:
   struct Item {
@@ -53,6 +56,7 @@ class FrameSource {
   int total_ = 0, video_frame_ = 0;
   std::unique_ptr<cv::VideoCapture> capture_;
   std::map<std::string, int> used_names_;
+  std::vector<std::string> skipped_;
 };
 
 std::vector<std::string> ReadNamesFromDataYaml(const std::filesystem::path& yaml);
@@ -72,8 +76,11 @@ struct DetectRunSummary {
   int detections = 0;
   std::map<std::string, int> per_class;
   double ms_per_frame = 0;
+  std::vector<std::string> skipped;  // why each unreadable image was skipped
 };
 
+// Detections of every frame of the sources. Images that cannot be read are skipped and the
+// others processed; then, with the outputs written, an Error lists how many were skipped.
 DetectRunSummary RunDetect(const DetectRunOptions& options);
 
 // Ultralytics save_txt for OBB: `class x1 y1 x2 y2 x3 y3 x4 y4 conf`, corners normalised.

@@ -14,6 +14,7 @@
 #include <opencv2/videoio.hpp>
 
 #include "core/error.h"
+#include "core/image_check.h"
 #include "core/io.h"
 #include "recording/realsense_bag.h"
 
@@ -233,6 +234,7 @@ Image<std::uint8_t> ReadColor(const Recording& rec, const FrameFiles& frame) {
     ++v.next;
     CheckSize(bgr, rec, rec.color_video);
   } else {
+    CheckImageFile(frame.color);
     bgr = cv::imread(frame.color.string(), cv::IMREAD_COLOR);
     CheckSize(bgr, rec, frame.color);
   }
@@ -248,6 +250,7 @@ Image<std::uint16_t> ReadDepthRaw(const Recording& rec, const FrameFiles& frame)
   if (rec.bag)
     return ReadBagDepth(*rec.bag, rec.bag->depth.at(static_cast<std::size_t>(frame.index)),
                         rec.intrinsics);
+  CheckImageFile(frame.depth);
   cv::Mat d = cv::imread(frame.depth.string(), cv::IMREAD_ANYDEPTH);
   CheckSize(d, rec, frame.depth);
   if (d.type() != CV_16UC1)

@@ -7,6 +7,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include "core/error.h"
+#include "core/image_check.h"
 
 namespace cad2skill::render {
 namespace {
@@ -114,6 +115,7 @@ Eigen::Vector3f Bilinear(const Image<float>& img, float u, float v) {
 }
 
 Image<float> ReadImage(const std::filesystem::path& file, int channels, bool srgb) {
+  CheckImageFile(file);
   const cv::Mat m =
       cv::imread(file.string(), channels == 1 ? cv::IMREAD_GRAYSCALE : cv::IMREAD_COLOR);
   if (m.empty()) throw Error(fmt::format("{}: cannot decode image", file.string()));

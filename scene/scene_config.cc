@@ -1,7 +1,7 @@
 #include "scene/scene_config.h"
 
+#include <algorithm>
 #include <cmath>
-
 #include <set>
 
 #include <fmt/format.h>
@@ -74,9 +74,21 @@ std::vector<LoadedObject> LoadObjects(const SceneSpec& spec) {
     } catch (const Error& e) {
       throw Error(fmt::format("object '{}': {}", o.name, e.what()));
     }
+    const Eigen::Vector3d size = Bounds(lo.mesh).Size();
     log::Debug("object '{}': {} triangles, bounds {:.4f} x {:.4f} x {:.4f} m", o.name,
-               lo.mesh.NumTriangles(), Bounds(lo.mesh).Size().x(), Bounds(lo.mesh).Size().y(),
-               Bounds(lo.mesh).Size().z());
+               lo.mesh.NumTriangles(), size.x(), size.y(), size.z());
+    // A part larger than half the room, or under a tenth of a millimetre, is a unit mistake
+    // (or not a part): it would be dropped and labelled as if it were one.
+    const double room = std::min(2 * spec.room.half_extent_m, spec.room.wall_height_m);
+    if (size.maxCoeff() > room / 2 || size.maxCoeff() < 1e-4) {
+      throw Error(fmt::format(
+          "object '{}': {} is {:.4g} x {:.4g} x {:.4g} m (read with unit: {}), {} (room: "
+          "half_extent_m {}, wall_height_m {}); check the object's `unit` (mm, cm, m, in)",
+          o.name, o.mesh.string(), size.x(), size.y(), size.z(), assets::UnitName(o.load.unit),
+          size.maxCoeff() < 1e-4 ? "under 0.1 mm across"
+                                 : fmt::format("larger than half the room ({} m)", room / 2),
+          spec.room.half_extent_m, spec.room.wall_height_m));
+    }
     out.push_back(std::move(lo));
   }
   return out;

@@ -9,6 +9,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "core/error.h"
+#include "core/image_check.h"
 
 namespace cad2skill::train_export {
 namespace fs = std::filesystem;
@@ -80,8 +81,9 @@ cv::Mat TrainDataset::LoadResized(int index, std::vector<Corners>& corners) cons
     img = cache_[static_cast<std::size_t>(index)];  // shared, never written
   }
   if (img.empty()) {
+    CheckImageFile(item.image);
     img = cv::imread(item.image.string(), cv::IMREAD_COLOR);
-    if (img.empty()) throw Error("cannot read image " + item.image.string());
+    if (img.empty()) throw Error(item.image.string() + ": cannot decode image");
     const double r = static_cast<double>(image_size_) / std::max(img.cols, img.rows);
     if (r != 1.0) {
       const int w = std::min(static_cast<int>(std::ceil(img.cols * r)), image_size_);

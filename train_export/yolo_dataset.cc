@@ -12,6 +12,7 @@
 
 #include "annotate/obb.h"
 #include "core/error.h"
+#include "core/image_check.h"
 #include "core/io.h"
 #include "core/log.h"
 #include "core/rng.h"
@@ -166,6 +167,7 @@ SceneLabels ConvertBopScene(const fs::path& bop_scene, int scene_index, const st
     }
     int width = cam.value("width", 0), height = cam.value("height", 0);
     if (width <= 0 || height <= 0) {
+      CheckImageFile(image);
       const cv::Mat header = cv::imread(image.string(), cv::IMREAD_UNCHANGED);
       if (header.empty()) throw Error(fmt::format("{}: cannot decode image", image.string()));
       width = header.cols;

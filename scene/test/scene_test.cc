@@ -1,7 +1,11 @@
+#include <filesystem>
+
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "assets/primitives.h"
 #include "core/config.h"
+#include "core/error.h"
 #include "scene/scene_config.h"
 #include "scene/scene_record.h"
 
@@ -103,6 +107,47 @@ TEST(SceneRecord, MalformedFilesNameTheKey) {
   } catch (const Error& e) {
     EXPECT_THAT(e.what(), HasSubstr("y.json: not valid JSON"));
   }
+}
+
+}  // namespace
+}  // namespace cad2skill::scene
+
+namespace cad2skill::scene {
+namespace {
+
+// A 20,000 km cube (a unit mistake) was dropped into the 4 m room and labelled; a part under a
+// tenth of a millimetre is one too.
+TEST(LoadObjects, PartsLargerThanHalfTheRoomOrUnderATenthOfAMillimetreAreErrors) {
+  const auto dir = std::filesystem::temp_directory_path() / "cad2skill_scene_sizes";
+  std::filesystem::create_directories(dir);
+  assets::WriteObj(assets::MakeBox({2e10, 2e10, 2e10}), dir / "huge.obj");
+  assets::WriteObj(assets::MakeBox({0.05, 0.05, 0.05}), dir / "speck.obj");
+  assets::WriteObj(assets::MakeBox({50, 30, 20}), dir / "part.obj");
+  auto load = [&](const std::string& file, assets::Unit unit) -> std::string {
+    SceneSpec spec;
+    ObjectSpec o;
+    o.name = "p";
+    o.mesh = dir / file;
+    o.load.unit = unit;
+    spec.objects.push_back(o);
+    try {
+      LoadObjects(spec);
+    } catch (const Error& e) {
+      return e.what();
+    }
+    return "";
+  };
+  EXPECT_THAT(load("huge.obj", assets::Unit::kMillimetre),
+              ::testing::HasSubstr("object 'p': " + (dir / "huge.obj").string() +
+                                   " is 2e+07 x 2e+07 x 2e+07 m (read with unit: mm), larger "
+                                   "than half the room (2 m)"));
+  EXPECT_THAT(load("speck.obj", assets::Unit::kMillimetre),
+              ::testing::HasSubstr("under 0.1 mm across"));
+  EXPECT_EQ(load("part.obj", assets::Unit::kMillimetre), "");
+  // The same part read in metres is 50 m long.
+  EXPECT_THAT(load("part.obj", assets::Unit::kMetre),
+              ::testing::HasSubstr("check the object's `unit`"));
+  std::filesystem::remove_all(dir);
 }
 
 }  // namespace

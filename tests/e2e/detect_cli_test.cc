@@ -172,5 +172,34 @@ TEST_F(DetectCli, BadInputGetsClearErrors) {
   EXPECT_THAT(r.err, HasSubstr("source not found"));
 }
 
+// A cut JPEG in a folder was decoded by libjpeg with only "Premature end of JPEG file" on stderr
+// (exit 0), and an image too large for OpenCV stopped the whole folder: now each bad image is
+// skipped with a warning naming it, the others are done, and the run ends with an error.
+TEST_F(DetectCli, BadImagesInAFolderAreSkippedNamedAndTheRunFails) {
+  std::vector<uchar> jpeg;
+  cv::imencode(".jpg", cv::Mat(96, 128, CV_8UC3, cv::Scalar(10, 200, 30)), jpeg);
+  fs::create_directories(dir_ / "mixed");
+  fs::copy_file(dir_ / "ds/images/val/img0.png", dir_ / "mixed/good.png");
+  std::ofstream(dir_ / "mixed/cut.jpg", std::ios::binary)
+      .write(reinterpret_cast<const char*>(jpeg.data()),
+             static_cast<std::streamsize>(jpeg.size() / 2));
+  // A PNG whose header says 60000 x 60000.
+  std::string png = ReadFile(dir_ / "ds/images/val/img1.png");
+  const unsigned char big[8] = {0, 0, 0xEA, 0x60, 0, 0, 0xEA, 0x60};
+  png.replace(16, 8, reinterpret_cast<const char*>(big), 8);
+  std::ofstream(dir_ / "mixed/huge.png", std::ios::binary) << png;
+  const auto r =
+      RunCli(dir_, "detect --model " + P("model.onnx") + " " + P("mixed") + " --out " + P("det"));
+  EXPECT_EQ(r.code, 1);
+  EXPECT_THAT(r.err, HasSubstr(P("mixed/cut.jpg") + ": JPEG file is cut short"));
+  EXPECT_THAT(r.err, HasSubstr(P("mixed/huge.png") + ": image of 60000 x 60000 pixels is larger"));
+  EXPECT_THAT(r.err, HasSubstr("2 image(s) could not be read and were skipped"));
+  EXPECT_TRUE(fs::exists(dir_ / "det/json/good.json"));
+  EXPECT_FALSE(fs::exists(dir_ / "det/json/cut.json"));
+  const auto summary = nlohmann::json::parse(ReadFile(dir_ / "det/summary.json"));
+  EXPECT_EQ(summary["frames"], 1);
+  EXPECT_EQ(summary["skipped"].size(), 2u);
+}
+
 }  // namespace
 }  // namespace cad2skill
