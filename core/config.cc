@@ -479,7 +479,7 @@ void ApplyOverride(ConfigDocument::State& state, const std::string& text) {
     const std::string& seg = segments[i];
     const bool last = i + 1 == segments.size();
     if (cur.IsSequence()) {
-      if (!IsIndex(seg) || std::stoul(seg) >= cur.size()) {
+      if (!IsIndex(seg) || seg.size() > 9 || std::stoul(seg) >= cur.size()) {
         state.issues.push_back(
             fmt::format("{}: '{}' is not an index of the list at '{}' ({} items)", where, seg,
                         reported, cur.size()));

@@ -10,6 +10,7 @@
 
 #include "core/error.h"
 #include "core/log.h"
+#include "core/parse.h"
 
 namespace cad2skill::recording {
 namespace fs = std::filesystem;
@@ -119,7 +120,7 @@ Recording OpenBagRecording(const fs::path& file) {
     if (std::regex_match(c.topic, m, units_re)) units = &c;
     if (!std::regex_match(c.topic, m, stream_re)) continue;
     Stream& s = m[2] == "Color" ? color : depth;
-    const int index = std::stoi(m[3]);
+    const int index = static_cast<int>(ParseInteger(m[3].str(), "topic " + c.topic, 0, 1 << 20));
     if (index > s.index) continue;
     if (index < s.index) s = Stream{index, m[1], nullptr, nullptr, nullptr};
     const std::string rest = m[4];

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <set>
 #include <sstream>
@@ -16,6 +17,7 @@
 #include "core/error.h"
 #include "core/image_check.h"
 #include "core/io.h"
+#include "core/parse.h"
 #include "recording/realsense_bag.h"
 
 namespace cad2skill::recording {
@@ -82,7 +84,8 @@ std::map<int, fs::path> ListFrames(const fs::path& dir, const std::set<std::stri
     if (!e.is_regular_file() || !exts.contains(e.path().extension().string())) continue;
     const std::string stem = e.path().stem().string();
     if (stem.empty() || !std::all_of(stem.begin(), stem.end(), ::isdigit)) continue;
-    out[std::stoi(stem)] = e.path();
+    out[static_cast<int>(ParseInteger(stem, e.path().string() + ": frame number", 0,
+                                      std::numeric_limits<int>::max()))] = e.path();
   }
   return out;
 }

@@ -1,5 +1,9 @@
 #include "scene/scene_record.h"
 
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
 
@@ -79,12 +83,28 @@ SceneRecord SceneFromJson(const std::string& text, const std::string& source) {
         fmt::format("{}: unknown format '{}' (expected cad2skill.scene/1)", source, format));
   }
   s.index = Get<int>(j, "scene", source);
+  if (s.index < 0)
+    throw Error(fmt::format("{}: key 'scene': {} is not a scene index", source, s.index));
+  {
+    // scene_NNNN.json holds scene NNNN: its index seeds the renders.
+    const std::string stem = std::filesystem::path(source).stem().string();
+    if (stem.rfind("scene_", 0) == 0 && stem.size() > 6 &&
+        stem.find_first_not_of("0123456789", 6) == std::string::npos &&
+        std::stoll(stem.substr(6, 12)) != s.index) {
+      throw Error(fmt::format("{}: key 'scene' is {}, but the file is named for scene {}", source,
+                              s.index, stem.substr(6)));
+    }
+  }
   s.seed = Get<std::uint64_t>(j, "seed", source);
   s.config_hash = Get<std::string>(j, "config_hash", source);
   const auto room = Get<ordered_json>(j, "room", source);
   s.room.half_extent_m = Get<double>(room, "half_extent_m", source + ": room");
   s.room.wall_height_m = Get<double>(room, "wall_height_m", source + ": room");
   s.room.light_height_m = Get<double>(room, "light_height_m", source + ": room");
+  for (const double v : {s.room.half_extent_m, s.room.wall_height_m, s.room.light_height_m}) {
+    if (!(v > 0) || !std::isfinite(v))
+      throw Error(fmt::format("{}: room: sizes must be positive, got {}", source, v));
+  }
   const auto objects = Get<ordered_json>(j, "objects", source);
   for (std::size_t i = 0; i < objects.size(); ++i) {
     const std::string where = fmt::format("{}: objects[{}]", source, i);
@@ -109,7 +129,17 @@ SceneRecord SceneFromJson(const std::string& text, const std::string& source) {
       throw Error(fmt::format("{}: class_id {} out of range ({} objects)", where, p.object,
                               s.objects.size()));
     }
-    p.world_from_object = FromRowMajor(Get<std::array<double, 16>>(in, "world_from_object", where));
+    const auto m = Get<std::array<double, 16>>(in, "world_from_object", where);
+    p.world_from_object = FromRowMajor(m);
+    const Eigen::Matrix3d r = p.world_from_object.linear();
+    if (!std::all_of(m.begin(), m.end(), [](double v) { return std::isfinite(v); }) ||
+        (r.transpose() * r - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() > 1e-4 ||
+        r.determinant() < 0 || m[12] != 0 || m[13] != 0 || m[14] != 0 || m[15] != 1) {
+      throw Error(
+          fmt::format("{}: world_from_object is not a rigid transform (row-major 4x4 "
+                      "with a rotation and a last row 0 0 0 1)",
+                      where));
+    }
     p.at_rest = Get<bool>(in, "at_rest", where);
     p.left_room = Get<bool>(in, "left_room", where);
     s.instances.push_back(p);

@@ -16,6 +16,7 @@
 #include "core/file_names.h"
 #include "core/io.h"
 #include "core/log.h"
+#include "core/parse.h"
 #include "core/yaml_text.h"
 #include "detect/dataset.h"
 #include "detect/detector.h"
@@ -910,7 +911,9 @@ TruthComparison CompareWithTruth(const ImitateResult& result, const fs::path& ev
         if (cells.size() != 4)
           throw Error(fmt::format("{}:{}: expected instance,name,visible_px,amodal_px, got '{}'",
                                   file.string(), no, line));
-        const double visible = std::stod(cells[2]), amodal = std::stod(cells[3]);
+        const std::string where = fmt::format("{}:{}", file.string(), no);
+        const double visible = ParseNumber(cells[2], where + ": visible_px");
+        const double amodal = ParseNumber(cells[3], where + ": amodal_px");
         if (!(amodal > 0) || visible < 0.5 * amodal) continue;
         for (auto& piece : c.pieces) {
           if (piece.name != cells[1]) continue;
@@ -936,12 +939,18 @@ TruthComparison CompareWithTruth(const ImitateResult& result, const fs::path& ev
     std::string line;
     std::getline(in, line);
     std::map<int, Eigen::Vector3d> palm;
+    int line_no = 1;
     while (std::getline(in, line)) {
+      ++line_no;
       std::vector<std::string> cells;
       std::stringstream ls(line);
       for (std::string cell; std::getline(ls, cell, ',');) cells.push_back(cell);
-      if (cells.size() >= 6 && cells[2] == "1")
-        palm[std::stoi(cells[0])] = {std::stod(cells[3]), std::stod(cells[4]), std::stod(cells[5])};
+      if (cells.size() >= 6 && cells[2] == "1") {
+        const std::string where = fmt::format("{}:{}", hand_csv.string(), line_no);
+        palm[static_cast<int>(ParseInteger(cells[0], where + ": frame", 0, 1 << 30))] = {
+            ParseNumber(cells[3], where + ": x"), ParseNumber(cells[4], where + ": y"),
+            ParseNumber(cells[5], where + ": z")};
+      }
     }
     std::vector<double> err;
     for (std::size_t f = 0; f < result.frame_indices.size(); ++f) {

@@ -15,6 +15,7 @@
 #include "core/image_check.h"
 #include "core/io.h"
 #include "core/log.h"
+#include "core/parse.h"
 #include "core/rng.h"
 #include "core/temp_files.h"
 #include "core/yaml_text.h"
@@ -149,7 +150,10 @@ SceneLabels ConvertBopScene(const fs::path& bop_scene, int scene_index, const st
   meta["images"] = ordered_json::array();
   // Views in numeric order.
   std::vector<int> views;
-  for (const auto& [key, value] : gts.items()) views.push_back(std::stoi(key));
+  for (const auto& [key, value] : gts.items()) {
+    views.push_back(static_cast<int>(
+        ParseInteger(key, (bop_scene / "scene_gt.json").string() + ": view id", 0, 999999)));
+  }
   std::sort(views.begin(), views.end());
   for (int v : views) {
     const std::string vkey = std::to_string(v);

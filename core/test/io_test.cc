@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "core/error.h"
+#include "core/parse.h"
 
 namespace cad2skill {
 namespace {
@@ -31,4 +32,29 @@ TEST(Io, ErrorsNameThePath) {
 }
 
 }  // namespace
+
+TEST(Parse, WholeStringsOnlyWithinRange) {
+  EXPECT_EQ(ParseInteger("42", "f", 0, 100), 42);
+  EXPECT_EQ(ParseInteger("+7", "f", 0, 100), 7);
+  EXPECT_EQ(ParseInteger("-3", "f", -5, 5), -3);
+  for (const char* bad : {"", "12abc", "1.5", "99999999999999999999", "101", " 4", "0x10"}) {
+    try {
+      ParseInteger(bad, "x.csv:3: frame", 0, 100);
+      ADD_FAILURE() << bad;
+    } catch (const Error& e) {
+      EXPECT_EQ(std::string(e.what()),
+                std::string("x.csv:3: frame: '") + bad + "' is not a whole number in [0, 100]");
+    }
+  }
+  EXPECT_DOUBLE_EQ(ParseNumber("2.5e-3", "f"), 2.5e-3);
+  for (const char* bad : {"", "1,5", "nan", "inf", "1e999", "3 m"}) {
+    try {
+      ParseNumber(bad, "x.csv:4: x");
+      ADD_FAILURE() << bad;
+    } catch (const Error& e) {
+      EXPECT_EQ(std::string(e.what()), std::string("x.csv:4: x: '") + bad + "' is not a number");
+    }
+  }
+}
+
 }  // namespace cad2skill

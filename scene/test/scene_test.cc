@@ -109,6 +109,46 @@ TEST(SceneRecord, MalformedFilesNameTheKey) {
   }
 }
 
+// A scene file with "scene": -7 was accepted (issue 21); so were a pose that is not rigid and a
+// file holding another scene than its name says.
+TEST(SceneRecord, ImpossibleValuesAreErrors) {
+  SceneRecord s;
+  s.index = 3;
+  ObjectSpec o;
+  o.name = "cuboid";
+  o.mesh = "/x/cuboid.obj";
+  s.objects = {o};
+  PlacedInstance p;
+  p.object = 0;
+  s.instances = {p};
+  const std::string good = SceneToJson(s);
+  EXPECT_EQ(SceneFromJson(good, "out/scene_0003.json").index, 3);
+  auto message = [](const std::string& json, const std::string& source) -> std::string {
+    try {
+      SceneFromJson(json, source);
+    } catch (const Error& e) {
+      return e.what();
+    }
+    return "";
+  };
+  auto with = [&](const std::string& from, const std::string& to) {
+    std::string j = good;
+    const auto at = j.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    return j.replace(at, from.size(), to);
+  };
+  EXPECT_EQ(message(good, "out/scene_0004.json"),
+            "out/scene_0004.json: key 'scene' is 3, but the file is named for scene 0004");
+  EXPECT_EQ(message(with("\"scene\": 3", "\"scene\": -7"), "s.json"),
+            "s.json: key 'scene': -7 is not a scene index");
+  EXPECT_THAT(message(with("\"half_extent_m\": 2.0", "\"half_extent_m\": -1"), "s.json"),
+              HasSubstr("s.json: room: sizes must be positive, got -1"));
+  SceneRecord scaled = s;
+  scaled.instances[0].world_from_object.linear() *= 2;
+  EXPECT_THAT(message(SceneToJson(scaled), "s.json"),
+              HasSubstr("s.json: instances[0]: world_from_object is not a rigid transform"));
+}
+
 }  // namespace
 }  // namespace cad2skill::scene
 
