@@ -556,6 +556,10 @@ void FindDuplicateKeys(const YAML::Node& node, const std::string& path, const st
 
 ConfigDocument ConfigDocument::LoadString(const std::string& text, const std::string& name,
                                           const std::vector<std::string>& overrides) {
+  if (text.size() > kMaxYamlBytes) {
+    throw Error(fmt::format("{}: {} bytes; a config is at most {} bytes (is this the right file?)",
+                            name, text.size(), kMaxYamlBytes));
+  }
   auto state = std::make_unique<State>();
   state->name = name;
   state->folder = std::filesystem::current_path();
@@ -577,6 +581,12 @@ ConfigDocument ConfigDocument::LoadFile(const std::filesystem::path& file,
   if (!in) {
     throw Error(fmt::format("{}: cannot open config file ({})", file.string(),
                             std::filesystem::exists(file) ? "not readable" : "no such file"));
+  }
+  std::error_code ec;
+  const auto bytes = std::filesystem::file_size(file, ec);
+  if (!ec && bytes > kMaxYamlBytes) {
+    throw Error(fmt::format("{}: {} bytes; a config is at most {} bytes (is this the right file?)",
+                            file.string(), bytes, kMaxYamlBytes));
   }
   std::stringstream buffer;
   buffer << in.rdbuf();

@@ -7,6 +7,7 @@
 // the resolved config written beside a run's outputs.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <filesystem>
 #include <limits>
@@ -45,6 +46,10 @@ struct Range {
 };
 
 class ConfigDocument;
+
+// Config and data.yaml files are at most this large: a real one is a few kilobytes, and the YAML
+// parser needs about 500 bytes of memory per byte of a long list (a 50 MB file took 6 GB).
+inline constexpr std::size_t kMaxYamlBytes = std::size_t{1} << 20;
 
 // A view on one YAML mapping of a document, with the key path that leads to it.
 class ConfigNode {

@@ -11,6 +11,7 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include "core/config.h"
 #include "core/error.h"
 
 namespace cad2skill::detect {
@@ -115,6 +116,11 @@ std::vector<fs::path> ListImages(const fs::path& folder) {
 
 LabelledSet ReadDataYaml(const fs::path& yaml, const std::string& split) {
   if (!fs::exists(yaml)) throw Error("data file not found: " + yaml.string());
+  std::error_code ec;
+  if (const auto bytes = fs::file_size(yaml, ec); !ec && bytes > kMaxYamlBytes) {
+    throw Error(fmt::format("{}: {} bytes; a data.yaml is at most {} bytes", yaml.string(), bytes,
+                            kMaxYamlBytes));
+  }
   YAML::Node root;
   try {
     root = YAML::LoadFile(yaml.string());

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include "core/error.h"
+#include "core/io.h"
 
 namespace cad2skill {
 namespace {
@@ -181,6 +182,24 @@ TEST(Config, DuplicateKeysAndKeysWithoutAValueAreErrors) {
               ::testing::ThrowsMessage<Error>(HasSubstr("is a folder, not a config file")));
   // An empty mapping stays an empty mapping (its defaults).
   EXPECT_THAT(Issues("sim:\nlight: {}\n"), ElementsAre());
+}
+
+// A 50 MB config of one long list took 6 GB and did not finish in 120 s (issue 21).
+TEST(Config, FilesLargerThanTheLimitAreRefusedBeforeParsing) {
+  std::string text = "x: [";
+  while (text.size() <= kMaxYamlBytes) text += "1,";
+  text += "1]\n";
+  try {
+    ConfigDocument::LoadString(text, "big.yaml");
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("big.yaml: " + std::to_string(text.size()) +
+                                    " bytes; a config is at most 1048576 bytes"));
+  }
+  const auto file = std::filesystem::temp_directory_path() / "cad2skill_big_config.yaml";
+  WriteFileAtomic(file, text);
+  EXPECT_THROW(ConfigDocument::LoadFile(file), Error);
+  std::filesystem::remove(file);
 }
 
 }  // namespace
