@@ -8,7 +8,7 @@ RUN_OUT ?= out/paper
 RUN_SCENES ?= 4
 RUN_VIEWS ?= 5
 
-.PHONY: all deps configure build run pipeline test test-unit asan bench format clean
+.PHONY: all deps configure build run pipeline test test-unit asan fuzz fuzz-build bench format clean
 
 all: build
 
@@ -32,9 +32,10 @@ run: build
 pipeline: build
 	./$(BUILD_DIR)/cad2skill pipeline --config configs/pipeline_quick.yaml --out runs/quick
 
-# Every test: unit, end-to-end and repository checks.
-test: build
+# Every test: unit, end-to-end and repository checks, then each fuzz target for a few seconds.
+test: build fuzz-build
 	@cd $(BUILD_DIR) && ctest -j $(JOBS) --output-on-failure
+	@scripts/run-fuzz.sh $(FUZZ_SMOKE_SECONDS)
 
 test-unit: build
 	@cd $(BUILD_DIR) && ctest -j $(JOBS) --output-on-failure -L unit
@@ -44,6 +45,16 @@ asan: deps
 	@cmake --preset asan >/dev/null
 	@cmake --build --preset asan -j $(JOBS)
 	@ctest --preset asan -j $(JOBS)
+
+# libFuzzer targets (clang; fuzz/): build, then run each for FUZZ_SECONDS.
+FUZZ_SECONDS ?= 300
+FUZZ_SMOKE_SECONDS ?= 5
+fuzz-build: deps
+	@cmake --preset fuzz >/dev/null
+	@cmake --build --preset fuzz -j $(JOBS)
+
+fuzz: fuzz-build
+	@scripts/run-fuzz.sh $(FUZZ_SECONDS)
 
 bench: build
 	./$(BUILD_DIR)/bench/bench_drop
@@ -56,4 +67,4 @@ format:
 	@scripts/check-format.sh clang-format --fix
 
 clean:
-	rm -rf $(BUILD_DIR) build-asan
+	rm -rf $(BUILD_DIR) build-asan build-fuzz

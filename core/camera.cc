@@ -27,7 +27,7 @@ CameraIntrinsics ReadIntrinsicsJson(const std::filesystem::path& file) {
   nlohmann::json j;
   try {
     j = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {
     throw Error(fmt::format("{}: not valid JSON: {}", file.string(), e.what()));
   }
   const auto number = [&](std::initializer_list<const char*> keys) {

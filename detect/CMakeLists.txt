@@ -10,6 +10,6 @@ cad2skill_library(cad2skill_detect
 if(CAD2SKILL_TESTS)
   cad2skill_test(detect_test
     SOURCES test/obb_postprocess_test.cc test/onnx_model_test.cc test/metrics_test.cc
-      test/image_check_test.cc
+      test/image_check_test.cc test/dataset_test.cc
     LIBS cad2skill_detect onnx_proto)
 endif()

@@ -114,19 +114,10 @@ std::vector<fs::path> ListImages(const fs::path& folder) {
   return out;
 }
 
-LabelledSet ReadDataYaml(const fs::path& yaml, const std::string& split) {
-  if (!fs::exists(yaml)) throw Error("data file not found: " + yaml.string());
-  std::error_code ec;
-  if (const auto bytes = fs::file_size(yaml, ec); !ec && bytes > kMaxYamlBytes) {
-    throw Error(fmt::format("{}: {} bytes; a data.yaml is at most {} bytes", yaml.string(), bytes,
-                            kMaxYamlBytes));
-  }
-  YAML::Node root;
-  try {
-    root = YAML::LoadFile(yaml.string());
-  } catch (const YAML::Exception& e) {
-    throw Error(yaml.string() + ":" + std::to_string(e.mark.line + 1) + ": invalid YAML: " + e.msg);
-  }
+namespace {
+
+LabelledSet DataYamlFromRoot(const YAML::Node& root, const fs::path& yaml,
+                             const std::string& split) {
   if (!root.IsMap()) throw Error(yaml.string() + ": expected a mapping with names and splits");
   fs::path base = yaml.parent_path();
   if (root["path"] && root["path"].IsScalar()) {
@@ -167,6 +158,33 @@ LabelledSet ReadDataYaml(const fs::path& yaml, const std::string& split) {
   }
   for (const auto& img : images) set.images.push_back({img, LabelPathFor(img)});
   return set;
+}
+
+}  // namespace
+
+LabelledSet ReadDataYaml(const fs::path& yaml, const std::string& split) {
+  if (!fs::exists(yaml)) throw Error("data file not found: " + yaml.string());
+  std::error_code ec;
+  if (const auto bytes = fs::file_size(yaml, ec); !ec && bytes > kMaxYamlBytes) {
+    throw Error(fmt::format("{}: {} bytes; a data.yaml is at most {} bytes", yaml.string(), bytes,
+                            kMaxYamlBytes));
+  }
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(yaml.string());
+  } catch (const YAML::Exception& e) {
+    throw Error(yaml.string() + ":" + std::to_string(e.mark.line + 1) + ": invalid YAML: " + e.msg);
+  }
+  // yaml-cpp's conversions throw "bad conversion" with only a position: name the file and say
+  // what was expected.
+  try {
+    return DataYamlFromRoot(root, yaml, split);
+  } catch (const YAML::Exception& e) {
+    throw Error(fmt::format(
+        "{}:{}:{}: {} (a value of the wrong type: names are a list or 'ID: name' with whole-number "
+        "IDs, path and splits are paths)",
+        yaml.string(), e.mark.line + 1, e.mark.column + 1, e.msg));
+  }
 }
 
 LabelledSet ReadImageFolder(const fs::path& images, const fs::path& labels) {

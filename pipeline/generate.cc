@@ -281,7 +281,7 @@ train_export::FinalizeSummary FinalizeGenerated(const std::filesystem::path& out
   nlohmann::json m;
   try {
     m = nlohmann::json::parse(ReadFile(file));
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {
     throw Error(fmt::format("{}: not valid JSON: {}", file.string(), e.what()));
   }
   if (!m.contains("names") || !m.contains("scenes")) {

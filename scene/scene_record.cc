@@ -73,7 +73,7 @@ SceneRecord SceneFromJson(const std::string& text, const std::string& source) {
   ordered_json j;
   try {
     j = ordered_json::parse(text);
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {
     throw Error(fmt::format("{}: not valid JSON: {}", source, e.what()));
   }
   SceneRecord s;

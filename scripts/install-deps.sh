@@ -4,7 +4,7 @@
 set -euo pipefail
 
 packages=(
-  build-essential cmake ninja-build pkg-config git clang-format
+  build-essential cmake ninja-build pkg-config git clang-format clang libclang-rt-14-dev
   libassimp-dev libeigen3-dev
   libbullet-dev libbullet-extras-dev
   libocct-data-exchange-dev libocct-foundation-dev libocct-modeling-data-dev

@@ -849,7 +849,7 @@ TruthComparison CompareWithTruth(const ImitateResult& result, const fs::path& ev
   nlohmann::json ev;
   try {
     ev = nlohmann::json::parse(ReadFile(events_json));
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {
     throw Error(fmt::format("{}: not valid JSON: {}", events_json.string(), e.what()));
   }
   if (!ev.contains("pieces") || !ev["pieces"].is_array())

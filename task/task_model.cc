@@ -85,7 +85,7 @@ TaskModel TaskModel::FromJson(const std::string& text, const std::string& source
   nlohmann::json j;
   try {
     j = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {
     throw Error(fmt::format("{}: not valid JSON: {}", source, e.what()));
   }
   if (!j.is_object() || !j.contains("format") || !j["format"].is_string() ||

@@ -30,7 +30,7 @@ namespace {
 ordered_json ReadJson(const fs::path& file) {
   try {
     return ordered_json::parse(ReadFile(file));
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {
     throw Error(fmt::format("{}: not valid JSON: {}", file.string(), e.what()));
   }
 }

@@ -1,0 +1,93 @@
+#include "fuzz/targets.h"
+
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "assets/import_guard.h"
+#include "core/config.h"
+#include "core/error.h"
+#include "core/image_check.h"
+#include "detect/dataset.h"
+#include "scene/scene_config.h"
+#include "scene/scene_record.h"
+
+namespace cad2skill::fuzz {
+namespace {
+
+std::string Text(const std::uint8_t* data, std::size_t size) {
+  return std::string(reinterpret_cast<const char*>(data), size);
+}
+
+// The file readers take paths: the input goes to a per-process file first.
+std::filesystem::path AsFile(const std::uint8_t* data, std::size_t size, const char* ext) {
+  const auto file = std::filesystem::temp_directory_path() /
+                    ("cad2skill_fuzz_" + std::to_string(::getpid()) + ext);
+  std::ofstream(file, std::ios::binary | std::ios::trunc)
+      .write(reinterpret_cast<const char*>(data), static_cast<std::streamsize>(size));
+  return file;
+}
+
+template <typename Fn>
+void Refusing(Fn&& fn) {
+  try {
+    fn();
+  } catch (const Error&) {
+    // A clear refusal is the expected answer to bad input.
+  }
+}
+
+void Config(const std::uint8_t* data, std::size_t size) {
+  Refusing([&] {
+    auto doc = ConfigDocument::LoadString(Text(data, size), "fuzz.yaml");
+    auto root = doc.Root();
+    scene::ReadSceneSpec(root);
+    doc.ThrowIfErrors();
+  });
+}
+
+void SceneJson(const std::uint8_t* data, std::size_t size) {
+  Refusing([&] { scene::SceneFromJson(Text(data, size), "scene_0000.json"); });
+}
+
+void ObbLine(const std::uint8_t* data, std::size_t size) {
+  const auto file = AsFile(data, size, ".txt");
+  Refusing([&] { detect::ReadObbCorners(file, 6); });
+  Refusing([&] { detect::ReadObbLabels(file, 640, 480, 6); });
+}
+
+void DataYaml(const std::uint8_t* data, std::size_t size) {
+  const auto file = AsFile(data, size, ".yaml");
+  Refusing([&] { detect::ReadDataYaml(file, ""); });
+}
+
+void Ply(const std::uint8_t* data, std::size_t size) {
+  const auto file = AsFile(data, size, ".ply");
+  Refusing([&] { assets::CheckPlyHeader(file); });
+}
+
+void Image(const std::uint8_t* data, std::size_t size) {
+  const auto file = AsFile(data, size, ".img");
+  Refusing([&] { CheckImageFile(file); });
+}
+
+}  // namespace
+
+const std::vector<Target>& Targets() {
+  static const std::vector<Target> kTargets = {{"config", Config},    {"scene_json", SceneJson},
+                                               {"obb_line", ObbLine}, {"data_yaml", DataYaml},
+                                               {"ply", Ply},          {"image", Image}};
+  return kTargets;
+}
+
+void Run(const std::string& name, const std::uint8_t* data, std::size_t size) {
+  for (const auto& t : Targets()) {
+    if (t.name == name) return t.run(data, size);
+  }
+  std::abort();
+}
+
+}  // namespace cad2skill::fuzz
