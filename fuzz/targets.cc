@@ -12,6 +12,8 @@
 #include "core/error.h"
 #include "core/image_check.h"
 #include "detect/dataset.h"
+#include "dmp/dmp.h"
+#include "recording/bag.h"
 #include "scene/scene_config.h"
 #include "scene/scene_record.h"
 
@@ -74,12 +76,31 @@ void Image(const std::uint8_t* data, std::size_t size) {
   Refusing([&] { CheckImageFile(file); });
 }
 
+void DmpJson(const std::uint8_t* data, std::size_t size) {
+  Refusing([&] { dmp::Dmp::FromJson(Text(data, size), "dmp.json"); });
+}
+
+// A ROS1 bag: the index, then every message of every connection (at most 64 in all).
+void Bag(const std::uint8_t* data, std::size_t size) {
+  const auto file = AsFile(data, size, ".bag");
+  Refusing([&] {
+    recording::BagReader bag(file);
+    int read = 0;
+    for (const auto& c : bag.connections()) {
+      for (const auto& m : bag.messages(c.id)) {
+        if (read++ == 64) return;
+        bag.Read(m);
+      }
+    }
+  });
+}
+
 }  // namespace
 
 const std::vector<Target>& Targets() {
-  static const std::vector<Target> kTargets = {{"config", Config},    {"scene_json", SceneJson},
-                                               {"obb_line", ObbLine}, {"data_yaml", DataYaml},
-                                               {"ply", Ply},          {"image", Image}};
+  static const std::vector<Target> kTargets = {
+      {"config", Config}, {"scene_json", SceneJson}, {"obb_line", ObbLine}, {"data_yaml", DataYaml},
+      {"ply", Ply},       {"image", Image},          {"dmp_json", DmpJson}, {"bag", Bag}};
   return kTargets;
 }
 

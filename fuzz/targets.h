@@ -18,7 +18,8 @@ struct Target {
 
 // Every target: config (the strict YAML loader and the scene section), scene_json (scene
 // records), obb_line (a YOLO-OBB label line), data_yaml (an Ultralytics data.yaml), ply (the PLY
-// header and body check in front of assimp), image (the JPEG/PNG check in front of the decoders).
+// header and body check in front of assimp), image (the JPEG/PNG check in front of the decoders),
+// dmp_json (a fitted DMP), bag (the ROS1 bag reader: index, chunks, messages).
 const std::vector<Target>& Targets();
 
 // Runs target `name` on one input (for the libFuzzer entry points).

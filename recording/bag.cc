@@ -195,7 +195,11 @@ BagReader::BagReader(const fs::path& file) : path_(file) {
     if (r.op == kOpConnection) {
       BagConnection c;
       c.id = As<std::uint32_t>(r.fields, "conn", file, pos);
-      c.topic = r.fields.at("topic");
+      const auto topic = r.fields.find("topic");
+      if (topic == r.fields.end())
+        throw Error(fmt::format("{}: the connection record at byte {} has no 'topic' field",
+                                file.string(), pos));
+      c.topic = topic->second;
       const auto data = ReadBytes(in_, r.data_pos, r.data_size);
       const auto conn_header = ParseFields(data.data(), data.size(), file, r.data_pos);
       if (const auto t = conn_header.find("type"); t != conn_header.end()) c.type = t->second;

@@ -8,7 +8,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 seconds=${1:-60}
-for target in config scene_json obb_line data_yaml ply image; do
+for target in config scene_json obb_line data_yaml ply image dmp_json bag; do
   bin=build-fuzz/fuzz/fuzz_$target
   work=build-fuzz/corpus/$target
   mkdir -p "$work"
