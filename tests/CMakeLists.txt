@@ -13,7 +13,7 @@ endif()
 # End-to-end runs of the `cad2skill` binary.
 cad2skill_test(e2e_test SOURCES e2e/cli_test.cc e2e/render_cli_test.cc e2e/denoise_quality_test.cc
   e2e/generate_cli_test.cc e2e/detect_cli_test.cc e2e/train_cli_test.cc e2e/demo_cli_test.cc e2e/imitate_cli_test.cc
-  e2e/pipeline_cli_test.cc e2e/recording_cli_test.cc
+  e2e/pipeline_cli_test.cc e2e/recording_cli_test.cc e2e/bad_input_sweep_test.cc
   LIBS cad2skill_pipeline cad2skill_detect cad2skill_recording LABEL e2e)
 target_compile_definitions(e2e_test PRIVATE CAD2SKILL_BINARY="$<TARGET_FILE:cad2skill>")
 add_dependencies(e2e_test cad2skill)
