@@ -32,10 +32,11 @@ run: build
 pipeline: build
 	./$(BUILD_DIR)/cad2skill pipeline --config configs/pipeline_quick.yaml --out runs/quick
 
-# Every test: unit, end-to-end and repository checks, then each fuzz target for a few seconds.
+# Every test: unit, end-to-end and repository checks, then 10,000 inputs of each fuzz target
+# (from seed 1: the same inputs on every machine).
 test: build fuzz-build
 	@cd $(BUILD_DIR) && ctest -j $(JOBS) --output-on-failure
-	@scripts/run-fuzz.sh $(FUZZ_SMOKE_SECONDS)
+	@scripts/run-fuzz.sh 0 $(FUZZ_SMOKE_RUNS)
 
 test-unit: build
 	@cd $(BUILD_DIR) && ctest -j $(JOBS) --output-on-failure -L unit
@@ -48,7 +49,7 @@ asan: deps
 
 # libFuzzer targets (clang; fuzz/): build, then run each for FUZZ_SECONDS.
 FUZZ_SECONDS ?= 300
-FUZZ_SMOKE_SECONDS ?= 5
+FUZZ_SMOKE_RUNS ?= 10000
 fuzz-build: deps
 	@cmake --preset fuzz >/dev/null
 	@cmake --build --preset fuzz -j $(JOBS)
