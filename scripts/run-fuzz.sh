@@ -18,6 +18,10 @@ fi
 for target in config scene_json obb_line data_yaml ply image dmp_json bag; do
   bin=build-fuzz/fuzz/fuzz_$target
   work=build-fuzz/corpus/$target
+  if [[ -n ${2:-} ]]; then
+    work=build-fuzz/corpus-smoke/$target  # afresh: only the committed corpus seeds the runs
+    rm -rf "$work"
+  fi
   mkdir -p "$work"
   log=build-fuzz/fuzz_$target.log
   if ! "$bin" "${limit[@]}" -timeout=10 -rss_limit_mb=2048 \
