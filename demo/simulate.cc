@@ -7,6 +7,7 @@
 #include <limits>
 #include <memory>
 #include <numbers>
+#include <stdexcept>
 #include <thread>
 
 #include <fmt/format.h>
@@ -111,7 +112,15 @@ SimulateSummary SimulateDemo(const DemoConfig& config_in, const SimulateOptions&
                                                   cam.width, cam.height, renderer_used));
   const fs::path record = out / "demo.json";
   if (fs::exists(record)) {
-    const auto j = nlohmann::json::parse(ReadFile(record));
+    nlohmann::json j;
+    try {
+      j = nlohmann::json::parse(ReadFile(record));
+      if (!j.is_object() || !j.value("run_key", nlohmann::json("")).is_string())
+        throw std::runtime_error("not an object with a string run_key");
+    } catch (const std::exception& e) {
+      throw Error(fmt::format("{}: not a demonstration record ({}); is --out another folder?",
+                              record.string(), e.what()));
+    }
     if (j.value("run_key", "") != run_key)
       throw Error(
           fmt::format("{}: holds a demonstration from another config, seed or size; "

@@ -94,6 +94,10 @@ TEST(BadInputSweep, EveryCaseIsAClearErrorNamingTheFile) {
       fs::path(CAD2SKILL_SOURCE_DIR) / "fuzz/corpus/bag/crash-connection-without-topic.bag",
       d / "notopic.bag");
 
+  // A demonstration folder whose record is not JSON.
+  fs::create_directories(d / "out/demo");
+  Write(d / "out/demo/demo.json", "{not json");
+
   const std::vector<Case> cases = {
       {"misspelt PLY header", "mesh-info {D}/misspelt.ply", "misspelt.ply",
        "PLY header: unknown header line ('end_headr')"},
@@ -117,6 +121,10 @@ TEST(BadInputSweep, EveryCaseIsAClearErrorNamingTheFile) {
        "scene_0001.json", "not valid JSON"},
       {"a bag connection without a topic", "recording info {D}/notopic.bag", "notopic.bag",
        "has no 'topic' field"},
+      {"a demonstration record that is not JSON",
+       "simulate-demo --config " + std::string(CAD2SKILL_SOURCE_DIR) +
+           "/configs/demo_paper.yaml --out {D}/out/demo",
+       "demo.json", "not a demonstration record"},
   };
   const auto before = Listing(d);
   for (const auto& c : cases) {
