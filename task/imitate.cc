@@ -768,6 +768,15 @@ ImitateResult RunImitation(const ImitateOptions& o) {
   };
   int reach_start = 0;
   for (const auto& s : result.segmentation.objects) {
+    if (s.release <= s.grasp) {
+      // No carry between grasp and release: not a pick-and-place the robot can repeat (its
+      // reach and move DMPs would be fitted to no motion); segmentation.json keeps what was found.
+      log::Warn(
+          "imitate: '{}': grasp and release at frames {} and {}, no carry between them: left out "
+          "of the task",
+          s.name, s.grasp, s.release);
+      continue;
+    }
     Action a;
     a.object = s.name;
     const auto& steps = result.segmentation.sequence;
