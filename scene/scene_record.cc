@@ -1,6 +1,7 @@
 #include "scene/scene_record.h"
 
 #include <algorithm>
+#include <climits>
 #include <cmath>
 #include <filesystem>
 
@@ -9,6 +10,7 @@
 
 #include "core/error.h"
 #include "core/io.h"
+#include "core/parse.h"
 
 namespace cad2skill::scene {
 
@@ -90,7 +92,7 @@ SceneRecord SceneFromJson(const std::string& text, const std::string& source) {
     const std::string stem = std::filesystem::path(source).stem().string();
     if (stem.rfind("scene_", 0) == 0 && stem.size() > 6 &&
         stem.find_first_not_of("0123456789", 6) == std::string::npos &&
-        std::stoll(stem.substr(6, 12)) != s.index) {
+        ParseInteger(stem.substr(6), source + ": file name", 0, INT_MAX) != s.index) {
       throw Error(fmt::format("{}: key 'scene' is {}, but the file is named for scene {}", source,
                               s.index, stem.substr(6)));
     }
