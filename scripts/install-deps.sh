@@ -17,6 +17,7 @@ packages=(
   nlohmann-json3-dev libyaml-cpp-dev libcli11-dev
   libgtest-dev libgmock-dev libbenchmark-dev libspdlog-dev libfmt-dev
   chromium
+  slurm-wlm munge
 )
 
 missing=()
@@ -38,6 +39,14 @@ fi
 
 echo "install-deps: installing ${#missing[@]} package(s): ${missing[*]}"
 export DEBIAN_FRONTEND=noninteractive
+# Packages with daemons (slurm-wlm, munge) are installed, not started: the Slurm test starts its
+# own. Where no policy says so already, one that denies starting services is in place meanwhile.
+policy=/usr/sbin/policy-rc.d
+if [ ! -e "$policy" ]; then
+  printf '#!/bin/sh\nexit 101\n' > "$policy"
+  chmod 755 "$policy"
+  trap 'rm -f "$policy"' EXIT
+fi
 apt-get update -qq
 apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
 echo "install-deps: done"

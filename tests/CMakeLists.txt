@@ -17,3 +17,10 @@ cad2skill_test(e2e_test SOURCES e2e/cli_test.cc e2e/render_cli_test.cc e2e/denoi
   LIBS cad2skill_pipeline cad2skill_detect cad2skill_recording LABEL e2e)
 target_compile_definitions(e2e_test PRIVATE CAD2SKILL_BINARY="$<TARGET_FILE:cad2skill>")
 add_dependencies(e2e_test cad2skill)
+
+# Generation on a one-node Slurm cluster started by the test (slurm-wlm and munge from
+# scripts/install-deps.sh); skipped (77) only when not run as root.
+add_test(NAME e2e.slurm_generate
+  COMMAND ${PROJECT_SOURCE_DIR}/tests/cluster/slurm_test.sh $<TARGET_FILE:cad2skill>
+          ${PROJECT_SOURCE_DIR})
+set_tests_properties(e2e.slurm_generate PROPERTIES LABELS e2e SKIP_RETURN_CODE 77 TIMEOUT 600)
