@@ -1,13 +1,7 @@
 #include "assets/import_guard.h"
 
-#include <poll.h>
-#include <signal.h>
-#include <sys/wait.h>
-#include <unistd.h>
-
 #include <cerrno>
 #include <charconv>
-#include <chrono>
 #include <cstdint>
 #include <cstdlib>
 #include <cstring>
@@ -17,6 +11,7 @@
 
 #include <fmt/format.h>
 
+#include "core/child_process.h"
 #include "core/error.h"
 
 namespace cad2skill::assets {
@@ -117,30 +112,14 @@ bool ListCount(const unsigned char* b, const PlyProperty& p, bool big_endian, st
   return true;
 }
 
-std::string SignalName(int sig) {
-  const char* name = sigabbrev_np(sig);
-  return name ? fmt::format("SIG{}", name) : fmt::format("signal {}", sig);
-}
-
-bool WriteAll(int fd, const void* data, std::size_t n) {
-  const char* p = static_cast<const char*>(data);
-  while (n > 0) {
-    const ssize_t w = ::write(fd, p, n);
-    if (w < 0 && errno == EINTR) continue;
-    if (w <= 0) return false;
-    p += w;
-    n -= static_cast<std::size_t>(w);
-  }
-  return true;
-}
-
 template <typename T>
-bool WriteVector(int fd, const std::vector<T>& v) {
+void AppendVector(std::string* out, const std::vector<T>& v) {
   const std::uint64_t n = v.size();
-  return WriteAll(fd, &n, sizeof n) && WriteAll(fd, v.data(), n * sizeof(T));
+  out->append(reinterpret_cast<const char*>(&n), sizeof n);
+  out->append(reinterpret_cast<const char*>(v.data()), n * sizeof(T));
 }
 
-// Reads a result written by WriteVector from `bytes` at `*at`.
+// Reads a vector written by AppendVector from `bytes` at `*at`.
 template <typename T>
 bool ReadVector(const std::string& bytes, std::size_t* at, std::vector<T>* v) {
   std::uint64_t n = 0;
@@ -333,104 +312,34 @@ void CheckPlyHeader(const std::filesystem::path& file) {
 
 ImportResult ImportInChild(const std::filesystem::path& file, const std::string& importer,
                            double timeout_s, const std::function<ImportResult()>& import) {
-  int fds[2];
-  if (::pipe(fds) != 0)
-    throw Error(
-        fmt::format("{}: cannot start the import: {}", file.string(), std::strerror(errno)));
-  const pid_t pid = ::fork();
-  if (pid < 0) {
-    ::close(fds[0]);
-    ::close(fds[1]);
-    throw Error(
-        fmt::format("{}: cannot start the import: {}", file.string(), std::strerror(errno)));
-  }
-  if (pid == 0) {
-    // The child: the parent's stop handlers would remove the parent's temporaries; a signal
-    // simply ends the child. Exits with _exit: no destructors of the parent's state.
-    ::signal(SIGINT, SIG_DFL);
-    ::signal(SIGTERM, SIG_DFL);
-    ::close(fds[0]);
-    const int out = fds[1];
-    std::uint8_t status = 0;
-    try {
-      const ImportResult r = import();
-      const std::uint64_t meshes = r.source_meshes;
-      const bool ok = WriteAll(out, &status, 1) && WriteAll(out, &meshes, sizeof meshes) &&
-                      WriteVector(out, r.mesh.positions) && WriteVector(out, r.mesh.normals) &&
-                      WriteVector(out, r.mesh.uvs) && WriteVector(out, r.mesh.triangles);
-      ::_exit(ok ? 0 : 3);
-    } catch (const std::exception& e) {
-      status = 1;
-      const std::string what = e.what();
-      const std::uint64_t n = what.size();
-      WriteAll(out, &status, 1);
-      WriteAll(out, &n, sizeof n);
-      WriteAll(out, what.data(), what.size());
-      ::_exit(0);
-    } catch (...) {
-      ::_exit(4);
-    }
-  }
-  ::close(fds[1]);
-  std::string bytes;
-  const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(timeout_s);
-  bool timed_out = false;
-  char buf[1 << 16];
-  for (;;) {
-    const double left =
-        std::chrono::duration<double>(deadline - std::chrono::steady_clock::now()).count();
-    if (left <= 0) {
-      timed_out = true;
-      break;
-    }
-    pollfd p{fds[0], POLLIN, 0};
-    const int ready = ::poll(&p, 1, static_cast<int>(std::min(left * 1000.0, 1000.0)) + 1);
-    if (ready < 0 && errno == EINTR) continue;
-    if (ready <= 0) continue;
-    const ssize_t n = ::read(fds[0], buf, sizeof buf);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) break;
-    bytes.append(buf, static_cast<std::size_t>(n));
-  }
-  ::close(fds[0]);
-  if (timed_out) ::kill(pid, SIGKILL);
-  int wstatus = 0;
-  while (::waitpid(pid, &wstatus, 0) < 0 && errno == EINTR) {
-  }
-  const std::string f = file.string();
-  if (timed_out) {
-    throw Error(fmt::format(
-        "{}: the mesh importer ({}) did not finish within {} s and was stopped (a damaged file "
-        "can make it loop; convert or repair the file)",
-        f, importer, timeout_s));
-  }
-  if (WIFSIGNALED(wstatus)) {
-    throw Error(
-        fmt::format("{}: the mesh importer ({}) crashed on this file ({}); the file is "
-                    "damaged or uses a variant it cannot read",
-                    f, importer, SignalName(WTERMSIG(wstatus))));
-  }
-  if (!WIFEXITED(wstatus) || WEXITSTATUS(wstatus) != 0 || bytes.empty()) {
-    throw Error(fmt::format("{}: the mesh importer ({}) failed (exit status {})", f, importer,
-                            WIFEXITED(wstatus) ? WEXITSTATUS(wstatus) : -1));
-  }
-  std::size_t at = 1;
-  if (bytes[0] == 1) {
-    std::vector<char> what;
-    if (!ReadVector(bytes, &at, &what))
-      throw Error(fmt::format("{}: the mesh importer ({}) failed", f, importer));
-    throw Error(std::string(what.begin(), what.end()));
-  }
+  ChildWork what;
+  what.subject = file.string();
+  what.worker = fmt::format("the mesh importer ({})", importer);
+  what.crash_hint = "the file is damaged or uses a variant it cannot read";
+  what.hang_hint = "a damaged file can make it loop; convert or repair the file";
+  what.timeout_s = timeout_s;
+  const std::string bytes = RunInChild(what, [&] {
+    const ImportResult r = import();
+    std::string out;
+    const std::uint64_t meshes = r.source_meshes;
+    out.append(reinterpret_cast<const char*>(&meshes), sizeof meshes);
+    AppendVector(&out, r.mesh.positions);
+    AppendVector(&out, r.mesh.normals);
+    AppendVector(&out, r.mesh.uvs);
+    AppendVector(&out, r.mesh.triangles);
+    return out;
+  });
   ImportResult r;
   std::uint64_t meshes = 0;
-  bool ok = bytes.size() >= at + sizeof meshes;
+  std::size_t at = 0;
+  bool ok = bytes.size() >= sizeof meshes;
   if (ok) {
-    std::memcpy(&meshes, bytes.data() + at, sizeof meshes);
-    at += sizeof meshes;
+    std::memcpy(&meshes, bytes.data(), sizeof meshes);
+    at = sizeof meshes;
   }
   ok = ok && ReadVector(bytes, &at, &r.mesh.positions) && ReadVector(bytes, &at, &r.mesh.normals) &&
        ReadVector(bytes, &at, &r.mesh.uvs) && ReadVector(bytes, &at, &r.mesh.triangles);
-  if (!ok) throw Error(fmt::format("{}: the mesh importer ({}) sent a short result", f, importer));
+  if (!ok) throw Error(fmt::format("{}: {} sent a short result", what.subject, what.worker));
   r.source_meshes = static_cast<std::size_t>(meshes);
   return r;
 }

@@ -8,14 +8,22 @@
 #include <functional>
 #include <set>
 #include <sstream>
+#include <stdexcept>
 #include <unordered_map>
 #include <unordered_set>
 
+#include "core/child_process.h"
 #include "core/error.h"
 #include "core/io.h"
 
 namespace cad2skill::detect {
 namespace {
+
+// libonnx's shape inference refused the graph (its InferenceError): patching goes on without
+// the shapes it would have given.
+struct InferenceStopped : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
 
 std::string Join(const std::vector<std::string>& parts, const std::string& sep) {
   std::string out;
@@ -302,6 +310,15 @@ OnnxModel OnnxModel::FromBytes(const std::string& bytes, const std::string& sour
                 "nodes from " +
                 std::to_string(bytes.size()) + " bytes)");
   }
+  // Every pass below reads a node's first output: a node with none (or no operator) is refused
+  // here, naming it, rather than read out of bounds later.
+  for (int i = 0; i < model->graph().node_size(); ++i) {
+    const auto& node = model->graph().node(i);
+    if (node.op_type().empty() || node.output_size() == 0 || node.output(0).empty())
+      throw Error(source + ": not a valid ONNX graph: node " + std::to_string(i) + " ('" +
+                  node.name() + "', op '" + node.op_type() + "') has " +
+                  (node.op_type().empty() ? "no operator" : "no output"));
+  }
   return OnnxModel(std::move(model), source);
 }
 
@@ -379,8 +396,29 @@ std::vector<std::string> OnnxModel::PatchForOpenCv() {
   std::unordered_map<std::string, std::vector<std::int64_t>> shapes;
   const auto infer_shapes = [&] {
     shapes.clear();
-    onnx::ModelProto inferred = *model_;
-    onnx::shape_inference::InferShapes(inferred);
+    // libonnx's inference divides by a model's strides and indexes by its axes unchecked (a
+    // zero stride is a SIGFPE): it runs in a child, whose crash is an error naming the file,
+    // and whose own refusal (an InferenceError) stops inference as before.
+    ChildWork what;
+    what.subject = source_;
+    what.worker = "ONNX shape inference (libonnx)";
+    what.crash_hint = "the model is damaged or not a valid ONNX graph";
+    what.hang_hint = "a damaged model can make it loop";
+    what.timeout_s = 300;
+    const std::string answer = RunInChild(what, [&] {
+      onnx::ModelProto m = *model_;
+      try {
+        onnx::shape_inference::InferShapes(m);
+      } catch (const std::exception& e) {
+        return std::string("E") + e.what();
+      }
+      return "M" + m.SerializeAsString();
+    });
+    if (answer.empty() || answer[0] != 'M')
+      throw InferenceStopped(answer.empty() ? std::string() : answer.substr(1));
+    onnx::ModelProto inferred;
+    if (!inferred.ParseFromString(answer.substr(1)))
+      throw Error(source_ + ": ONNX shape inference (libonnx) sent an unreadable model");
     const auto add = [&](const onnx::ValueInfoProto& v) {
       const TensorInfo t = FromValueInfo(v);
       if (t.IsStatic() || (t.shape.empty() && v.type().tensor_type().has_shape()))
@@ -400,7 +438,7 @@ std::vector<std::string> OnnxModel::PatchForOpenCv() {
     progress = false;
     try {
       infer_shapes();
-    } catch (const std::exception& e) {
+    } catch (const InferenceStopped& e) {
       if (!inference_failed) log.push_back(std::string("shape inference stopped: ") + e.what());
       inference_failed = true;
     }

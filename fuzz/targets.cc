@@ -12,10 +12,12 @@
 #include "core/error.h"
 #include "core/image_check.h"
 #include "detect/dataset.h"
+#include "detect/onnx_model.h"
 #include "dmp/dmp.h"
 #include "recording/bag.h"
 #include "scene/scene_config.h"
 #include "scene/scene_record.h"
+#include "task/task_model.h"
 
 namespace cad2skill::fuzz {
 namespace {
@@ -95,12 +97,53 @@ void Bag(const std::uint8_t* data, std::size_t size) {
   });
 }
 
+// A task model (imitate's task.json, what `plan` reads): the reader, and the writer on what it
+// accepted must give a file that reads back.
+void TaskJson(const std::uint8_t* data, std::size_t size) {
+  Refusing([&] {
+    const auto task = task::TaskModel::FromJson(Text(data, size), "task.json");
+    task::TaskModel::FromJson(task.ToJson(), "task.json (written back)");
+  });
+}
+
+// A dataset's manifest.json (what `finalize` and a resumed `generate` read), and a round trip.
+void ManifestJson(const std::uint8_t* data, std::size_t size) {
+  Refusing([&] {
+    const auto m = scene::ManifestFromJson(Text(data, size), "manifest.json");
+    scene::ManifestFromJson(scene::ManifestToJson(m), "manifest.json (written back)");
+  });
+}
+
+// An ONNX file as the detector loads it: parsed, described, its metadata read and the graph
+// rewritten for OpenCV (the graph's own code; OpenCV's importer is not ours to fuzz).
+void Onnx(const std::uint8_t* data, std::size_t size) {
+  Refusing([&] {
+    auto model = detect::OnnxModel::FromBytes(Text(data, size), "model.onnx");
+    const auto info = model.Info();
+    info.Describe();
+    if (const auto it = info.metadata.find("names"); it != info.metadata.end())
+      detect::ParseNamesMetadata(it->second);
+    if (const auto it = info.metadata.find("imgsz"); it != info.metadata.end())
+      detect::ParseIntList(it->second);
+    model.PatchForOpenCv();
+    model.Serialize();
+  });
+}
+
 }  // namespace
 
 const std::vector<Target>& Targets() {
-  static const std::vector<Target> kTargets = {
-      {"config", Config}, {"scene_json", SceneJson}, {"obb_line", ObbLine}, {"data_yaml", DataYaml},
-      {"ply", Ply},       {"image", Image},          {"dmp_json", DmpJson}, {"bag", Bag}};
+  static const std::vector<Target> kTargets = {{"config", Config},
+                                               {"scene_json", SceneJson},
+                                               {"obb_line", ObbLine},
+                                               {"data_yaml", DataYaml},
+                                               {"ply", Ply},
+                                               {"image", Image},
+                                               {"dmp_json", DmpJson},
+                                               {"bag", Bag},
+                                               {"task_json", TaskJson},
+                                               {"manifest_json", ManifestJson},
+                                               {"onnx", Onnx}};
   return kTargets;
 }
 

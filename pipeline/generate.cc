@@ -165,19 +165,19 @@ GenerateSummary RunGenerate(const ProjectConfig& config, const GenerateOptions& 
   const int views = options.views > 0 ? options.views : config.render.render.views;
 
   // The run record: the same bytes from every shard.
-  nlohmann::ordered_json manifest;
-  manifest["tool"] = "cad2skill";
-  manifest["version"] = kVersion;
-  manifest["command"] = "generate";
-  manifest["seed"] = config.seed;
-  manifest["config_hash"] = config.hash;
-  manifest["scenes"] = options.scenes;
-  manifest["views"] = views;
-  manifest["spp"] = options.spp > 0 ? options.spp : config.render.render.spp;
-  manifest["renderer"] =
-      options.renderer.empty() ? config.render.render.renderer : options.renderer;
-  manifest["size"] = {options.width, options.height};
-  manifest["names"] = names;
+  scene::DatasetManifest run_record;
+  run_record.version = kVersion;
+  run_record.seed = config.seed;
+  run_record.config_hash = config.hash;
+  run_record.scenes = options.scenes;
+  run_record.views = views;
+  run_record.spp = options.spp > 0 ? options.spp : config.render.render.spp;
+  run_record.renderer = options.renderer.empty() ? config.render.render.renderer : options.renderer;
+  run_record.width = options.width;
+  run_record.height = options.height;
+  run_record.names = names;
+  const std::string manifest_text = scene::ManifestToJson(run_record);
+  const auto manifest = nlohmann::ordered_json::parse(manifest_text);
   if (const std::string other = OtherRun(options.out, manifest, config.resolved_yaml);
       !other.empty()) {
     if (!options.restart_if_changed)
@@ -189,7 +189,7 @@ GenerateSummary RunGenerate(const ProjectConfig& config, const GenerateOptions& 
     std::filesystem::create_directories(options.out);
   }
   WriteFileAtomic(options.out / "config.resolved.yaml", config.resolved_yaml);
-  WriteFileAtomic(options.out / "manifest.json", manifest.dump(2) + "\n");
+  WriteFileAtomic(options.out / "manifest.json", manifest_text);
 
   train_export::LabelConfig label_config = config.dataset;
   label_config.names = names;
@@ -278,17 +278,10 @@ GenerateSummary RunGenerate(const ProjectConfig& config, const GenerateOptions& 
 
 train_export::FinalizeSummary FinalizeGenerated(const std::filesystem::path& out) {
   const auto file = out / "manifest.json";
-  nlohmann::json m;
-  try {
-    m = nlohmann::json::parse(ReadFile(file));
-  } catch (const nlohmann::json::exception& e) {
-    throw Error(fmt::format("{}: not valid JSON: {}", file.string(), e.what()));
-  }
-  if (!m.contains("names") || !m.contains("scenes")) {
-    throw Error(fmt::format("{}: not a `generate` manifest (no names or scenes)", file.string()));
-  }
-  return train_export::Finalize(out, m["names"].get<std::vector<std::string>>(),
-                                m["scenes"].get<int>());
+  if (!std::filesystem::exists(file))
+    throw Error(fmt::format("{}: missing: not a folder `generate` wrote", file.string()));
+  const scene::DatasetManifest m = scene::ManifestFromJson(ReadFile(file), file.string());
+  return train_export::Finalize(out, m.names, m.scenes);
 }
 
 }  // namespace cad2skill::pipeline

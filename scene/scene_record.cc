@@ -157,6 +157,68 @@ SceneRecord SceneFromJson(const std::string& text, const std::string& source) {
   return s;
 }
 
+std::string ManifestToJson(const DatasetManifest& m) {
+  ordered_json j;
+  j["tool"] = "cad2skill";
+  j["version"] = m.version;
+  j["command"] = "generate";
+  j["seed"] = m.seed;
+  j["config_hash"] = m.config_hash;
+  j["scenes"] = m.scenes;
+  j["views"] = m.views;
+  j["spp"] = m.spp;
+  j["renderer"] = m.renderer;
+  j["size"] = {m.width, m.height};
+  j["names"] = m.names;
+  return j.dump(2) + "\n";
+}
+
+DatasetManifest ManifestFromJson(const std::string& text, const std::string& source) {
+  ordered_json j;
+  try {
+    j = ordered_json::parse(text);
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(fmt::format("{}: not valid JSON: {}", source, e.what()));
+  }
+  if (!j.is_object() || !j.contains("command") || j["command"] != "generate")
+    throw Error(
+        fmt::format("{}: not a `generate` manifest (no \"command\": \"generate\")", source));
+  DatasetManifest m;
+  m.version = Get<std::string>(j, "version", source);
+  m.seed = Get<std::uint64_t>(j, "seed", source);
+  m.config_hash = Get<std::string>(j, "config_hash", source);
+  const auto count = [&](const char* key) {
+    const auto& v = j.contains(key) ? j[key] : ordered_json();
+    if (!v.is_number_integer() || v.get<std::int64_t>() < 1 || v.get<std::int64_t>() > INT_MAX)
+      throw Error(fmt::format("{}: key '{}': {} is not a count of at least 1", source, key,
+                              j.contains(key) ? v.dump() : "missing"));
+    return static_cast<int>(v.get<std::int64_t>());
+  };
+  m.scenes = count("scenes");
+  m.views = count("views");
+  m.spp = count("spp");
+  m.renderer = Get<std::string>(j, "renderer", source);
+  const auto size = Get<ordered_json>(j, "size", source);
+  if (!size.is_array() || size.size() != 2 || !size[0].is_number_integer() ||
+      !size[1].is_number_integer() || size[0].get<std::int64_t>() < 1 ||
+      size[1].get<std::int64_t>() < 1 || size[0].get<std::int64_t>() > 65536 ||
+      size[1].get<std::int64_t>() > 65536)
+    throw Error(
+        fmt::format("{}: key 'size': {} is not [width, height] in pixels", source, size.dump()));
+  m.width = size[0].get<int>();
+  m.height = size[1].get<int>();
+  const auto names = Get<ordered_json>(j, "names", source);
+  if (!names.is_array() || names.empty())
+    throw Error(fmt::format("{}: key 'names': not a list of class names", source));
+  for (std::size_t i = 0; i < names.size(); ++i) {
+    if (!names[i].is_string() || names[i].get<std::string>().empty())
+      throw Error(
+          fmt::format("{}: key 'names'[{}]: {} is not a class name", source, i, names[i].dump()));
+    m.names.push_back(names[i].get<std::string>());
+  }
+  return m;
+}
+
 SceneRecord ReadSceneFile(const std::filesystem::path& file) {
   return SceneFromJson(ReadFile(file), file.string());
 }

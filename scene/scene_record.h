@@ -43,4 +43,21 @@ std::string SceneToJson(const SceneRecord& scene);
 SceneRecord SceneFromJson(const std::string& text, const std::string& source);
 SceneRecord ReadSceneFile(const std::filesystem::path& file);
 
+// A generated dataset's run record, `manifest.json`: the same bytes from every shard.
+struct DatasetManifest {
+  std::string version;
+  std::uint64_t seed = 0;
+  std::string config_hash;
+  int scenes = 0;
+  int views = 0;
+  int spp = 0;
+  std::string renderer;
+  int width = 0, height = 0;
+  std::vector<std::string> names;
+};
+std::string ManifestToJson(const DatasetManifest& m);
+// Throws Error naming `source` and the key on anything but a `generate` manifest: counts of at
+// least 1, a size of two positive integers, class names that are non-empty strings.
+DatasetManifest ManifestFromJson(const std::string& text, const std::string& source);
+
 }  // namespace cad2skill::scene

@@ -15,12 +15,18 @@ if [[ -n ${2:-} ]]; then
   limit=(-runs="$2" -seed=1)
   what="from seed 1"
 fi
-for target in config scene_json obb_line data_yaml ply image dmp_json bag; do
+for target in config scene_json obb_line data_yaml ply image dmp_json bag task_json manifest_json \
+    onnx; do
   bin=build-fuzz/fuzz/fuzz_$target
   work=build-fuzz/corpus/$target
   if [[ -n ${2:-} ]]; then
     work=build-fuzz/corpus-smoke/$target  # afresh: only the committed corpus seeds the runs
     rm -rf "$work"
+    # The ONNX target runs libonnx's shape inference in a child process per input (about 75
+    # inputs/s here, against thousands for the others): a fifth of the runs.
+    runs=$2
+    [[ $target == onnx ]] && runs=$(( (runs + 4) / 5 ))
+    limit=(-runs="$runs" -seed=1)
   fi
   mkdir -p "$work"
   log=build-fuzz/fuzz_$target.log

@@ -220,6 +220,43 @@ TEST(OnnxModelLoad, Errors) {
   std::filesystem::remove_all(dir);
 }
 
+// Found by the fuzzer (fuzz/corpus/onnx): a node without outputs was read out of bounds, and a
+// zero stride crashed libonnx's shape inference (SIGFPE) in the process.
+TEST(OnnxModelLoad, MalformedGraphsAreErrorsNamingTheFile) {
+  {
+    OnnxGraphBuilder b;
+    b.Input("x", {1, 2, 3, 3});
+    b.Node("Identity", {"x"}, {}, {"y"});
+    b.Output("y", {1, 2, 3, 3});
+    onnx::ModelProto m = b.model();
+    m.mutable_graph()->mutable_node(0)->clear_output();
+    try {
+      OnnxModel::FromBytes(m.SerializeAsString(), "bad.onnx");
+      FAIL();
+    } catch (const Error& e) {
+      EXPECT_THAT(e.what(), HasSubstr("bad.onnx: not a valid ONNX graph: node 0"));
+      EXPECT_THAT(e.what(), HasSubstr("op 'Identity') has no output"));
+    }
+  }
+  OnnxGraphBuilder b;
+  b.Input("x", {1, 2, 8, 8});
+  const std::string w = b.Initializer("w", {2, 2, 1, 1}, {1.0f, 0.0f, 0.0f, 1.0f});
+  b.Node("Conv", {"x", w},
+         {{"kernel_shape", std::vector<std::int64_t>{1, 1}},
+          {"strides", std::vector<std::int64_t>{0, 0}}},
+         {"y"});
+  b.Output("y", {1, 2, 8, 8});
+  OnnxModel model = OnnxModel::FromBytes(b.Serialize(), "zero_stride.onnx");
+  try {
+    model.PatchForOpenCv();
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(),
+                HasSubstr("zero_stride.onnx: ONNX shape inference (libonnx) crashed on this file "
+                          "(SIGFPE)"));
+  }
+}
+
 std::string ConstantOutputModel(int size, int channels, const std::vector<float>& values,
                                 const std::string& names, bool dynamic = false,
                                 int anchors_override = 0) {

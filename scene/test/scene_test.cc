@@ -111,6 +111,52 @@ TEST(SceneRecord, MalformedFilesNameTheKey) {
 
 // A scene file with "scene": -7 was accepted (issue 21); so were a pose that is not rigid and a
 // file holding another scene than its name says.
+TEST(DatasetManifest, RoundTripAndErrorsNameTheKey) {
+  DatasetManifest m;
+  m.version = "0.1.0";
+  m.seed = 7;
+  m.config_hash = "abc";
+  m.scenes = 4;
+  m.views = 2;
+  m.spp = 16;
+  m.renderer = "pathtrace";
+  m.width = 80;
+  m.height = 60;
+  m.names = {"a", "b: c"};
+  const std::string text = ManifestToJson(m);
+  const DatasetManifest back = ManifestFromJson(text, "manifest.json");
+  EXPECT_EQ(ManifestToJson(back), text);
+  EXPECT_EQ(back.names, m.names);
+  EXPECT_EQ(back.width, 80);
+  const auto error = [](std::string from, const std::string& to) {
+    static const std::string good = ManifestToJson([] {
+      DatasetManifest g;
+      g.version = "1";
+      g.scenes = g.views = g.spp = 1;
+      g.width = g.height = 8;
+      g.names = {"x"};
+      return g;
+    }());
+    std::string text = good;
+    const auto at = text.find(from);
+    if (at == std::string::npos) return std::string("pattern not in the manifest: ") + from;
+    text.replace(at, from.size(), to);
+    try {
+      ManifestFromJson(text, "m.json");
+    } catch (const Error& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_EQ(error("\"scenes\": 1", "\"scenes\": \"1\""),
+            "m.json: key 'scenes': \"1\" is not a count of at least 1");
+  EXPECT_EQ(error("\"views\": 1", "\"views\": 0"),
+            "m.json: key 'views': 0 is not a count of at least 1");
+  EXPECT_THAT(error("\"x\"", "7"), HasSubstr("m.json: key 'names'[0]: 7 is not a class name"));
+  EXPECT_THAT(error("\"generate\"", "\"train\""), HasSubstr("m.json: not a `generate` manifest"));
+  EXPECT_THAT(error("{", "["), HasSubstr("m.json: not valid JSON"));
+}
+
 TEST(SceneRecord, ImpossibleValuesAreErrors) {
   SceneRecord s;
   s.index = 3;

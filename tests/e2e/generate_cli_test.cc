@@ -220,7 +220,7 @@ TEST_F(GenerateCli, BadInput) {
   EXPECT_THAT(r.err, HasSubstr("only 'bop' is supported"));
   r = Run("finalize " + (dir_ / "nothing").string());
   EXPECT_EQ(r.code, 1);
-  EXPECT_THAT(r.err, HasSubstr("manifest.json: cannot open"));
+  EXPECT_THAT(r.err, HasSubstr("manifest.json: missing: not a folder `generate` wrote"));
 }
 
 TEST(Shards, FromFlagsAndSchedulers) {
