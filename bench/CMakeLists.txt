@@ -8,6 +8,7 @@ endfunction()
 
 cad2skill_bench(bench_drop cad2skill_pipeline)
 cad2skill_bench(bench_render cad2skill_pipeline)
+cad2skill_bench(bench_denoise cad2skill_pipeline)
 cad2skill_bench(bench_generate cad2skill_pipeline)
 cad2skill_bench(bench_detect cad2skill_detect)
 cad2skill_bench(bench_raster cad2skill_pipeline)

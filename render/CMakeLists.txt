@@ -6,8 +6,13 @@ cad2skill_library(cad2skill_render
     rasterizer.cc
   PUBLIC cad2skill_scene cad2skill_core
   PRIVATE embree opencv_core opencv_imgcodecs Threads::Threads OpenGL::OpenGL OpenGL::EGL)
+# The denoiser's taps are branch-free selects that GCC vectorizes only when it may assume that
+# floating-point operations do not trap; the values computed are the same (IEEE results, no
+# fast-math reassociation).
+set_source_files_properties(denoise.cc PROPERTIES COMPILE_OPTIONS -fno-trapping-math)
 if(CAD2SKILL_TESTS)
   cad2skill_test(render_test
     SOURCES test/bsdf_test.cc test/path_tracer_test.cc test/material_test.cc test/rasterizer_test.cc
+      test/denoise_test.cc
     LIBS cad2skill_render cad2skill_assets opencv_core opencv_imgcodecs)
 endif()

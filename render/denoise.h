@@ -18,9 +18,15 @@ struct DenoiseConfig {
   float firefly_sigmas = 2.0f;  // 0 turns the firefly clamp off
 };
 
+// Seconds spent in each pass (bench_denoise).
+struct DenoiseProfile {
+  double demodulate_s = 0, firefly_s = 0, variance_s = 0, atrous_s = 0, remodulate_s = 0;
+};
+
 // Returns the denoised linear colour (3 channels). Needs color, variance, normal, depth, albedo
 // and instance from the same render.
-Image<float> Denoise(const RenderResult& r, const DenoiseConfig& config = {});
+Image<float> Denoise(const RenderResult& r, const DenoiseConfig& config = {},
+                     DenoiseProfile* profile = nullptr);
 
 // Peak signal-to-noise ratio (dB) between two linear images after the display transform, over
 // all channels.
