@@ -33,7 +33,8 @@ for camera in ${CAMERAS:-front high left right side}; do
   for seed in $(seq 1 "$seeds"); do
     demo="$out/demo_${camera}_$seed"
     "$bin" simulate-demo --config configs/demo_paper.yaml --camera "$camera" --seed "$seed" \
-      --size "$size" --out "$demo" > "$demo.txt" 2> /dev/null
+      --size "$size" --out "$demo" > "$demo.txt" 2>&1 ||
+      { echo "simulate-demo failed for $camera $seed: $(tail -1 "$demo.txt")" >&2; exit 1; }
     for mode in $modes; do
       run="$out/imitate_${mode}_${camera}_$seed"
       case $mode in
