@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <tuple>
 #include <unordered_map>
@@ -141,6 +142,28 @@ void ComputeVertexNormals(Mesh& mesh) {
     mesh.normals[i] =
         len > 0 ? Eigen::Vector3f((acc[i] / len).cast<float>()) : Eigen::Vector3f::UnitZ();
   }
+}
+
+double RayMeshDistance(const Mesh& mesh, const Eigen::Vector3d& origin,
+                       const Eigen::Vector3d& direction, double min_t, double parallel_eps) {
+  double best = std::numeric_limits<double>::infinity();
+  for (const auto& t : mesh.triangles) {
+    const Eigen::Vector3d a = mesh.positions[static_cast<std::size_t>(t[0])].cast<double>();
+    const Eigen::Vector3d e1 = mesh.positions[static_cast<std::size_t>(t[1])].cast<double>() - a;
+    const Eigen::Vector3d e2 = mesh.positions[static_cast<std::size_t>(t[2])].cast<double>() - a;
+    const Eigen::Vector3d p = direction.cross(e2);
+    const double det = e1.dot(p);
+    if (std::abs(det) < parallel_eps) continue;
+    const Eigen::Vector3d s = origin - a;
+    const double u = s.dot(p) / det;
+    if (u < 0 || u > 1) continue;
+    const Eigen::Vector3d q = s.cross(e1);
+    const double v = direction.dot(q) / det;
+    if (v < 0 || u + v > 1) continue;
+    const double dist = e2.dot(q) / det;
+    if (dist > min_t && dist < best) best = dist;
+  }
+  return best;
 }
 
 }  // namespace cad2skill

@@ -61,4 +61,10 @@ void AppendMesh(Mesh& mesh, const Mesh& other);
 // Smooth per-vertex normals from area-weighted face normals.
 void ComputeVertexNormals(Mesh& mesh);
 
+// Distance along `direction` from `origin` (mesh frame) to the nearest triangle hit beyond
+// `min_t` (Moller-Trumbore, both faces), or +infinity when none is. Triangles whose determinant
+// is under `parallel_eps` in magnitude (the ray runs along them) are skipped.
+double RayMeshDistance(const Mesh& mesh, const Eigen::Vector3d& origin,
+                       const Eigen::Vector3d& direction, double min_t, double parallel_eps = 1e-18);
+
 }  // namespace cad2skill

@@ -184,24 +184,7 @@ double RayMesh(const Mesh& mesh, const Pose& world_from_mesh, const Eigen::Vecto
   const Pose mesh_from_world = world_from_mesh.inverse();
   const Eigen::Vector3d o = mesh_from_world * origin;
   const Eigen::Vector3d d = mesh_from_world.linear() * direction;
-  double best = std::numeric_limits<double>::infinity();
-  for (const auto& t : mesh.triangles) {
-    const Eigen::Vector3d a = mesh.positions[static_cast<std::size_t>(t[0])].cast<double>();
-    const Eigen::Vector3d e1 = mesh.positions[static_cast<std::size_t>(t[1])].cast<double>() - a;
-    const Eigen::Vector3d e2 = mesh.positions[static_cast<std::size_t>(t[2])].cast<double>() - a;
-    const Eigen::Vector3d p = d.cross(e2);
-    const double det = e1.dot(p);
-    if (std::abs(det) < 1e-14) continue;
-    const Eigen::Vector3d s = o - a;
-    const double u = s.dot(p) / det;
-    if (u < 0 || u > 1) continue;
-    const Eigen::Vector3d q = s.cross(e1);
-    const double v = d.dot(q) / det;
-    if (v < 0 || u + v > 1) continue;
-    const double dist = e2.dot(q) / det;
-    if (dist > 1e-9 && dist < best) best = dist;
-  }
-  return best;
+  return RayMeshDistance(mesh, o, d, 1e-9, 1e-14);
 }
 
 BoxInterior FindBoxInterior(const Mesh& box, const std::string& name) {

@@ -2,36 +2,16 @@
 
 #include <hacdHACD.h>
 
+#include <cmath>
+
 #include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 
 #include "core/error.h"
+#include "core/mesh.h"
 
 namespace cad2skill::physics_drop {
 namespace {
-
-// Distance along `dir` from `origin` to the nearest triangle of `mesh` beyond `min_t`, or -1.
-double RayDistance(const Mesh& mesh, const Eigen::Vector3d& origin, const Eigen::Vector3d& dir,
-                   double min_t) {
-  double best = -1;
-  for (const auto& t : mesh.triangles) {
-    const Eigen::Vector3d a = mesh.positions[t[0]].cast<double>();
-    const Eigen::Vector3d e1 = mesh.positions[t[1]].cast<double>() - a;
-    const Eigen::Vector3d e2 = mesh.positions[t[2]].cast<double>() - a;
-    const Eigen::Vector3d p = dir.cross(e2);
-    const double det = e1.dot(p);
-    if (std::abs(det) < 1e-18) continue;
-    const Eigen::Vector3d s = origin - a;
-    const double u = s.dot(p) / det;
-    if (u < 0 || u > 1) continue;
-    const Eigen::Vector3d q = s.cross(e1);
-    const double v = dir.dot(q) / det;
-    if (v < 0 || u + v > 1) continue;
-    const double dist = e2.dot(q) / det;
-    if (dist > min_t && (best < 0 || dist < best)) best = dist;
-  }
-  return best;
-}
 
 // Smallest extent of a point set over its principal directions.
 double Thickness(const std::vector<Eigen::Vector3d>& points) {
@@ -107,8 +87,8 @@ std::vector<std::vector<Eigen::Vector3d>> DecomposeConvex(const Mesh& input) {
       if (area <= 0 || normal.norm() <= 0) continue;
       normal.normalize();
       center /= area;
-      const double depth = RayDistance(mesh, center, -normal, 1e-6 * size);
-      if (depth <= 0) continue;
+      const double depth = RayMeshDistance(mesh, center, -normal, 1e-6 * size);
+      if (std::isinf(depth)) continue;
       const std::size_t n = part.size();
       for (std::size_t i = 0; i < n; ++i) part.push_back(part[i] - depth * normal);
     }

@@ -1,5 +1,7 @@
 #include "core/mesh.h"
 
+#include <cmath>
+
 #include <gtest/gtest.h>
 
 namespace cad2skill {
@@ -16,6 +18,17 @@ Mesh Cube(double s = 1.0) {
                         {2, 6, 3}, {3, 6, 7}, {0, 4, 2}, {2, 4, 6}, {1, 3, 5}, {3, 7, 5}};
   for (const auto& t : f) m.triangles.emplace_back(t[0], t[1], t[2]);
   return m;
+}
+
+TEST(Mesh, RayMeshDistanceHitsTheNearestFaceBeyondMinT) {
+  const Mesh m = Cube(2.0);
+  const Eigen::Vector3d centre(1, 1, 1);
+  EXPECT_NEAR(RayMeshDistance(m, centre, -Eigen::Vector3d::UnitZ(), 1e-9), 1.0, 1e-12);
+  EXPECT_NEAR(RayMeshDistance(m, {1, 1, 5}, -Eigen::Vector3d::UnitZ(), 1e-9), 3.0, 1e-12);
+  // Beyond the near face, the far one; away from the cube, nothing.
+  EXPECT_NEAR(RayMeshDistance(m, {1, 1, 5}, -Eigen::Vector3d::UnitZ(), 3.5), 5.0, 1e-12);
+  EXPECT_TRUE(std::isinf(RayMeshDistance(m, {1, 1, 5}, Eigen::Vector3d::UnitZ(), 1e-9)));
+  EXPECT_TRUE(std::isinf(RayMeshDistance(m, {5, 5, 5}, -Eigen::Vector3d::UnitZ(), 1e-9)));
 }
 
 TEST(Mesh, VolumeAndMassPropertiesOfACube) {

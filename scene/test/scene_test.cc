@@ -137,12 +137,12 @@ TEST(DatasetManifest, RoundTripAndErrorsNameTheKey) {
       g.names = {"x"};
       return g;
     }());
-    std::string text = good;
-    const auto at = text.find(from);
+    std::string changed = good;
+    const auto at = changed.find(from);
     if (at == std::string::npos) return std::string("pattern not in the manifest: ") + from;
-    text.replace(at, from.size(), to);
+    changed.replace(at, from.size(), to);
     try {
-      ManifestFromJson(text, "m.json");
+      ManifestFromJson(changed, "m.json");
     } catch (const Error& e) {
       return std::string(e.what());
     }

@@ -61,7 +61,7 @@ TEST_F(Cli, HelpAndUsageExitCodes) {
 // Counts a user types are bounded before anything is allocated for them.
 TEST_F(Cli, TypedCountsAreBounded) {
   const std::string out = " --out " + (dir_ / "x").string();
-  for (const std::string args :
+  for (const std::string& args :
        {"generate --config " + Paper() + " --scenes 2000000000" + out,
         "generate --config " + Paper() + " --scenes 1 --views 2000000000" + out,
         "generate --config " + Paper() + " --scenes 1 --spp 0" + out,
