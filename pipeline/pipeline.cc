@@ -174,6 +174,37 @@ bool StageDone(const Stage& s) {
   return j.is_object() && j.value("key", "") == s.key && j.value("finished", false);
 }
 
+// The key a stage's stage.json records from its start: "" when it never started.
+std::string StartedKey(const Stage& s) {
+  const auto j = ReadJsonIfPresent(s.dir / "stage.json");
+  return j.is_object() ? j.value("key", "") : "";
+}
+
+void WriteStageRecord(const Stage& s, bool finished, double seconds) {
+  nlohmann::ordered_json j;
+  j["stage"] = s.name;
+  j["key"] = s.key;
+  j["seconds"] = seconds;
+  j["finished"] = finished;
+  WriteFileAtomic(s.dir / "stage.json", j.dump(2) + "\n");
+}
+
+// One stage's key, the one way every stage is keyed: the code's version, the stage's name, its
+// resolved settings (values as read, so comments and formatting do not count), the keys of the
+// stages it reads, and the content (SHA-256) of the input files it reads. A changed mesh file
+// re-runs generate; a changed comment in a YAML file does not.
+std::string StageKey(const std::string& stage, const std::vector<std::string>& settings,
+                     const std::vector<fs::path>& files) {
+  std::string text = fmt::format("{}|{}", kVersion, stage);
+  for (const auto& part : settings) text += fmt::format("|{}", part);
+  for (const auto& f : files) {
+    if (!fs::is_regular_file(f))
+      throw Error(fmt::format("pipeline: {}: input file {} is missing", stage, f.string()));
+    text += fmt::format("|{} {}", f.string(), Sha256File(f));
+  }
+  return HashHex(text);
+}
+
 }  // namespace
 
 PipelineSummary RunPipeline(const PipelineConfig& c, const PipelineOptions& o) {
@@ -202,21 +233,30 @@ PipelineSummary RunPipeline(const PipelineConfig& c, const PipelineOptions& o) {
   const bool simulated = o.recording.empty();
   const fs::path recording = simulated ? demo_dir / "recording" : fs::absolute(o.recording);
 
-  // Keys: a stage's settings and its inputs' keys.
-  const std::string version = kVersion;
-  const std::string objects_text = ReadFile(c.objects);
-  const std::string demo_text = ReadFile(c.demo.config);
-  const std::string k_generate = HashHex(fmt::format(
-      "{}|generate|{}|{}|{}|{} {} {} {} {} {}|{}", version, objects_text, Join(c.objects_set),
-      c.hand ? c.hand_instances : 0, c.generate.scenes, c.generate.views, c.generate.width,
-      c.generate.height, c.generate.spp, c.generate.renderer, c.hand ? demo_text : ""));
+  // Keys (StageKey): a stage's resolved settings, its inputs' keys and its input files.
+  const ProjectConfig objects = LoadProjectConfig(c.objects, c.objects_set);
+  std::vector<fs::path> meshes;
+  for (const auto& object : objects.scene.objects) meshes.push_back(object.mesh);
+  const std::string demo_hash = demo::LoadDemoConfig(c.demo.config, c.demo.set).hash;
+  const std::string k_generate = StageKey(
+      "generate",
+      {objects.hash, c.hand ? fmt::format("hand {} {}", c.hand_instances, demo_hash) : "no hand",
+       fmt::format("{} {} {} {} {} {}", c.generate.scenes, c.generate.views, c.generate.width,
+                   c.generate.height, c.generate.spp, c.generate.renderer)},
+      meshes);
   const fs::path start_weights = train_export::ResolveStartWeights(c.train.weights, c.train.model);
-  const std::string k_train = HashHex(fmt::format(
-      "{}|train|{}|{} {} {} {} {} {} {} {}|{}", version, k_generate, c.train.epochs, c.train.imgsz,
-      c.train.batch, c.train.max_batches, c.train.close_mosaic, c.train.threads, c.train.model,
-      c.train.seed, start_weights.empty() ? "none" : Sha256File(start_weights)));
+  std::vector<fs::path> weights_files;
+  if (!start_weights.empty()) weights_files.push_back(start_weights);
+  const std::string k_train =
+      StageKey("train",
+               {k_generate,
+                fmt::format("{} {} {} {} {} {} {} {}", c.train.epochs, c.train.imgsz, c.train.batch,
+                            c.train.max_batches, c.train.close_mosaic, c.train.threads,
+                            c.train.model, c.train.seed),
+                start_weights.empty() ? "random weights" : "weights"},
+               weights_files);
   const std::string k_validate =
-      HashHex(fmt::format("{}|validate|{}|{}", version, k_train, c.validate.conf));
+      StageKey("validate", {k_train, fmt::format("{}", c.validate.conf)}, {});
   std::string recording_identity;
   if (!simulated) {
     if (!fs::exists(o.recording))
@@ -237,20 +277,30 @@ PipelineSummary RunPipeline(const PipelineConfig& c, const PipelineOptions& o) {
           fmt::format("|{} {} {}", fs::relative(f, recording.parent_path()).string(),
                       fs::file_size(f), fs::last_write_time(f).time_since_epoch().count());
   }
-  const std::string k_demo = HashHex(
-      simulated ? fmt::format("{}|demo|{}|{}|{} {}x{} {}", version, demo_text, Join(c.demo.set),
-                              c.demo.camera, c.demo.width, c.demo.height, c.demo.seed)
-                : fmt::format("{}|recording|{}", version, recording_identity));
+  // A recording is keyed by its files' names, sizes and times, not their content: it can be
+  // gigabytes, read again on every run otherwise.
+  const std::string k_demo =
+      simulated ? StageKey("demo",
+                           {demo_hash, fmt::format("{} {}x{} {}", c.demo.camera, c.demo.width,
+                                                   c.demo.height, c.demo.seed)},
+                           {})
+                : StageKey("recording", {recording_identity}, {});
   const std::string imitate_text = c.imitate.config.empty() ? "" : ReadFile(c.imitate.config);
-  const std::string k_imitate = HashHex(fmt::format(
-      "{}|imitate|{}|{}|{} {} {}|{}", version, c.imitate.detections == "model" ? k_train : "truth",
-      k_demo, c.imitate.detections, c.imitate.confidence, c.imitate.drop_detections,
-      imitate_text + "|" + Join(c.imitate.fixtures) + "|" + c.imitate.hand_class + "|" +
-          c.imitate.hand + "|" +
-          (c.imitate.hand_model.empty() ? "" : HashHex(ReadFile(c.imitate.hand_model)))));
-  const std::string k_plan = HashHex(fmt::format(
-      "{}|plan|{}|{} {} {} {} {} {}", version, k_imitate, c.plan.start.x(), c.plan.start.y(),
-      c.plan.start.z(), c.plan.shift.x(), c.plan.shift.y(), c.plan.shift.z()));
+  std::vector<fs::path> hand_model;
+  if (!c.imitate.hand_model.empty()) hand_model.push_back(c.imitate.hand_model);
+  const std::string k_imitate =
+      StageKey("imitate",
+               {c.imitate.detections == "model" ? k_train : "truth", k_demo,
+                fmt::format("{} {} {}", c.imitate.detections, c.imitate.confidence,
+                            c.imitate.drop_detections),
+                imitate_text, Join(c.imitate.fixtures), c.imitate.hand_class, c.imitate.hand},
+               hand_model);
+  const std::string k_plan =
+      StageKey("plan",
+               {k_imitate, fmt::format("{} {} {} {} {} {}", c.plan.start.x(), c.plan.start.y(),
+                                       c.plan.start.z(), c.plan.shift.x(), c.plan.shift.y(),
+                                       c.plan.shift.z())},
+               {});
 
   if (!simulated && c.imitate.detections == "truth")
     throw UsageError(
@@ -384,6 +434,13 @@ PipelineSummary RunPipeline(const PipelineConfig& c, const PipelineOptions& o) {
       summary.stages.push_back({"generate", "skipped", 0});
       return summary;
     }
+    if (const std::string started = StartedKey(stages[0]);
+        !started.empty() && started != stages[0].key)
+      throw Error(fmt::format(
+          "pipeline: {}: made with other inputs (its stage.json has another key: a setting or a "
+          "mesh file changed); shards cannot start it afresh while others may be writing: "
+          "remove the folder, or run the pipeline once without --shard",
+          dataset.string()));
     GenerateOptions g = generate_options();
     g.shard = shard;
     g.finalize = false;
@@ -425,19 +482,21 @@ PipelineSummary RunPipeline(const PipelineConfig& c, const PipelineOptions& o) {
     fs::create_directories(s.dir);
     // Stages that cannot resume start from an empty folder, so nothing of an earlier run with
     // other settings (an evaluation against a simulation, plots of other objects) is left.
-    // generate and demo keep theirs: they resume finished scenes and frames.
-    if (s.name != "generate" && s.name != "demo") fs::remove_all(s.dir);
+    // generate and demo resume finished scenes and frames, but only of a run with the same key
+    // (stage.json is written with the key when a stage starts): a folder of a run with other
+    // inputs, a changed mesh file for one, starts afresh.
+    const bool resumable = s.name == "generate" || s.name == "demo";
+    if (!resumable || (!StartedKey(s).empty() && StartedKey(s) != s.key)) {
+      if (resumable) log::Info("pipeline: {}: the inputs changed: made afresh", s.name);
+      fs::remove_all(s.dir);
+    }
     fs::create_directories(s.dir);
+    WriteStageRecord(s, false, 0);
     const auto t0 = std::chrono::steady_clock::now();
     s.run();
     rec.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     rec.status = "ran";
-    nlohmann::ordered_json j;
-    j["stage"] = s.name;
-    j["key"] = s.key;
-    j["seconds"] = rec.seconds;
-    j["finished"] = true;
-    WriteFileAtomic(s.dir / "stage.json", j.dump(2) + "\n");
+    WriteStageRecord(s, true, rec.seconds);
     log::Info("pipeline: {} done in {:.1f} s", s.name, rec.seconds);
     summary.stages.push_back(rec);
   }

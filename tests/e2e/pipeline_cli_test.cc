@@ -10,7 +10,11 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <map>
 #include <memory>
+#include <sstream>
+#include <string>
+#include <vector>
 
 #include <fmt/format.h>
 #include <gmock/gmock.h>
@@ -126,7 +130,9 @@ TEST_F(PipelineCli, QuickPipelineAtTestSizeEndToEndThenSkippedThenPartly) {
     ASSERT_EQ(r.code, 0) << r.err;
     EXPECT_EQ(Stages(run)["plan"], "ran") << pass;
     EXPECT_EQ(Stages(run)["imitate"], "skipped") << pass;
-    if (pass == 0) EXPECT_NE(ReadFile(run / "plan" / "waypoints.csv"), before);
+    if (pass == 0) {
+      EXPECT_NE(ReadFile(run / "plan" / "waypoints.csv"), before);
+    }
   }
 
   // The page in a real browser: every image decodes, the tables are there.
@@ -152,6 +158,62 @@ TEST_F(PipelineCli, QuickPipelineAtTestSizeEndToEndThenSkippedThenPartly) {
   EXPECT_GE(std::atoi(dom.c_str() + tables + 13), 8);
   EXPECT_THAT(dom, HasSubstr("<th>mAP50-95</th>"));
   EXPECT_THAT(dom, HasSubstr("Task order found: cuboid, star, parallelogram, octagon."));
+}
+
+// The generate stage is keyed by the resolved settings and the mesh files' content: a changed
+// comment in the objects' YAML keeps the dataset, a changed mesh file makes it afresh.
+TEST_F(PipelineCli, AChangedMeshFileRerunsGenerateAndAChangedCommentDoesNot) {
+  const fs::path src = CAD2SKILL_SOURCE_DIR;
+  fs::create_directories(dir_ / "configs");
+  fs::create_directories(dir_ / "assets");
+  fs::copy(src / "assets" / "objects", dir_ / "assets" / "objects", fs::copy_options::recursive);
+  for (const char* f : {"pipeline_quick.yaml", "paper.yaml", "demo_paper.yaml"})
+    fs::copy_file(src / "configs" / f, dir_ / "configs" / f);
+  const std::string config = (dir_ / "configs" / "pipeline_quick.yaml").string();
+  const fs::path run = dir_ / "run";
+  const std::string cmd = fmt::format("pipeline --config {} --out {}{} --until generate", config,
+                                      run.string(), TestSize());
+  auto r = Run(cmd);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(Stages(run)["generate"], "ran");
+  const auto labels = [&] {  // every label file of the dataset, in name order
+    std::map<std::string, std::string> files;
+    for (const auto& e : fs::recursive_directory_iterator(run / "dataset" / "labels"))
+      if (e.is_regular_file()) files[e.path().string()] = ReadFile(e.path());
+    std::string all;
+    for (const auto& [name, text] : files) all += name + "\n" + text;
+    return all;
+  };
+  const std::string before = labels();
+  ASSERT_FALSE(before.empty());
+
+  WriteFileAtomic(dir_ / "configs" / "paper.yaml",
+                  "# a comment only\n" + ReadFile(dir_ / "configs" / "paper.yaml"));
+  r = Run(cmd);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(Stages(run)["generate"], "skipped");
+
+  // The cuboid twice as large (the same file name): the stage runs, from an empty folder.
+  const fs::path cuboid = dir_ / "assets" / "objects" / "cuboid.obj";
+  std::string obj;
+  for (const auto& line : [&] {
+         std::vector<std::string> lines;
+         std::istringstream in(ReadFile(cuboid));
+         for (std::string l; std::getline(in, l);) lines.push_back(l);
+         return lines;
+       }()) {
+    double x, y, z;
+    if (std::sscanf(line.c_str(), "v %lf %lf %lf", &x, &y, &z) == 3)
+      obj += fmt::format("v {} {} {}\n", 2 * x, 2 * y, 2 * z);
+    else
+      obj += line + "\n";
+  }
+  WriteFileAtomic(cuboid, obj);
+  r = Run(cmd);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(Stages(run)["generate"], "ran");
+  EXPECT_THAT(r.out + r.err, HasSubstr("pipeline: generate: the inputs changed: made afresh"));
+  EXPECT_NE(labels(), before);
 }
 
 TEST_F(PipelineCli, BadConfigAndMissingStagesAreNamed) {
