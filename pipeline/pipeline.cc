@@ -189,10 +189,8 @@ void WriteStageRecord(const Stage& s, bool finished, double seconds) {
   WriteFileAtomic(s.dir / "stage.json", j.dump(2) + "\n");
 }
 
-// One stage's key, the one way every stage is keyed: the code's version, the stage's name, its
-// resolved settings (values as read, so comments and formatting do not count), the keys of the
-// stages it reads, and the content (SHA-256) of the input files it reads. A changed mesh file
-// re-runs generate; a changed comment in a YAML file does not.
+}  // namespace
+
 std::string StageKey(const std::string& stage, const std::vector<std::string>& settings,
                      const std::vector<fs::path>& files) {
   std::string text = fmt::format("{}|{}", kVersion, stage);
@@ -204,8 +202,6 @@ std::string StageKey(const std::string& stage, const std::vector<std::string>& s
   }
   return HashHex(text);
 }
-
-}  // namespace
 
 PipelineSummary RunPipeline(const PipelineConfig& c, const PipelineOptions& o) {
   if (o.out.empty()) throw UsageError("pipeline: --out is required");

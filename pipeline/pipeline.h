@@ -102,6 +102,13 @@ struct PipelineSummary {
   std::filesystem::path report_html, report_md;
 };
 
+// One stage's key, the one way every stage is keyed: the code's version, the stage's name, its
+// resolved settings (values as read, so comments and formatting do not count), the keys of the
+// stages it reads, and the content (SHA-256) of the input files it reads, so a changed mesh
+// file re-runs generate. Throws Error naming a missing input file.
+std::string StageKey(const std::string& stage, const std::vector<std::string>& settings,
+                     const std::vector<std::filesystem::path>& files);
+
 // Throws Error for a stage that needs an earlier one which has not run (with --from), naming it.
 PipelineSummary RunPipeline(const PipelineConfig& config, const PipelineOptions& options);
 

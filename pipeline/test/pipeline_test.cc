@@ -1,0 +1,53 @@
+// The pipeline's own pieces, without running a stage: stage keys (shard resolution:
+// tests/e2e/generate_cli_test.cc, Shards.FromFlagsAndSchedulers).
+#include "pipeline/pipeline.h"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <string>
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include "core/error.h"
+#include "core/io.h"
+
+namespace cad2skill::pipeline {
+namespace {
+
+namespace fs = std::filesystem;
+using ::testing::HasSubstr;
+
+TEST(StageKey, SettingsUpstreamKeysAndFileContentEachChangeIt) {
+  const fs::path dir =
+      fs::temp_directory_path() / ("cad2skill_stage_key_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const fs::path mesh = dir / "part.obj";
+  WriteFileAtomic(mesh, "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+  const std::string key = StageKey("generate", {"settings", "upstream"}, {mesh});
+  EXPECT_EQ(key, StageKey("generate", {"settings", "upstream"}, {mesh}));  // deterministic
+  EXPECT_NE(key, StageKey("train", {"settings", "upstream"}, {mesh}));
+  EXPECT_NE(key, StageKey("generate", {"settings 2", "upstream"}, {mesh}));
+  EXPECT_NE(key, StageKey("generate", {"settings", "upstream 2"}, {mesh}));
+  // The parts are separated: moving text from one part to the next is another key.
+  EXPECT_NE(StageKey("s", {"ab", "c"}, {}), StageKey("s", {"a", "bc"}, {}));
+  // The file's content counts, not its time.
+  const auto time = fs::last_write_time(mesh);
+  fs::last_write_time(mesh, time + std::chrono::hours(1));
+  EXPECT_EQ(key, StageKey("generate", {"settings", "upstream"}, {mesh}));
+  WriteFileAtomic(mesh, "v 0 0 0\nv 2 0 0\nv 0 1 0\nf 1 2 3\n");
+  EXPECT_NE(key, StageKey("generate", {"settings", "upstream"}, {mesh}));
+  try {
+    StageKey("generate", {}, {dir / "gone.obj"});
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("pipeline: generate: input file"));
+    EXPECT_THAT(e.what(), HasSubstr("gone.obj is missing"));
+  }
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace cad2skill::pipeline
