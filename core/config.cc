@@ -92,9 +92,9 @@ struct ConfigNode::Impl {
     // An override wins when it set this key or any mapping above it.
     std::string p = KeyPath(key);
     // ... or a key below it (a mapping that only an override made: `--set nonexist.key=1`).
-    for (const auto& [path, where] : doc->overrides)
-      if (path.size() > p.size() && path.compare(0, p.size(), p) == 0 &&
-          (path[p.size()] == '.' || path[p.size()] == '['))
+    for (const auto& [set_path, where] : doc->overrides)
+      if (set_path.size() > p.size() && set_path.compare(0, p.size(), p) == 0 &&
+          (set_path[p.size()] == '.' || set_path[p.size()] == '['))
         return where;
     for (;;) {
       auto it = doc->overrides.find(p);
@@ -250,6 +250,18 @@ void ConfigNode::Read(std::string_view key, std::vector<std::string>* out,
   for (const auto& x : *out) list.push_back(x);
   list.SetStyle(YAML::EmitterStyle::Flow);
   impl_->resolved[std::string(key)] = list;
+}
+
+void ConfigNode::Read(std::string_view key, Eigen::Vector3d* out, Range range) {
+  std::vector<double> x = {out->x(), out->y(), out->z()};
+  Read(key, &x, 3, range);
+  *out = Eigen::Vector3d(x[0], x[1], x[2]);
+}
+
+void ConfigNode::Read(std::string_view key, Eigen::Vector2d* out, Range range) {
+  std::vector<double> x = {out->x(), out->y()};
+  Read(key, &x, 2, range);
+  *out = Eigen::Vector2d(x[0], x[1]);
 }
 
 void ConfigNode::Read(std::string_view key, std::vector<double>* out, std::size_t size,

@@ -16,6 +16,8 @@
 #include <string_view>
 #include <vector>
 
+#include <Eigen/Core>
+
 #include "core/distribution.h"
 #include "core/error.h"
 
@@ -71,6 +73,9 @@ class ConfigNode {
             const std::vector<std::string>& choices);
   // A fixed-size list of numbers, e.g. a colour [r, g, b].
   void Read(std::string_view key, std::vector<double>* out, std::size_t size, Range range);
+  // A point or vector [x, y, z] (or [x, y]), every component in `range`.
+  void Read(std::string_view key, Eigen::Vector3d* out, Range range = Range::Any());
+  void Read(std::string_view key, Eigen::Vector2d* out, Range range = Range::Any());
   // A distribution whose every possible sample lies in `range`.
   void Read(std::string_view key, Distribution* out, Range range = Range::Any());
   // A path; relative paths are resolved against the config file's folder.

@@ -7,16 +7,6 @@
 namespace cad2skill::demo {
 namespace {
 
-void ReadVec(ConfigNode& n, std::string_view key, Eigen::Vector3d* v, Range range = Range::Any()) {
-  std::vector<double> x = {v->x(), v->y(), v->z()};
-  n.Read(key, &x, 3, range);
-  *v = {x[0], x[1], x[2]};
-}
-void ReadVec(ConfigNode& n, std::string_view key, Eigen::Vector2d* v) {
-  std::vector<double> x = {v->x(), v->y()};
-  n.Read(key, &x, 2, Range::Any());
-  *v = {x[0], x[1]};
-}
 void ReadColor(ConfigNode& n, std::string_view key, Eigen::Vector3f* c, Range range) {
   std::vector<double> x = {c->x(), c->y(), c->z()};
   n.Read(key, &x, 3, range);
@@ -49,8 +39,8 @@ DemoConfig Read(ConfigDocument doc) {
     n.Read("source_box", &t.source_box, names);
     n.Read("target_box", &t.target_box, names);
     n.Read("pieces", &t.pieces, names);
-    ReadVec(n, "source_position", &t.source_position);
-    ReadVec(n, "target_position", &t.target_position);
+    n.Read("source_position", &t.source_position);
+    n.Read("target_position", &t.target_position);
     n.Read("source_yaw_deg", &t.source_yaw_deg, Range::Closed(-360, 360));
     n.Read("target_yaw_deg", &t.target_yaw_deg, Range::Closed(-360, 360));
     n.Read("piece_yaw_deg", &t.piece_yaw_deg, Range::Closed(-180, 180));
@@ -77,7 +67,7 @@ DemoConfig Read(ConfigDocument doc) {
     h.color = {col[0], col[1], col[2]};
     n.Read("roughness", &h.roughness, Range::Closed(0, 1));
     n.Read("specular", &h.specular, Range::Closed(0, 1));
-    ReadVec(n, "home", &h.home);
+    n.Read("home", &h.home);
     n.Read("yaw_deg", &h.yaw_deg, Range::Closed(-360, 360));
     n.Read("yaw_jitter_deg", &h.yaw_jitter_deg, Range::Closed(-90, 90));
     n.Read("speed_mps", &h.speed_mps, Range::Closed(0.01, 5));
@@ -103,8 +93,8 @@ DemoConfig Read(ConfigDocument doc) {
     std::vector<std::string> presets = CameraPresets();
     presets.push_back("custom");
     n.Read("preset", &cam.preset, presets);
-    ReadVec(n, "position", &cam.position);
-    ReadVec(n, "look_at", &cam.look_at);
+    n.Read("position", &cam.position);
+    n.Read("look_at", &cam.look_at);
     n.Read("inplane_deg", &cam.inplane_deg, Range::Closed(-180, 180));
     // RealSense D435-like colour stream at 1280 x 720 (about 69 x 43 degrees).
     cam.intrinsics = {1280, 720, 910.0, 910.0, 639.5, 359.5};
@@ -140,7 +130,7 @@ DemoConfig Read(ConfigDocument doc) {
     l.table.roughness_b = l.table.roughness_a;
     ReadColor(n, "ceiling_radiance", &l.ceiling_radiance, Range::NonNegative());
     n.Read("ceiling_half_extent_m", &l.ceiling_half_extent_m, Range::Positive());
-    ReadVec(n, "point_position", &l.point_position);
+    n.Read("point_position", &l.point_position);
     n.Read("point_power_w", &l.point_power_w, Range::NonNegative());
     n.Read("object_roughness", &l.object_roughness, Range::Closed(0, 1));
     n.Read("object_specular", &l.object_specular, Range::Closed(0, 1));

@@ -33,16 +33,6 @@ namespace fs = std::filesystem;
 const std::vector<std::string> kStages = {"generate", "train", "validate", "demo",
                                           "imitate",  "plan",  "report"};
 
-namespace {
-
-void ReadVector(ConfigNode& n, std::string_view key, Eigen::Vector3d* v) {
-  std::vector<double> x = {v->x(), v->y(), v->z()};
-  n.Read(key, &x, 3, Range::Any());
-  *v = Eigen::Vector3d(x[0], x[1], x[2]);
-}
-
-}  // namespace
-
 PipelineConfig LoadPipelineConfig(const fs::path& file, const std::vector<std::string>& overrides) {
   ConfigDocument doc = ConfigDocument::LoadFile(file, overrides);
   ConfigNode root = doc.Root();
@@ -118,8 +108,8 @@ PipelineConfig LoadPipelineConfig(const fs::path& file, const std::vector<std::s
   }
   {
     auto pl = p.Map("plan");
-    ReadVector(pl, "start", &c.plan.start);
-    ReadVector(pl, "shift", &c.plan.shift);
+    pl.Read("start", &c.plan.start);
+    pl.Read("shift", &c.plan.shift);
     pl.Finish();
   }
   p.Finish();
