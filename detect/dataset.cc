@@ -223,8 +223,8 @@ std::array<Eigen::Vector2d, 4> Corners(const std::vector<double>& v, int width, 
 void CheckClass(double c, int num_classes, const fs::path& path, int no) {
   if (num_classes > 0 && c >= num_classes)
     throw Error(path.string() + ":" + std::to_string(no) + ": class " +
-                std::to_string(static_cast<int>(c)) + " but the model has " +
-                std::to_string(num_classes) + " classes");
+                std::to_string(static_cast<int>(c)) + " is not one of the " +
+                std::to_string(num_classes) + " names");
 }
 
 }  // namespace
@@ -258,16 +258,16 @@ std::vector<LabelBox> ReadObbLabels(const fs::path& path, int width, int height,
 }
 
 std::vector<Detection> ReadObbPredictions(const fs::path& path, int width, int height,
-                                          int num_classes) {
+                                          int num_classes, bool confidence_optional) {
   std::vector<Detection> out;
   if (!fs::exists(path)) return out;
   ForEachLine(path, [&](const std::string& line, int no) {
-    const auto v = ParseLine(line, path, no, 10, 10);
+    const auto v = ParseLine(line, path, no, confidence_optional ? 9 : 10, 10);
     CheckClass(v[0], num_classes, path, no);
     Detection d;
     d.box = BoxFromCorners(Corners(v, width, height));
     d.class_id = static_cast<int>(v[0]);
-    d.confidence = static_cast<float>(v[9]);
+    d.confidence = v.size() == 10 ? static_cast<float>(v[9]) : 1.0f;
     out.push_back(d);
   });
   return out;

@@ -45,7 +45,8 @@ std::vector<LabelCorners> ReadObbCorners(const std::filesystem::path& path, int 
 // confidences (`... conf`, our detect output) the lines become detections.
 std::vector<LabelBox> ReadObbLabels(const std::filesystem::path& path, int width, int height,
                                     int num_classes);
+// With `confidence_optional`, a line without one (a truth label) is a detection of confidence 1.
 std::vector<Detection> ReadObbPredictions(const std::filesystem::path& path, int width, int height,
-                                          int num_classes);
+                                          int num_classes, bool confidence_optional = false);
 
 }  // namespace cad2skill::detect

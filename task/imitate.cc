@@ -179,37 +179,6 @@ ImitateConfig LoadImitateConfig(const fs::path& file, const std::vector<std::str
 
 namespace {
 
-// One YOLO-OBB line, normalised corners, with or without a confidence.
-std::vector<detect::Detection> ReadLabelFile(const fs::path& file, int w, int h, int classes) {
-  std::vector<detect::Detection> out;
-  if (!fs::exists(file)) return out;
-  std::istringstream in(ReadFile(file));
-  std::string line;
-  for (int no = 1; std::getline(in, line); ++no) {
-    std::istringstream ls(line);
-    std::vector<double> v;
-    for (double x; ls >> x;) v.push_back(x);
-    if (v.empty()) continue;
-    if ((v.size() != 9 && v.size() != 10) ||
-        !std::all_of(v.begin(), v.end(), [](double x) { return std::isfinite(x); }))
-      throw Error(fmt::format("{}:{}: expected 'class x1 y1 ... x4 y4 [conf]', got '{}'",
-                              file.string(), no, line));
-    const int cls = static_cast<int>(v[0]);
-    if (cls < 0 || cls >= classes || cls != v[0])
-      throw Error(fmt::format("{}:{}: class {} is not one of the {} names", file.string(), no, v[0],
-                              classes));
-    std::array<Eigen::Vector2d, 4> corners;
-    for (int k = 0; k < 4; ++k)
-      corners[static_cast<std::size_t>(k)] = {v[1 + 2 * k] * w, v[2 + 2 * k] * h};
-    detect::Detection d;
-    d.box = detect::BoxFromCorners(corners);
-    d.class_id = cls;
-    d.confidence = v.size() == 10 ? static_cast<float>(v[9]) : 1.0f;
-    out.push_back(d);
-  }
-  return out;
-}
-
 cv::Mat ToBgr(const Image<std::uint8_t>& rgb) {
   cv::Mat bgr;
   cv::cvtColor(cv::Mat(rgb.height(), rgb.width(), CV_8UC3, const_cast<std::uint8_t*>(rgb.data())),
@@ -554,10 +523,11 @@ ImitateResult RunImitation(const ImitateOptions& o) {
   }
   if (!o.detections.empty()) {
     for (int f = 0; f < n; ++f)
-      for (const auto& d : ReadLabelFile(
+      for (const auto& d : detect::ReadObbPredictions(
                o.detections /
                    (recording::FrameName(rec.frames[static_cast<std::size_t>(f)].index) + ".txt"),
-               cam.width, cam.height, static_cast<int>(object_names.size())))
+               cam.width, cam.height, static_cast<int>(object_names.size()),
+               /*confidence_optional=*/true))
         add(f, d, remap[static_cast<std::size_t>(d.class_id)]);
   }
   if (objects || hand_model) {
