@@ -86,7 +86,7 @@ MpiDefault=none
 ReturnToService=2
 SlurmctldTimeout=30
 SlurmdTimeout=30
-NodeName=localhost CPUs=2 RealMemory=1024 State=UNKNOWN
+NodeName=localhost CPUs=$(nproc) RealMemory=1024 State=UNKNOWN
 PartitionName=test Nodes=localhost Default=YES MaxTime=INFINITE State=UP
 EOF
 export SLURM_CONF=$work/slurm.conf
