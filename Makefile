@@ -60,6 +60,7 @@ fuzz: fuzz-build
 bench: build
 	./$(BUILD_DIR)/bench/bench_drop
 	./$(BUILD_DIR)/bench/bench_render
+	./$(BUILD_DIR)/bench/bench_denoise
 	./$(BUILD_DIR)/bench/bench_generate
 	./$(BUILD_DIR)/bench/bench_detect
 	./$(BUILD_DIR)/bench/bench_raster
