@@ -116,7 +116,7 @@ template <typename T>
 void AppendVector(std::string* out, const std::vector<T>& v) {
   const std::uint64_t n = v.size();
   out->append(reinterpret_cast<const char*>(&n), sizeof n);
-  out->append(reinterpret_cast<const char*>(v.data()), n * sizeof(T));
+  if (n > 0) out->append(reinterpret_cast<const char*>(v.data()), n * sizeof(T));
 }
 
 // Reads a vector written by AppendVector from `bytes` at `*at`.
@@ -128,7 +128,8 @@ bool ReadVector(const std::string& bytes, std::size_t* at, std::vector<T>* v) {
   *at += sizeof n;
   if (n > (bytes.size() - *at) / sizeof(T)) return false;
   v->resize(static_cast<std::size_t>(n));
-  std::memcpy(static_cast<void*>(v->data()), bytes.data() + *at, n * sizeof(T));
+  // An empty vector's data() may be null, which memcpy must not get even for 0 bytes.
+  if (n > 0) std::memcpy(static_cast<void*>(v->data()), bytes.data() + *at, n * sizeof(T));
   *at += n * sizeof(T);
   return true;
 }
