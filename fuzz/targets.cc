@@ -8,6 +8,7 @@
 #include <string>
 
 #include "assets/import_guard.h"
+#include "assets/mesh_loader.h"
 #include "core/config.h"
 #include "core/error.h"
 #include "core/image_check.h"
@@ -68,9 +69,17 @@ void DataYaml(const std::uint8_t* data, std::size_t size) {
   Refusing([&] { detect::ReadDataYaml(file, ""); });
 }
 
+// A PLY through the loader: the header check, then (for what passes it) assimp's import in
+// the crash guard's child process, then the loader's own checks of what came back.
 void Ply(const std::uint8_t* data, std::size_t size) {
   const auto file = AsFile(data, size, ".ply");
-  Refusing([&] { assets::CheckPlyHeader(file); });
+  Refusing([&] {
+    assets::CheckPlyHeader(file);
+    assets::LoadOptions options;
+    options.unit = assets::Unit::kMetre;
+    options.import_timeout_s = 5;
+    assets::LoadMesh(file, options);
+  });
 }
 
 void Image(const std::uint8_t* data, std::size_t size) {
