@@ -32,6 +32,16 @@ double ReadD(const nlohmann::json& j, const char* key, const std::string& where)
   return j[key].get<double>();
 }
 
+// A frame index or count: a whole number from 0 to 10^9 (casting a larger number to int would
+// be undefined, and a silently wrong frame).
+int ReadFrame(const nlohmann::json& j, const char* key, const std::string& where) {
+  const double v = ReadD(j, key, where);
+  if (!(v >= 0 && v <= 1e9) || v != std::floor(v))
+    throw Error(fmt::format("{}: '{}' is {}, not a frame number (a whole number from 0)", where,
+                            key, j[key].dump()));
+  return static_cast<int>(v);
+}
+
 }  // namespace
 
 std::string TaskModel::ToJson() const {
@@ -97,6 +107,8 @@ TaskModel TaskModel::FromJson(const std::string& text, const std::string& source
     throw Error(fmt::format("{}: 'recording' must be a string", source));
   t.recording = j.value("recording", "");
   t.fps = ReadD(j, "fps", source);
+  if (!(t.fps > 0))
+    throw Error(fmt::format("{}: 'fps' is {}, not a positive frame rate", source, t.fps));
   const auto& m = j["robot_from_camera"];
   if (!m.is_array() || m.size() != 4)
     throw Error(fmt::format("{}: 'robot_from_camera' must be 4 x 4", source));
@@ -127,7 +139,7 @@ TaskModel TaskModel::FromJson(const std::string& text, const std::string& source
     t.table_normal_camera = ReadV(tb, "normal_camera", where);
     t.table_distance_m = ReadD(tb, "distance_m", where);
     t.table_inlier_fraction = ReadD(tb, "inlier_fraction", where);
-    t.table_frames = static_cast<int>(ReadD(tb, "frames", where));
+    t.table_frames = ReadFrame(tb, "frames", where);
   }
   if (!j.contains("actions") || !j["actions"].is_array())
     throw Error(fmt::format("{}: 'actions' must be a list", source));
@@ -139,9 +151,9 @@ TaskModel TaskModel::FromJson(const std::string& text, const std::string& source
       throw Error(where + ": missing 'object' (a name)");
     a.object = x.value("object", "");
     if (a.object.empty()) throw Error(where + ": missing 'object'");
-    a.reach_start_frame = static_cast<int>(ReadD(x, "reach_start_frame", where));
-    a.grasp_frame = static_cast<int>(ReadD(x, "grasp_frame", where));
-    a.release_frame = static_cast<int>(ReadD(x, "release_frame", where));
+    a.reach_start_frame = ReadFrame(x, "reach_start_frame", where);
+    a.grasp_frame = ReadFrame(x, "grasp_frame", where);
+    a.release_frame = ReadFrame(x, "release_frame", where);
     a.grasp_time_s = ReadD(x, "grasp_time_s", where);
     a.release_time_s = ReadD(x, "release_time_s", where);
     a.grasp = ReadV(x, "grasp", where);

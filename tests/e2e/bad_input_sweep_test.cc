@@ -94,6 +94,23 @@ TEST(BadInputSweep, EveryCaseIsAClearErrorNamingTheFile) {
       fs::path(CAD2SKILL_SOURCE_DIR) / "fuzz/corpus/bag/crash-connection-without-topic.bag",
       d / "notopic.bag");
 
+  // A task model whose grasp frame is 1e300 (was cast to int: undefined, a silently wrong frame).
+  {
+    std::string task = ReadFile(fs::path(CAD2SKILL_SOURCE_DIR) / "fuzz/corpus/task_json/good.json");
+    const std::string key = "\"grasp_frame\": ";
+    const auto at = task.find(key);
+    ASSERT_NE(at, std::string::npos);
+    const auto end = task.find_first_of(",\n}", at + key.size());
+    task.replace(at + key.size(), end - at - key.size(), "1e300");
+    Write(d / "task.json", task);
+  }
+  // A dataset manifest whose scene count is a string.
+  fs::create_directories(d / "fin");
+  Write(d / "fin/manifest.json",
+        "{\"tool\": \"cad2skill\", \"version\": \"0.1.0\", \"command\": \"generate\", \"seed\": 1, "
+        "\"config_hash\": \"x\", \"scenes\": \"48\", \"views\": 1, \"spp\": 1, \"renderer\": "
+        "\"raster\", \"size\": [8, 8], \"names\": [\"a\"]}");
+
   // A demonstration folder whose record is not JSON.
   fs::create_directories(d / "out/demo");
   Write(d / "out/demo/demo.json", "{not json");
@@ -121,6 +138,11 @@ TEST(BadInputSweep, EveryCaseIsAClearErrorNamingTheFile) {
        "scene_0001.json", "not valid JSON"},
       {"a bag connection without a topic", "recording info {D}/notopic.bag", "notopic.bag",
        "has no 'topic' field"},
+      {"a task model with a grasp frame of 1e300",
+       "plan --task {D}/task.json --start 0.3,0,0.3 --out {D}/out/plan", "task.json",
+       "'grasp_frame' is 1e+300, not a frame number"},
+      {"a dataset manifest with a scene count that is a string", "finalize {D}/fin",
+       "manifest.json", "key 'scenes': \"48\" is not a count of at least 1"},
       {"a demonstration record that is not JSON",
        "simulate-demo --config " + std::string(CAD2SKILL_SOURCE_DIR) +
            "/configs/demo_paper.yaml --out {D}/out/demo",
