@@ -4,6 +4,8 @@
 #include <climits>
 #include <cmath>
 #include <filesystem>
+#include <limits>
+#include <type_traits>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -61,6 +63,25 @@ template <typename T>
 T Get(const ordered_json& j, const char* key, const std::string& where) {
   if (!j.is_object() || !j.contains(key)) {
     throw Error(fmt::format("{}: missing key '{}'", where, key));
+  }
+  if constexpr (std::is_integral_v<T> && !std::is_same_v<T, bool>) {
+    // nlohmann converts a float to an integer with a cast: 1e300 would be undefined.
+    const auto& v = j.at(key);
+    bool fits = false;
+    if (v.is_number_unsigned()) {
+      fits = v.get<std::uint64_t>() <= static_cast<std::uint64_t>(std::numeric_limits<T>::max());
+    } else if (v.is_number_integer()) {
+      const std::int64_t x = v.get<std::int64_t>();
+      if constexpr (std::is_signed_v<T>)
+        fits = x >= static_cast<std::int64_t>(std::numeric_limits<T>::min()) &&
+               x <= static_cast<std::int64_t>(std::numeric_limits<T>::max());
+      else
+        fits = x >= 0 && static_cast<std::uint64_t>(x) <=
+                             static_cast<std::uint64_t>(std::numeric_limits<T>::max());
+    }
+    if (!fits)
+      throw Error(
+          fmt::format("{}: key '{}': {} is not a whole number in range", where, key, v.dump()));
   }
   try {
     return j.at(key).get<T>();

@@ -1,5 +1,7 @@
 #include "train_export/yolo_dataset.h"
 
+#include <climits>
+
 #include <algorithm>
 #include <cmath>
 #include <optional>
@@ -40,6 +42,16 @@ const ordered_json& Key(const ordered_json& j, const std::string& key, const fs:
     throw Error(fmt::format("{}: missing key '{}'", file.string(), key));
   }
   return j.at(key);
+}
+
+// An integer key: a whole JSON number within int's range (nlohmann's get<int>() of 1e300 would
+// be an undefined conversion).
+int IntKey(const ordered_json& j, const std::string& key, const fs::path& file) {
+  const auto& v = Key(j, key, file);
+  if (!v.is_number_integer() || v.get<std::int64_t>() < INT_MIN || v.get<std::int64_t>() > INT_MAX)
+    throw Error(
+        fmt::format("{}: key '{}': {} is not a whole number", file.string(), key, v.dump()));
+  return static_cast<int>(v.get<std::int64_t>());
 }
 
 // Links `from` to `to` (same bytes, no copy), or copies when linking is not possible.
@@ -186,13 +198,13 @@ SceneLabels ConvertBopScene(const fs::path& bop_scene, int scene_index, const st
     image_meta["camera"] = cam;
     image_meta["instances"] = ordered_json::array();
     for (std::size_t k = 0; k < gt.size(); ++k) {
-      const int obj_id = Key(gt[k], "obj_id", gt_file).get<int>();
+      const int obj_id = IntKey(gt[k], "obj_id", gt_file);
       const auto cls = class_of_obj_id.find(obj_id);
       if (cls == class_of_obj_id.end()) {
         throw Error(
             fmt::format("{}: view {}: obj_id {} has no class", gt_file.string(), v, obj_id));
       }
-      const int px_visib = Key(info[k], "px_count_visib", info_file).get<int>();
+      const int px_visib = IntKey(info[k], "px_count_visib", info_file);
       const double visib_fract = info[k].value("visib_fract", 1.0);
       ordered_json inst;
       inst["gt_index"] = k;
@@ -460,7 +472,7 @@ FinalizeSummary ExportFromBop(const fs::path& bop_dir, const fs::path& out,
   for (const auto& s : scenes) {
     const ordered_json gt = ReadJson(s / "scene_gt.json");
     for (const auto& [view, list] : gt.items()) {
-      for (const auto& g : list) obj_ids.insert(Key(g, "obj_id", s / "scene_gt.json").get<int>());
+      for (const auto& g : list) obj_ids.insert(IntKey(g, "obj_id", s / "scene_gt.json"));
     }
   }
   std::map<int, int> class_of_obj_id;

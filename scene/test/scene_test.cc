@@ -189,6 +189,11 @@ TEST(SceneRecord, ImpossibleValuesAreErrors) {
             "s.json: key 'scene': -7 is not a scene index");
   EXPECT_THAT(message(with("\"half_extent_m\": 2.0", "\"half_extent_m\": -1"), "s.json"),
               HasSubstr("s.json: room: sizes must be positive, got -1"));
+  // A float where a whole number belongs: nlohmann would cast 1e300 to int (undefined).
+  EXPECT_EQ(message(with("\"scene\": 3", "\"scene\": 1e300"), "s.json"),
+            "s.json: key 'scene': 1e+300 is not a whole number in range");
+  EXPECT_EQ(message(with("\"scene\": 3", "\"scene\": 3.5"), "s.json"),
+            "s.json: key 'scene': 3.5 is not a whole number in range");
   SceneRecord scaled = s;
   scaled.instances[0].world_from_object.linear() *= 2;
   EXPECT_THAT(message(SceneToJson(scaled), "s.json"),
