@@ -838,7 +838,11 @@ TruthComparison CompareWithTruth(const ImitateResult& result, const fs::path& ev
   for (std::size_t i = 0; i < ev["pieces"].size(); ++i) {
     const auto& p = ev["pieces"][i];
     const auto need = [&](const char* key, bool text) {
-      if (!p.is_object() || !p.contains(key) || (text ? !p[key].is_string() : !p[key].is_number()))
+      // A frame number is a whole number from 0 (get<int>() of 1e300 would be undefined).
+      if (!p.is_object() || !p.contains(key) ||
+          (text ? !p[key].is_string()
+                : !p[key].is_number_integer() || p[key].get<std::int64_t>() < 0 ||
+                      p[key].get<std::int64_t>() > 1000000000))
         throw Error(fmt::format("{}: pieces[{}]: '{}' must be {}", events_json.string(), i, key,
                                 text ? "a name" : "a frame number"));
     };
