@@ -128,13 +128,13 @@ std::string Join(const std::vector<std::string>& v) {
   return s;
 }
 
-// The dataset's project config: the CAD objects plus, when asked, the proxy hand as a class.
-ProjectConfig DatasetConfig(const PipelineConfig& c, const fs::path& dataset_dir) {
-  ProjectConfig project = LoadProjectConfig(c.objects, c.objects_set);
+// The dataset's project config: the CAD objects (`objects`, as loaded for the stage keys) plus,
+// when asked, the proxy hand as a class.
+ProjectConfig DatasetConfig(ProjectConfig project, const demo::DemoConfig& demo_config,
+                            const PipelineConfig& c, const fs::path& dataset_dir) {
   if (c.hand) {
     const fs::path hand = dataset_dir / "cad" / "hand.obj";
     fs::create_directories(hand.parent_path());
-    const auto demo_config = demo::LoadDemoConfig(c.demo.config, c.demo.set);
     assets::WriteObj(demo::MakeHandMesh(), hand);
     scene::ObjectSpec spec;
     spec.name = "hand";
@@ -223,7 +223,8 @@ PipelineSummary RunPipeline(const PipelineConfig& c, const PipelineOptions& o) {
   const ProjectConfig objects = LoadProjectConfig(c.objects, c.objects_set);
   std::vector<fs::path> meshes;
   for (const auto& object : objects.scene.objects) meshes.push_back(object.mesh);
-  const std::string demo_hash = demo::LoadDemoConfig(c.demo.config, c.demo.set).hash;
+  const demo::DemoConfig demo_config = demo::LoadDemoConfig(c.demo.config, c.demo.set);
+  const std::string& demo_hash = demo_config.hash;
   const std::string k_generate = StageKey(
       "generate",
       {objects.hash, c.hand ? fmt::format("hand {} {}", c.hand_instances, demo_hash) : "no hand",
@@ -309,7 +310,7 @@ PipelineSummary RunPipeline(const PipelineConfig& c, const PipelineOptions& o) {
   stages.push_back({"generate", dataset, k_generate, [&] {
                       GenerateOptions g = generate_options();
                       g.restart_if_changed = true;  // one process: the stage starts afresh
-                      RunGenerate(DatasetConfig(c, dataset), g);
+                      RunGenerate(DatasetConfig(objects, demo_config, c, dataset), g);
                     }});
   stages.push_back({"train", train, k_train, [&] {
                       train_export::TrainOptions t;
@@ -431,7 +432,7 @@ PipelineSummary RunPipeline(const PipelineConfig& c, const PipelineOptions& o) {
     g.shard = shard;
     g.finalize = false;
     const auto t0 = std::chrono::steady_clock::now();
-    const auto r = RunGenerate(DatasetConfig(c, dataset), g);
+    const auto r = RunGenerate(DatasetConfig(objects, demo_config, c, dataset), g);
     const double seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     log::Info(
@@ -472,7 +473,8 @@ PipelineSummary RunPipeline(const PipelineConfig& c, const PipelineOptions& o) {
     // (stage.json is written with the key when a stage starts): a folder of a run with other
     // inputs, a changed mesh file for one, starts afresh.
     const bool resumable = s.name == "generate" || s.name == "demo";
-    if (!resumable || (!StartedKey(s).empty() && StartedKey(s) != s.key)) {
+    const std::string started = StartedKey(s);
+    if (!resumable || (!started.empty() && started != s.key)) {
       if (resumable) log::Info("pipeline: {}: the inputs changed: made afresh", s.name);
       fs::remove_all(s.dir);
     }
