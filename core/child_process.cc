@@ -107,8 +107,10 @@ std::string RunInChild(const ChildWork& what, const std::function<std::string()>
   if (!WIFEXITED(wstatus) || WEXITSTATUS(wstatus) != 0 || bytes.empty())
     throw Error(fmt::format("{}: {} failed (exit status {})", what.subject, what.worker,
                             WIFEXITED(wstatus) ? WEXITSTATUS(wstatus) : -1));
-  if (bytes[0] == 1) throw Error(bytes.substr(1));
-  return bytes.substr(1);
+  const bool threw = bytes[0] == 1;
+  bytes.erase(0, 1);  // the status byte; the result can be megabytes: not copied
+  if (threw) throw Error(bytes);
+  return bytes;
 }
 
 }  // namespace cad2skill

@@ -417,7 +417,7 @@ std::vector<std::string> OnnxModel::PatchForOpenCv() {
     if (answer.empty() || answer[0] != 'M')
       throw InferenceStopped(answer.empty() ? std::string() : answer.substr(1));
     onnx::ModelProto inferred;
-    if (!inferred.ParseFromString(answer.substr(1)))
+    if (!inferred.ParseFromArray(answer.data() + 1, static_cast<int>(answer.size() - 1)))
       throw Error(source_ + ": ONNX shape inference (libonnx) sent an unreadable model");
     const auto add = [&](const onnx::ValueInfoProto& v) {
       const TensorInfo t = FromValueInfo(v);
