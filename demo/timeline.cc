@@ -8,6 +8,7 @@
 #include <fmt/format.h>
 
 #include "assets/primitives.h"
+#include "core/color.h"
 #include "core/error.h"
 #include "core/log.h"
 #include "core/rng.h"
@@ -154,16 +155,14 @@ HandColors DrawHandColors(const HandConfig& hand, std::uint64_t seed) {
                Eigen::Vector3d(hand.sleeve_color[0], hand.sleeve_color[1], hand.sleeve_color[2])};
   if (!hand.random_colors) return c;
   Rng rng(DeriveSeed(seed, RngStream::kDemo, {4}));
-  const Eigen::Vector3d light(0.80, 0.56, 0.45), dark(0.10, 0.05, 0.03);
+  const Eigen::Vector3d light(kSkinLight[0], kSkinLight[1], kSkinLight[2]),
+      dark(kSkinDark[0], kSkinDark[1], kSkinDark[2]);
   c.skin = light + rng.Uniform() * (dark - light);
   // The sleeve: HSV with any hue, some saturation, dark to mid value (linear).
-  const double hue = rng.Uniform(0, 6), sat = rng.Uniform(0.1, 0.9), val = rng.Uniform(0.03, 0.6);
-  const int sector = static_cast<int>(hue);
-  const double f = hue - sector, p = val * (1 - sat), q = val * (1 - sat * f),
-               t = val * (1 - sat * (1 - f));
-  const Eigen::Vector3d rgb[6] = {{val, t, p}, {q, val, p}, {p, val, t},
-                                  {p, q, val}, {t, p, val}, {val, p, q}};
-  c.sleeve = rgb[std::min(sector, 5)];
+  const double hue = rng.Uniform(0, 6),
+               sat = rng.Uniform(kSleeveSaturation[0], kSleeveSaturation[1]),
+               val = rng.Uniform(kSleeveValue[0], kSleeveValue[1]);
+  c.sleeve = HsvToRgb(hue, sat, val);
   return c;
 }
 

@@ -29,6 +29,13 @@ Mesh MakeForearmMesh(double length_m, double width_m, double pitch_rad);
 struct HandColors {
   Eigen::Vector3d skin, sleeve;
 };
+// The ranges DrawHandColors draws from (also the training set's hand distractors): the skin
+// uniformly between a light and a dark tone, the sleeve with any hue and saturation and value
+// in these ranges.
+inline constexpr double kSkinLight[3] = {0.80, 0.56, 0.45};
+inline constexpr double kSkinDark[3] = {0.10, 0.05, 0.03};
+inline constexpr double kSleeveSaturation[2] = {0.1, 0.9};
+inline constexpr double kSleeveValue[2] = {0.03, 0.6};
 HandColors DrawHandColors(const HandConfig& hand, std::uint64_t seed);
 
 // Inside of an open box in its mesh frame: floor top, rim top and the inner walls, found by

@@ -151,7 +151,7 @@ GenerateSummary RunGenerate(const ProjectConfig& config, const GenerateOptions& 
   std::vector<std::string> names;
   std::vector<const Mesh*> meshes;
   for (const auto& o : objects) {
-    names.push_back(o.spec.name);
+    if (!o.spec.distractor) names.push_back(o.spec.name);
     meshes.push_back(&o.mesh);
   }
   const physics_drop::Dropper dropper(objects, config.scene.room, config.drop);
@@ -194,7 +194,11 @@ GenerateSummary RunGenerate(const ProjectConfig& config, const GenerateOptions& 
   train_export::LabelConfig label_config = config.dataset;
   label_config.names = names;
   std::map<int, int> class_of_obj_id;
+  // Classes come first (ReadSceneSpec); a distractor's obj_id maps to no class (-1: not
+  // labelled).
   for (int c = 0; c < static_cast<int>(names.size()); ++c) class_of_obj_id[c + 1] = c;
+  for (std::size_t i = names.size(); i < objects.size(); ++i)
+    class_of_obj_id[static_cast<int>(i) + 1] = -1;
   std::vector<int> mine;
   for (int s = options.shard.index; s < options.scenes; s += options.shard.count) mine.push_back(s);
   const bool tty = options.progress && ::isatty(2);

@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "assets/primitives.h"
+#include "core/color.h"
 #include "core/config.h"
 #include "core/error.h"
 #include "core/io.h"
@@ -44,6 +45,11 @@ PipelineConfig LoadPipelineConfig(const fs::path& file, const std::vector<std::s
   if (p.Has("objects_set")) p.Read("objects_set", &c.objects_set, {});
   p.Read("hand", &c.hand);
   p.Read("hand_instances", &c.hand_instances, Range::Closed(1, 20));
+  p.Read("hand_distractors", &c.hand_distractors, Range::Closed(0, 20));
+  if (c.hand && c.hand_distractors > 0)
+    p.Fail("hand_distractors",
+           "the hand is a class (pipeline.hand: true): it cannot also be a distractor");
+  if (c.hand_distractors < 0) c.hand_distractors = c.hand ? 0 : 2;
   {
     auto g = p.Map("generate");
     g.Read("scenes", &c.generate.scenes, Range::Closed(1, 1000000));
@@ -149,6 +155,41 @@ ProjectConfig DatasetConfig(ProjectConfig project, const demo::DemoConfig& demo_
         c.hand_instances, spec.color[0], spec.color[1], spec.color[2]);
     project.hash = HashHex(project.resolved_yaml);
   }
+  if (c.hand_distractors > 0) {
+    // The hand the demonstration shows, as background: the hand and its sleeved forearm (a
+    // shorter piece of it: a whole arm would not fit the views), in the colour ranges the
+    // demonstration draws from (demo::DrawHandColors).
+    const fs::path hand = dataset_dir / "cad" / "hand_distractor.obj";
+    const fs::path sleeve = dataset_dir / "cad" / "sleeve_distractor.obj";
+    fs::create_directories(hand.parent_path());
+    assets::WriteObj(demo::MakeHandMesh(), hand);
+    assets::WriteObj(demo::MakeForearmMesh(0.3, demo_config.hand.forearm_width_m, 0.0), sleeve);
+    scene::ObjectSpec h;
+    h.name = "hand_distractor";
+    h.mesh = hand;
+    h.load.unit = assets::Unit::kMetre;
+    h.color = {demo::kSkinLight[0], demo::kSkinLight[1], demo::kSkinLight[2]};
+    h.color_to = std::array<double, 3>{demo::kSkinDark[0], demo::kSkinDark[1], demo::kSkinDark[2]};
+    h.instances = Distribution::Constant(c.hand_distractors);
+    h.distractor = true;
+    scene::ObjectSpec a = h;
+    a.name = "sleeve_distractor";
+    a.mesh = sleeve;
+    // Any hue: the range's ends are red at the sleeves' highest saturation and value and at
+    // their lowest; the hue is drawn per instance.
+    const Eigen::Vector3d bright = HsvToRgb(0, demo::kSleeveSaturation[1], demo::kSleeveValue[1]);
+    const Eigen::Vector3d dull = HsvToRgb(0, demo::kSleeveSaturation[0], demo::kSleeveValue[0]);
+    a.color = {bright[0], bright[1], bright[2]};
+    a.color_to = std::array<double, 3>{dull[0], dull[1], dull[2]};
+    a.random_hue = true;
+    project.scene.objects.push_back(h);
+    project.scene.objects.push_back(a);
+    project.resolved_yaml += fmt::format(
+        "# + pipeline: distractors 'hand_distractor' and 'sleeve_distractor' (the proxy hand and a "
+        "0.3 m sleeved forearm, {} of each per scene, no class)\n",
+        c.hand_distractors);
+    project.hash = HashHex(project.resolved_yaml);
+  }
   return project;
 }
 
@@ -228,6 +269,8 @@ PipelineSummary RunPipeline(const PipelineConfig& c, const PipelineOptions& o) {
   const std::string k_generate = StageKey(
       "generate",
       {objects.hash, c.hand ? fmt::format("hand {} {}", c.hand_instances, demo_hash) : "no hand",
+       c.hand_distractors > 0 ? fmt::format("hand distractors {} {}", c.hand_distractors, demo_hash)
+                              : "no distractors",
        fmt::format("{} {} {} {} {} {}", c.generate.scenes, c.generate.views, c.generate.width,
                    c.generate.height, c.generate.spp, c.generate.renderer)},
       meshes);

@@ -27,6 +27,10 @@ struct PipelineConfig {
   std::vector<std::string> objects_set;  // overrides of that config (key=value)
   bool hand = true;                      // add the proxy hand as a class
   int hand_instances = 2;                // per scene
+  // Without the hand class: the proxy hand and a sleeved forearm as unlabelled distractors, this
+  // many of each per scene (skin and sleeve colours drawn as the demonstration draws them), so
+  // the detector sees the hand it will meet as background; -1: 2 without `hand`, else 0.
+  int hand_distractors = -1;
 
   struct Generate {
     int scenes = 24, views = 25, width = 320, height = 240, spp = 0;

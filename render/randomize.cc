@@ -5,6 +5,7 @@
 
 #include <fmt/format.h>
 
+#include "core/color.h"
 #include "core/error.h"
 
 namespace cad2skill::render {
@@ -67,9 +68,20 @@ RandomizedScene RandomizeScene(const scene::SceneRecord& record, const RenderSet
     const auto& inst = record.instances[i];
     const auto& spec = record.objects.at(static_cast<std::size_t>(inst.object));
     SurfaceMaterial m;
+    // The base colour: the class's, or drawn per instance (a range, any hue); no draws for a
+    // plain colour, so its scenes keep their bytes.
+    Eigen::Vector3d base(spec.color[0], spec.color[1], spec.color[2]);
+    if (spec.color_to) {
+      const Eigen::Vector3d to((*spec.color_to)[0], (*spec.color_to)[1], (*spec.color_to)[2]);
+      base += rng.Uniform() * (to - base);
+    }
+    if (spec.random_hue) {
+      const Eigen::Vector3d hsv = RgbToHsv(base);
+      base = HsvToRgb(rng.Uniform(0, 6), hsv.y(), hsv.z());
+    }
     for (int c = 0; c < 3; ++c) {
       const double j = 1.0 + rng.Uniform(-mc.color_jitter, mc.color_jitter);
-      m.color_a[c] = static_cast<float>(std::clamp(spec.color[c] * j, 0.0, 1.0));
+      m.color_a[c] = static_cast<float>(std::clamp(base[c] * j, 0.0, 1.0));
     }
     m.roughness_a = static_cast<float>(mc.object_roughness.Sample(rng));
     m.specular = static_cast<float>(mc.object_specular.Sample(rng));

@@ -48,14 +48,26 @@ SceneSpec ReadSceneSpec(ConfigNode& root) {
           break;
         }
     }
+    if (node.Has("color_to")) {
+      std::vector<double> to(3, 0.0);
+      node.Read("color_to", &to, 3, Range::Closed(0, 1));
+      o.color_to = std::array<double, 3>{to[0], to[1], to[2]};
+    }
+    node.Read("random_hue", &o.random_hue);
     std::string collision = "auto";
     node.Read("collision", &collision, {"auto", "hull", "decomposition"});
     o.collision = collision == "hull"            ? CollisionMode::kHull
                   : collision == "decomposition" ? CollisionMode::kDecomposition
                                                  : CollisionMode::kAuto;
+    node.Read("distractor", &o.distractor);
     node.Finish();
     spec.objects.push_back(std::move(o));
   }
+  // Classes first, then the distractors, each in the config's order.
+  std::stable_partition(spec.objects.begin(), spec.objects.end(),
+                        [](const ObjectSpec& o) { return !o.distractor; });
+  if (!spec.objects.empty() && spec.objects.front().distractor)
+    root.Fail("objects", "every object is a distractor: at least one must be a class");
   auto room = root.Map("room");
   room.Read("half_extent_m", &spec.room.half_extent_m, Range{0.05, 100, false});
   room.Read("wall_height_m", &spec.room.wall_height_m, Range{0.05, 100, false});
@@ -96,9 +108,16 @@ std::vector<LoadedObject> LoadObjects(const SceneSpec& spec) {
 
 int FindClass(const SceneSpec& spec, std::string_view name) {
   for (std::size_t i = 0; i < spec.objects.size(); ++i) {
-    if (spec.objects[i].name == name) return static_cast<int>(i);
+    if (spec.objects[i].name == name && !spec.objects[i].distractor) return static_cast<int>(i);
   }
   return -1;
+}
+
+std::vector<std::string> ClassNames(const std::vector<ObjectSpec>& objects) {
+  std::vector<std::string> names;
+  for (const auto& o : objects)
+    if (!o.distractor) names.push_back(o.name);
+  return names;
 }
 
 }  // namespace cad2skill::scene

@@ -3,6 +3,7 @@
 
 #include <array>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -23,6 +24,16 @@ struct ObjectSpec {
   std::array<double, 3> color = {0.7, 0.7, 0.7};       // linear RGB base colour
   Distribution instances = Distribution::Constant(1);  // instances per scene
   CollisionMode collision = CollisionMode::kAuto;
+  // A distractor is dropped, rendered and in the BOP ground truth like a class, but has no
+  // class: no YOLO label, not in `names` (the detector learns it is background). Distractors
+  // come after the classes (ReadSceneSpec keeps that order), so a class's index is its object
+  // index and its BOP obj_id that index + 1.
+  bool distractor = false;
+  // Per instance, the base colour drawn uniformly between `color` and `color_to` (before the
+  // materials' jitter); unset: `color`.
+  std::optional<std::array<double, 3>> color_to;
+  // Per instance, the base colour's hue drawn uniformly (its saturation and value kept).
+  bool random_hue = false;
 };
 
 // The room of BlenderProc's BOP-challenge recipe: a square floor at z = 0 centred on the
@@ -52,7 +63,10 @@ struct LoadedObject {
 // Loads every object's mesh; throws Error naming the object and file on failure.
 std::vector<LoadedObject> LoadObjects(const SceneSpec& spec);
 
-// Index of the class called `name`, or -1.
+// Index of the class called `name`, or -1 (a distractor is no class).
 int FindClass(const SceneSpec& spec, std::string_view name);
+
+// The class names, in class order: the objects that are not distractors.
+std::vector<std::string> ClassNames(const std::vector<ObjectSpec>& objects);
 
 }  // namespace cad2skill::scene

@@ -29,13 +29,18 @@ std::string SceneToJson(const SceneRecord& s) {
                {"light_height_m", s.room.light_height_m}};
   j["objects"] = ordered_json::array();
   for (const auto& o : s.objects) {
-    j["objects"].push_back({{"name", o.name},
-                            {"mesh", o.mesh.string()},
-                            {"unit", std::string(assets::UnitName(o.load.unit))},
-                            {"recenter", o.load.recenter},
-                            {"cad_linear_deflection_m", o.load.linear_deflection_m},
-                            {"cad_angular_deflection_rad", o.load.angular_deflection_rad},
-                            {"color", o.color}});
+    ordered_json x = {{"name", o.name},
+                      {"mesh", o.mesh.string()},
+                      {"unit", std::string(assets::UnitName(o.load.unit))},
+                      {"recenter", o.load.recenter},
+                      {"cad_linear_deflection_m", o.load.linear_deflection_m},
+                      {"cad_angular_deflection_rad", o.load.angular_deflection_rad},
+                      {"color", o.color}};
+    // Written only when set: the records of objects without them keep their bytes.
+    if (o.color_to) x["color_to"] = *o.color_to;
+    if (o.random_hue) x["random_hue"] = true;
+    if (o.distractor) x["distractor"] = true;
+    j["objects"].push_back(std::move(x));
   }
   j["instances"] = ordered_json::array();
   for (std::size_t i = 0; i < s.instances.size(); ++i) {
@@ -140,6 +145,15 @@ SceneRecord SceneFromJson(const std::string& text, const std::string& source) {
     spec.load.linear_deflection_m = Get<double>(o, "cad_linear_deflection_m", where);
     spec.load.angular_deflection_rad = Get<double>(o, "cad_angular_deflection_rad", where);
     spec.color = Get<std::array<double, 3>>(o, "color", where);
+    if (o.contains("color_to")) spec.color_to = Get<std::array<double, 3>>(o, "color_to", where);
+    if (o.contains("random_hue")) spec.random_hue = Get<bool>(o, "random_hue", where);
+    if (o.contains("distractor")) spec.distractor = Get<bool>(o, "distractor", where);
+    for (const auto& c : {std::optional(spec.color), spec.color_to}) {
+      if (!c) continue;
+      for (const double v : *c)
+        if (!(v >= 0 && v <= 1))
+          throw Error(fmt::format("{}: colours are linear RGB in [0, 1], got {}", where, v));
+    }
     s.objects.push_back(std::move(spec));
   }
   const auto instances = Get<ordered_json>(j, "instances", source);

@@ -43,11 +43,13 @@ struct SceneLabels {
   int images = 0;
   int labels = 0;
   int skipped_instances = 0;  // below the visibility thresholds
+  int distractors = 0;        // instances of distractors (no class, never labelled)
 };
 
 // Converts one BOP scene folder (rgb/, mask_visib/ or mask/, scene_camera.json, scene_gt.json,
 // scene_gt_info.json) into the YOLO layout under `out`, as scene `scene_index` of split `split`
-// ("train" or "val"). `class_of_obj_id` maps BOP obj_id to a class index. Writes the scene's
+// ("train" or "val"). `class_of_obj_id` maps BOP obj_id to a class index (-1: a distractor,
+// rendered but never labelled nor listed in the scene's meta). Writes the scene's
 // meta file last (its presence marks the scene as done). Throws Error naming the file and key.
 // With ObbSource::kMesh, `meshes_by_class` gives each class's mesh (object frame, metres): the
 // box is the minimum-area rectangle of its projected vertices.

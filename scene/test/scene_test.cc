@@ -49,6 +49,37 @@ TEST(SceneSpec, ReadsObjectsWithDefaults) {
   EXPECT_EQ(spec.room.half_extent_m, 2.0);
 }
 
+TEST(SceneSpec, DistractorsComeAfterTheClassesAndAreNoClass) {
+  auto doc = ConfigDocument::LoadString(
+      "objects:\n"
+      "  - {name: arm, mesh: arm.obj, distractor: true, color: [0.6, 0.06, 0.06],\n"
+      "     color_to: [0.03, 0.027, 0.027], random_hue: true}\n"
+      "  - {name: a, mesh: a.obj}\n"
+      "  - {name: cup, mesh: cup.obj, distractor: true}\n"
+      "  - {name: b, mesh: b.obj}\n",
+      "s.yaml");
+  auto root = doc.Root();
+  const SceneSpec spec = ReadSceneSpec(root);
+  doc.ThrowIfErrors();
+  std::vector<std::string> order;
+  for (const auto& o : spec.objects) order.push_back(o.name);
+  EXPECT_THAT(order, ElementsAre("a", "b", "arm", "cup"));
+  EXPECT_THAT(ClassNames(spec.objects), ElementsAre("a", "b"));
+  EXPECT_EQ(FindClass(spec, "b"), 1);
+  EXPECT_EQ(FindClass(spec, "arm"), -1);
+  ASSERT_TRUE(spec.objects[2].color_to.has_value());
+  EXPECT_EQ((*spec.objects[2].color_to)[1], 0.027);
+  EXPECT_TRUE(spec.objects[2].random_hue);
+  EXPECT_FALSE(spec.objects[3].random_hue);
+  EXPECT_FALSE(spec.objects[3].color_to.has_value());
+
+  EXPECT_THAT(Issues("objects:\n  - {name: a, mesh: a.obj, distractor: true}\n"),
+              ElementsAre("s.yaml:2:3: objects: every object is a distractor: at least one must "
+                          "be a class"));
+  EXPECT_THAT(Issues("objects:\n  - {name: a, mesh: a.obj, color_to: [0, 2, 0]}\n"),
+              ElementsAre(HasSubstr("objects[0].color_to")));
+}
+
 TEST(SceneSpec, ErrorsArePinned) {
   EXPECT_THAT(Issues("objects:\n  - {name: a, mesh: a.obj, unit: feet}\n  - {name: a}\n"),
               ElementsAre("s.yaml:2:34: objects[0].unit: 'feet' is not one of: mm, cm, m, in",
@@ -76,7 +107,12 @@ TEST(SceneRecord, JsonRoundTrip) {
   o.mesh = "/x/cuboid.obj";
   o.load.unit = assets::Unit::kCentimetre;
   o.color = {0.1, 0.2, 0.3};
-  s.objects = {o};
+  ObjectSpec d = o;  // a distractor with a colour range and any hue
+  d.name = "arm";
+  d.distractor = true;
+  d.color_to = std::array<double, 3>{0.5, 0.25, 0.125};
+  d.random_hue = true;
+  s.objects = {o, d};
   PlacedInstance p;
   p.object = 0;
   p.world_from_object = Pose(Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitZ()));
@@ -89,6 +125,13 @@ TEST(SceneRecord, JsonRoundTrip) {
   const SceneRecord r = SceneFromJson(json, "mem");
   EXPECT_EQ(r.index, 3);
   EXPECT_EQ(r.objects[0].load.unit, assets::Unit::kCentimetre);
+  EXPECT_FALSE(r.objects[0].distractor);
+  EXPECT_FALSE(r.objects[0].color_to.has_value());
+  EXPECT_TRUE(r.objects[1].distractor);
+  EXPECT_TRUE(r.objects[1].random_hue);
+  EXPECT_EQ(r.objects[1].color_to, d.color_to);
+  // An object without them writes none of the keys (older records keep their bytes).
+  EXPECT_EQ(json.find("distractor"), json.rfind("distractor"));
   EXPECT_EQ(ToRowMajor(r.instances[1].world_from_object), ToRowMajor(p.world_from_object));
   EXPECT_EQ(r.diagnostics.left_room, std::vector<int>{1});
   EXPECT_EQ(SceneToJson(r), json);
@@ -163,7 +206,12 @@ TEST(SceneRecord, ImpossibleValuesAreErrors) {
   ObjectSpec o;
   o.name = "cuboid";
   o.mesh = "/x/cuboid.obj";
-  s.objects = {o};
+  ObjectSpec d = o;  // a distractor with a colour range and any hue
+  d.name = "arm";
+  d.distractor = true;
+  d.color_to = std::array<double, 3>{0.5, 0.25, 0.125};
+  d.random_hue = true;
+  s.objects = {o, d};
   PlacedInstance p;
   p.object = 0;
   s.instances = {p};

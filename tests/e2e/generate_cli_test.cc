@@ -7,11 +7,13 @@
 #include <cstdlib>
 #include <filesystem>
 #include <map>
+#include <sstream>
 #include <thread>
 
 #include <fmt/format.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "core/error.h"
 #include "core/io.h"
@@ -184,6 +186,60 @@ TEST_F(GenerateCli, RasterRendererGivesALabelledDatasetWithTheSameBytesTwice) {
   EXPECT_EQ(labels, 2);
   EXPECT_GT(lines, 2);
   EXPECT_NE(Run(Tiny(1) + "--renderer opengl --out " + (dir_ / "c").string()).code, 0);
+}
+
+// A distractor is dropped and rendered (in the BOP ground truth, after the classes' obj_ids)
+// but has no class: not in `names`, never in a label file, not in the scenes' meta.
+TEST_F(GenerateCli, DistractorsAreRenderedButNeverLabelled) {
+  const std::string src = CAD2SKILL_SOURCE_DIR;
+  WriteFileAtomic(dir_ / "d.yaml",
+                  fmt::format("seed: 3\n"
+                              "objects:\n"
+                              "  - {{name: star, mesh: {0}/assets/objects/star.obj, distractor: "
+                              "true, instances: 5,\n"
+                              "     color: [0.6, 0.06, 0.06], color_to: [0.03, 0.027, 0.027], "
+                              "random_hue: true}}\n"
+                              "  - {{name: cuboid, mesh: {0}/assets/objects/cuboid.obj, "
+                              "instances: 5}}\n",
+                              src));
+  const Result r = Run(fmt::format(
+      "generate --config {} --set drop.max_time_s=4 --set camera.min_visible_instances=1 "
+      "--scenes 2 --views 3 --size 96x72 --renderer raster --out {}",
+      (dir_ / "d.yaml").string(), (dir_ / "out").string()));
+  ASSERT_EQ(r.code, 0) << r.out << r.err;
+  const std::string data = ReadFile(dir_ / "out" / "data.yaml");
+  EXPECT_THAT(data, HasSubstr("names:\n  0: cuboid\n"));
+  EXPECT_THAT(data, ::testing::Not(HasSubstr("star")));
+  int lines = 0;
+  for (const auto& e : fs::recursive_directory_iterator(dir_ / "out" / "labels")) {
+    if (e.path().extension() != ".txt") continue;
+    std::istringstream in(ReadFile(e.path()));
+    for (std::string line; std::getline(in, line); ++lines)
+      EXPECT_EQ(line.substr(0, 2), "0 ") << e.path() << ": " << line;
+  }
+  EXPECT_GT(lines, 3);
+  int distractors_visible = 0;
+  for (const char* scene : {"000000", "000001"}) {
+    const std::string gt = ReadFile(dir_ / "out" / "bop" / scene / "scene_gt.json");
+    EXPECT_THAT(gt, HasSubstr("\"obj_id\": 1"));
+    EXPECT_THAT(gt, HasSubstr("\"obj_id\": 2"));  // the distractor, rendered
+    EXPECT_THAT(ReadFile(dir_ / "out" / "meta" / (std::string(scene) + ".json")),
+                ::testing::Not(HasSubstr("\"obj_id\": 2")));
+    const std::string scene_file =
+        ReadFile(dir_ / "out" / "scenes" / fmt::format("scene_{}.json", std::string(scene + 2)));
+    EXPECT_THAT(scene_file, HasSubstr("\"distractor\": true"));
+    // Its pixels: the distractor's instances are seen in some view.
+    const auto gts = nlohmann::json::parse(gt);
+    const auto infos =
+        nlohmann::json::parse(ReadFile(dir_ / "out" / "bop" / scene / "scene_gt_info.json"));
+    for (const auto& [view, list] : gts.items()) {
+      for (std::size_t k = 0; k < list.size(); ++k) {
+        if (list[k]["obj_id"] == 2)
+          distractors_visible += infos[view][k]["px_count_visib"].get<int>() > 0;
+      }
+    }
+  }
+  EXPECT_GT(distractors_visible, 0);
 }
 
 TEST_F(GenerateCli, ARunResumesOnlyIntoAFolderWithItsOwnSettings) {

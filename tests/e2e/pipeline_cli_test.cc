@@ -160,6 +160,32 @@ TEST_F(PipelineCli, QuickPipelineAtTestSizeEndToEndThenSkippedThenPartly) {
   EXPECT_THAT(dom, HasSubstr("Task order found: cuboid, star, parallelogram, octagon."));
 }
 
+// Without the hand class the dataset has the proxy hand and its sleeve as distractors: in the
+// scenes and the BOP ground truth, not in `names` or the labels.
+TEST_F(PipelineCli, WithoutTheHandClassTheHandIsADistractor) {
+  const fs::path run = dir_ / "run";
+  const auto r = Run(fmt::format(
+      "pipeline --config {} --out {}{} --set pipeline.hand=false --set pipeline.imitate.hand=auto "
+      "--until generate",
+      Config(), run.string(), TestSize()));
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string data = ReadFile(run / "dataset" / "data.yaml");
+  EXPECT_THAT(data, HasSubstr("  5: octagon\n"));
+  EXPECT_THAT(data, ::testing::Not(HasSubstr("hand")));
+  EXPECT_THAT(data, ::testing::Not(HasSubstr("  6:")));
+  EXPECT_TRUE(fs::is_regular_file(run / "dataset" / "cad" / "hand_distractor.obj"));
+  EXPECT_TRUE(fs::is_regular_file(run / "dataset" / "cad" / "sleeve_distractor.obj"));
+  const std::string scene = ReadFile(run / "dataset" / "scenes" / "scene_0000.json");
+  EXPECT_THAT(scene, HasSubstr("\"class\": \"hand_distractor\""));
+  EXPECT_THAT(scene, HasSubstr("\"class\": \"sleeve_distractor\""));
+  for (const auto& e : fs::recursive_directory_iterator(run / "dataset" / "labels")) {
+    if (!e.is_regular_file()) continue;
+    std::istringstream in(ReadFile(e.path()));
+    for (std::string line; std::getline(in, line);)
+      EXPECT_LT(std::stoi(line.substr(0, line.find(' '))), 6) << e.path() << ": " << line;
+  }
+}
+
 // The generate stage is keyed by the resolved settings and the mesh files' content: a changed
 // comment in the objects' YAML keeps the dataset, a changed mesh file makes it afresh.
 TEST_F(PipelineCli, AChangedMeshFileRerunsGenerateAndAChangedCommentDoesNot) {

@@ -1,0 +1,86 @@
+// The per-instance base colours RandomizeScene draws: a plain colour as it is, a range between
+// two colours, any hue.
+#include <algorithm>
+#include <set>
+
+#include <gtest/gtest.h>
+
+#include "core/color.h"
+#include "core/rng.h"
+#include "render/randomize.h"
+
+namespace cad2skill::render {
+namespace {
+
+TEST(Color, HsvRoundTripAndKnownValues) {
+  EXPECT_TRUE(HsvToRgb(0, 1, 1).isApprox(Eigen::Vector3d(1, 0, 0)));
+  EXPECT_TRUE(HsvToRgb(2, 1, 0.5).isApprox(Eigen::Vector3d(0, 0.5, 0)));
+  EXPECT_TRUE(HsvToRgb(4.5, 0.5, 1).isApprox(Eigen::Vector3d(0.75, 0.5, 1)));
+  EXPECT_TRUE(HsvToRgb(6.5, 1, 1).isApprox(HsvToRgb(0.5, 1, 1)));  // wraps
+  Rng rng(5);
+  for (int i = 0; i < 1000; ++i) {
+    const Eigen::Vector3d rgb(rng.Uniform(), rng.Uniform(), rng.Uniform());
+    const Eigen::Vector3d hsv = RgbToHsv(rgb);
+    EXPECT_GE(hsv.x(), 0);
+    EXPECT_LT(hsv.x(), 6);
+    EXPECT_LT((HsvToRgb(hsv.x(), hsv.y(), hsv.z()) - rgb).norm(), 1e-12) << rgb.transpose();
+  }
+  EXPECT_EQ(RgbToHsv(Eigen::Vector3d(0.3, 0.3, 0.3)), Eigen::Vector3d(0, 0, 0.3));
+}
+
+TEST(RandomizeScene, BaseColoursPlainRangedAndAnyHue) {
+  scene::SceneRecord record;
+  scene::ObjectSpec plain, ranged, hue;
+  plain.color = {0.2, 0.4, 0.6};
+  ranged.color = {0.8, 0.56, 0.45};
+  ranged.color_to = std::array<double, 3>{0.1, 0.05, 0.03};
+  hue.color = {0.6, 0.06, 0.06};  // HSV (0, 0.9, 0.6)
+  hue.color_to = std::array<double, 3>{0.03, 0.027, 0.027};
+  hue.random_hue = true;
+  record.objects = {plain, ranged, hue};
+  constexpr int kEach = 300;
+  for (int o = 0; o < 3; ++o) {
+    for (int i = 0; i < kEach; ++i) {
+      scene::PlacedInstance p;
+      p.object = o;
+      record.instances.push_back(p);
+    }
+  }
+  RenderSetup setup;
+  setup.materials.color_jitter = 0;  // the base colour alone
+  Rng rng(11);
+  const RandomizedScene r = RandomizeScene(record, setup, nullptr, rng);
+  ASSERT_EQ(r.scene.instances.size(), 3u * kEach);
+  double t_min = 1, t_max = 0;
+  std::set<int> sectors;
+  for (int i = 0; i < 3 * kEach; ++i) {
+    const Eigen::Vector3d c =
+        r.scene.instances[static_cast<std::size_t>(i)].material.color_a.cast<double>();
+    if (i < kEach) {
+      EXPECT_LT((c - Eigen::Vector3d(0.2, 0.4, 0.6)).norm(), 1e-6);
+    } else if (i < 2 * kEach) {
+      // On the segment from `color` to `color_to`.
+      const Eigen::Vector3d a(0.8, 0.56, 0.45), b(0.1, 0.05, 0.03);
+      const double t = (c - a).dot(b - a) / (b - a).squaredNorm();
+      EXPECT_GE(t, -1e-6);
+      EXPECT_LE(t, 1 + 1e-6);
+      EXPECT_LT((a + t * (b - a) - c).norm(), 1e-5);
+      t_min = std::min(t_min, t);
+      t_max = std::max(t_max, t);
+    } else {
+      // Saturation and value from the range's ends (0.9 / 0.6 to 0.1 / 0.03), any hue.
+      const Eigen::Vector3d hsv = RgbToHsv(c);
+      EXPECT_GE(hsv.y(), 0.1 - 1e-4);
+      EXPECT_LE(hsv.y(), 0.9 + 1e-4);
+      EXPECT_GE(hsv.z(), 0.03 - 1e-5);
+      EXPECT_LE(hsv.z(), 0.6 + 1e-5);
+      sectors.insert(static_cast<int>(hsv.x()));
+    }
+  }
+  EXPECT_LT(t_min, 0.05);  // the whole range is drawn
+  EXPECT_GT(t_max, 0.95);
+  EXPECT_EQ(sectors.size(), 6u);  // every hue sector
+}
+
+}  // namespace
+}  // namespace cad2skill::render
