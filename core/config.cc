@@ -338,8 +338,13 @@ void ConfigNode::Read(std::string_view key, Distribution* out, Range range) {
       } else if (kind == "integers") {
         const bool ints = ok && nums.size() == 2 && nums[0] == std::floor(nums[0]) &&
                           nums[1] == std::floor(nums[1]) && nums[0] <= nums[1];
+        // Whole numbers a double holds exactly (1e300 does not fit an int64: the cast would be
+        // undefined).
+        constexpr double kMaxExact = 9007199254740992.0;  // 2^53
         if (!ints)
           bad("[lo, hi], integers with lo <= hi");
+        else if (std::abs(nums[0]) > kMaxExact || std::abs(nums[1]) > kMaxExact)
+          bad("[lo, hi], integers of at most 2^53 in magnitude");
         else
           parsed = Distribution::Integers(static_cast<std::int64_t>(nums[0]),
                                           static_cast<std::int64_t>(nums[1]));

@@ -17,7 +17,7 @@ DemoConfig Read(ConfigDocument doc) {
   DemoConfig c;
   ConfigNode root = doc.Root();
   root.Read("seed", &c.seed);
-  c.scene = scene::ReadSceneSpec(root);
+  c.scene = scene::ReadSceneSpec(root, /*check_mesh_files=*/true);
   {
     // Only the simulation rate and contact parameters matter here (no drop).
     auto n = root.Map("physics");

@@ -13,7 +13,7 @@ ProjectConfig Read(ConfigDocument doc) {
   ProjectConfig c;
   ConfigNode root = doc.Root();
   root.Read("seed", &c.seed);
-  c.scene = scene::ReadSceneSpec(root);
+  c.scene = scene::ReadSceneSpec(root, /*check_mesh_files=*/true);
   c.drop = physics_drop::ReadDropConfig(root);
   c.render = render::ReadRenderSetup(root);
   c.dataset = train_export::ReadLabelConfig(root);

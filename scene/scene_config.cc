@@ -11,7 +11,7 @@
 
 namespace cad2skill::scene {
 
-SceneSpec ReadSceneSpec(ConfigNode& root) {
+SceneSpec ReadSceneSpec(ConfigNode& root, bool check_mesh_files) {
   SceneSpec spec;
   std::set<std::string> names;
   auto objects = root.Sequence("objects");
@@ -24,7 +24,15 @@ SceneSpec ReadSceneSpec(ConfigNode& root) {
       node.Fail("name", fmt::format("duplicate class name '{}'", o.name));
     }
     node.ReadPath("mesh", &o.mesh);
-    if (o.mesh.empty()) node.Fail("mesh", "required: the path of a mesh or CAD file");
+    if (o.mesh.empty()) {
+      node.Fail("mesh", "required: the path of a mesh or CAD file");
+    } else if (check_mesh_files) {
+      std::error_code ec;
+      if (!std::filesystem::exists(o.mesh, ec))
+        node.Fail("mesh", fmt::format("no such file: {}", o.mesh.string()));
+      else if (std::filesystem::is_directory(o.mesh, ec))
+        node.Fail("mesh", fmt::format("{} is a folder, not a mesh file", o.mesh.string()));
+    }
     std::string unit = "mm";
     node.Read("unit", &unit, {"mm", "cm", "m", "in"});
     o.load.unit = assets::ParseUnit(unit == "" ? "mm" : unit);

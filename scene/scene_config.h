@@ -51,7 +51,9 @@ struct SceneSpec {
 
 // Reads `objects:` and `room:` from the root of a config. Violations are recorded in the
 // document (nothing is thrown here); the caller calls ThrowIfErrors.
-SceneSpec ReadSceneSpec(ConfigNode& root);
+// With `check_mesh_files`, a mesh path that does not name an existing file is one of them
+// (the project and demonstration configs check; a config read for its structure alone need not).
+SceneSpec ReadSceneSpec(ConfigNode& root, bool check_mesh_files = false);
 
 // An object with its mesh loaded.
 struct LoadedObject {

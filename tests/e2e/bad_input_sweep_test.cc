@@ -111,6 +111,41 @@ TEST(BadInputSweep, EveryCaseIsAClearErrorNamingTheFile) {
         "\"config_hash\": \"x\", \"scenes\": \"48\", \"views\": 1, \"spp\": 1, \"renderer\": "
         "\"raster\", \"size\": [8, 8], \"names\": [\"a\"]}");
 
+  // Configs: a mesh that does not exist, an integer bound no int64 holds, a key given twice, a
+  // fractional count; a valid one for the --set cases.
+  const std::string star = std::string(CAD2SKILL_SOURCE_DIR) + "/assets/objects/star.obj";
+  Write(d / "missing_mesh.yaml", "objects:\n  - {name: a, mesh: nothere.obj}\n");
+  Write(d / "int1e300.yaml",
+        "objects:\n  - {name: a, mesh: " + star + ", instances: {integers: [0, 1e300]}}\n");
+  Write(d / "dup.yaml", "seed: 1\nseed: 2\nobjects:\n  - {name: a, mesh: " + star + "}\n");
+  Write(d / "frac.yaml", "objects:\n  - {name: a, mesh: " + star + ", instances: 1.5}\n");
+  Write(d / "ok.yaml", "objects:\n  - {name: a, mesh: " + star + "}\n");
+  // An image whose header claims 60000 x 60000 pixels.
+  {
+    std::vector<uchar> png;
+    cv::imencode(".png", cv::Mat(2, 2, CV_8UC3, cv::Scalar(1, 2, 3)), png);
+    // IHDR's width and height: bytes 16-23, big-endian (the chunk's CRC no longer matches).
+    for (int k = 0; k < 2; ++k) {
+      const std::uint32_t v = 60000;
+      for (int b = 0; b < 4; ++b) png[16 + 4 * k + b] = static_cast<uchar>(v >> (24 - 8 * b));
+    }
+    Write(d / "huge.png", std::string(png.begin(), png.end()));
+  }
+  // A labelled frame whose label coordinates are 1e30.
+  fs::create_directories(d / "ds2/images/val");
+  fs::create_directories(d / "ds2/labels/val");
+  cv::imwrite((d / "ds2/images/val/f.png").string(), cv::Mat(48, 64, CV_8UC3, cv::Scalar(9)));
+  Write(d / "ds2/labels/val/f.txt", "0 1e30 0.1 0.2 0.1 0.2 0.2 0.1 0.2\n");
+  Write(d / "ds2/data.yaml", "path: .\nval: images/val\nnames:\n  0: a\n");
+  // A dataset folder of another run (another config's manifest).
+  fs::create_directories(d / "out/gen");
+  Write(d / "out/gen/manifest.json",
+        "{\"tool\": \"cad2skill\", \"version\": \"0.1.0\", \"command\": \"generate\", \"seed\": 9, "
+        "\"config_hash\": \"other\", \"scenes\": 1, \"views\": 1, \"spp\": 1, \"renderer\": "
+        "\"raster\", \"size\": [8, 8], \"names\": [\"a\"]}");
+  // A trajectory CSV for the DMP cases.
+  Write(d / "hand.csv", "time_s,x,y,z\n0,0,0,0\n0.1,0.1,0,0\n0.2,0.2,0,0\n0.3,0.3,0,0\n");
+
   // A demonstration folder whose record is not JSON.
   fs::create_directories(d / "out/demo");
   Write(d / "out/demo/demo.json", "{not json");
@@ -147,6 +182,40 @@ TEST(BadInputSweep, EveryCaseIsAClearErrorNamingTheFile) {
        "simulate-demo --config " + std::string(CAD2SKILL_SOURCE_DIR) +
            "/configs/demo_paper.yaml --out {D}/out/demo",
        "demo.json", "not a demonstration record"},
+      {"a mesh that does not exist", "validate-config {D}/missing_mesh.yaml", "missing_mesh.yaml:2",
+       "no such file"},
+      {"an integer bound of 1e300", "validate-config {D}/int1e300.yaml", "int1e300.yaml:2",
+       "integers of at most 2^53"},
+      {"a YAML key given twice", "validate-config {D}/dup.yaml", "dup.yaml:2:1", "given twice"},
+      {"a fractional instance count", "validate-config {D}/frac.yaml", "frac.yaml:2",
+       "counts are whole numbers, got 1.5"},
+      {"--set with no value", "validate-config {D}/ok.yaml --set seed=", "--set seed=", "no value"},
+      {"--set of an unknown key", "validate-config {D}/ok.yaml --set nonexist.key=1",
+       "--set nonexist.key=1", "unknown key"},
+      {"a folder as the config", "validate-config {D}/scenes", "scenes", "is a folder"},
+      {"an unknown command", "frobnicate", "frobnicate", "unknown command"},
+      {"a basis count of 2e9", "dmp fit --csv {D}/hand.csv --basis 2000000000 --out {D}/out/d.json",
+       "--basis", "not in range"},
+      {"a negative ridge", "dmp fit --csv {D}/hand.csv --ridge -1 --out {D}/out/d.json", "--ridge",
+       "not in range"},
+      {"a validation share of 1e6",
+       "export --from bop {D}/scenes --val-fraction 1000000 --out {D}/out/exp", "--val-fraction",
+       "not in range"},
+      {"zero views", "generate --config {D}/ok.yaml --scenes 1 --views 0 --out {D}/out/g0",
+       "--views", "not in range"},
+      {"a learning rate of nan", "train --data {D}/ds2/data.yaml --lr0 nan --out {D}/out/t",
+       "--lr0", "not in range"},
+      {"a confidence of nan",
+       "detect --model {D}/model.onnx --conf nan {D}/cut.jpg --out {D}/out/d", "--conf",
+       "not in range"},
+      {"an image of 60000 x 60000 pixels",
+       "detect --model {D}/model.onnx {D}/huge.png --out {D}/out/det2", "huge.png", "60000"},
+      {"label coordinates of 1e30",
+       "val --model {D}/model.onnx --data {D}/ds2/data.yaml --out {D}/out/val2", "f.txt:1",
+       "corner coordinate 1e+30 is not normalised"},
+      {"resuming into another run's dataset",
+       "generate --config {D}/ok.yaml --scenes 1 --views 1 --size 32x24 --out {D}/out/gen",
+       "out/gen: made by a run with other settings", "Resuming would mix two datasets"},
   };
   const auto before = Listing(d);
   for (const auto& c : cases) {
