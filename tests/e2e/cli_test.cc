@@ -97,8 +97,8 @@ TEST_F(Cli, ValidateConfigReportsEveryProblemWithItsLocation) {
   const std::string f = (dir_ / "bad.yaml").string();
   EXPECT_THAT(r.err, HasSubstr("invalid config (5 problems)"));
   EXPECT_THAT(r.err, HasSubstr(f + ":1:7: seed: expected a non-negative integer, got '-3'"));
-  EXPECT_THAT(r.err, HasSubstr(f + ":3:21: objects[0].mesh: no such file: " +
-                               (dir_ / "a.obj").string()));
+  EXPECT_THAT(r.err,
+              HasSubstr(f + ":3:21: objects[0].mesh: no such file: " + (dir_ / "a.obj").string()));
   EXPECT_THAT(r.err,
               HasSubstr(f + ":3:34: objects[0].unit: 'furlong' is not one of: mm, cm, m, in"));
   EXPECT_THAT(r.err, HasSubstr(f + ":5:12: drop.step_hz: 0 is out of range [30, 100000]"));
