@@ -163,6 +163,7 @@ Segmentation Segment(const Trajectory& hand, const std::vector<Trajectory>& obje
             (o.position.row(last_before).transpose() - s.initial).norm() > options.pick_radius_m))
       --last_before;
     s.release = last_before + 1;
+    s.departure = last_before + 1;
     while (s.component[static_cast<std::size_t>(s.release)] != c_last) ++s.release;
     s.final = o.position.bottomRows(options.initial_frames).colwise().mean().transpose();
     s.release_mixture = s.release;
@@ -272,6 +273,7 @@ std::string SegmentationJson(const Segmentation& segmentation,
                               {"release_from_hand", s.release_from_hand},
                               {"release_source", s.release_source},
                               {"settle_frame", s.settle},
+                              {"departure_frame", s.departure},
                               {"grasp_distance_m", s.grasp_distance_m},
                               {"component", s.component}};
   }

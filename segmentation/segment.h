@@ -94,7 +94,8 @@ struct ObjectSegmentation {
   bool release_from_hand = false;  // release taken from the hand (its arrival or its stop)
   std::string release_source = "mixture";  // mixture, hand_arrival or hand_stop
   std::string grasp_source = "nearest";    // nearest, stay or hand_stop
-  int settle = -1;  // the first frame of the piece's stay at its final position (-1: none)
+  int departure = -1;  // the first frame after the last pre-pick frame (the piece leaves its rest)
+  int settle = -1;     // the first frame of the piece's stay at its final position (-1: none)
   Eigen::Vector3d initial = Eigen::Vector3d::Zero(), final = Eigen::Vector3d::Zero();
   double grasp_distance_m = 0;  // hand to the initial position at the grasp frame
 };
