@@ -125,6 +125,13 @@ TEST(Segment, FindsGraspAndReleaseAndOrdersByGrasp) {
   EXPECT_NEAR(seg.objects[0].release, 120, 3);
   EXPECT_NEAR(seg.objects[1].grasp, 240, 1);
   EXPECT_NEAR(seg.objects[1].release, 290, 3);
+  // The departure: the first frame after the last one near the initial position (5 mm a frame
+  // from the grasp on; pick_radius_m 3 cm) and in its first mixture component.
+  for (const auto& o : seg.objects) {
+    const int grasp = o.name == "cuboid" ? 60 : 240;
+    EXPECT_GT(o.departure, grasp) << o.name;
+    EXPECT_LE(o.departure, grasp + 7) << o.name;
+  }
   ASSERT_EQ(seg.sequence.size(), 8u);
   EXPECT_EQ(seg.sequence[0].skill, "reach");
   EXPECT_EQ(seg.sequence[0].start, 20);  // the first frame with a hand
