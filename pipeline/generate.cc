@@ -148,12 +148,9 @@ GenerateSummary RunGenerate(const ProjectConfig& config, const GenerateOptions& 
   const auto t_start = Clock::now();
   GenerateSummary summary;
   const auto objects = scene::LoadObjects(config.scene);
-  std::vector<std::string> names;
+  const std::vector<std::string> names = scene::ClassNames(config.scene.objects);
   std::vector<const Mesh*> meshes;
-  for (const auto& o : objects) {
-    if (!o.spec.distractor) names.push_back(o.spec.name);
-    meshes.push_back(&o.mesh);
-  }
+  for (const auto& o : objects) meshes.push_back(&o.mesh);
   const physics_drop::Dropper dropper(objects, config.scene.room, config.drop);
   RenderRunOptions render_options;
   render_options.views = options.views;

@@ -204,10 +204,7 @@ SceneLabels ConvertBopScene(const fs::path& bop_scene, int scene_index, const st
         throw Error(
             fmt::format("{}: view {}: obj_id {} has no class", gt_file.string(), v, obj_id));
       }
-      if (cls->second < 0) {  // a distractor: occludes, has no label
-        ++result.distractors;
-        continue;
-      }
+      if (cls->second < 0) continue;  // a distractor: occludes, has no label
       const int px_visib = IntKey(info[k], "px_count_visib", info_file);
       const double visib_fract = info[k].value("visib_fract", 1.0);
       ordered_json inst;

@@ -43,7 +43,6 @@ struct SceneLabels {
   int images = 0;
   int labels = 0;
   int skipped_instances = 0;  // below the visibility thresholds
-  int distractors = 0;        // instances of distractors (no class, never labelled)
 };
 
 // Converts one BOP scene folder (rgb/, mask_visib/ or mask/, scene_camera.json, scene_gt.json,

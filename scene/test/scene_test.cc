@@ -28,16 +28,21 @@ std::vector<std::string> Issues(const std::string& yaml) {
   return {};
 }
 
-TEST(SceneSpec, ReadsObjectsWithDefaults) {
-  auto doc = ConfigDocument::LoadString(
-      "objects:\n"
-      "  - {name: a, mesh: /m/a.stl}\n"
-      "  - {name: b, mesh: b.obj, unit: cm, color: [0.1, 0.2, 0.3], instances: {integers: [2, "
-      "3]}}\n",
-      "s.yaml");
+// A valid config's scene spec (throws on a problem).
+SceneSpec Read(const std::string& yaml) {
+  auto doc = ConfigDocument::LoadString(yaml, "s.yaml");
   auto root = doc.Root();
   const SceneSpec spec = ReadSceneSpec(root);
   doc.ThrowIfErrors();
+  return spec;
+}
+
+TEST(SceneSpec, ReadsObjectsWithDefaults) {
+  const SceneSpec spec = Read(
+      "objects:\n"
+      "  - {name: a, mesh: /m/a.stl}\n"
+      "  - {name: b, mesh: b.obj, unit: cm, color: [0.1, 0.2, 0.3], instances: {integers: [2, "
+      "3]}}\n");
   ASSERT_EQ(spec.objects.size(), 2u);
   EXPECT_EQ(spec.objects[0].load.unit, assets::Unit::kMillimetre);
   EXPECT_EQ(spec.objects[0].mesh, "/m/a.stl");
@@ -50,17 +55,13 @@ TEST(SceneSpec, ReadsObjectsWithDefaults) {
 }
 
 TEST(SceneSpec, DistractorsComeAfterTheClassesAndAreNoClass) {
-  auto doc = ConfigDocument::LoadString(
+  const SceneSpec spec = Read(
       "objects:\n"
       "  - {name: arm, mesh: arm.obj, distractor: true, color: [0.6, 0.06, 0.06],\n"
       "     color_to: [0.03, 0.027, 0.027], random_hue: true}\n"
       "  - {name: a, mesh: a.obj}\n"
       "  - {name: cup, mesh: cup.obj, distractor: true}\n"
-      "  - {name: b, mesh: b.obj}\n",
-      "s.yaml");
-  auto root = doc.Root();
-  const SceneSpec spec = ReadSceneSpec(root);
-  doc.ThrowIfErrors();
+      "  - {name: b, mesh: b.obj}\n");
   std::vector<std::string> order;
   for (const auto& o : spec.objects) order.push_back(o.name);
   EXPECT_THAT(order, ElementsAre("a", "b", "arm", "cup"));
