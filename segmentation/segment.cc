@@ -18,21 +18,22 @@ bool Seen(const Trajectory& t, int f) {
   return t.valid.empty() || t.valid[static_cast<std::size_t>(f)];
 }
 
-// A run of still hand frames, inclusive.
+// A run of still frames, inclusive.
 struct Stop {
   int first = 0, last = 0;
 };
 
-// Frames where every hand position within `half_window` frames lies within `radius` of the
-// frame's own (a frame whose window holds an unseen hand frame is not still), as runs.
-std::vector<Stop> HandStops(const Trajectory& hand, double radius, int half_window) {
-  const int n = static_cast<int>(hand.position.rows());
+// Frames where every position of `t` within `half_window` frames lies within `radius` of the
+// frame's own (a frame whose window holds an unseen frame is not still), as runs: the hand's
+// stops, and a piece's rests.
+std::vector<Stop> Stills(const Trajectory& t, double radius, int half_window) {
+  const int n = static_cast<int>(t.position.rows());
   std::vector<Stop> stops;
   int run_start = -1;
   for (int f = 0; f <= n; ++f) {
-    bool still = f < n && Seen(hand, f);
+    bool still = f < n && Seen(t, f);
     for (int g = std::max(0, f - half_window); still && g <= std::min(n - 1, f + half_window); ++g)
-      still = Seen(hand, g) && (hand.position.row(g) - hand.position.row(f)).norm() <= radius;
+      still = Seen(t, g) && (t.position.row(g) - t.position.row(f)).norm() <= radius;
     if (still && run_start < 0) run_start = f;
     if (!still && run_start >= 0) {
       stops.push_back({run_start, f - 1});
@@ -122,7 +123,7 @@ Segmentation Segment(const Trajectory& hand, const std::vector<Trajectory>& obje
   if (first_hand < 0) throw Error("segment: the hand is never seen");
   if (objects.empty()) throw Error("segment: no object trajectories");
   const std::vector<Stop> stops =
-      options.hand_stops ? HandStops(hand, options.stop_radius_m, options.stop_half_window_frames)
+      options.hand_stops ? Stills(hand, options.stop_radius_m, options.stop_half_window_frames)
                          : std::vector<Stop>{};
   std::vector<ObjectSegmentation> segs;
   std::vector<int> last_before_of;  // per object: its last pre-pick frame
@@ -167,6 +168,15 @@ Segmentation Segment(const Trajectory& hand, const std::vector<Trajectory>& obje
     while (s.component[static_cast<std::size_t>(s.release)] != c_last) ++s.release;
     s.final = o.position.bottomRows(options.initial_frames).colwise().mean().transpose();
     s.release_mixture = s.release;
+    // The piece's own departure: the end of its last rest near the initial position before the
+    // mixture's release (see SegmentOptions).
+    for (const Stop& rest : Stills(o, options.stop_radius_m, options.stop_half_window_frames)) {
+      if (rest.last >= s.release_mixture) break;
+      if ((o.position.row(rest.last).transpose() - s.initial).norm() <= options.rest_radius_m) {
+        s.departure = rest.last + 1;
+        s.departure_source = "rest";
+      }
+    }
     // The hand's arrival at the place (see SegmentOptions).
     const int lo = std::max(last_before, s.release - options.hand_search_frames);
     const int hi = std::min(n - 1, s.release + options.hand_search_frames);
@@ -230,6 +240,15 @@ Segmentation Segment(const Trajectory& hand, const std::vector<Trajectory>& obje
     }
     FindGrasps(hand, first_hand, options, stops, segs);
   }
+  // The grasp against the piece's own departure (see SegmentOptions).
+  for (ObjectSegmentation& s : segs) {
+    if (options.grasp_agree_frames > 0 && s.departure_source == "rest" &&
+        std::abs(s.grasp - s.departure) > options.grasp_agree_frames && s.departure < s.release &&
+        s.departure > first_hand) {
+      s.grasp = s.departure;
+      s.grasp_source = "departure";
+    }
+  }
   std::stable_sort(segs.begin(), segs.end(),
                    [](const auto& a, const auto& b) { return a.grasp < b.grasp; });
   Segmentation out;
@@ -255,6 +274,7 @@ SegmentOptions AtFrameRate(SegmentOptions o, double fps) {
   o.stop_half_window_frames = scale(o.stop_half_window_frames);
   o.stop_before_frames = scale(o.stop_before_frames);
   o.stop_after_frames = scale(o.stop_after_frames);
+  if (o.grasp_agree_frames > 0) o.grasp_agree_frames = scale(o.grasp_agree_frames);
   return o;
 }
 
@@ -274,6 +294,7 @@ std::string SegmentationJson(const Segmentation& segmentation,
                               {"release_source", s.release_source},
                               {"settle_frame", s.settle},
                               {"departure_frame", s.departure},
+                              {"departure_source", s.departure_source},
                               {"grasp_distance_m", s.grasp_distance_m},
                               {"component", s.component}};
   }

@@ -76,6 +76,16 @@ struct SegmentOptions {
   int stop_after_frames = 15;
   double stop_match_m = 0.05;
   double settle_tolerance_m = 0.015;
+  // The piece's own departure: the end of its last rest before the release, a run of still
+  // positions (every position within `stop_half_window_frames` within `stop_radius_m`, as for the
+  // hand) within `rest_radius_m` of the initial position. The radius is wide because the hand
+  // that closes on a piece hides part of it and its box shifts while it still rests (by up to 6.3
+  // cm on the simulated demonstrations), while a lifted piece pauses 12 cm or more above its rest
+  // (docs/imitation.md). A piece cannot leave before it is grasped: where the grasp from the
+  // hand's stops or approach lies more than `grasp_agree_frames` from the departure, the piece's
+  // evidence wins and the grasp is the departure (`grasp_source` "departure"); 0: off.
+  double rest_radius_m = 0.08;
+  int grasp_agree_frames = 6;
 };
 
 // The frame counts of SegmentOptions are for 30 FPS: the same options at `fps` (each count
@@ -93,9 +103,12 @@ struct ObjectSegmentation {
   int release_mixture = -1;        // the mixture's release frame
   bool release_from_hand = false;  // release taken from the hand (its arrival or its stop)
   std::string release_source = "mixture";  // mixture, hand_arrival or hand_stop
-  std::string grasp_source = "nearest";    // nearest, stay or hand_stop
-  int departure = -1;  // the first frame after the last pre-pick frame (the piece leaves its rest)
-  int settle = -1;     // the first frame of the piece's stay at its final position (-1: none)
+  std::string grasp_source = "nearest";    // nearest, stay, hand_stop or departure
+  // The first frame after the piece's last rest near its initial position ("rest"), or, where it
+  // never rests there, after the last pre-pick frame of the mixture ("mixture").
+  int departure = -1;
+  std::string departure_source = "mixture";
+  int settle = -1;  // the first frame of the piece's stay at its final position (-1: none)
   Eigen::Vector3d initial = Eigen::Vector3d::Zero(), final = Eigen::Vector3d::Zero();
   double grasp_distance_m = 0;  // hand to the initial position at the grasp frame
 };
@@ -120,8 +133,9 @@ Segmentation Segment(const Trajectory& hand, const std::vector<Trajectory>& obje
 // segmentation.json, as `imitate` and `segment` write it: "order" (grasp order), per object
 // "grasp_frame", "grasp_nearest_frame", "grasp_source", "release_frame",
 // "release_mixture_frame", "release_from_hand", "release_source", "settle_frame",
-// "grasp_distance_m", "component" (per frame), "static_objects", and the "sequence" of {skill,
-// object, start, end} (frames, inclusive). Names are JSON-escaped.
+// "departure_frame", "departure_source", "grasp_distance_m", "component" (per frame),
+// "static_objects", and the "sequence" of {skill, object, start, end} (frames, inclusive). Names
+// are JSON-escaped.
 std::string SegmentationJson(const Segmentation& segmentation,
                              const std::vector<std::string>& static_objects);
 

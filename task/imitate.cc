@@ -89,6 +89,8 @@ ImitateConfig ReadImitateConfig(ConfigNode& root) {
   {
     auto g = n.Map("grasp");
     g.Read("tolerance_m", &c.segment.grasp_tolerance_m, Range::Closed(0, 1));
+    g.Read("rest_radius_m", &c.segment.rest_radius_m, Range::Positive());
+    g.Read("agree_frames", &c.segment.grasp_agree_frames, Range::Closed(0, 100000));
     g.Finish();
   }
   {
@@ -152,6 +154,7 @@ ImitateConfig ReadImitateConfig(ConfigNode& root) {
     g.Read("hand_rule", &t.hand_rule);
     g.Read("hand_reach_fraction", &t.hand_reach_fraction, Range::Closed(0, 10));
     g.Read("hand_gap_frames", &t.hand_gap_frames, Range::Closed(1, 100000));
+    g.Read("confident_overrides_weak", &t.confident_overrides_weak);
     g.Finish();
   }
   n.Read("tiles", &c.tiles, {"auto", "on", "off"});

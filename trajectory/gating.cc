@@ -86,6 +86,36 @@ Counts GateClass(const std::vector<FrameDetections>& detections, int c, int imag
         pick = d;
       }
     }
+    const auto on_hand_path = [&](const detect::Detection& d) {
+      if (touched < 0) return false;
+      for (std::size_t j = i + 1; j-- > 0;) {
+        if (near_hand(order[j], d.box.center)) return true;
+        if (order[j] == touched) break;
+      }
+      return false;
+    };
+    // With the hand: a weak detection in the gate does not hold the track against a confident,
+    // confirmed one outside it on the hand's path (a track that slid onto weak detections of
+    // another piece near the hand, while its own piece, hidden by the hand, still rests).
+    if (hand && o.confident_overrides_weak && pick && pick->confidence < o.start_confidence) {
+      const detect::Detection* strong = nullptr;
+      for (const auto* d : mine)
+        if (d != pick && d->confidence >= o.start_confidence &&
+            (!strong || d->confidence > strong->confidence) && on_hand_path(*d) &&
+            Confirmed(detections, c, *d, order, i, image_width, o))
+          strong = d;
+      if (strong) {
+        pick = strong;
+        ++k.restarts;
+        velocity.setZero();
+        centre = pick->box.center;
+        size = std::hypot(pick->box.width, pick->box.height);
+        last = f;
+        ++k.tracked;
+        out[static_cast<std::size_t>(f)].push_back(*pick);
+        continue;
+      }
+    }
     if (!pick) {
       ++k.rejected;
       // A restart, confirmed by the detections of the next frames (a one-frame false positive
@@ -93,14 +123,6 @@ Counts GateClass(const std::vector<FrameDetections>& detections, int c, int imag
       // hand_gap_frames, only where the hand has been since it last came to the piece (only the
       // hand moves pieces: a carried piece is there).
       if (hand ? gap < o.hand_gap_frames : gap <= o.max_gap_frames) continue;
-      const auto on_hand_path = [&](const detect::Detection& d) {
-        if (touched < 0) return false;
-        for (std::size_t j = i + 1; j-- > 0;) {
-          if (near_hand(order[j], d.box.center)) return true;
-          if (order[j] == touched) break;
-        }
-        return false;
-      };
       for (const auto* d : mine) {
         if (d->confidence < o.start_confidence) continue;
         if (hand && !on_hand_path(*d)) {

@@ -51,6 +51,9 @@ struct GateOptions {
   bool hand_rule = true;  // off: lost tracks restart anywhere after max_gap_frames
   double hand_reach_fraction = 0.04;
   int hand_gap_frames = 3;
+  // With the hand: a confident, confirmed detection on the hand's path outside the gate wins over
+  // a weak one (below start_confidence) inside it, as a restart.
+  bool confident_overrides_weak = true;
 };
 
 struct GateStats {

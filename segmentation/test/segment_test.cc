@@ -107,6 +107,7 @@ TEST(Segment, TheGraspIsTheEndOfTheHandsStayAtThePiece) {
   SegmentOptions paper;
   paper.grasp_tolerance_m = 0;  // the nearest frame itself
   paper.hand_stops = false;
+  paper.grasp_agree_frames = 0;  // nor the piece's departure
   EXPECT_EQ(Segment(s.hand, s.objects, paper).objects[0].grasp, 60);
 }
 
@@ -125,12 +126,13 @@ TEST(Segment, FindsGraspAndReleaseAndOrdersByGrasp) {
   EXPECT_NEAR(seg.objects[0].release, 120, 3);
   EXPECT_NEAR(seg.objects[1].grasp, 240, 1);
   EXPECT_NEAR(seg.objects[1].release, 290, 3);
-  // The departure: the first frame after the last one near the initial position (5 mm a frame
-  // from the grasp on; pick_radius_m 3 cm) and in its first mixture component.
+  // The departure: the first frame after the piece's last rest (every position within 3
+  // frames within 1 cm; it moves 5 mm a frame from the grasp on).
   for (const auto& o : seg.objects) {
     const int grasp = o.name == "cuboid" ? 60 : 240;
-    EXPECT_GT(o.departure, grasp) << o.name;
-    EXPECT_LE(o.departure, grasp + 7) << o.name;
+    EXPECT_EQ(o.departure_source, "rest") << o.name;
+    EXPECT_GE(o.departure, grasp - 2) << o.name;
+    EXPECT_LE(o.departure, grasp + 1) << o.name;
   }
   ASSERT_EQ(seg.sequence.size(), 8u);
   EXPECT_EQ(seg.sequence[0].skill, "reach");
@@ -244,7 +246,9 @@ TEST(Segment, TheHandsStopsMarkGraspAndRelease) {
       EXPECT_NEAR(o.grasp, 85, 2);
       EXPECT_NEAR(o.release, 160, 2);
       // The hover over the place, the hidden place and the pause after the lift are not taken.
-      if (hide) EXPECT_GT(o.settle, 180);
+      if (hide) {
+        EXPECT_GT(o.settle, 180);
+      }
       // Without the stops the mixture and the hand's approach rules decide.
       SegmentOptions off;
       off.hand_stops = false;
@@ -266,6 +270,44 @@ TEST(Segment, AStopFarFromTheGraspsDistanceIsNotTheRelease) {
   const ObjectSegmentation o = Segment(s.hand, {s.piece}).objects[0];
   EXPECT_NE(o.release_source, "hand_stop");
   EXPECT_NEAR(o.release, 160, 10);
+}
+
+TEST(Segment, WhereTheHandDisagreesThePiecesDepartureIsTheGrasp) {
+  // As the octagon behind a box on the right view (docs/imitation.md): the hand that closes on
+  // the piece (frames 70-85) hides most of it, so its box shifts 5 cm while it still rests; the
+  // hand point jitters by 2 cm there (no stop), swings 5 mm nearer the piece's rest as it lifts
+  // (frames 86-90) and pauses above it (100-112). The hand's rules take the end of that pause;
+  // the piece's own departure (85) is the grasp.
+  PausedScenario s = Paused(false, false);
+  const Eigen::Vector3d a(0, 0, 0), grip(0.03, 0.0, 0.08), up(0, 0, 0.12);
+  Rng rng(11);
+  for (int f = 70; f < 86; ++f) {
+    s.hand.position.row(f) =
+        (a + grip + 0.02 * Eigen::Vector3d(rng.Uniform() - 0.5, rng.Uniform() - 0.5, 0.5))
+            .transpose();
+    s.piece.position.row(f) = Eigen::RowVector3d(0.05, 0.0, 0.0);
+    s.piece.position(f, 0) += 1e-4 * (f % 3);
+  }
+  for (int f = 86; f < 91; ++f)  // over the rest, 1.5 cm a frame
+    s.hand.position.row(f) = (a + Eigen::Vector3d(0.03 - 0.015 * (f - 86), 0.0, 0.08)).transpose();
+  for (int f = 91; f < 100; ++f)
+    s.hand.position.row(f) = (a + grip + up * double(f - 90) / 10).transpose();
+  for (int f = 100; f < 113; ++f) s.hand.position.row(f) = (a + grip + up).transpose();
+  for (int f = 86; f < 113; ++f)
+    s.piece.position.row(f) = s.hand.position.row(f) - grip.transpose();
+  const ObjectSegmentation o = Segment(s.hand, {s.piece}).objects[0];
+  EXPECT_EQ(o.departure_source, "rest");
+  EXPECT_NEAR(o.departure, 86, 3);
+  EXPECT_EQ(o.grasp_source, "departure");
+  EXPECT_EQ(o.grasp, o.departure);
+  SegmentOptions hand_only;
+  hand_only.grasp_agree_frames = 0;
+  const ObjectSegmentation h = Segment(s.hand, {s.piece}, hand_only).objects[0];
+  EXPECT_GT(std::abs(h.grasp - 85), 15);
+  // A rest radius narrower than the box's shift takes the rest before the hand came.
+  SegmentOptions narrow;
+  narrow.rest_radius_m = 0.03;
+  EXPECT_LT(Segment(s.hand, {s.piece}, narrow).objects[0].departure, 72);
 }
 
 TEST(Segment, ABlipLongAfterThePlaceIsNotBeforeThePick) {

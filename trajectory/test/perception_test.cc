@@ -310,5 +310,44 @@ TEST(Gating, TheHandRuleFollowsACarriedPieceAndRefusesAFalseOne) {
               testing::ThrowsMessage<Error>(testing::HasSubstr("3 hand boxes for 80 frames")));
 }
 
+TEST(Gating, AConfidentDetectionOnTheHandsPathWinsOverAWeakOneInTheGate) {
+  // A piece rests at (50, 100), seen at 0.9. In frames 20-34 the hand (an 80 px box at (75, 100))
+  // hides it, and weak detections of its class (0.1: another piece near the hand) slide from
+  // (53, 100) to (95, 100), each inside the gate of the one before, and go on at (95, 100) to frame
+  // 60. From frame 35 the piece is seen again where it rested. The track returns to it there (a
+  // restart, confirmed by the next frames); without the rule it stays on the weak detections.
+  const int n = 70;
+  std::vector<FrameDetections> dets(n);
+  std::vector<std::optional<OrientedBox>> hand(n);
+  for (int f = 0; f < n; ++f) {
+    auto& d = dets[static_cast<std::size_t>(f)];
+    if (f < 20 || f >= 35) d.push_back(Det(50, 100, 0.9f));
+    if (f >= 20 && f <= 60) d.push_back(Det(std::min(95.0, 53.0 + 3.0 * (f - 20)), 100, 0.1f));
+    if (f >= 15 && f <= 60) {
+      OrientedBox b;
+      b.center = {75, 100};
+      b.width = 80;
+      b.height = 40;
+      hand[static_cast<std::size_t>(f)] = b;
+    }
+  }
+  GateStats stats;
+  const auto kept = GateDetections(dets, 1, 320, GateOptions{}, &stats, &hand, -1);
+  for (int f = 35; f < n; ++f) {
+    ASSERT_EQ(kept[static_cast<std::size_t>(f)].size(), 1u) << f;
+    EXPECT_EQ(kept[static_cast<std::size_t>(f)][0].box.center.x(), 50) << f;
+  }
+  EXPECT_EQ(stats.restarts[0], 1);
+  GateOptions off;
+  off.confident_overrides_weak = false;
+  const auto plain = GateDetections(dets, 1, 320, off, &stats, &hand, -1);
+  ASSERT_EQ(plain[50].size(), 1u);
+  EXPECT_EQ(plain[50][0].box.center.x(), 95);
+  // Without hand boxes the rule does not apply (no path to check it against).
+  const auto blind = GateDetections(dets, 1, 320, GateOptions{}, &stats);
+  ASSERT_EQ(blind[50].size(), 1u);
+  EXPECT_EQ(blind[50][0].box.center.x(), 95);
+}
+
 }  // namespace
 }  // namespace cad2skill::trajectory
