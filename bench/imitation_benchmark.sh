@@ -13,6 +13,8 @@
 #
 #   bench/imitation_benchmark.sh [OUT_DIR] [SEEDS] [DROP]
 #   CAMERAS="left side" MODES="own" MODEL=runs/quick/train/best.onnx SIZE=640x360 ...
+#   FIRST_SEED=3 ...: seeds FIRST_SEED..FIRST_SEED+SEEDS-1 (new recordings: a held-out check of
+#     settings chosen on seeds 1 and 2)
 #   REUSE=1 SET="imitate.gate.seed=best" MODES=own ...: own runs from the detections that the
 #     last own run saved (kept in OUT/saved/), with --set overrides
 set -euo pipefail
@@ -30,7 +32,7 @@ field() {  # field FILE KEY: a number from evaluation.json
 printf "%-6s %-4s %-6s %-8s %-6s %-8s %-9s %-8s %-6s\n" camera seed mode order grasp release \
   coverage hand_mm s
 for camera in ${CAMERAS:-front high left right side}; do
-  for seed in $(seq 1 "$seeds"); do
+  for seed in $(seq "${FIRST_SEED:-1}" $(( ${FIRST_SEED:-1} + seeds - 1 ))); do
     demo="$out/demo_${camera}_$seed"
     "$bin" simulate-demo --config configs/demo_paper.yaml --camera "$camera" --seed "$seed" \
       --size "$size" --out "$demo" > "$demo.txt" 2>&1 ||

@@ -18,6 +18,7 @@
 #include "core/io.h"
 #include "core/log.h"
 #include "core/rng.h"
+#include "core/timer.h"
 #include "core/yaml_text.h"
 #include "demo/sensor.h"
 #include "demo/timeline.h"
@@ -33,10 +34,7 @@ namespace cad2skill::demo {
 namespace fs = std::filesystem;
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double Since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
+using Clock = SteadyClock;
 
 Pose Interpolate(const Pose& a, const Pose& b, double w) {
   Pose p = Pose::Identity();
@@ -102,7 +100,7 @@ SimulateSummary SimulateDemo(const DemoConfig& config_in, const SimulateOptions&
   const Timeline tl = BuildTimeline(config, objects, physics);
   summary.frames = tl.frames;
   summary.duration_s = tl.frames / tl.fps;
-  summary.seconds_timeline = Since(t0);
+  summary.seconds_timeline = SecondsSince(t0);
 
   // The run's identity: resolved config, seed and image size. Another demo in `out` is refused.
   const fs::path out = options.out;
@@ -275,7 +273,7 @@ SimulateSummary SimulateDemo(const DemoConfig& config_in, const SimulateOptions&
     const Image<std::uint16_t> depth = SimulateDepth(
         config.sensor, {&r.depth, &albedo, r.specular.size() ? &r.specular : nullptr, &speed},
         sensor_rng);
-    summary.seconds_sensor += Since(tp);
+    summary.seconds_sensor += SecondsSince(tp);
 
     tp = Clock::now();
     Image<std::uint8_t> rgb(cam.width, cam.height, 3);
@@ -316,7 +314,7 @@ SimulateSummary SimulateDemo(const DemoConfig& config_in, const SimulateOptions&
     WriteFileAtomic(out / "truth" / "visibility" / (name + ".csv"), vis);
     WriteFileAtomic(label_file, labels);
     writer.WriteFrame(f, rgb, depth);  // colour last: marks the frame done
-    summary.seconds_write += Since(tp);
+    summary.seconds_write += SecondsSince(tp);
     ++summary.written;
     if (options.progress && (summary.written % 30 == 0 || f + 1 == end)) {
       std::fprintf(stderr, "\rframe %d / %d", f + 1, tl.frames);
@@ -402,7 +400,7 @@ SimulateSummary SimulateDemo(const DemoConfig& config_in, const SimulateOptions&
         amodal[i] = amodal_px[i];
       }
     }
-    summary.seconds_render += Since(t0);
+    summary.seconds_render += SecondsSince(t0);
 
     finish_worker();
     worker = std::thread([&process, &worker_error, f, r = std::move(r), color = std::move(color),

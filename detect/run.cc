@@ -19,6 +19,7 @@
 #include "core/io.h"
 #include "core/log.h"
 #include "core/temp_files.h"
+#include "core/timer.h"
 #include "detect/dataset.h"
 #include "detect/plots.h"
 
@@ -279,8 +280,7 @@ DetectRunSummary RunDetect(const DetectRunOptions& options) {
   }
   finish_video();
   summary.skipped = frames.skipped();
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const double seconds = SecondsSince(start);
   summary.ms_per_frame = summary.frames ? 1000.0 * seconds / summary.frames : 0.0;
   Json per_class = Json::object();
   for (const auto& [name, n] : summary.per_class) per_class[name] = n;
@@ -334,8 +334,7 @@ ValidationReport Score(
       log::Info("val: image {}/{}", done, set.images.size());
     }
   }
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const double seconds = SecondsSince(start);
   ValidationReport report;
   report.names = names;
   report.metrics = metrics.Compute();

@@ -14,6 +14,7 @@
 #include "core/io.h"
 #include "core/log.h"
 #include "core/rng.h"
+#include "core/timer.h"
 #include "core/version.h"
 #include "physics_drop/drop.h"
 #include "pipeline/drop_scenes.h"
@@ -23,10 +24,7 @@
 namespace cad2skill::pipeline {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double Since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
+using Clock = SteadyClock;
 
 int ParseNonNegative(const std::string& text, const std::string& what) {
   std::size_t used = 0;
@@ -223,7 +221,7 @@ GenerateSummary RunGenerate(const ProjectConfig& config, const GenerateOptions& 
       record = DropScene(config, dropper, scene_index);
       WriteFileAtomic(scene_file, scene::SceneToJson(record));
     }
-    summary.physics_s += Since(t0);
+    summary.physics_s += SecondsSince(t0);
     // Render (a scene folder with scene_gt_info.json is complete).
     const auto bop_dir = options.out / "bop" / SceneFolderName(scene_index);
     RenderRunSummary rs;
@@ -248,12 +246,12 @@ GenerateSummary RunGenerate(const ProjectConfig& config, const GenerateOptions& 
                                   : "train";
     const auto labels = train_export::ConvertBopScene(bop_dir, scene_index, split, class_of_obj_id,
                                                       label_config, options.out, &meshes);
-    summary.annotate_s += Since(t0);
+    summary.annotate_s += SecondsSince(t0);
     summary.images += labels.images;
     ++summary.scenes_done;
     ++done;
     if (tty) {
-      const double elapsed = Since(t_start);
+      const double elapsed = SecondsSince(t_start);
       const double rate = summary.images / std::max(1e-9, elapsed);
       const int left = static_cast<int>(mine.size()) - done;
       std::fprintf(stderr, "\rgenerate: %d/%zu scenes, %d images, %.2f images/s, ETA %.0f s   ",
@@ -261,7 +259,7 @@ GenerateSummary RunGenerate(const ProjectConfig& config, const GenerateOptions& 
     }
   }
   if (tty) std::fprintf(stderr, "\n");
-  summary.total_s = Since(t_start);
+  summary.total_s = SecondsSince(t_start);
   log::Info(
       "generate: shard {}/{}: {} scene(s) made, {} already done, {} images in {:.1f} s "
       "(physics {:.1f} s, render {:.1f} s, denoise {:.1f} s, masks {:.1f} s, annotate "

@@ -14,6 +14,7 @@
 #include "core/io.h"
 #include "core/log.h"
 #include "core/sha256.h"
+#include "core/timer.h"
 #include "core/version.h"
 #include "demo/demo_config.h"
 #include "demo/simulate.h"
@@ -476,8 +477,7 @@ PipelineSummary RunPipeline(const PipelineConfig& c, const PipelineOptions& o) {
     g.finalize = false;
     const auto t0 = std::chrono::steady_clock::now();
     const auto r = RunGenerate(DatasetConfig(objects, demo_config, c, dataset), g);
-    const double seconds =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double seconds = SecondsSince(t0);
     log::Info(
         "pipeline: generate shard {}/{}: {} scene(s) made, {} already there; run the "
         "pipeline without a shard once all shards are done to finalize and go on",
@@ -525,7 +525,7 @@ PipelineSummary RunPipeline(const PipelineConfig& c, const PipelineOptions& o) {
     WriteStageRecord(s, false, 0);
     const auto t0 = std::chrono::steady_clock::now();
     s.run();
-    rec.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    rec.seconds = SecondsSince(t0);
     rec.status = "ran";
     WriteStageRecord(s, true, rec.seconds);
     log::Info("pipeline: {} done in {:.1f} s", s.name, rec.seconds);
@@ -543,7 +543,7 @@ PipelineSummary RunPipeline(const PipelineConfig& c, const PipelineOptions& o) {
     const auto files = WriteReport(in);
     summary.report_html = files.html;
     summary.report_md = files.markdown;
-    report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    report.seconds = SecondsSince(t0);
     report.status = "ran";
   }
   summary.stages.push_back(report);

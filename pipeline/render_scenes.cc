@@ -10,6 +10,7 @@
 #include "core/io.h"
 #include "core/log.h"
 #include "core/rng.h"
+#include "core/timer.h"
 #include "render/denoise.h"
 #include "render/image_io.h"
 #include "render/path_tracer.h"
@@ -20,10 +21,7 @@
 namespace cad2skill::pipeline {
 namespace {
 
-using Clock = std::chrono::steady_clock;
-double Since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
+using Clock = SteadyClock;
 
 std::string Id(int i) { return fmt::format("{:06d}", i); }
 
@@ -129,7 +127,7 @@ void BopSceneRenderer::Render(const scene::SceneRecord& record, const std::files
   for (std::size_t i = 0; i < record.instances.size(); ++i) {
     if (!record.instances[i].left_room) drawn.push_back(static_cast<int>(i));
   }
-  summary->times.setup += Since(t0);
+  summary->times.setup += SecondsSince(t0);
 
   nlohmann::ordered_json cameras, gts, infos;
   for (int v = 0; v < views; ++v) {
@@ -143,7 +141,7 @@ void BopSceneRenderer::Render(const scene::SceneRecord& record, const std::files
     } catch (const Error& e) {
       throw Error(fmt::format("scene {}: view {}: {}", record.index, v, e.what()));
     }
-    summary->times.cameras += Since(t0);
+    summary->times.cameras += SecondsSince(t0);
 
     t0 = Clock::now();
     settings.seed =
@@ -153,14 +151,14 @@ void BopSceneRenderer::Render(const scene::SceneRecord& record, const std::files
                                       ? raster->Render(intrinsics, view.world_from_camera)
                                       : tracer.Render(intrinsics, view.world_from_camera, settings);
     summary->rays += static_cast<double>(result.rays);
-    summary->times.render += Since(t0);
+    summary->times.render += SecondsSince(t0);
 
     t0 = Clock::now();
     // The rasterizer's colour has no sampling noise to remove.
     const Image<float> color = setup.render.denoise && !raster
                                    ? render::Denoise(result, setup.render.denoiser)
                                    : result.color;
-    summary->times.denoise += Since(t0);
+    summary->times.denoise += SecondsSince(t0);
 
     t0 = Clock::now();
     std::vector<Image<std::uint8_t>> amodal;
@@ -172,7 +170,7 @@ void BopSceneRenderer::Render(const scene::SceneRecord& record, const std::files
                 : tracer.RenderAmodalMask(static_cast<int>(k), intrinsics, view.world_from_camera));
       }
     }
-    summary->times.masks += Since(t0);
+    summary->times.masks += SecondsSince(t0);
 
     t0 = Clock::now();
     const std::string id = Id(v);
@@ -232,7 +230,7 @@ void BopSceneRenderer::Render(const scene::SceneRecord& record, const std::files
         {"height", h}};
     gts[std::to_string(v)] = gt;
     infos[std::to_string(v)] = info;
-    summary->times.encode += Since(t0);
+    summary->times.encode += SecondsSince(t0);
     ++summary->images;
     log::Debug("scene {} view {}: {} tries, {} instances visible, {:.1f} Mrays", record.index, v,
                view.tries, view.visible_instances, static_cast<double>(result.rays) / 1e6);
@@ -251,7 +249,7 @@ void BopSceneRenderer::Render(const scene::SceneRecord& record, const std::files
   WriteFileAtomic(dir / "scene_gt.json", gts.dump(2) + "\n");
   // Written last: its presence marks the scene as complete.
   WriteFileAtomic(done_marker, infos.dump(2) + "\n");
-  summary->times.encode += Since(t0);
+  summary->times.encode += SecondsSince(t0);
   ++summary->scenes;
 }
 
@@ -303,7 +301,7 @@ RenderRunSummary RunRender(const render::RenderSetup& setup, const RenderRunOpti
       for (const auto& o : objects) meshes.push_back(&o.mesh);
       renderer = std::make_unique<BopSceneRenderer>(setup, meshes, options);
     }
-    summary.times.setup += Since(t0);
+    summary.times.setup += SecondsSince(t0);
     try {
       renderer->Render(record, dir, &summary);
     } catch (const Error& e) {

@@ -11,6 +11,7 @@
 
 #include "core/error.h"
 #include "core/rng.h"
+#include "core/timer.h"
 
 namespace cad2skill::render {
 namespace {
@@ -726,7 +727,7 @@ RayThroughput MeasureRayThroughput(const PathTracer& tracer, const CameraIntrins
     for (int i = 1; i < threads; ++i) pool.emplace_back(worker);
     worker();
     for (auto& t : pool) t.join();
-    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double s = SecondsSince(t0);
     return static_cast<double>(n) / s;
   };
   const auto single = [&](const std::vector<Vec3>& org, const std::vector<Vec3>& dir,

@@ -18,6 +18,7 @@
 #include "core/log.h"
 #include "core/memory.h"
 #include "core/temp_files.h"
+#include "core/timer.h"
 #include "detect/onnx_builder.h"
 #include "detect/plots.h"
 #include "train_export/torch/loss.h"
@@ -354,10 +355,6 @@ OptimizerSetup MakeOptimizer(YoloObb& net, const TrainOptions& o, int nc, int im
   return r;
 }
 
-double Since(std::chrono::steady_clock::time_point t) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
-}
-
 // One training batch: forward, loss, backward and, when `step`, clipping, the optimizer step
 // and the EMA update. Adds its stages' seconds to `st`.
 LossValue TrainBatch(YoloObb& net, YoloObb& ema, torch::optim::Optimizer& opt, Batch& batch,
@@ -376,20 +373,20 @@ LossValue TrainBatch(YoloObb& net, YoloObb& ema, torch::optim::Optimizer& opt, B
                        torch::kFloat32)
           .clone();
   const auto out = net->forward(images);
-  st.forward += Since(t);
+  st.forward += SecondsSince(t);
   t = std::chrono::steady_clock::now();
   LossValue loss = ObbLoss(*net, out, targets, S, gains);
-  st.loss += Since(t);
+  st.loss += SecondsSince(t);
   t = std::chrono::steady_clock::now();
   loss.total.backward();
-  st.backward += Since(t);
+  st.backward += SecondsSince(t);
   if (step) {
     t = std::chrono::steady_clock::now();
     torch::nn::utils::clip_grad_norm_(net->parameters(), 10.0);
     opt.step();
     opt.zero_grad();
     EmaUpdate(ema, net, ++ema_updates);
-    st.step += Since(t);
+    st.step += SecondsSince(t);
   }
   return loss;
 }
@@ -460,7 +457,7 @@ TrainSummary Train(const TrainOptions& o) {
     if (o.cache_mb > 0)
       log::Info("train: {} of {} images decoded into memory ({} MB, cap {} MB) in {:.1f} s",
                 data.cached_images(), data.size(), data.cached_bytes() >> 20, o.cache_mb,
-                Since(p0));
+                SecondsSince(p0));
   }
   fs::create_directories(o.out / "weights");
 
@@ -559,7 +556,7 @@ TrainSummary Train(const TrainOptions& o) {
     for (int bi = 0; bi < batches_per_epoch; ++bi) {
       const auto w0 = std::chrono::steady_clock::now();
       if (!loader.Next(batch)) break;
-      stages.data += Since(w0);
+      stages.data += SecondsSince(w0);
       const int ni = bi + batches_per_epoch * epoch;
       int acc = accumulate;
       if (ni <= warmup_iters) {
@@ -586,7 +583,7 @@ TrainSummary Train(const TrainOptions& o) {
       sum_dfl += loss.dfl;
       ++seen;
       images += batch.size;
-      const double s = Since(t0);
+      const double s = SecondsSince(t0);
       log::Info(
           "train: epoch {}/{} batch {}/{} box {:.4f} cls {:.4f} dfl {:.4f} instances {} lr {:.3g} "
           "{:.1f} img/s",
@@ -599,8 +596,7 @@ TrainSummary Train(const TrainOptions& o) {
     rec.cls_loss = seen ? sum_cls / seen : 0;
     rec.dfl_loss = seen ? sum_dfl / seen : 0;
     rec.lr = lr_now;
-    const double train_s =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double train_s = SecondsSince(t0);
     rec.images_per_second = images / std::max(train_s, 1e-9);
     rec.stages = stages;
     log::Info("train: epoch {} training {:.1f} s ({:.1f} img/s): {}; {} images cached ({} MB)",
@@ -625,8 +621,8 @@ TrainSummary Train(const TrainOptions& o) {
     } else {
       fitness = -rec.box_loss - rec.cls_loss - rec.dfl_loss;  // no val split: lowest training loss
     }
-    rec.validate_s = Since(v0);
-    rec.seconds = Since(t0);
+    rec.validate_s = SecondsSince(v0);
+    rec.seconds = SecondsSince(t0);
     summary.epochs.push_back(rec);
     meta.records = summary.epochs;
     meta.epoch = epoch;
@@ -704,7 +700,8 @@ std::vector<SpeedFeed> MeasureTrainingSpeed(const TrainOptions& o, int batches) 
   const auto p0 = std::chrono::steady_clock::now();
   data.Preload();
   log::Info("speed: {} of {} images decoded into memory ({} MB) in {:.1f} s; {} torch threads",
-            data.cached_images(), data.size(), data.cached_bytes() >> 20, Since(p0), threads);
+            data.cached_images(), data.size(), data.cached_bytes() >> 20, SecondsSince(p0),
+            threads);
   YoloObb net = MakeNet(o.model, nc);
   net->InitBiases(o.image_size);
   YoloObb ema = MakeNet(o.model, nc);
@@ -740,11 +737,11 @@ std::vector<SpeedFeed> MeasureTrainingSpeed(const TrainOptions& o, int batches) 
     for (int i = 0; i < batches; ++i) {
       const auto w0 = std::chrono::steady_clock::now();
       feed(b);
-      f.stages.data += Since(w0);
+      f.stages.data += SecondsSince(w0);
       TrainBatch(net, ema, *setup.opt, b, o, ++counter % accumulate == 0, ema_updates, f.stages);
       f.images += b.size;
     }
-    f.seconds = Since(t0);
+    f.seconds = SecondsSince(t0);
     log::Info("speed: {}: {:.2f} images/s ({} images in {:.1f} s): {}", name, f.ImagesPerSecond(),
               f.images, f.seconds, StagesText(f.stages));
     feeds.push_back(f);

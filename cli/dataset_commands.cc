@@ -1,0 +1,192 @@
+// Commands that check configs and meshes and make the dataset: validate-config, mesh-info, drop,
+// render, generate, finalize.
+#include "cli/commands.h"
+
+#include <cstdio>
+#include <thread>
+
+#include <fmt/format.h>
+
+#include "assets/mesh_loader.h"
+#include "cli/flags.h"
+#include "core/error.h"
+#include "pipeline/drop_scenes.h"
+#include "pipeline/generate.h"
+#include "pipeline/project_config.h"
+#include "pipeline/render_scenes.h"
+
+namespace cad2skill::cli {
+
+Command ValidateConfigCommand() {
+  return {"validate-config", "check a config file strictly and print the resolved values",
+          [](CLI::App& app) {
+            auto file = std::make_shared<std::string>();
+            auto overrides = std::make_shared<std::vector<std::string>>();
+            auto quiet = std::make_shared<bool>(false);
+            app.add_option("FILE", *file, "YAML config file")->required();
+            app.add_option("--set", *overrides, "override a value: key.path=value");
+            app.add_flag("--quiet,-q", *quiet, "print nothing when the config is valid");
+            return [=] {
+              const auto config = pipeline::LoadProjectConfig(*file, *overrides);
+              if (!*quiet) {
+                std::fputs(config.resolved_yaml.c_str(), stdout);
+                std::fprintf(stderr, "%s: OK (%zu objects, config hash %s)\n", file->c_str(),
+                             config.scene.objects.size(), config.hash.c_str());
+              }
+            };
+          }};
+}
+
+Command MeshInfoCommand() {
+  return {"mesh-info", "load a mesh or CAD file and print its size, triangles and topology",
+          [](CLI::App& app) {
+            auto file = std::make_shared<std::string>();
+            auto unit = std::make_shared<std::string>("mm");
+            auto recenter = std::make_shared<bool>(false);
+            app.add_option("FILE", *file, "mesh or CAD file")->required();
+            app.add_option("--unit", *unit, "units of the file: mm, cm, m or in")
+                ->capture_default_str();
+            app.add_flag("--recenter", *recenter, "move the bounding-box centre to the origin");
+            return [=] {
+              assets::LoadOptions options;
+              options.unit = assets::ParseUnit(*unit);
+              options.recenter = *recenter;
+              assets::LoadReport report;
+              const Mesh mesh = assets::LoadMesh(*file, options, &report);
+              const AxisBox box = Bounds(mesh);
+              fmt::print(
+                  "file: {}\nformat: {}\nmeshes merged: {}\ntriangles: {}\nvertices: {}\n"
+                  "size_m: [{:.6g}, {:.6g}, {:.6g}]\nmin_m: [{:.6g}, {:.6g}, {:.6g}]\n"
+                  "closed: {}\nboundary_edges: {}\ndegenerate_removed: {}\n"
+                  "volume_m3: {:.6g}\nnormals: {}\nuvs: {}\n",
+                  *file, report.format, report.source_meshes, mesh.NumTriangles(),
+                  mesh.positions.size(), box.Size().x(), box.Size().y(), box.Size().z(),
+                  box.min.x(), box.min.y(), box.min.z(), report.boundary_edges == 0,
+                  report.boundary_edges, report.degenerate_removed, SignedVolume(mesh),
+                  !mesh.normals.empty(), !mesh.uvs.empty());
+            };
+          }};
+}
+
+Command DropCommand() {
+  return {"drop", "drop the config's objects into the room with Bullet: one JSON per scene",
+          [](CLI::App& app) {
+            auto flags = std::make_shared<ConfigFlags>();
+            auto options = std::make_shared<pipeline::DropRunOptions>();
+            options->jobs = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+            flags->Add(app);
+            app.add_option("--scenes", options->scenes, "number of scenes")
+                ->check(CLI::Range(1, kMaxScenes))
+                ->capture_default_str();
+            app.add_option("--first-scene", options->first_scene, "index of the first scene")
+                ->check(CLI::Range(0, kMaxScenes))
+                ->capture_default_str();
+            app.add_option("--jobs,-j", options->jobs,
+                           "worker threads (results do not depend "
+                           "on it)")
+                ->check(CLI::Range(1, 1024))
+                ->capture_default_str();
+            app.add_option("--out", options->out, "output folder")->required();
+            return [=] {
+              const auto config = pipeline::LoadProjectConfig(flags->file, flags->overrides);
+              const auto summary = pipeline::RunDrop(config, *options);
+              std::printf("%d scene(s) in %s (%d written, %d already there)\n",
+                          summary.written + summary.skipped, options->out.c_str(), summary.written,
+                          summary.skipped);
+            };
+          }};
+}
+
+Command RenderCommand() {
+  return {"render",
+          "render dropped scenes (path tracer or rasterizer): images, depth and masks, BOP layout",
+          [](CLI::App& app) {
+            auto flags = std::make_shared<ConfigFlags>();
+            auto options = std::make_shared<pipeline::RenderRunOptions>();
+            auto size = std::make_shared<std::string>();
+            flags->Add(app, false);
+            app.add_option("--scene", options->scenes,
+                           "scene_NNNN.json file(s) from `drop`, or folder(s) of them")
+                ->required()
+                ->check(CLI::ExistingPath);
+            app.add_option("--out", options->out, "output folder")->required();
+            app.add_option("--views", options->views, "camera views per scene (default: config)")
+                ->check(CLI::Range(1, kMaxViews));
+            app.add_option("--spp", options->spp, "samples per pixel (default: config)")
+                ->check(CLI::Range(1, kMaxSpp));
+            app.add_option("--renderer", options->renderer, "pathtrace or raster (default: config)")
+                ->check(CLI::IsMember({"pathtrace", "raster"}));
+            app.add_option("--size", *size, "image size WxH, e.g. 640x480 (default: config)");
+            return [=] {
+              if (!size->empty()) ParseSize(*size, &options->width, &options->height);
+              render::RenderSetup setup;
+              if (!flags->file.empty()) {
+                setup = pipeline::LoadProjectConfig(flags->file, flags->overrides).render;
+              } else if (!flags->overrides.empty()) {
+                throw UsageError("--set needs --config");
+              }
+              const auto summary = pipeline::RunRender(setup, *options);
+              std::printf("%d image(s) of %d scene(s) in %s (%d scene(s) already there)\n",
+                          summary.images, summary.scenes, options->out.c_str(), summary.skipped);
+            };
+          }};
+}
+
+Command GenerateCommand() {
+  return {"generate", "CAD objects to an Ultralytics YOLO-OBB dataset (drop, render, label)",
+          [](CLI::App& app) {
+            auto flags = std::make_shared<ConfigFlags>();
+            auto options = std::make_shared<pipeline::GenerateOptions>();
+            auto size = std::make_shared<std::string>();
+            auto shard = std::make_shared<std::string>();
+            auto shard_count = std::make_shared<int>(0);
+            flags->Add(app);
+            app.add_option("--out", options->out, "dataset folder")->required();
+            app.add_option("--scenes", options->scenes, "number of scenes (rooms)")
+                ->required()
+                ->check(CLI::Range(1, kMaxScenes));
+            app.add_option("--views", options->views, "camera views per scene (default: config)")
+                ->check(CLI::Range(1, kMaxViews));
+            app.add_option("--spp", options->spp, "samples per pixel (default: config)")
+                ->check(CLI::Range(1, kMaxSpp));
+            app.add_option("--renderer", options->renderer,
+                           "pathtrace or raster (default: config render.renderer)")
+                ->check(CLI::IsMember({"pathtrace", "raster"}));
+            app.add_option("--size", *size, "image size WxH (default: config)");
+            app.add_option("--shard", *shard,
+                           "this process's share I/N (default: from SLURM_ARRAY_TASK_ID, "
+                           "JOB_COMPLETION_INDEX or AWS_BATCH_JOB_ARRAY_INDEX, else 0/1)");
+            app.add_option("--shard-count", *shard_count,
+                           "N for a Kubernetes Indexed Job (JOB_COMPLETION_INDEX)");
+            return [=] {
+              if (!size->empty()) ParseSize(*size, &options->width, &options->height);
+              options->shard = pipeline::ResolveShard(*shard, *shard_count);
+              options->progress = true;
+              const auto config = pipeline::LoadProjectConfig(flags->file, flags->overrides);
+              const auto s = pipeline::RunGenerate(config, *options);
+              std::printf("%d image(s) from %d scene(s) (%d already done) in %s\n", s.images,
+                          s.scenes_done, s.scenes_skipped, options->out.c_str());
+              if (s.finalized) {
+                std::printf("dataset: %s/data.yaml\n", options->out.c_str());
+              } else {
+                std::printf("shard %d/%d done; run `cad2skill finalize %s` after the last one\n",
+                            options->shard.index, options->shard.count, options->out.c_str());
+              }
+            };
+          }};
+}
+
+Command FinalizeCommand() {
+  return {"finalize", "write data.yaml and the report once every shard of `generate` is done",
+          [](CLI::App& app) {
+            auto out = std::make_shared<std::filesystem::path>();
+            app.add_option("OUT", *out, "the dataset folder of `generate`")->required();
+            return [=] {
+              const auto s = pipeline::FinalizeGenerated(*out);
+              std::printf("%d scene(s): %d train and %d val image(s); %s/data.yaml\n", s.scenes,
+                          s.train_images, s.val_images, out->c_str());
+            };
+          }};
+}
+
+}  // namespace cad2skill::cli
