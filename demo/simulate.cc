@@ -29,6 +29,7 @@
 #include "render/image_io.h"
 #include "render/path_tracer.h"
 #include "render/rasterizer.h"
+#include "render/renderer.h"
 
 namespace cad2skill::demo {
 namespace fs = std::filesystem;
@@ -210,15 +211,9 @@ SimulateSummary SimulateDemo(const DemoConfig& config_in, const SimulateOptions&
   rs.room_texture_size = 2048;
   // The rasterizer, or the path tracer for a few reference frames (minutes per frame at
   // 1280 x 720 here); both take the same scenes.
-  const bool path_trace = renderer_used == "pathtrace";
-  std::unique_ptr<render::Rasterizer> raster;
-  std::unique_ptr<render::PathTracer> tracer;
-  if (path_trace) {
-    tracer = std::make_unique<render::PathTracer>(meshes);
-  } else {
-    raster = std::make_unique<render::Rasterizer>(meshes, rs);
-    raster->SetScene(scene);
-  }
+  const std::unique_ptr<render::Renderer> renderer =
+      render::MakeRenderer(renderer_used, meshes, rs);
+  renderer->SetScene(scene);
   bool hand_in_scene = false;
   const Pose camera_from_world = tl.world_from_camera.inverse();
   const std::size_t hand_instance = tl.instance_object.size();
@@ -349,24 +344,18 @@ SimulateSummary SimulateDemo(const DemoConfig& config_in, const SimulateOptions&
       std::vector<Pose> poses = fp.instances;
       if (fp.hand) poses.push_back(fp.world_from_hand);
       if (fp.hand && hc.forearm) poses.push_back(fp.world_from_hand);
-      if (tracer) {
-        render::RenderScene s = fp.hand ? with_hand : scene;
-        for (std::size_t k = 0; k < poses.size(); ++k) s.instances[k].world_from_object = poses[k];
-        tracer->SetScene(s);
-        render::RenderSettings settings;
-        settings.spp = look.spp;
-        settings.seed = DeriveSeed(config.seed, RngStream::kDemo,
-                                   {3, static_cast<std::uint64_t>(frame * 1000)});
-        render::RenderResult pr = tracer->Render(cam, tl.world_from_camera, settings);
-        pr.color = render::Denoise(pr, render::DenoiseConfig{});
-        return pr;
-      }
       if (fp.hand != hand_in_scene) {
-        raster->SetScene(fp.hand ? with_hand : scene);
+        renderer->SetScene(fp.hand ? with_hand : scene);
         hand_in_scene = fp.hand;
       }
-      raster->SetInstancePoses(poses);
-      return raster->Render(cam, tl.world_from_camera);
+      renderer->SetInstancePoses(poses);
+      render::RenderSettings settings;  // the path tracer's; the rasterizer has none
+      settings.spp = look.spp;
+      settings.seed =
+          DeriveSeed(config.seed, RngStream::kDemo, {3, static_cast<std::uint64_t>(frame * 1000)});
+      render::RenderResult pr = renderer->Render(cam, tl.world_from_camera, settings);
+      if (renderer->noisy()) pr.color = render::Denoise(pr, render::DenoiseConfig{});
+      return pr;
     };
     render::RenderResult r = draw(f);
     Image<float> color = std::move(r.color);  // the worker reads depth, ids and specular from r
@@ -390,9 +379,7 @@ SimulateSummary SimulateDemo(const DemoConfig& config_in, const SimulateOptions&
         const Pose& now = fp.instances[static_cast<std::size_t>(k)];
         if (amodal_px[i] < 0 ||
             (now.matrix() - amodal_pose[i].matrix()).cwiseAbs().maxCoeff() > 1e-9) {
-          const Image<std::uint8_t> m =
-              tracer ? tracer->RenderAmodalMask(k, cam, tl.world_from_camera)
-                     : raster->RenderAmodalMask(k, cam, tl.world_from_camera);
+          const Image<std::uint8_t> m = renderer->RenderAmodalMask(k, cam, tl.world_from_camera);
           amodal_px[i] = static_cast<int>(
               std::count_if(m.data(), m.data() + m.size(), [](std::uint8_t v) { return v != 0; }));
           amodal_pose[i] = now;

@@ -16,6 +16,7 @@
 #include "render/path_tracer.h"
 #include "render/randomize.h"
 #include "render/rasterizer.h"
+#include "render/renderer.h"
 #include "scene/scene_record.h"
 
 namespace cad2skill::pipeline {
@@ -60,8 +61,10 @@ std::string SceneFolderName(int index) { return Id(index); }
 struct BopSceneRenderer::Impl {
   render::RenderSetup setup;
   std::unique_ptr<render::TextureLibrary> textures;
-  render::PathTracer tracer;  // view sampling always; images with renderer pathtrace
-  std::unique_ptr<render::Rasterizer> raster;  // images with renderer raster
+  std::unique_ptr<render::Renderer> images;
+  // View sampling needs the path tracer's ray queries: the images' own, or one of its own
+  // when the images are rasterized.
+  std::unique_ptr<render::PathTracer> sampler;
   CameraIntrinsics intrinsics;
   render::RenderSettings settings;
   int views = 0;
@@ -69,7 +72,7 @@ struct BopSceneRenderer::Impl {
 
   Impl(const render::RenderSetup& s, const std::vector<const Mesh*>& meshes,
        const RenderRunOptions& options)
-      : setup(s), tracer(meshes) {
+      : setup(s) {
     views = options.views > 0 ? options.views : setup.render.views;
     intrinsics = setup.camera.intrinsics;
     if (options.width > 0) intrinsics = intrinsics.Resized(options.width, options.height);
@@ -83,14 +86,13 @@ struct BopSceneRenderer::Impl {
     ext = setup.render.image_format == "png" ? ".png" : ".jpg";
     const std::string renderer =
         options.renderer.empty() ? setup.render.renderer : options.renderer;
-    if (renderer == "raster") {
-      render::RasterSettings rs;
-      rs.shadows = setup.render.raster_shadows;
-      rs.ambient = static_cast<float>(setup.render.raster_ambient);
-      raster = std::make_unique<render::Rasterizer>(meshes, rs);
-    } else if (renderer != "pathtrace") {
+    if (renderer != "raster" && renderer != "pathtrace")
       throw UsageError("--renderer: expected pathtrace or raster, got '" + renderer + "'");
-    }
+    render::RasterSettings rs;
+    rs.shadows = setup.render.raster_shadows;
+    rs.ambient = static_cast<float>(setup.render.raster_ambient);
+    images = render::MakeRenderer(renderer, meshes, rs);
+    if (!images->path_tracer()) sampler = std::make_unique<render::PathTracer>(meshes);
   }
 };
 
@@ -108,7 +110,7 @@ BopSceneRenderer::~BopSceneRenderer() = default;
 void BopSceneRenderer::Render(const scene::SceneRecord& record, const std::filesystem::path& dir,
                               RenderRunSummary* summary) {
   const render::RenderSetup& setup = impl_->setup;
-  render::PathTracer& tracer = impl_->tracer;
+  render::Renderer& images = *impl_->images;
   const CameraIntrinsics& intrinsics = impl_->intrinsics;
   render::RenderSettings settings = impl_->settings;
   const int views = impl_->views;
@@ -119,9 +121,9 @@ void BopSceneRenderer::Render(const scene::SceneRecord& record, const std::files
       DeriveSeed(record.seed, RngStream::kMaterials, {static_cast<std::uint64_t>(record.index)}));
   const render::RandomizedScene randomized =
       render::RandomizeScene(record, setup, impl_->textures.get(), scene_rng);
-  tracer.SetScene(randomized.scene);
-  render::Rasterizer* raster = impl_->raster.get();
-  if (raster) raster->SetScene(randomized.scene);
+  images.SetScene(randomized.scene);
+  if (impl_->sampler) impl_->sampler->SetScene(randomized.scene);
+  const render::PathTracer& tracer = impl_->sampler ? *impl_->sampler : *images.path_tracer();
   // gt index -> record instance index (instances that left the room are not drawn).
   std::vector<int> drawn;
   for (std::size_t i = 0; i < record.instances.size(); ++i) {
@@ -147,15 +149,13 @@ void BopSceneRenderer::Render(const scene::SceneRecord& record, const std::files
     settings.seed =
         DeriveSeed(record.seed, RngStream::kRender,
                    {static_cast<std::uint64_t>(record.index), static_cast<std::uint64_t>(v)});
-    render::RenderResult result = raster
-                                      ? raster->Render(intrinsics, view.world_from_camera)
-                                      : tracer.Render(intrinsics, view.world_from_camera, settings);
+    render::RenderResult result = images.Render(intrinsics, view.world_from_camera, settings);
     summary->rays += static_cast<double>(result.rays);
     summary->times.render += SecondsSince(t0);
 
     t0 = Clock::now();
     // The rasterizer's colour has no sampling noise to remove.
-    const Image<float> color = setup.render.denoise && !raster
+    const Image<float> color = setup.render.denoise && images.noisy()
                                    ? render::Denoise(result, setup.render.denoiser)
                                    : result.color;
     summary->times.denoise += SecondsSince(t0);
@@ -165,9 +165,7 @@ void BopSceneRenderer::Render(const scene::SceneRecord& record, const std::files
     if (setup.render.amodal_masks) {
       for (std::size_t k = 0; k < drawn.size(); ++k) {
         amodal.push_back(
-            raster
-                ? raster->RenderAmodalMask(static_cast<int>(k), intrinsics, view.world_from_camera)
-                : tracer.RenderAmodalMask(static_cast<int>(k), intrinsics, view.world_from_camera));
+            images.RenderAmodalMask(static_cast<int>(k), intrinsics, view.world_from_camera));
       }
     }
     summary->times.masks += SecondsSince(t0);
@@ -239,7 +237,7 @@ void BopSceneRenderer::Render(const scene::SceneRecord& record, const std::files
   nlohmann::ordered_json meta;
   meta["scene"] = record.index;
   meta["room_material"] = randomized.room_material;
-  meta["renderer"] = impl_->raster ? "raster" : "pathtrace";
+  meta["renderer"] = std::string(impl_->images->name());
   meta["point_of_interest"] = {randomized.point_of_interest.x(), randomized.point_of_interest.y(),
                                randomized.point_of_interest.z()};
   meta["classes"] = nlohmann::ordered_json::array();
