@@ -137,8 +137,7 @@ Command ImitateCommand() {
                             s.start, s.end);
               std::printf("task model: %s\n", (o->out / "task.json").c_str());
               if (!truth->empty()) {
-                const auto c = task::CompareWithTruth(r, *truth);
-                WriteFileAtomic(o->out / "evaluation.json", task::TruthComparisonJson(c));
+                const auto c = task::WriteTruthEvaluation(r, *truth, o->out);
                 std::printf(
                     "truth: order %s; max |grasp error| %d frames, max |release error| %d frames\n",
                     c.order_correct ? "correct" : "WRONG", c.max_grasp_error, c.max_release_error);
@@ -211,9 +210,7 @@ Command PlanCommand() {
                 "plan: {} {}: {:.2f} mm from its goal at tau, {:.3f} mm after {:.2f} s more; "
                 "lands on it",
                 l.object, l.skill, l.gap_at_tau_m * 1e3, l.gap_m * 1e3, l.extra_s);
-          std::filesystem::create_directories(*out);
-          WriteFileAtomic(std::filesystem::path(*out) / "waypoints.csv", task::WaypointsCsv(w));
-          WriteFileAtomic(std::filesystem::path(*out) / "program.script", task::UrScript(w));
+          task::WritePlan(*out, w);
           std::printf(
               "%zu waypoints over %.1f s for %zu action(s): %s/waypoints.csv, %s/program.script\n",
               w.size(), w.back().time_s, task.actions.size(), out->c_str(), out->c_str());

@@ -406,30 +406,30 @@ PipelineSummary RunPipeline(const PipelineConfig& c, const PipelineOptions& o) {
                       }
                       WriteFileAtomic(demo_dir / "demo_summary.json", j.dump(2) + "\n");
                     }});
-  stages.push_back(
-      {"imitate", imitate, k_imitate, [&] {
-         task::ImitateOptions io;
-         io.recording = recording;
-         io.out = imitate;
-         if (!c.imitate.config.empty()) io.config = task::LoadImitateConfig(c.imitate.config);
-         io.config.confidence = static_cast<float>(c.imitate.confidence);
-         io.drop_detections = c.imitate.drop_detections;
-         io.fixtures = c.imitate.fixtures;
-         io.seed = c.demo.seed;
-         if (c.imitate.detections == "truth") {
-           io.detections = recording / "truth" / "labels";
-           io.names = detect::ReadNamesFromDataYaml(recording / "truth" / "data.yaml");
-         } else {
-           io.objects_model = best_onnx;
-         }
-         io.hand = c.imitate.hand_model.empty() ? c.imitate.hand : c.imitate.hand_model.string();
-         io.hand_class = c.imitate.hand_class;
-         const auto r = task::RunImitation(io);
-         const fs::path events = recording / "truth" / "events.json";
-         if (simulated && fs::exists(events))
-           WriteFileAtomic(imitate / "evaluation.json",
-                           task::TruthComparisonJson(task::CompareWithTruth(r, events)));
-       }});
+  stages.push_back({"imitate", imitate, k_imitate, [&] {
+                      task::ImitateOptions io;
+                      io.recording = recording;
+                      io.out = imitate;
+                      if (!c.imitate.config.empty())
+                        io.config = task::LoadImitateConfig(c.imitate.config);
+                      io.config.confidence = static_cast<float>(c.imitate.confidence);
+                      io.drop_detections = c.imitate.drop_detections;
+                      io.fixtures = c.imitate.fixtures;
+                      io.seed = c.demo.seed;
+                      if (c.imitate.detections == "truth") {
+                        io.detections = recording / "truth" / "labels";
+                        io.names = detect::ReadNamesFromDataYaml(recording / "truth" / "data.yaml");
+                      } else {
+                        io.objects_model = best_onnx;
+                      }
+                      io.hand = c.imitate.hand_model.empty() ? c.imitate.hand
+                                                             : c.imitate.hand_model.string();
+                      io.hand_class = c.imitate.hand_class;
+                      const auto r = task::RunImitation(io);
+                      const fs::path events = recording / "truth" / "events.json";
+                      if (simulated && fs::exists(events))
+                        task::WriteTruthEvaluation(r, events, imitate);
+                    }});
   stages.push_back(
       {"plan", plan, k_plan, [&] {
          const auto task = task::TaskModel::FromJson(ReadFile(imitate / "task.json"),
@@ -449,9 +449,7 @@ PipelineSummary RunPipeline(const PipelineConfig& c, const PipelineOptions& o) {
                                     {"gap_at_tau_m", l.gap_at_tau_m},
                                     {"gap_m", l.gap_m},
                                     {"extra_s", l.extra_s}});
-         fs::create_directories(plan);
-         WriteFileAtomic(plan / "waypoints.csv", task::WaypointsCsv(w));
-         WriteFileAtomic(plan / "program.script", task::UrScript(w));
+         task::WritePlan(plan, w);
          WriteFileAtomic(plan / "plan.json", j.dump(2) + "\n");
        }});
 

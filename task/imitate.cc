@@ -985,4 +985,11 @@ std::string TruthComparisonJson(const TruthComparison& c) {
   return j.dump(2) + "\n";
 }
 
+TruthComparison WriteTruthEvaluation(const ImitateResult& result, const fs::path& events_json,
+                                     const fs::path& dir) {
+  const TruthComparison c = CompareWithTruth(result, events_json);
+  WriteFileAtomic(dir / "evaluation.json", TruthComparisonJson(c));
+  return c;
+}
+
 }  // namespace cad2skill::task

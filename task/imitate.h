@@ -122,5 +122,10 @@ TruthComparison CompareWithTruth(const ImitateResult& result,
                                  const std::filesystem::path& events_json);
 // `evaluation.json` contents.
 std::string TruthComparisonJson(const TruthComparison& c);
+// CompareWithTruth, written to `dir`/evaluation.json (temporary name, renamed); `imitate
+// --truth` and the pipeline's imitate stage both evaluate through it.
+TruthComparison WriteTruthEvaluation(const ImitateResult& result,
+                                     const std::filesystem::path& events_json,
+                                     const std::filesystem::path& dir);
 
 }  // namespace cad2skill::task

@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/error.h"
+#include "core/io.h"
 
 namespace cad2skill::task {
 namespace {
@@ -363,6 +364,12 @@ std::string UrScript(const std::vector<Waypoint>& w, const std::string& name) {
   }
   s += fmt::format("end\n{}()\n", ScriptIdentifier(name));
   return s;
+}
+
+void WritePlan(const std::filesystem::path& dir, const std::vector<Waypoint>& waypoints) {
+  std::filesystem::create_directories(dir);
+  WriteFileAtomic(dir / "waypoints.csv", WaypointsCsv(waypoints));
+  WriteFileAtomic(dir / "program.script", UrScript(waypoints));
 }
 
 }  // namespace cad2skill::task

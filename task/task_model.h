@@ -5,6 +5,7 @@
 // it to a new start and new object positions.
 #pragma once
 
+#include <filesystem>
 #include <map>
 #include <string>
 #include <vector>
@@ -98,5 +99,9 @@ std::string WaypointsCsv(const std::vector<Waypoint>& waypoints);
 // set_tool_digital_out for the gripper.
 std::string UrScript(const std::vector<Waypoint>& waypoints,
                      const std::string& name = "cad2skill_task");
+
+// The plan's two outputs in `dir` (created): waypoints.csv and program.script, each written to a
+// temporary name and renamed. `plan` and the pipeline's plan stage both write through it.
+void WritePlan(const std::filesystem::path& dir, const std::vector<Waypoint>& waypoints);
 
 }  // namespace cad2skill::task
