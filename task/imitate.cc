@@ -458,6 +458,56 @@ void ApproachFromTable(const ImitateOptions& o, const recording::Recording& rec,
 
 }  // namespace
 
+namespace {
+
+// imitate's files in o.out: trajectories/*.csv, segmentation.json, task.json, summary.md,
+// detection_rates.json and the plots.
+void WriteImitationOutputs(const ImitateResult& r, const ImitateOptions& o, int n) {
+  fs::create_directories(o.out / "trajectories");
+  for (const auto& t : r.tracks)
+    WriteFileAtomic(o.out / "trajectories" / (FileNameFor(t.name) + ".csv"),
+                    trajectory::TrackCsv(t, r.times));
+  WriteFileAtomic(o.out / "segmentation.json",
+                  segmentation::SegmentationJson(r.segmentation, r.static_objects));
+  WriteFileAtomic(o.out / "task.json", r.task.ToJson());
+  std::string md = fmt::format(
+      "# Imitation of {}\n\n{} frames at {:.1f} FPS; the hand from {}.\n\n"
+      "| class | frames tracked | frames detected (>= {:.2f}) |\n|---|---|---|\n",
+      o.recording.string(), n, r.task.fps, r.hand_source, o.config.confidence);
+  for (std::size_t c = 0; c < r.names.size(); ++c)
+    md += fmt::format("| {} | {} ({:.0f}%) | {} ({:.0f}%) |\n", r.names[c],
+                      r.detections_per_class[c], 100.0 * r.detections_per_class[c] / n,
+                      r.gate.confident[c], 100.0 * r.gate.confident[c] / n);
+  if (r.hand_compared > 0)
+    md +=
+        fmt::format("\nHand model vs foreground: {} of {} frames disagree (hand_agreement.csv).\n",
+                    r.hand_disagreements, r.hand_compared);
+  md += "\n| # | skill | object | frames |\n|---|---|---|---|\n";
+  int k = 0;
+  for (const auto& st : r.segmentation.sequence)
+    md += fmt::format("| {} | {} | {} | {}-{} |\n", ++k, st.skill, st.object, st.start, st.end);
+  WriteFileAtomic(o.out / "summary.md", md);
+  nlohmann::ordered_json rates;
+  rates["frames"] = n;
+  rates["hand_source"] = r.hand_source;
+  rates["classes"] = nlohmann::ordered_json::array();
+  for (std::size_t c = 0; c < r.names.size(); ++c)
+    rates["classes"].push_back({{"name", r.names[c]},
+                                {"frames_tracked", r.detections_per_class[c]},
+                                {"frames_detected", r.gate.confident[c]},
+                                {"rate", static_cast<double>(r.detections_per_class[c]) / n},
+                                {"gate_rejected_frames", r.gate.rejected[c]},
+                                {"restarts", r.gate.restarts[c]},
+                                {"hand_rule_rejected", r.gate.hand_rejected[c]}});
+  if (r.hand_compared > 0)
+    rates["hand_agreement"] = {{"frames_compared", r.hand_compared},
+                               {"frames_disagreeing", r.hand_disagreements}};
+  WriteFileAtomic(o.out / "detection_rates.json", rates.dump(2) + "\n");
+  WriteImitationPlots(r, o.out);
+}
+
+}  // namespace
+
 ImitateResult RunImitation(const ImitateOptions& o) {
   const recording::Recording rec = recording::OpenRecording(o.recording);
   const CameraIntrinsics& cam = rec.intrinsics.camera;
@@ -782,48 +832,7 @@ ImitateResult RunImitation(const ImitateOptions& o) {
     task.actions.push_back(std::move(a));
   }
 
-  // Files.
-  fs::create_directories(o.out / "trajectories");
-  for (const auto& t : result.tracks)
-    WriteFileAtomic(o.out / "trajectories" / (FileNameFor(t.name) + ".csv"),
-                    trajectory::TrackCsv(t, result.times));
-  WriteFileAtomic(o.out / "segmentation.json",
-                  segmentation::SegmentationJson(result.segmentation, result.static_objects));
-  WriteFileAtomic(o.out / "task.json", task.ToJson());
-  std::string md = fmt::format(
-      "# Imitation of {}\n\n{} frames at {:.1f} FPS; the hand from {}.\n\n"
-      "| class | frames tracked | frames detected (>= {:.2f}) |\n|---|---|---|\n",
-      o.recording.string(), n, task.fps, result.hand_source, o.config.confidence);
-  for (std::size_t c = 0; c < names.size(); ++c)
-    md += fmt::format("| {} | {} ({:.0f}%) | {} ({:.0f}%) |\n", names[c],
-                      result.detections_per_class[c], 100.0 * result.detections_per_class[c] / n,
-                      result.gate.confident[c], 100.0 * result.gate.confident[c] / n);
-  if (result.hand_compared > 0)
-    md +=
-        fmt::format("\nHand model vs foreground: {} of {} frames disagree (hand_agreement.csv).\n",
-                    result.hand_disagreements, result.hand_compared);
-  md += "\n| # | skill | object | frames |\n|---|---|---|---|\n";
-  int k = 0;
-  for (const auto& st : result.segmentation.sequence)
-    md += fmt::format("| {} | {} | {} | {}-{} |\n", ++k, st.skill, st.object, st.start, st.end);
-  WriteFileAtomic(o.out / "summary.md", md);
-  nlohmann::ordered_json rates;
-  rates["frames"] = n;
-  rates["hand_source"] = result.hand_source;
-  rates["classes"] = nlohmann::ordered_json::array();
-  for (std::size_t c = 0; c < names.size(); ++c)
-    rates["classes"].push_back({{"name", names[c]},
-                                {"frames_tracked", result.detections_per_class[c]},
-                                {"frames_detected", result.gate.confident[c]},
-                                {"rate", static_cast<double>(result.detections_per_class[c]) / n},
-                                {"gate_rejected_frames", result.gate.rejected[c]},
-                                {"restarts", result.gate.restarts[c]},
-                                {"hand_rule_rejected", result.gate.hand_rejected[c]}});
-  if (result.hand_compared > 0)
-    rates["hand_agreement"] = {{"frames_compared", result.hand_compared},
-                               {"frames_disagreeing", result.hand_disagreements}};
-  WriteFileAtomic(o.out / "detection_rates.json", rates.dump(2) + "\n");
-  WriteImitationPlots(result, o.out);
+  WriteImitationOutputs(result, o, n);
   return result;
 }
 
