@@ -86,8 +86,6 @@ struct BopSceneRenderer::Impl {
     ext = setup.render.image_format == "png" ? ".png" : ".jpg";
     const std::string renderer =
         options.renderer.empty() ? setup.render.renderer : options.renderer;
-    if (renderer != "raster" && renderer != "pathtrace")
-      throw UsageError("--renderer: expected pathtrace or raster, got '" + renderer + "'");
     render::RasterSettings rs;
     rs.shadows = setup.render.raster_shadows;
     rs.ambient = static_cast<float>(setup.render.raster_ambient);

@@ -82,7 +82,7 @@ std::unique_ptr<Renderer> MakeRenderer(std::string_view name,
                                        const RasterSettings& raster) {
   if (name == "pathtrace") return std::make_unique<PathTraceRenderer>(meshes);
   if (name == "raster") return std::make_unique<RasterRenderer>(meshes, raster);
-  throw UsageError(fmt::format("renderer: expected pathtrace or raster, got '{}'", name));
+  throw UsageError(fmt::format("--renderer: expected pathtrace or raster, got '{}'", name));
 }
 
 }  // namespace cad2skill::render

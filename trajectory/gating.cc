@@ -97,24 +97,14 @@ Counts GateClass(const std::vector<FrameDetections>& detections, int c, int imag
     // With the hand: a weak detection in the gate does not hold the track against a confident,
     // confirmed one outside it on the hand's path (a track that slid onto weak detections of
     // another piece near the hand, while its own piece, hidden by the hand, still rests).
+    bool restart = false;
     if (hand && o.confident_overrides_weak && pick && pick->confidence < o.start_confidence) {
-      const detect::Detection* strong = nullptr;
       for (const auto* d : mine)
-        if (d != pick && d->confidence >= o.start_confidence &&
-            (!strong || d->confidence > strong->confidence) && on_hand_path(*d) &&
-            Confirmed(detections, c, *d, order, i, image_width, o))
-          strong = d;
-      if (strong) {
-        pick = strong;
-        ++k.restarts;
-        velocity.setZero();
-        centre = pick->box.center;
-        size = std::hypot(pick->box.width, pick->box.height);
-        last = f;
-        ++k.tracked;
-        out[static_cast<std::size_t>(f)].push_back(*pick);
-        continue;
-      }
+        if (d->confidence >= o.start_confidence && (!restart || d->confidence > pick->confidence) &&
+            on_hand_path(*d) && Confirmed(detections, c, *d, order, i, image_width, o)) {
+          pick = d;
+          restart = true;
+        }
     }
     if (!pick) {
       ++k.rejected;
@@ -140,6 +130,9 @@ Counts GateClass(const std::vector<FrameDetections>& detections, int c, int imag
           pick = d;
       }
       if (!pick) continue;
+      restart = true;
+    }
+    if (restart) {
       ++k.restarts;
       velocity.setZero();
     } else {
