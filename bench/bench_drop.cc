@@ -20,8 +20,8 @@
 
 #include "core/mesh.h"
 #include "core/rng.h"
+#include "dataset/project_config.h"
 #include "physics_drop/drop.h"
-#include "pipeline/project_config.h"
 
 int main(int argc, char** argv) {
   using namespace cad2skill;
@@ -40,7 +40,7 @@ int main(int argc, char** argv) {
       overrides.push_back(std::string("drop.step_hz=") + argv[i + 1]);
   }
   try {
-    const auto config = pipeline::LoadProjectConfig(config_file, overrides);
+    const auto config = dataset::LoadProjectConfig(config_file, overrides);
     const auto objects = scene::LoadObjects(config.scene);
     const auto t_build = std::chrono::steady_clock::now();
     const physics_drop::Dropper dropper(objects, config.scene.room, config.drop);

@@ -8,7 +8,7 @@
 #include <filesystem>
 #include <string>
 
-#include "pipeline/generate.h"
+#include "dataset/generate.h"
 
 int main(int argc, char** argv) {
   using namespace cad2skill;
@@ -19,13 +19,13 @@ int main(int argc, char** argv) {
   }
   try {
     const auto config =
-        pipeline::LoadProjectConfig(std::string(CAD2SKILL_SOURCE_DIR) + "/configs/paper.yaml");
-    pipeline::GenerateOptions options;
+        dataset::LoadProjectConfig(std::string(CAD2SKILL_SOURCE_DIR) + "/configs/paper.yaml");
+    dataset::GenerateOptions options;
     options.scenes = scenes;
     options.views = views;
     options.out = std::filesystem::temp_directory_path() / "cad2skill_bench_generate";
     std::filesystem::remove_all(options.out);
-    const auto s = pipeline::RunGenerate(config, options);
+    const auto s = dataset::RunGenerate(config, options);
     std::filesystem::remove_all(options.out);
     const auto& r = s.render;
     const double per_image = s.total_s / s.images;

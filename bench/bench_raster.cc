@@ -9,9 +9,9 @@
 #include <string>
 
 #include "core/rng.h"
+#include "dataset/drop_scenes.h"
+#include "dataset/project_config.h"
 #include "physics_drop/drop.h"
-#include "pipeline/drop_scenes.h"
-#include "pipeline/project_config.h"
 #include "render/path_tracer.h"
 #include "render/randomize.h"
 #include "render/rasterizer.h"

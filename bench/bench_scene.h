@@ -6,15 +6,15 @@
 #include <vector>
 
 #include "core/rng.h"
+#include "dataset/drop_scenes.h"
+#include "dataset/project_config.h"
 #include "physics_drop/drop.h"
-#include "pipeline/drop_scenes.h"
-#include "pipeline/project_config.h"
 #include "render/randomize.h"
 
 namespace cad2skill::bench {
 
 struct BenchScene {
-  pipeline::ProjectConfig config;
+  dataset::ProjectConfig config;
   std::vector<scene::LoadedObject> objects;
   std::vector<const Mesh*> meshes;  // into `objects`
   std::size_t triangles = 0;
@@ -23,10 +23,10 @@ struct BenchScene {
 
 inline BenchScene LoadBenchScene() {
   BenchScene b;
-  b.config = pipeline::LoadProjectConfig(std::string(CAD2SKILL_SOURCE_DIR) + "/configs/paper.yaml");
+  b.config = dataset::LoadProjectConfig(std::string(CAD2SKILL_SOURCE_DIR) + "/configs/paper.yaml");
   b.objects = scene::LoadObjects(b.config.scene);
   const physics_drop::Dropper dropper(b.objects, b.config.scene.room, b.config.drop);
-  const scene::SceneRecord record = pipeline::DropScene(b.config, dropper, 0);
+  const scene::SceneRecord record = dataset::DropScene(b.config, dropper, 0);
   for (const auto& o : b.objects) {
     b.meshes.push_back(&o.mesh);
     b.triangles += o.mesh.NumTriangles();

@@ -10,10 +10,10 @@
 #include "assets/mesh_loader.h"
 #include "cli/flags.h"
 #include "core/error.h"
-#include "pipeline/drop_scenes.h"
-#include "pipeline/generate.h"
-#include "pipeline/project_config.h"
-#include "pipeline/render_scenes.h"
+#include "dataset/drop_scenes.h"
+#include "dataset/generate.h"
+#include "dataset/project_config.h"
+#include "dataset/render_scenes.h"
 
 namespace cad2skill::cli {
 
@@ -27,7 +27,7 @@ Command ValidateConfigCommand() {
             app.add_option("--set", *overrides, "override a value: key.path=value");
             app.add_flag("--quiet,-q", *quiet, "print nothing when the config is valid");
             return [=] {
-              const auto config = pipeline::LoadProjectConfig(*file, *overrides);
+              const auto config = dataset::LoadProjectConfig(*file, *overrides);
               if (!*quiet) {
                 std::fputs(config.resolved_yaml.c_str(), stdout);
                 std::fprintf(stderr, "%s: OK (%zu objects, config hash %s)\n", file->c_str(),
@@ -72,7 +72,7 @@ Command DropCommand() {
   return {"drop", "drop the config's objects into the room with Bullet: one JSON per scene",
           [](CLI::App& app) {
             auto flags = std::make_shared<ConfigFlags>();
-            auto options = std::make_shared<pipeline::DropRunOptions>();
+            auto options = std::make_shared<dataset::DropRunOptions>();
             options->jobs = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
             flags->Add(app);
             app.add_option("--scenes", options->scenes, "number of scenes")
@@ -88,8 +88,8 @@ Command DropCommand() {
                 ->capture_default_str();
             app.add_option("--out", options->out, "output folder")->required();
             return [=] {
-              const auto config = pipeline::LoadProjectConfig(flags->file, flags->overrides);
-              const auto summary = pipeline::RunDrop(config, *options);
+              const auto config = dataset::LoadProjectConfig(flags->file, flags->overrides);
+              const auto summary = dataset::RunDrop(config, *options);
               std::printf("%d scene(s) in %s (%d written, %d already there)\n",
                           summary.written + summary.skipped, options->out.c_str(), summary.written,
                           summary.skipped);
@@ -102,7 +102,7 @@ Command RenderCommand() {
           "render dropped scenes (path tracer or rasterizer): images, depth and masks, BOP layout",
           [](CLI::App& app) {
             auto flags = std::make_shared<ConfigFlags>();
-            auto options = std::make_shared<pipeline::RenderRunOptions>();
+            auto options = std::make_shared<dataset::RenderRunOptions>();
             auto size = std::make_shared<std::string>();
             flags->Add(app, false);
             app.add_option("--scene", options->scenes,
@@ -121,11 +121,11 @@ Command RenderCommand() {
               if (!size->empty()) ParseSize(*size, &options->width, &options->height);
               render::RenderSetup setup;
               if (!flags->file.empty()) {
-                setup = pipeline::LoadProjectConfig(flags->file, flags->overrides).render;
+                setup = dataset::LoadProjectConfig(flags->file, flags->overrides).render;
               } else if (!flags->overrides.empty()) {
                 throw UsageError("--set needs --config");
               }
-              const auto summary = pipeline::RunRender(setup, *options);
+              const auto summary = dataset::RunRender(setup, *options);
               std::printf("%d image(s) of %d scene(s) in %s (%d scene(s) already there)\n",
                           summary.images, summary.scenes, options->out.c_str(), summary.skipped);
             };
@@ -136,7 +136,7 @@ Command GenerateCommand() {
   return {"generate", "CAD objects to an Ultralytics YOLO-OBB dataset (drop, render, label)",
           [](CLI::App& app) {
             auto flags = std::make_shared<ConfigFlags>();
-            auto options = std::make_shared<pipeline::GenerateOptions>();
+            auto options = std::make_shared<dataset::GenerateOptions>();
             auto size = std::make_shared<std::string>();
             auto shard = std::make_shared<std::string>();
             auto shard_count = std::make_shared<int>(0);
@@ -160,10 +160,10 @@ Command GenerateCommand() {
                            "N for a Kubernetes Indexed Job (JOB_COMPLETION_INDEX)");
             return [=] {
               if (!size->empty()) ParseSize(*size, &options->width, &options->height);
-              options->shard = pipeline::ResolveShard(*shard, *shard_count);
+              options->shard = dataset::ResolveShard(*shard, *shard_count);
               options->progress = true;
-              const auto config = pipeline::LoadProjectConfig(flags->file, flags->overrides);
-              const auto s = pipeline::RunGenerate(config, *options);
+              const auto config = dataset::LoadProjectConfig(flags->file, flags->overrides);
+              const auto s = dataset::RunGenerate(config, *options);
               std::printf("%d image(s) from %d scene(s) (%d already done) in %s\n", s.images,
                           s.scenes_done, s.scenes_skipped, options->out.c_str());
               if (s.finalized) {
@@ -182,7 +182,7 @@ Command FinalizeCommand() {
             auto out = std::make_shared<std::filesystem::path>();
             app.add_option("OUT", *out, "the dataset folder of `generate`")->required();
             return [=] {
-              const auto s = pipeline::FinalizeGenerated(*out);
+              const auto s = dataset::FinalizeGenerated(*out);
               std::printf("%d scene(s): %d train and %d val image(s); %s/data.yaml\n", s.scenes,
                           s.train_images, s.val_images, out->c_str());
             };

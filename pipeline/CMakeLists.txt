@@ -1,7 +1,6 @@
 cad2skill_library(cad2skill_pipeline
-  SOURCES project_config.cc drop_scenes.cc render_scenes.cc generate.cc pipeline.cc report.cc
-  PUBLIC cad2skill_physics_drop cad2skill_render cad2skill_train_export cad2skill_scene
-    nlohmann_json::nlohmann_json
+  SOURCES pipeline.cc report.cc
+  PUBLIC cad2skill_dataset nlohmann_json::nlohmann_json
   PRIVATE Threads::Threads cad2skill_demo cad2skill_task cad2skill_detect cad2skill_assets)
 
 if(CAD2SKILL_TESTS)

@@ -16,13 +16,13 @@
 #include "core/sha256.h"
 #include "core/timer.h"
 #include "core/version.h"
+#include "dataset/generate.h"
+#include "dataset/project_config.h"
 #include "demo/demo_config.h"
 #include "demo/simulate.h"
 #include "demo/timeline.h"
 #include "detect/dataset.h"
 #include "detect/run.h"
-#include "pipeline/generate.h"
-#include "pipeline/project_config.h"
 #include "pipeline/report.h"
 #include "task/imitate.h"
 #include "task/task_model.h"
@@ -137,8 +137,9 @@ std::string Join(const std::vector<std::string>& v) {
 
 // The dataset's project config: the CAD objects (`objects`, as loaded for the stage keys) plus,
 // when asked, the proxy hand as a class.
-ProjectConfig DatasetConfig(ProjectConfig project, const demo::DemoConfig& demo_config,
-                            const PipelineConfig& c, const fs::path& dataset_dir) {
+dataset::ProjectConfig DatasetConfig(dataset::ProjectConfig project,
+                                     const demo::DemoConfig& demo_config, const PipelineConfig& c,
+                                     const fs::path& dataset_dir) {
   if (c.hand) {
     const fs::path hand = dataset_dir / "cad" / "hand.obj";
     fs::create_directories(hand.parent_path());
@@ -262,7 +263,7 @@ PipelineSummary RunPipeline(const PipelineConfig& c, const PipelineOptions& o) {
   const fs::path recording = simulated ? demo_dir / "recording" : fs::absolute(o.recording);
 
   // Keys (StageKey): a stage's resolved settings, its inputs' keys and its input files.
-  const ProjectConfig objects = LoadProjectConfig(c.objects, c.objects_set);
+  const dataset::ProjectConfig objects = dataset::LoadProjectConfig(c.objects, c.objects_set);
   std::vector<fs::path> meshes;
   for (const auto& object : objects.scene.objects) meshes.push_back(object.mesh);
   const demo::DemoConfig demo_config = demo::LoadDemoConfig(c.demo.config, c.demo.set);
@@ -340,7 +341,7 @@ PipelineSummary RunPipeline(const PipelineConfig& c, const PipelineOptions& o) {
 
   std::vector<Stage> stages;
   const auto generate_options = [&] {
-    GenerateOptions g;
+    dataset::GenerateOptions g;
     g.scenes = c.generate.scenes;
     g.views = c.generate.views;
     g.width = c.generate.width;
@@ -352,9 +353,9 @@ PipelineSummary RunPipeline(const PipelineConfig& c, const PipelineOptions& o) {
     return g;
   };
   stages.push_back({"generate", dataset, k_generate, [&] {
-                      GenerateOptions g = generate_options();
+                      dataset::GenerateOptions g = generate_options();
                       g.restart_if_changed = true;  // one process: the stage starts afresh
-                      RunGenerate(DatasetConfig(objects, demo_config, c, dataset), g);
+                      dataset::RunGenerate(DatasetConfig(objects, demo_config, c, dataset), g);
                     }});
   stages.push_back({"train", train, k_train, [&] {
                       train_export::TrainOptions t;
@@ -454,7 +455,7 @@ PipelineSummary RunPipeline(const PipelineConfig& c, const PipelineOptions& o) {
        }});
 
   PipelineSummary summary;
-  const Shard shard = ResolveShard(o.shard, o.shard_count);
+  const dataset::Shard shard = dataset::ResolveShard(o.shard, o.shard_count);
   if (shard.count > 1) {
     if (from > 0) throw UsageError("pipeline: a shard runs the generate stage only; drop --from");
     if (StageDone(stages[0])) {
@@ -470,11 +471,11 @@ PipelineSummary RunPipeline(const PipelineConfig& c, const PipelineOptions& o) {
           "mesh file changed); shards cannot start it afresh while others may be writing: "
           "remove the folder, or run the pipeline once without --shard",
           dataset.string()));
-    GenerateOptions g = generate_options();
+    dataset::GenerateOptions g = generate_options();
     g.shard = shard;
     g.finalize = false;
     const auto t0 = std::chrono::steady_clock::now();
-    const auto r = RunGenerate(DatasetConfig(objects, demo_config, c, dataset), g);
+    const auto r = dataset::RunGenerate(DatasetConfig(objects, demo_config, c, dataset), g);
     const double seconds = SecondsSince(t0);
     log::Info(
         "pipeline: generate shard {}/{}: {} scene(s) made, {} already there; run the "

@@ -4,9 +4,9 @@
 #include <gtest/gtest.h>
 
 #include "core/rng.h"
+#include "dataset/drop_scenes.h"
+#include "dataset/project_config.h"
 #include "physics_drop/drop.h"
-#include "pipeline/drop_scenes.h"
-#include "pipeline/project_config.h"
 #include "render/denoise.h"
 #include "render/randomize.h"
 
@@ -15,10 +15,10 @@ namespace {
 
 TEST(DenoiseQuality, SixteenSamplesDenoisedBeatSixtyFourRaw) {
   const auto config =
-      pipeline::LoadProjectConfig(std::string(CAD2SKILL_SOURCE_DIR) + "/configs/paper.yaml");
+      dataset::LoadProjectConfig(std::string(CAD2SKILL_SOURCE_DIR) + "/configs/paper.yaml");
   const auto objects = scene::LoadObjects(config.scene);
   const physics_drop::Dropper dropper(objects, config.scene.room, config.drop);
-  const scene::SceneRecord record = pipeline::DropScene(config, dropper, 0);
+  const scene::SceneRecord record = dataset::DropScene(config, dropper, 0);
   std::vector<const Mesh*> meshes;
   for (const auto& o : objects) meshes.push_back(&o.mesh);
   render::PathTracer tracer(meshes);

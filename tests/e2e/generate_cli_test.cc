@@ -17,7 +17,7 @@
 
 #include "core/error.h"
 #include "core/io.h"
-#include "pipeline/generate.h"
+#include "dataset/generate.h"
 #include "tests/support/cli_runner.h"
 
 namespace cad2skill {
@@ -277,37 +277,6 @@ TEST_F(GenerateCli, BadInput) {
   r = Run("finalize " + (dir_ / "nothing").string());
   EXPECT_EQ(r.code, 1);
   EXPECT_THAT(r.err, HasSubstr("manifest.json: missing: not a folder `generate` wrote"));
-}
-
-TEST(Shards, FromFlagsAndSchedulers) {
-  const auto env = [](std::map<std::string, std::string> vars) {
-    return [vars](const char* name) -> const char* {
-      auto it = vars.find(name);
-      return it == vars.end() ? nullptr : it->second.c_str();
-    };
-  };
-  const auto none = env({});
-  EXPECT_EQ(pipeline::ResolveShard("", 0, none).count, 1);
-  const auto s = pipeline::ResolveShard("2/5", 0, none);
-  EXPECT_EQ(s.index, 2);
-  EXPECT_EQ(s.count, 5);
-  const auto slurm = pipeline::ResolveShard("", 0,
-                                            env({{"SLURM_ARRAY_TASK_ID", "4"},
-                                                 {"SLURM_ARRAY_TASK_COUNT", "4"},
-                                                 {"SLURM_ARRAY_TASK_MIN", "1"}}));
-  EXPECT_EQ(slurm.index, 3);
-  EXPECT_EQ(slurm.count, 4);
-  const auto k8s = pipeline::ResolveShard("", 6, env({{"JOB_COMPLETION_INDEX", "5"}}));
-  EXPECT_EQ(k8s.index, 5);
-  EXPECT_EQ(k8s.count, 6);
-  EXPECT_THROW(pipeline::ResolveShard("", 0, env({{"JOB_COMPLETION_INDEX", "5"}})), UsageError);
-  const auto aws = pipeline::ResolveShard(
-      "", 0, env({{"AWS_BATCH_JOB_ARRAY_INDEX", "0"}, {"AWS_BATCH_JOB_ARRAY_SIZE", "10"}}));
-  EXPECT_EQ(aws.count, 10);
-  EXPECT_THROW(pipeline::ResolveShard("1-3", 0, none), UsageError);
-  EXPECT_THROW(pipeline::ResolveShard(
-                   "", 0, env({{"SLURM_ARRAY_TASK_ID", "x"}, {"SLURM_ARRAY_TASK_COUNT", "2"}})),
-               UsageError);
 }
 
 }  // namespace

@@ -3,9 +3,9 @@
 
 #include <gtest/gtest.h>
 
+#include "dataset/project_config.h"
 #include "demo/demo_config.h"
 #include "pipeline/pipeline.h"
-#include "pipeline/project_config.h"
 
 namespace cad2skill {
 namespace {
@@ -22,13 +22,13 @@ TEST(Configs, EveryConfigLoads) {
       // demo_*.yaml are `simulate-demo` configs; the rest dataset (project) configs.
       if (entry.path().filename().string().rfind("pipeline_", 0) == 0) {
         const auto p = pipeline::LoadPipelineConfig(entry.path());
-        EXPECT_FALSE(pipeline::LoadProjectConfig(p.objects).scene.objects.empty());
+        EXPECT_FALSE(dataset::LoadProjectConfig(p.objects).scene.objects.empty());
         EXPECT_FALSE(demo::LoadDemoConfig(p.demo.config, p.demo.set).scene.objects.empty());
         continue;
       }
       const scene::SceneSpec spec = entry.path().filename().string().rfind("demo_", 0) == 0
                                         ? demo::LoadDemoConfig(entry.path()).scene
-                                        : pipeline::LoadProjectConfig(entry.path()).scene;
+                                        : dataset::LoadProjectConfig(entry.path()).scene;
       EXPECT_FALSE(spec.objects.empty());
       const auto objects = scene::LoadObjects(spec);
       EXPECT_EQ(objects.size(), spec.objects.size());
@@ -40,8 +40,8 @@ TEST(Configs, EveryConfigLoads) {
 }
 
 TEST(Configs, PaperConfigNamesTheSixClassesInOrder) {
-  const auto config = pipeline::LoadProjectConfig(std::filesystem::path(CAD2SKILL_SOURCE_DIR) /
-                                                  "configs/paper.yaml");
+  const auto config = dataset::LoadProjectConfig(std::filesystem::path(CAD2SKILL_SOURCE_DIR) /
+                                                 "configs/paper.yaml");
   const std::vector<std::string> expected = {"grayBox",       "blueBox", "cuboid",
                                              "parallelogram", "star",    "octagon"};
   ASSERT_EQ(config.scene.objects.size(), expected.size());

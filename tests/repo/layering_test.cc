@@ -13,10 +13,10 @@ namespace {
 
 // Keep in step with docs/architecture.md.
 const std::map<std::string, int> kLayers = {
-    {"core", 0},         {"assets", 1},     {"recording", 1},    {"scene", 2},
-    {"physics_drop", 3}, {"render", 3},     {"annotate", 3},     {"detect", 3},
-    {"demo", 4},         {"trajectory", 4}, {"segmentation", 5}, {"dmp", 5},
-    {"train_export", 4}, {"task", 6},       {"pipeline", 7},     {"cli", 8},
+    {"core", 0},         {"assets", 1},   {"recording", 1},    {"scene", 2},   {"physics_drop", 3},
+    {"render", 3},       {"annotate", 3}, {"detect", 3},       {"demo", 4},    {"trajectory", 4},
+    {"segmentation", 5}, {"dmp", 5},      {"train_export", 4}, {"dataset", 5}, {"task", 6},
+    {"pipeline", 7},     {"cli", 8},
 };
 
 TEST(Layering, IncludesGoOnlyDownward) {

@@ -1,4 +1,4 @@
-#include "pipeline/project_config.h"
+#include "dataset/project_config.h"
 
 #include <nlohmann/json.hpp>
 
@@ -6,7 +6,7 @@
 #include "core/io.h"
 #include "core/version.h"
 
-namespace cad2skill::pipeline {
+namespace cad2skill::dataset {
 namespace {
 
 ProjectConfig Read(ConfigDocument doc) {
@@ -50,4 +50,4 @@ void WriteRunRecord(const ProjectConfig& config, const std::filesystem::path& ou
   WriteFileAtomic(out_dir / "manifest.json", manifest.dump(2) + "\n");
 }
 
-}  // namespace cad2skill::pipeline
+}  // namespace cad2skill::dataset

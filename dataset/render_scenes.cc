@@ -1,4 +1,4 @@
-#include "pipeline/render_scenes.h"
+#include "dataset/render_scenes.h"
 
 #include <algorithm>
 #include <chrono>
@@ -19,7 +19,7 @@
 #include "render/renderer.h"
 #include "scene/scene_record.h"
 
-namespace cad2skill::pipeline {
+namespace cad2skill::dataset {
 namespace {
 
 using Clock = SteadyClock;
@@ -313,4 +313,4 @@ RenderRunSummary RunRender(const render::RenderSetup& setup, const RenderRunOpti
   return summary;
 }
 
-}  // namespace cad2skill::pipeline
+}  // namespace cad2skill::dataset

@@ -1,4 +1,4 @@
-#include "pipeline/generate.h"
+#include "dataset/generate.h"
 
 #include <unistd.h>
 
@@ -16,12 +16,12 @@
 #include "core/rng.h"
 #include "core/timer.h"
 #include "core/version.h"
+#include "dataset/drop_scenes.h"
 #include "physics_drop/drop.h"
-#include "pipeline/drop_scenes.h"
 #include "scene/scene_record.h"
 #include "train_export/yolo_dataset.h"
 
-namespace cad2skill::pipeline {
+namespace cad2skill::dataset {
 namespace {
 
 using Clock = SteadyClock;
@@ -283,4 +283,4 @@ train_export::FinalizeSummary FinalizeGenerated(const std::filesystem::path& out
   return train_export::Finalize(out, m.names, m.scenes);
 }
 
-}  // namespace cad2skill::pipeline
+}  // namespace cad2skill::dataset

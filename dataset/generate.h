@@ -12,10 +12,10 @@
 #include <optional>
 #include <string>
 
-#include "pipeline/project_config.h"
-#include "pipeline/render_scenes.h"
+#include "dataset/project_config.h"
+#include "dataset/render_scenes.h"
 
-namespace cad2skill::pipeline {
+namespace cad2skill::dataset {
 
 struct Shard {
   int index = 0;
@@ -60,4 +60,4 @@ GenerateSummary RunGenerate(const ProjectConfig& config, const GenerateOptions& 
 // `cad2skill finalize OUT`: data.yaml and report from a generated folder's manifest and meta.
 train_export::FinalizeSummary FinalizeGenerated(const std::filesystem::path& out);
 
-}  // namespace cad2skill::pipeline
+}  // namespace cad2skill::dataset

@@ -7,11 +7,11 @@
 
 #include <nlohmann/json_fwd.hpp>
 
+#include "dataset/project_config.h"
 #include "physics_drop/drop.h"
-#include "pipeline/project_config.h"
 #include "scene/scene_record.h"
 
-namespace cad2skill::pipeline {
+namespace cad2skill::dataset {
 
 struct DropRunOptions {
   int scenes = 1;
@@ -41,4 +41,4 @@ scene::SceneRecord DropScene(const ProjectConfig& config, const physics_drop::Dr
 // is kept (an interrupted run resumes). Results depend only on (seed, scene index).
 DropRunSummary RunDrop(const ProjectConfig& config, const DropRunOptions& options);
 
-}  // namespace cad2skill::pipeline
+}  // namespace cad2skill::dataset

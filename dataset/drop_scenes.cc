@@ -1,4 +1,4 @@
-#include "pipeline/drop_scenes.h"
+#include "dataset/drop_scenes.h"
 
 #include <algorithm>
 #include <atomic>
@@ -14,7 +14,7 @@
 #include "physics_drop/drop.h"
 #include "scene/scene_record.h"
 
-namespace cad2skill::pipeline {
+namespace cad2skill::dataset {
 
 std::string SceneFileName(int index) { return fmt::format("scene_{:04d}.json", index); }
 
@@ -124,4 +124,4 @@ DropRunSummary RunDrop(const ProjectConfig& config, const DropRunOptions& option
   return summary;
 }
 
-}  // namespace cad2skill::pipeline
+}  // namespace cad2skill::dataset

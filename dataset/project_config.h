@@ -11,7 +11,7 @@
 #include "scene/scene_config.h"
 #include "train_export/yolo_dataset.h"
 
-namespace cad2skill::pipeline {
+namespace cad2skill::dataset {
 
 struct ProjectConfig {
   std::uint64_t seed = 0;
@@ -36,4 +36,4 @@ ProjectConfig LoadProjectConfigString(const std::string& text, const std::string
 void WriteRunRecord(const ProjectConfig& config, const std::filesystem::path& out_dir,
                     const std::string& command);
 
-}  // namespace cad2skill::pipeline
+}  // namespace cad2skill::dataset

@@ -11,7 +11,7 @@
 #include "render/render_config.h"
 #include "scene/scene_record.h"
 
-namespace cad2skill::pipeline {
+namespace cad2skill::dataset {
 
 struct RenderRunOptions {
   std::vector<std::filesystem::path> scenes;  // scene_NNNN.json files from `drop`
@@ -63,4 +63,4 @@ class BopSceneRenderer {
 
 RenderRunSummary RunRender(const render::RenderSetup& setup, const RenderRunOptions& options);
 
-}  // namespace cad2skill::pipeline
+}  // namespace cad2skill::dataset
