@@ -134,19 +134,23 @@ bool ReadVector(const std::string& bytes, std::size_t* at, std::vector<T>* v) {
   return true;
 }
 
-}  // namespace
+// A PLY header: its elements, format and the byte where the body starts.
+struct PlyHeader {
+  std::vector<PlyElement> elements;
+  std::string format;
+  std::size_t body_start = 0;
+  int lines = 0;
+};
 
-void CheckPlyHeader(const std::filesystem::path& file) {
-  const std::string f = file.string();
-  std::ifstream in(file, std::ios::binary);
-  if (!in) throw Error(fmt::format("{}: cannot open", f));
+PlyHeader ReadPlyHeader(std::ifstream& in, const std::string& f) {
   constexpr std::size_t kMaxHeader = 64 * 1024;
   std::string head(kMaxHeader, '\0');
   in.read(head.data(), static_cast<std::streamsize>(head.size()));
   head.resize(static_cast<std::size_t>(in.gcount()));
 
-  std::vector<PlyElement> elements;
-  std::string format;
+  PlyHeader h;
+  std::vector<PlyElement>& elements = h.elements;
+  std::string& format = h.format;
   std::size_t pos = 0;
   int line_no = 0;
   bool ended = false;
@@ -218,65 +222,76 @@ void CheckPlyHeader(const std::filesystem::path& file) {
       throw Error(
           fmt::format("{}: PLY element '{}' has {} rows but no properties", f, e.name, e.count));
   }
+  h.body_start = pos;
+  h.lines = line_no;
+  return h;
+}
 
-  // The body: walk every declared row, so that a cut file is found here and not in the parser.
-  Reader body(in, pos);
-  auto cut = [&](const PlyElement& e, std::uint64_t row) {
-    return Error(fmt::format(
-        "{}: PLY file ends inside element '{}' row {} of {} (the header declares more data than "
-        "the file holds: a cut or damaged file)",
-        f, e.name, row + 1, e.count));
-  };
-  if (format == "ascii") {
-    // One token at a time; a list's first token says how many follow.
-    std::uint64_t line = static_cast<std::uint64_t>(line_no) + 1;
-    std::string token;
-    std::uint64_t token_line = line;
-    auto next = [&]() {
-      token.clear();
-      int c = body.Get();
-      while (c == ' ' || c == '\t' || c == '\r' || c == '\n') {
-        if (c == '\n') ++line;
-        c = body.Get();
-      }
-      token_line = line;
-      while (c >= 0 && c != ' ' && c != '\t' && c != '\r' && c != '\n') {
-        token.push_back(static_cast<char>(c));
-        if (token.size() > 64) break;
-        c = body.Get();
-      }
+Error CutPly(const std::string& f, const PlyElement& e, std::uint64_t row) {
+  return Error(fmt::format(
+      "{}: PLY file ends inside element '{}' row {} of {} (the header declares more data than "
+      "the file holds: a cut or damaged file)",
+      f, e.name, row + 1, e.count));
+}
+
+// An ASCII body, one token at a time; a list's first token says how many follow.
+void CheckAsciiPlyBody(Reader& body, const PlyHeader& h, const std::string& f) {
+  const auto cut = [&](const PlyElement& e, std::uint64_t row) { return CutPly(f, e, row); };
+  const auto& elements = h.elements;
+  const int line_no = h.lines;
+  // One token at a time; a list's first token says how many follow.
+  std::uint64_t line = static_cast<std::uint64_t>(line_no) + 1;
+  std::string token;
+  std::uint64_t token_line = line;
+  auto next = [&]() {
+    token.clear();
+    int c = body.Get();
+    while (c == ' ' || c == '\t' || c == '\r' || c == '\n') {
       if (c == '\n') ++line;
-      return !token.empty();
-    };
-    for (const auto& e : elements) {
-      for (std::uint64_t row = 0; row < e.count; ++row) {
-        for (const auto& p : e.properties) {
-          std::uint64_t items = 1;
-          if (p.count_bytes > 0) {
-            if (!next()) throw cut(e, row);
-            const auto r = std::from_chars(token.data(), token.data() + token.size(), items);
-            if (r.ec != std::errc() || r.ptr != token.data() + token.size())
-              throw Error(
-                  fmt::format("{}:{}: PLY list count '{}' of element '{}' row {} is not "
-                              "a whole number",
-                              f, token_line, token, e.name, row + 1));
-          }
-          for (std::uint64_t k = 0; k < items; ++k) {
-            if (!next()) throw cut(e, row);
-            char* end = nullptr;
-            std::strtod(token.c_str(), &end);
-            if (end != token.c_str() + token.size())
-              throw Error(
-                  fmt::format("{}:{}: PLY value '{}' of element '{}' row {} is not a "
-                              "number",
-                              f, token_line, token, e.name, row + 1));
-          }
+      c = body.Get();
+    }
+    token_line = line;
+    while (c >= 0 && c != ' ' && c != '\t' && c != '\r' && c != '\n') {
+      token.push_back(static_cast<char>(c));
+      if (token.size() > 64) break;
+      c = body.Get();
+    }
+    if (c == '\n') ++line;
+    return !token.empty();
+  };
+  for (const auto& e : elements) {
+    for (std::uint64_t row = 0; row < e.count; ++row) {
+      for (const auto& p : e.properties) {
+        std::uint64_t items = 1;
+        if (p.count_bytes > 0) {
+          if (!next()) throw cut(e, row);
+          const auto r = std::from_chars(token.data(), token.data() + token.size(), items);
+          if (r.ec != std::errc() || r.ptr != token.data() + token.size())
+            throw Error(
+                fmt::format("{}:{}: PLY list count '{}' of element '{}' row {} is not "
+                            "a whole number",
+                            f, token_line, token, e.name, row + 1));
+        }
+        for (std::uint64_t k = 0; k < items; ++k) {
+          if (!next()) throw cut(e, row);
+          char* end = nullptr;
+          std::strtod(token.c_str(), &end);
+          if (end != token.c_str() + token.size())
+            throw Error(
+                fmt::format("{}:{}: PLY value '{}' of element '{}' row {} is not a "
+                            "number",
+                            f, token_line, token, e.name, row + 1));
         }
       }
     }
-    return;
   }
-  const bool big_endian = format == "binary_big_endian";
+}
+
+// A binary body: fixed-size elements skipped at once, lists row by row.
+void CheckBinaryPlyBody(Reader& body, const PlyHeader& h, const std::string& f) {
+  const auto cut = [&](const PlyElement& e, std::uint64_t row) { return CutPly(f, e, row); };
+  const auto& elements = h.elements;
+  const bool big_endian = h.format == "binary_big_endian";
   for (const auto& e : elements) {
     bool fixed = true;
     std::uint64_t row_bytes = 0;
@@ -308,6 +323,22 @@ void CheckPlyHeader(const std::filesystem::path& file) {
         if (!body.Skip(items * static_cast<std::uint64_t>(p.bytes))) throw cut(e, row);
       }
     }
+  }
+}
+
+}  // namespace
+
+void CheckPlyHeader(const std::filesystem::path& file) {
+  const std::string f = file.string();
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw Error(fmt::format("{}: cannot open", f));
+  const PlyHeader h = ReadPlyHeader(in, f);
+  // The body: walk every declared row, so that a cut file is found here and not in the parser.
+  Reader body(in, h.body_start);
+  if (h.format == "ascii") {
+    CheckAsciiPlyBody(body, h, f);
+  } else {
+    CheckBinaryPlyBody(body, h, f);
   }
 }
 

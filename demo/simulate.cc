@@ -4,11 +4,13 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <limits>
 #include <memory>
 #include <numbers>
 #include <stdexcept>
 #include <thread>
+#include <utility>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -85,30 +87,13 @@ std::uint8_t ToByte(float linear, float exposure) {
   return static_cast<std::uint8_t>(std::lround(std::clamp(v, 0.f, 1.f) * 255.f));
 }
 
-}  // namespace
-
-SimulateSummary SimulateDemo(const DemoConfig& config_in, const SimulateOptions& options) {
-  DemoConfig config = config_in;
-  if ((options.width > 0) != (options.height > 0))
-    throw UsageError("--size needs both a width and a height (WxH)");
-  if (options.width > 0)
-    config.camera.intrinsics = config.camera.intrinsics.Resized(options.width, options.height);
-  const CameraIntrinsics cam = config.camera.intrinsics;
-  SimulateSummary summary;
-  auto t0 = Clock::now();
-  const std::vector<scene::LoadedObject> objects = scene::LoadObjects(config.scene);
-  const physics_drop::Dropper physics(objects, config.scene.room, config.physics);
-  const Timeline tl = BuildTimeline(config, objects, physics);
-  summary.frames = tl.frames;
-  summary.duration_s = tl.frames / tl.fps;
-  summary.seconds_timeline = SecondsSince(t0);
-
-  // The run's identity: resolved config, seed and image size. Another demo in `out` is refused.
-  const fs::path out = options.out;
-  const std::string renderer_used =
-      options.renderer.empty() ? config.look.renderer : options.renderer;
-  const std::string run_key = HashHex(fmt::format("{}|{}|{}x{}|{}", config.hash, config.seed,
-                                                  cam.width, cam.height, renderer_used));
+// The run's identity: resolved config, seed, image size and renderer. A record of another
+// demonstration in `out` is refused; otherwise the record and the resolved config are written.
+void CheckAndWriteRunRecord(const DemoConfig& config, const Timeline& tl,
+                            const CameraIntrinsics& cam, const std::string& renderer,
+                            const fs::path& out) {
+  const std::string run_key = HashHex(
+      fmt::format("{}|{}|{}x{}|{}", config.hash, config.seed, cam.width, cam.height, renderer));
   const fs::path record = out / "demo.json";
   if (fs::exists(record)) {
     nlohmann::json j;
@@ -141,30 +126,21 @@ SimulateSummary SimulateDemo(const DemoConfig& config_in, const SimulateOptions&
   meta["width"] = cam.width;
   meta["height"] = cam.height;
   WriteFileAtomic(record, meta.dump(2) + "\n");
+}
 
-  // Classes: the config's objects, then the hand.
-  std::vector<std::string> names;
-  for (const auto& o : objects) names.push_back(o.spec.name);
-  const int hand_class = static_cast<int>(names.size());
-  names.push_back("hand");
+// The two scenes the renderer switches between (without and with the hand and its sleeve) and
+// each instance's base-colour luminance for the depth sensor (index 0: the table).
+struct DemoScenes {
+  render::RenderScene without_hand, with_hand;
+  std::vector<float> luminance;
+};
 
-  recording::StreamIntrinsics si;
-  si.camera = cam;
-  si.depth_scale = config.sensor.depth_scale;
-  recording::RecordingWriter writer(out, si);
-
-  // Scene and renderer.
-  const Mesh hand_mesh = MakeHandMesh();
+DemoScenes MakeDemoScenes(const DemoConfig& config, const std::vector<scene::LoadedObject>& objects,
+                          const Timeline& tl, const HandColors& colors) {
   const HandConfig& hc = config.hand;
-  const Mesh arm_mesh = MakeForearmMesh(hc.forearm_length_m, hc.forearm_width_m,
-                                        hc.forearm_pitch_deg * std::numbers::pi / 180);
-  std::vector<const Mesh*> meshes;
-  for (const auto& o : objects) meshes.push_back(&o.mesh);
-  meshes.push_back(&hand_mesh);
-  meshes.push_back(&arm_mesh);
-  const HandColors colors = DrawHandColors(hc, config.seed);
   const SceneLookConfig& look = config.look;
-  render::RenderScene scene;
+  DemoScenes s;
+  render::RenderScene& scene = s.without_hand;
   scene.room = true;
   scene.room_half_extent_m = static_cast<float>(config.scene.room.half_extent_m);
   scene.room_wall_height_m = static_cast<float>(config.scene.room.wall_height_m);
@@ -184,231 +160,143 @@ SimulateSummary SimulateDemo(const DemoConfig& config_in, const SimulateOptions&
     ri.material.specular = static_cast<float>(look.object_specular);
     scene.instances.push_back(ri);
   }
-  render::RenderScene with_hand = scene;
-  {
-    render::RenderInstance ri;
-    ri.mesh = static_cast<int>(objects.size());
-    ri.material.color_a = colors.skin.cast<float>();
-    ri.material.roughness_a = static_cast<float>(hc.roughness);
-    ri.material.specular = static_cast<float>(hc.specular);
-    with_hand.instances.push_back(ri);
-    if (hc.forearm) {  // the sleeve: cloth, rough, little specular
-      ri.mesh = static_cast<int>(objects.size()) + 1;
-      ri.material.color_a = colors.sleeve.cast<float>();
-      ri.material.roughness_a = 0.9f;
-      ri.material.specular = 0.1f;
-      with_hand.instances.push_back(ri);
-    }
+  s.with_hand = scene;
+  render::RenderInstance ri;
+  ri.mesh = static_cast<int>(objects.size());
+  ri.material.color_a = colors.skin.cast<float>();
+  ri.material.roughness_a = static_cast<float>(hc.roughness);
+  ri.material.specular = static_cast<float>(hc.specular);
+  s.with_hand.instances.push_back(ri);
+  if (hc.forearm) {  // the sleeve: cloth, rough, little specular
+    ri.mesh = static_cast<int>(objects.size()) + 1;
+    ri.material.color_a = colors.sleeve.cast<float>();
+    ri.material.roughness_a = 0.9f;
+    ri.material.specular = 0.1f;
+    s.with_hand.instances.push_back(ri);
   }
-  std::vector<float> luminance = {
-      render::Luminance(0.5f * (look.table.color_a + look.table.color_b))};
-  for (const auto& inst : with_hand.instances)
-    luminance.push_back(render::Luminance(inst.material.color_a));
-  render::RasterSettings rs;
-  rs.shadows = look.shadows;
-  rs.ambient = static_cast<float>(look.ambient);
-  rs.normals = false;
-  rs.room_texture_size = 2048;
-  // The rasterizer, or the path tracer for a few reference frames (minutes per frame at
-  // 1280 x 720 here); both take the same scenes.
-  const std::unique_ptr<render::Renderer> renderer =
-      render::MakeRenderer(renderer_used, meshes, rs);
-  renderer->SetScene(scene);
-  bool hand_in_scene = false;
-  const Pose camera_from_world = tl.world_from_camera.inverse();
-  const std::size_t hand_instance = tl.instance_object.size();
+  s.luminance = {render::Luminance(0.5f * (look.table.color_a + look.table.color_b))};
+  for (const auto& inst : s.with_hand.instances)
+    s.luminance.push_back(render::Luminance(inst.material.color_a));
+  return s;
+}
 
-  const int first = std::clamp(options.first_frame, 0, tl.frames);
-  const int end = options.end_frame > 0 ? std::min(options.end_frame, tl.frames) : tl.frames;
-  const double scale2 = static_cast<double>(cam.width) * cam.width / (1280.0 * 1280.0);
-  const int min_pixels =
-      std::max(1, static_cast<int>(std::lround(config.truth.min_label_pixels * scale2)));
+// What every frame's sensor, labels and files need, fixed for the run.
+struct FrameContext {
+  const DemoConfig& config;
+  const Timeline& tl;
+  CameraIntrinsics cam;
+  Pose camera_from_world;
+  std::size_t hand_instance;  // the hand's instance; hand_instance + 1 is the forearm
+  int hand_class;
+  int min_pixels;  // a label needs this many visible pixels
+  std::vector<float> luminance;
+  fs::path out;
+};
+
+struct FrameStats {
+  double seconds_sensor = 0, seconds_write = 0;
   long long hand_px = 0, hand_valid = 0, obj_px = 0, obj_valid = 0;
+};
 
-  // Sensor, labels and files of one rendered frame, on a second thread while the next frame
-  // renders (one frame in flight; frames are independent, so the bytes do not change).
-  const auto process = [&](int f, const render::RenderResult& r, const Image<float>& color,
-                           const std::vector<int>& amodal_px) {
-    const std::string name = recording::FrameName(f);
-    const fs::path label_file = out / "truth" / "labels" / (name + ".txt");
-    auto tp = Clock::now();
-    // Image-plane angular speed of every surface point that moves (hand and carried pieces).
-    const FramePoses now = PosesAt(tl, f), before = PosesAt(tl, std::max(0, f - 1));
-    Image<float> speed(cam.width, cam.height, 1, 0.f);
-    // The forearm (instance hand_instance + 1) moves with the hand.
-    std::vector<Pose> motion(hand_instance + 2, Pose::Identity());  // before_from_now, camera
-    std::vector<bool> moving(hand_instance + 2, false);
-    for (std::size_t k = 0; k <= hand_instance; ++k) {
-      if (k == hand_instance && !now.hand) continue;
-      const Pose& wn = k == hand_instance ? now.world_from_hand : now.instances[k];
-      const Pose& wb =
-          k == hand_instance ? (before.hand ? before.world_from_hand : wn) : before.instances[k];
-      if ((wn.matrix() - wb.matrix()).cwiseAbs().maxCoeff() < 1e-9) continue;
-      moving[k] = true;
-      motion[k] = camera_from_world * wb * wn.inverse() * tl.world_from_camera;
-    }
-    moving[hand_instance + 1] = moving[hand_instance];
-    motion[hand_instance + 1] = motion[hand_instance];
-    for (int y = 0; y < cam.height; ++y) {
-      for (int x = 0; x < cam.width; ++x) {
-        const int id = r.instance.at(x, y);
-        if (id == 0 || !moving[static_cast<std::size_t>(id - 1)]) continue;
-        const Eigen::Vector3d p = cam.Unproject(x, y, r.depth.at(x, y));
-        const Eigen::Vector3d q = motion[static_cast<std::size_t>(id - 1)] * p;
-        if (q.z() <= 0) continue;
-        const double du = p.x() / p.z() - q.x() / q.z(), dv = p.y() / p.z() - q.y() / q.z();
-        speed.at(x, y) = static_cast<float>(std::hypot(du, dv) * tl.fps);
-      }
-    }
-    // Base-colour luminance from each pixel's instance (the table: its pattern's mean).
-    Image<float> albedo(cam.width, cam.height, 1);
-    for (std::size_t i = 0; i < albedo.size(); ++i)
-      albedo.data()[i] = luminance[r.instance.data()[i]];
-    Rng sensor_rng(DeriveSeed(config.seed, RngStream::kDemo, {2, static_cast<std::uint64_t>(f)}));
-    const Image<std::uint16_t> depth = SimulateDepth(
-        config.sensor, {&r.depth, &albedo, r.specular.size() ? &r.specular : nullptr, &speed},
-        sensor_rng);
-    summary.seconds_sensor += SecondsSince(tp);
-
-    tp = Clock::now();
-    Image<std::uint8_t> rgb(cam.width, cam.height, 3);
-    const auto exposure = static_cast<float>(look.exposure);
-    for (std::size_t i = 0; i < rgb.size(); ++i) rgb.data()[i] = ToByte(color.data()[i], exposure);
-    // Labels of every instance seen by at least min_pixels, and the depth statistics.
-    std::vector<int> pixels(hand_instance + 3, 0), valid(hand_instance + 3, 0);
-    for (int y = 0; y < cam.height; ++y) {
-      for (int x = 0; x < cam.width; ++x) {
-        const int id = r.instance.at(x, y);
-        ++pixels[static_cast<std::size_t>(id)];
-        valid[static_cast<std::size_t>(id)] += depth.at(x, y) > 0;
-      }
-    }
-    std::string labels;
-    for (std::size_t k = 0; k <= hand_instance; ++k) {
-      if (pixels[k + 1] < min_pixels) continue;
-      const auto box = annotate::IdOrientedBox(r.instance, static_cast<std::uint16_t>(k + 1));
-      if (!box) continue;
-      const int cls = k == hand_instance ? hand_class : tl.instance_object[k];
-      labels += annotate::YoloObbLine(cls, *box, cam.width, cam.height) + "\n";
-      if (k == hand_instance) {
-        hand_px += pixels[k + 1];
-        hand_valid += valid[k + 1];
-      } else {
-        obj_px += pixels[k + 1];
-        obj_valid += valid[k + 1];
-      }
-    }
-    if (config.truth.instance_masks)
-      render::WriteU16(r.instance, out / "truth" / "instance" / (name + ".png"));
-    // Per piece: pixels seen and pixels it would cover with nothing in front (its visibility).
-    std::string vis = "instance,name,visible_px,amodal_px\n";
-    for (std::size_t i = 0; i < tl.pieces.size(); ++i) {
-      const auto k = static_cast<std::size_t>(tl.pieces[i].instance);
-      vis += fmt::format("{},{},{},{}\n", k, tl.pieces[i].name, pixels[k + 1], amodal_px[i]);
-    }
-    WriteFileAtomic(out / "truth" / "visibility" / (name + ".csv"), vis);
-    WriteFileAtomic(label_file, labels);
-    writer.WriteFrame(f, rgb, depth);  // colour last: marks the frame done
-    summary.seconds_write += SecondsSince(tp);
-    ++summary.written;
-    if (options.progress && (summary.written % 30 == 0 || f + 1 == end)) {
-      std::fprintf(stderr, "\rframe %d / %d", f + 1, tl.frames);
-      std::fflush(stderr);
-    }
-  };
-  std::thread worker;
-  std::exception_ptr worker_error;
-  struct Joiner {
-    std::thread& t;
-    ~Joiner() {
-      if (t.joinable()) t.join();
-    }
-  } joiner{worker};
-  const auto finish_worker = [&] {
-    if (worker.joinable()) worker.join();
-    if (worker_error) std::rethrow_exception(worker_error);
-  };
-
-  std::vector<int> amodal_px(tl.pieces.size(), -1);
-  std::vector<Pose> amodal_pose(tl.pieces.size(), Pose::Identity());
-  for (int f = first; f < end; ++f) {
-    const std::string name = recording::FrameName(f);
-    const fs::path label_file = out / "truth" / "labels" / (name + ".txt");
-    if (writer.HasFrame(f) && fs::exists(label_file)) {
-      ++summary.skipped;
-      continue;
-    }
-    t0 = Clock::now();
-    const auto draw = [&](double frame) {
-      const FramePoses fp = PosesAt(tl, frame);
-      std::vector<Pose> poses = fp.instances;
-      if (fp.hand) poses.push_back(fp.world_from_hand);
-      if (fp.hand && hc.forearm) poses.push_back(fp.world_from_hand);
-      if (fp.hand != hand_in_scene) {
-        renderer->SetScene(fp.hand ? with_hand : scene);
-        hand_in_scene = fp.hand;
-      }
-      renderer->SetInstancePoses(poses);
-      render::RenderSettings settings;  // the path tracer's; the rasterizer has none
-      settings.spp = look.spp;
-      settings.seed =
-          DeriveSeed(config.seed, RngStream::kDemo, {3, static_cast<std::uint64_t>(frame * 1000)});
-      render::RenderResult pr = renderer->Render(cam, tl.world_from_camera, settings);
-      if (renderer->noisy()) pr.color = render::Denoise(pr, render::DenoiseConfig{});
-      return pr;
-    };
-    render::RenderResult r = draw(f);
-    Image<float> color = std::move(r.color);  // the worker reads depth, ids and specular from r
-    if (look.motion_blur) {
-      // Colour averaged over the exposure, centred on the frame time.
-      const int n = look.motion_blur_samples;
-      color = Image<float>(cam.width, cam.height, 3, 0.f);
-      for (int s = 0; s < n; ++s) {
-        const double offset = (static_cast<double>(s) + 0.5) / n - 0.5;
-        const render::RenderResult sub = draw(f + offset * look.exposure_time_s * tl.fps);
-        for (std::size_t i = 0; i < color.size(); ++i) color.data()[i] += sub.color.data()[i] / n;
-      }
-      draw(f);  // leave the frame's own poses set
-    }
-    // The pieces' amodal areas, rendered again only when a piece has moved.
-    std::vector<int> amodal(tl.pieces.size());
-    {
-      const FramePoses fp = PosesAt(tl, f);
-      for (std::size_t i = 0; i < tl.pieces.size(); ++i) {
-        const int k = tl.pieces[i].instance;
-        const Pose& now = fp.instances[static_cast<std::size_t>(k)];
-        if (amodal_px[i] < 0 ||
-            (now.matrix() - amodal_pose[i].matrix()).cwiseAbs().maxCoeff() > 1e-9) {
-          const Image<std::uint8_t> m = renderer->RenderAmodalMask(k, cam, tl.world_from_camera);
-          amodal_px[i] = static_cast<int>(
-              std::count_if(m.data(), m.data() + m.size(), [](std::uint8_t v) { return v != 0; }));
-          amodal_pose[i] = now;
-        }
-        amodal[i] = amodal_px[i];
-      }
-    }
-    summary.seconds_render += SecondsSince(t0);
-
-    finish_worker();
-    worker = std::thread([&process, &worker_error, f, r = std::move(r), color = std::move(color),
-                          amodal = std::move(amodal)] {
-      try {
-        process(f, r, color, amodal);
-      } catch (...) {
-        worker_error = std::current_exception();
-      }
-    });
+// Image-plane angular speed (rad/s) of every surface point that moves (hand, forearm and carried
+// pieces) at frame `f`, for the depth sensor's motion dropout.
+Image<float> ImageSpeed(const FrameContext& c, int f, const render::RenderResult& r) {
+  const Timeline& tl = c.tl;
+  const std::size_t hand = c.hand_instance;
+  const FramePoses now = PosesAt(tl, f), before = PosesAt(tl, std::max(0, f - 1));
+  Image<float> speed(c.cam.width, c.cam.height, 1, 0.f);
+  // The forearm (instance hand + 1) moves with the hand.
+  std::vector<Pose> motion(hand + 2, Pose::Identity());  // before_from_now, camera
+  std::vector<bool> moving(hand + 2, false);
+  for (std::size_t k = 0; k <= hand; ++k) {
+    if (k == hand && !now.hand) continue;
+    const Pose& wn = k == hand ? now.world_from_hand : now.instances[k];
+    const Pose& wb = k == hand ? (before.hand ? before.world_from_hand : wn) : before.instances[k];
+    if ((wn.matrix() - wb.matrix()).cwiseAbs().maxCoeff() < 1e-9) continue;
+    moving[k] = true;
+    motion[k] = c.camera_from_world * wb * wn.inverse() * tl.world_from_camera;
   }
-  finish_worker();
-  if (options.progress) std::fprintf(stderr, "\n");
-  const double nan = std::numeric_limits<double>::quiet_NaN();
-  summary.hand_depth_valid = hand_px > 0 ? static_cast<double>(hand_valid) / hand_px : nan;
-  summary.object_depth_valid = obj_px > 0 ? static_cast<double>(obj_valid) / obj_px : nan;
+  moving[hand + 1] = moving[hand];
+  motion[hand + 1] = motion[hand];
+  for (int y = 0; y < c.cam.height; ++y) {
+    for (int x = 0; x < c.cam.width; ++x) {
+      const int id = r.instance.at(x, y);
+      if (id == 0 || !moving[static_cast<std::size_t>(id - 1)]) continue;
+      const Eigen::Vector3d p = c.cam.Unproject(x, y, r.depth.at(x, y));
+      const Eigen::Vector3d q = motion[static_cast<std::size_t>(id - 1)] * p;
+      if (q.z() <= 0) continue;
+      const double du = p.x() / p.z() - q.x() / q.z(), dv = p.y() / p.z() - q.y() / q.z();
+      speed.at(x, y) = static_cast<float>(std::hypot(du, dv) * tl.fps);
+    }
+  }
+  return speed;
+}
 
-  // Ground truth (the same bytes from every process and every resumed run).
-  std::vector<double> stamps;
-  for (int f = 0; f < tl.frames; ++f) stamps.push_back(tl.Time(f));
-  writer.Finish(stamps);
+// Sensor, labels and files of one rendered frame (colour last: it marks the frame done).
+FrameStats WriteFrame(const FrameContext& c, recording::RecordingWriter& writer, int f,
+                      const render::RenderResult& r, const Image<float>& color,
+                      const std::vector<int>& amodal_px) {
+  const Timeline& tl = c.tl;
+  const CameraIntrinsics& cam = c.cam;
+  const std::size_t hand = c.hand_instance;
+  FrameStats stats;
+  const std::string name = recording::FrameName(f);
+  auto tp = Clock::now();
+  const Image<float> speed = ImageSpeed(c, f, r);
+  // Base-colour luminance from each pixel's instance (the table: its pattern's mean).
+  Image<float> albedo(cam.width, cam.height, 1);
+  for (std::size_t i = 0; i < albedo.size(); ++i)
+    albedo.data()[i] = c.luminance[r.instance.data()[i]];
+  Rng sensor_rng(DeriveSeed(c.config.seed, RngStream::kDemo, {2, static_cast<std::uint64_t>(f)}));
+  const Image<std::uint16_t> depth = SimulateDepth(
+      c.config.sensor, {&r.depth, &albedo, r.specular.size() ? &r.specular : nullptr, &speed},
+      sensor_rng);
+  stats.seconds_sensor = SecondsSince(tp);
+
+  tp = Clock::now();
+  Image<std::uint8_t> rgb(cam.width, cam.height, 3);
+  const auto exposure = static_cast<float>(c.config.look.exposure);
+  for (std::size_t i = 0; i < rgb.size(); ++i) rgb.data()[i] = ToByte(color.data()[i], exposure);
+  // Labels of every instance seen by at least min_pixels, and the depth statistics.
+  std::vector<int> pixels(hand + 3, 0), valid(hand + 3, 0);
+  for (int y = 0; y < cam.height; ++y) {
+    for (int x = 0; x < cam.width; ++x) {
+      const int id = r.instance.at(x, y);
+      ++pixels[static_cast<std::size_t>(id)];
+      valid[static_cast<std::size_t>(id)] += depth.at(x, y) > 0;
+    }
+  }
+  std::string labels;
+  for (std::size_t k = 0; k <= hand; ++k) {
+    if (pixels[k + 1] < c.min_pixels) continue;
+    const auto box = annotate::IdOrientedBox(r.instance, static_cast<std::uint16_t>(k + 1));
+    if (!box) continue;
+    const int cls = k == hand ? c.hand_class : tl.instance_object[k];
+    labels += annotate::YoloObbLine(cls, *box, cam.width, cam.height) + "\n";
+    (k == hand ? stats.hand_px : stats.obj_px) += pixels[k + 1];
+    (k == hand ? stats.hand_valid : stats.obj_valid) += valid[k + 1];
+  }
+  if (c.config.truth.instance_masks)
+    render::WriteU16(r.instance, c.out / "truth" / "instance" / (name + ".png"));
+  // Per piece: pixels seen and pixels it would cover with nothing in front (its visibility).
+  std::string vis = "instance,name,visible_px,amodal_px\n";
+  for (std::size_t i = 0; i < tl.pieces.size(); ++i) {
+    const auto k = static_cast<std::size_t>(tl.pieces[i].instance);
+    vis += fmt::format("{},{},{},{}\n", k, tl.pieces[i].name, pixels[k + 1], amodal_px[i]);
+  }
+  WriteFileAtomic(c.out / "truth" / "visibility" / (name + ".csv"), vis);
+  WriteFileAtomic(c.out / "truth" / "labels" / (name + ".txt"), labels);
+  writer.WriteFrame(f, rgb, depth);
+  stats.seconds_write = SecondsSince(tp);
+  return stats;
+}
+
+// The recording's ground truth: hand and object trajectories in the camera frame, the task's
+// events, the camera and the class names (the same bytes from every process and resumed run).
+void WriteTruth(const DemoConfig& config, const Timeline& tl, const CameraIntrinsics& cam,
+                const std::vector<std::string>& names, const HandColors& colors,
+                const fs::path& out) {
+  const Pose camera_from_world = tl.world_from_camera.inverse();
   std::string hand_csv = "frame,time_s,present,x,y,z\n";
   std::string obj_csv = "frame,time_s,instance,name,x,y,z,qw,qx,qy,qz\n";
   for (int f = 0; f < tl.frames; ++f) {
@@ -467,6 +355,243 @@ SimulateSummary SimulateDemo(const DemoConfig& config_in, const SimulateOptions&
       "# cad2skill val --model M.onnx --images color --labels truth/labels\n" +
       YamlNamesMap(names);
   WriteFileAtomic(out / "truth" / "data.yaml", yaml);
+}
+
+// Draws frame `frame` (fractional for motion blur) with the renderer: the scene with or without
+// the hand, every instance at its pose of that moment, denoised when the renderer is noisy.
+class FrameDrawer {
+ public:
+  FrameDrawer(const DemoConfig& config, const Timeline& tl, const CameraIntrinsics& cam,
+              const DemoScenes& scenes, render::Renderer& renderer)
+      : config_(config), tl_(tl), cam_(cam), scenes_(scenes), renderer_(renderer) {
+    renderer_.SetScene(scenes_.without_hand);
+  }
+
+  render::RenderResult Draw(double frame) {
+    const FramePoses fp = PosesAt(tl_, frame);
+    std::vector<Pose> poses = fp.instances;
+    if (fp.hand) poses.push_back(fp.world_from_hand);
+    if (fp.hand && config_.hand.forearm) poses.push_back(fp.world_from_hand);
+    if (fp.hand != hand_in_scene_) {
+      renderer_.SetScene(fp.hand ? scenes_.with_hand : scenes_.without_hand);
+      hand_in_scene_ = fp.hand;
+    }
+    renderer_.SetInstancePoses(poses);
+    render::RenderSettings settings;  // the path tracer's; the rasterizer has none
+    settings.spp = config_.look.spp;
+    settings.seed =
+        DeriveSeed(config_.seed, RngStream::kDemo, {3, static_cast<std::uint64_t>(frame * 1000)});
+    render::RenderResult pr = renderer_.Render(cam_, tl_.world_from_camera, settings);
+    if (renderer_.noisy()) pr.color = render::Denoise(pr, render::DenoiseConfig{});
+    return pr;
+  }
+
+  // Colour averaged over the exposure, centred on the frame time; leaves the frame's own poses
+  // set.
+  Image<float> MotionBlurred(int f) {
+    const SceneLookConfig& look = config_.look;
+    const int n = look.motion_blur_samples;
+    Image<float> color(cam_.width, cam_.height, 3, 0.f);
+    for (int s = 0; s < n; ++s) {
+      const double offset = (static_cast<double>(s) + 0.5) / n - 0.5;
+      const render::RenderResult sub = Draw(f + offset * look.exposure_time_s * tl_.fps);
+      for (std::size_t i = 0; i < color.size(); ++i) color.data()[i] += sub.color.data()[i] / n;
+    }
+    Draw(f);
+    return color;
+  }
+
+  // The pieces' amodal areas (pixels each would cover with nothing in front), rendered again
+  // only when a piece has moved.
+  std::vector<int> AmodalPixels(int f) {
+    if (amodal_px_.empty()) {
+      amodal_px_.assign(tl_.pieces.size(), -1);
+      amodal_pose_.assign(tl_.pieces.size(), Pose::Identity());
+    }
+    const FramePoses fp = PosesAt(tl_, f);
+    for (std::size_t i = 0; i < tl_.pieces.size(); ++i) {
+      const int k = tl_.pieces[i].instance;
+      const Pose& now = fp.instances[static_cast<std::size_t>(k)];
+      if (amodal_px_[i] < 0 ||
+          (now.matrix() - amodal_pose_[i].matrix()).cwiseAbs().maxCoeff() > 1e-9) {
+        const Image<std::uint8_t> m = renderer_.RenderAmodalMask(k, cam_, tl_.world_from_camera);
+        amodal_px_[i] = static_cast<int>(
+            std::count_if(m.data(), m.data() + m.size(), [](std::uint8_t v) { return v != 0; }));
+        amodal_pose_[i] = now;
+      }
+    }
+    return amodal_px_;
+  }
+
+ private:
+  const DemoConfig& config_;
+  const Timeline& tl_;
+  CameraIntrinsics cam_;
+  const DemoScenes& scenes_;
+  render::Renderer& renderer_;
+  bool hand_in_scene_ = false;
+  std::vector<int> amodal_px_;
+  std::vector<Pose> amodal_pose_;
+};
+
+// The demonstration's meshes: the objects', then the hand and its forearm.
+struct DemoMeshes {
+  DemoMeshes(const HandConfig& hc, const std::vector<scene::LoadedObject>& objects)
+      : hand(MakeHandMesh()),
+        arm(MakeForearmMesh(hc.forearm_length_m, hc.forearm_width_m,
+                            hc.forearm_pitch_deg * std::numbers::pi / 180)) {
+    for (const auto& o : objects) all.push_back(&o.mesh);
+    all.push_back(&hand);
+    all.push_back(&arm);
+  }
+  DemoMeshes(const DemoMeshes&) = delete;
+  DemoMeshes& operator=(const DemoMeshes&) = delete;
+  Mesh hand, arm;
+  std::vector<const Mesh*> all;
+};
+
+// One job at a time on a second thread (the next waits for the last); a job's exception is
+// rethrown by the next Start or Wait. Joins on destruction.
+class BackgroundJob {
+ public:
+  BackgroundJob() = default;
+  BackgroundJob(const BackgroundJob&) = delete;
+  BackgroundJob& operator=(const BackgroundJob&) = delete;
+  ~BackgroundJob() {
+    if (thread_.joinable()) thread_.join();
+  }
+  void Wait() {
+    if (thread_.joinable()) thread_.join();
+    if (error_) std::rethrow_exception(std::exchange(error_, nullptr));
+  }
+  void Start(std::function<void()> job) {
+    Wait();
+    thread_ = std::thread([this, job = std::move(job)] {
+      try {
+        job();
+      } catch (...) {
+        error_ = std::current_exception();
+      }
+    });
+  }
+
+ private:
+  std::thread thread_;
+  std::exception_ptr error_;
+};
+
+}  // namespace
+
+SimulateSummary SimulateDemo(const DemoConfig& config_in, const SimulateOptions& options) {
+  DemoConfig config = config_in;
+  if ((options.width > 0) != (options.height > 0))
+    throw UsageError("--size needs both a width and a height (WxH)");
+  if (options.width > 0)
+    config.camera.intrinsics = config.camera.intrinsics.Resized(options.width, options.height);
+  const CameraIntrinsics cam = config.camera.intrinsics;
+  SimulateSummary summary;
+  auto t0 = Clock::now();
+  const std::vector<scene::LoadedObject> objects = scene::LoadObjects(config.scene);
+  const physics_drop::Dropper physics(objects, config.scene.room, config.physics);
+  const Timeline tl = BuildTimeline(config, objects, physics);
+  summary.frames = tl.frames;
+  summary.duration_s = tl.frames / tl.fps;
+  summary.seconds_timeline = SecondsSince(t0);
+
+  const fs::path out = options.out;
+  const std::string renderer_used =
+      options.renderer.empty() ? config.look.renderer : options.renderer;
+  CheckAndWriteRunRecord(config, tl, cam, renderer_used, out);
+
+  // Classes: the config's objects, then the hand.
+  std::vector<std::string> names;
+  for (const auto& o : objects) names.push_back(o.spec.name);
+  const int hand_class = static_cast<int>(names.size());
+  names.push_back("hand");
+
+  recording::StreamIntrinsics si;
+  si.camera = cam;
+  si.depth_scale = config.sensor.depth_scale;
+  recording::RecordingWriter writer(out, si);
+
+  const DemoMeshes meshes(config.hand, objects);
+  const HandColors colors = DrawHandColors(config.hand, config.seed);
+  const DemoScenes scenes = MakeDemoScenes(config, objects, tl, colors);
+  render::RasterSettings rs;
+  rs.shadows = config.look.shadows;
+  rs.ambient = static_cast<float>(config.look.ambient);
+  rs.normals = false;
+  rs.room_texture_size = 2048;
+  // The rasterizer, or the path tracer for a few reference frames (minutes per frame at
+  // 1280 x 720 here); both take the same scenes.
+  const std::unique_ptr<render::Renderer> renderer =
+      render::MakeRenderer(renderer_used, meshes.all, rs);
+  FrameDrawer drawer(config, tl, cam, scenes, *renderer);
+
+  const double scale2 = static_cast<double>(cam.width) * cam.width / (1280.0 * 1280.0);
+  const FrameContext context{
+      config,
+      tl,
+      cam,
+      tl.world_from_camera.inverse(),
+      tl.instance_object.size(),
+      hand_class,
+      std::max(1, static_cast<int>(std::lround(config.truth.min_label_pixels * scale2))),
+      scenes.luminance,
+      out};
+  const int first = std::clamp(options.first_frame, 0, tl.frames);
+  const int end = options.end_frame > 0 ? std::min(options.end_frame, tl.frames) : tl.frames;
+  FrameStats totals;
+
+  // Sensor, labels and files of one rendered frame run on a second thread while the next frame
+  // renders (one frame in flight; frames are independent, so the bytes do not change).
+  const auto process = [&](int f, const render::RenderResult& r, const Image<float>& color,
+                           const std::vector<int>& amodal) {
+    const FrameStats s = WriteFrame(context, writer, f, r, color, amodal);
+    totals.seconds_sensor += s.seconds_sensor;
+    totals.seconds_write += s.seconds_write;
+    totals.hand_px += s.hand_px;
+    totals.hand_valid += s.hand_valid;
+    totals.obj_px += s.obj_px;
+    totals.obj_valid += s.obj_valid;
+    ++summary.written;
+    if (options.progress && (summary.written % 30 == 0 || f + 1 == end)) {
+      std::fprintf(stderr, "\rframe %d / %d", f + 1, tl.frames);
+      std::fflush(stderr);
+    }
+  };
+
+  BackgroundJob worker;  // after `process`: joined before it goes
+  for (int f = first; f < end; ++f) {
+    const fs::path label_file = out / "truth" / "labels" / (recording::FrameName(f) + ".txt");
+    if (writer.HasFrame(f) && fs::exists(label_file)) {
+      ++summary.skipped;
+      continue;
+    }
+    t0 = Clock::now();
+    render::RenderResult r = drawer.Draw(f);
+    Image<float> color = std::move(r.color);  // the worker reads depth, ids and specular from r
+    if (config.look.motion_blur) color = drawer.MotionBlurred(f);
+    std::vector<int> amodal = drawer.AmodalPixels(f);
+    summary.seconds_render += SecondsSince(t0);
+
+    worker.Start([&process, f, r = std::move(r), color = std::move(color),
+                  amodal = std::move(amodal)] { process(f, r, color, amodal); });
+  }
+  worker.Wait();
+  if (options.progress) std::fprintf(stderr, "\n");
+  summary.seconds_sensor = totals.seconds_sensor;
+  summary.seconds_write = totals.seconds_write;
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  summary.hand_depth_valid =
+      totals.hand_px > 0 ? static_cast<double>(totals.hand_valid) / totals.hand_px : nan;
+  summary.object_depth_valid =
+      totals.obj_px > 0 ? static_cast<double>(totals.obj_valid) / totals.obj_px : nan;
+
+  std::vector<double> stamps;
+  for (int f = 0; f < tl.frames; ++f) stamps.push_back(tl.Time(f));
+  writer.Finish(stamps);
+  WriteTruth(config, tl, cam, names, colors, out);
   log::Info("simulate-demo: {} frames ({:.1f} s) in {}: {} rendered, {} already there", tl.frames,
             summary.duration_s, out.string(), summary.written, summary.skipped);
   return summary;

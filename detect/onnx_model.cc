@@ -48,7 +48,9 @@ TensorInfo FromValueInfo(const onnx::ValueInfoProto& v) {
 }
 
 std::vector<std::int64_t> Dims(const onnx::TensorProto& t) {
-  return {t.dims().begin(), t.dims().end()};
+  std::vector<std::int64_t> dims(static_cast<std::size_t>(t.dims_size()));
+  for (int i = 0; i < t.dims_size(); ++i) dims[static_cast<std::size_t>(i)] = t.dims(i);
+  return dims;
 }
 
 std::int64_t Count(const std::vector<std::int64_t>& shape) {
@@ -341,251 +343,274 @@ std::string OnnxModel::Serialize() const {
   return bytes;
 }
 
-std::vector<std::string> OnnxModel::PatchForOpenCv() {
-  auto& graph = *model_->mutable_graph();
-  const std::int64_t opset = Info().opset;
-  std::vector<std::string> log;
-  std::unordered_set<std::string> graph_outputs;
-  for (const auto& o : graph.output()) graph_outputs.insert(o.name());
+namespace {
 
-  // Constant nodes become initializers, so every later pass sees constants in one place.
-  {
-    int n = 0;
-    auto* nodes = graph.mutable_node();
-    for (int i = 0; i < nodes->size();) {
-      const auto& node = nodes->Get(i);
-      const auto* value = node.op_type() == "Constant" ? FindAttr(node, "value") : nullptr;
-      if (value && value->has_t() && !graph_outputs.count(node.output(0))) {
-        auto* t = graph.add_initializer();
-        *t = value->t();
-        t->set_name(node.output(0));
-        nodes->DeleteSubrange(i, 1);
-        ++n;
-      } else {
-        ++i;
-      }
+using Shapes = std::unordered_map<std::string, std::vector<std::int64_t>>;
+using Names = std::unordered_set<std::string>;
+
+// Constant nodes become initializers, so every later pass sees constants in one place.
+int ConstantsToInitializers(onnx::GraphProto& graph, const Names& graph_outputs) {
+  int n = 0;
+  auto* nodes = graph.mutable_node();
+  for (int i = 0; i < nodes->size();) {
+    const auto& node = nodes->Get(i);
+    const auto* value = node.op_type() == "Constant" ? FindAttr(node, "value") : nullptr;
+    if (value && value->has_t() && !graph_outputs.count(node.output(0))) {
+      auto* t = graph.add_initializer();
+      *t = value->t();
+      t->set_name(node.output(0));
+      nodes->DeleteSubrange(i, 1);
+      ++n;
+    } else {
+      ++i;
     }
-    if (n) log.push_back("turned " + std::to_string(n) + " Constant node(s) into initializers");
   }
+  return n;
+}
 
+// Identity nodes: consumers read the Identity's input directly.
+int RemoveIdentities(onnx::GraphProto& graph, const Names& graph_outputs) {
   const auto rename_uses = [&](const std::string& from, const std::string& to) {
     for (auto& node : *graph.mutable_node())
       for (auto& in : *node.mutable_input())
         if (in == from) in = to;
   };
+  int n = 0;
+  auto* nodes = graph.mutable_node();
+  for (int i = 0; i < nodes->size();) {
+    const auto node = nodes->Get(i);
+    if (node.op_type() == "Identity" && node.input_size() == 1 &&
+        !graph_outputs.count(node.output(0))) {
+      nodes->DeleteSubrange(i, 1);
+      rename_uses(node.output(0), node.input(0));
+      ++n;
+    } else {
+      ++i;
+    }
+  }
+  return n;
+}
 
-  // 1. Identity nodes: consumers read the Identity's input directly.
-  {
-    int n = 0;
+// Shapes of every value, from ONNX shape inference on the static input shapes. libonnx's
+// inference divides by a model's strides and indexes by its axes unchecked (a zero stride is a
+// SIGFPE): it runs in a child, whose crash is an error naming the file, and whose own refusal
+// (an InferenceError) is InferenceStopped.
+Shapes InferShapes(const onnx::ModelProto& model, const std::string& source) {
+  ChildWork what;
+  what.subject = source;
+  what.worker = "ONNX shape inference (libonnx)";
+  what.crash_hint = "the model is damaged or not a valid ONNX graph";
+  what.hang_hint = "a damaged model can make it loop";
+  what.timeout_s = 300;
+  const std::string answer = RunInChild(what, [&] {
+    onnx::ModelProto m = model;
+    try {
+      onnx::shape_inference::InferShapes(m);
+    } catch (const std::exception& e) {
+      return std::string("E") + e.what();
+    }
+    return "M" + m.SerializeAsString();
+  });
+  if (answer.empty() || answer[0] != 'M')
+    throw InferenceStopped(answer.empty() ? std::string() : answer.substr(1));
+  onnx::ModelProto inferred;
+  if (!inferred.ParseFromArray(answer.data() + 1, static_cast<int>(answer.size() - 1)))
+    throw Error(source + ": ONNX shape inference (libonnx) sent an unreadable model");
+  Shapes shapes;
+  const auto add = [&](const onnx::ValueInfoProto& v) {
+    const TensorInfo t = FromValueInfo(v);
+    if (t.IsStatic() || (t.shape.empty() && v.type().tensor_type().has_shape()))
+      shapes[t.name] = t.shape;
+  };
+  for (const auto& v : inferred.graph().input()) add(v);
+  for (const auto& v : inferred.graph().value_info()) add(v);
+  for (const auto& v : inferred.graph().output()) add(v);
+  for (const auto& t : inferred.graph().initializer()) shapes[t.name()] = Dims(t);
+  return shapes;
+}
+
+// One round of folding: every Shape node of a known shape and every integer node whose inputs
+// are all known constants becomes an INT64 initializer. Returns whether anything was folded.
+bool FoldIntegerNodesOnce(onnx::GraphProto& graph, std::int64_t opset, const Names& graph_outputs,
+                          Shapes& shapes, std::map<std::string, int>& folded_ops) {
+  std::unordered_map<std::string, IntTensor> known;
+  for (const auto& t : graph.initializer())
+    if (t.data_type() == onnx::TensorProto::INT64 || t.data_type() == onnx::TensorProto::INT32)
+      known[t.name()] = {Dims(t), IntValues(t)};
+  bool progress = false;
+  std::vector<std::string> new_constants;
+  auto* nodes = graph.mutable_node();
+  for (int i = 0; i < nodes->size();) {
+    const auto& node = nodes->Get(i);
+    IntTensor value;
+    bool folded = false;
+    if (node.op_type() == "Shape" && node.input_size() == 1 && node.output_size() == 1) {
+      const auto it = shapes.find(node.input(0));
+      if (it != shapes.end() && !it->second.empty()) {
+        value.dims = {static_cast<std::int64_t>(it->second.size())};
+        value.values = it->second;
+        folded = true;
+      }
+    } else if (node.output_size() == 1 && node.input_size() > 0) {
+      std::vector<const IntTensor*> in;
+      bool all = true;
+      for (const auto& name : node.input()) {
+        const auto it = name.empty() ? known.end() : known.find(name);
+        if (it == known.end()) {
+          all = false;
+          break;
+        }
+        in.push_back(&it->second);
+      }
+      folded = all && EvalIntNode(node, in, opset, value);
+    }
+    if (folded && !graph_outputs.count(node.output(0))) {
+      ++folded_ops[node.op_type()];
+      known[node.output(0)] = value;
+      new_constants.push_back(node.output(0));
+      nodes->DeleteSubrange(i, 1);
+      progress = true;
+    } else {
+      ++i;
+    }
+  }
+  for (const auto& name : new_constants) {
+    const IntTensor& v = known[name];
+    auto* t = graph.add_initializer();
+    t->set_name(name);
+    t->set_data_type(onnx::TensorProto::INT64);
+    for (auto d : v.dims) t->add_dims(d);
+    t->set_raw_data(v.values.data(), v.values.size() * sizeof(std::int64_t));
+    shapes[name] = v.dims;
+  }
+  return progress;
+}
+
+// Constants that broadcast over a leading or middle axis, expanded to the full shape. Returns
+// how many, with up to three examples.
+int ExpandBroadcastConstants(onnx::GraphProto& graph, Shapes& shapes,
+                             std::vector<std::string>& examples) {
+  std::unordered_map<std::string, int> init_index;
+  for (int i = 0; i < graph.initializer_size(); ++i) init_index[graph.initializer(i).name()] = i;
+  int n = 0;
+  for (auto& node : *graph.mutable_node()) {
+    const std::string& op = node.op_type();
+    if ((op != "Mul" && op != "Add" && op != "Sub" && op != "Div") || node.input_size() != 2)
+      continue;
+    for (int k = 0; k < 2; ++k) {
+      const auto it = init_index.find(node.input(k));
+      const auto other = shapes.find(node.input(1 - k));
+      if (it == init_index.end() || other == shapes.end() || init_index.count(node.input(1 - k)))
+        continue;
+      const auto& t = graph.initializer(it->second);
+      if (t.data_type() != onnx::TensorProto::FLOAT) continue;
+      const auto cshape = Dims(t);
+      const auto out = Broadcast(cshape, other->second);
+      if (!NeedsExpansion(cshape, out)) continue;
+      const std::string name = node.input(k) + "_expanded_" + std::to_string(n);
+      auto* e = graph.add_initializer();
+      e->set_name(name);
+      e->set_data_type(onnx::TensorProto::FLOAT);
+      for (auto d : out) e->add_dims(d);
+      const auto values = ExpandTo(FloatValues(t), cshape, out);
+      e->set_raw_data(values.data(), values.size() * sizeof(float));
+      if (examples.size() < 3)
+        examples.push_back(op + " '" + node.name() + "' " + ShapeText(cshape) + " -> " +
+                           ShapeText(out));
+      node.set_input(k, name);
+      shapes[name] = out;
+      init_index[name] = graph.initializer_size() - 1;
+      ++n;
+    }
+  }
+  return n;
+}
+
+Names UsedValues(const onnx::GraphProto& graph, const Names& graph_outputs) {
+  Names used(graph_outputs.begin(), graph_outputs.end());
+  for (const auto& node : graph.node())
+    for (const auto& in : node.input()) used.insert(in);
+  return used;
+}
+
+// Dead nodes and unused initializers go, and initializers listed as graph inputs (old
+// exporters) that are gone. Returns the number of nodes removed.
+int RemoveDeadNodes(onnx::GraphProto& graph, const Names& graph_outputs) {
+  int removed_nodes = 0;
+  for (bool changed = true; changed;) {
+    changed = false;
+    const Names used = UsedValues(graph, graph_outputs);
     auto* nodes = graph.mutable_node();
-    for (int i = 0; i < nodes->size();) {
-      const auto node = nodes->Get(i);
-      if (node.op_type() == "Identity" && node.input_size() == 1 &&
-          !graph_outputs.count(node.output(0))) {
+    for (int i = nodes->size(); i-- > 0;) {
+      const auto& node = nodes->Get(i);
+      const bool any = std::any_of(node.output().begin(), node.output().end(),
+                                   [&](const std::string& o) { return used.count(o) > 0; });
+      if (!any) {
         nodes->DeleteSubrange(i, 1);
-        rename_uses(node.output(0), node.input(0));
-        ++n;
-      } else {
-        ++i;
+        ++removed_nodes;
+        changed = true;
       }
     }
-    if (n) log.push_back("removed " + std::to_string(n) + " Identity node(s)");
   }
+  const Names used = UsedValues(graph, graph_outputs);
+  auto* inits = graph.mutable_initializer();
+  for (int i = inits->size(); i-- > 0;)
+    if (!used.count(inits->Get(i).name())) inits->DeleteSubrange(i, 1);
+  auto* inputs = graph.mutable_input();
+  Names init_names;
+  for (const auto& t : graph.initializer()) init_names.insert(t.name());
+  for (int i = inputs->size(); i-- > 0;)
+    if (!used.count(inputs->Get(i).name()) && !init_names.count(inputs->Get(i).name()))
+      inputs->DeleteSubrange(i, 1);
+  return removed_nodes;
+}
 
-  // Shapes of every value, from ONNX shape inference on the static input shapes.
-  std::unordered_map<std::string, std::vector<std::int64_t>> shapes;
-  const auto infer_shapes = [&] {
-    shapes.clear();
-    // libonnx's inference divides by a model's strides and indexes by its axes unchecked (a
-    // zero stride is a SIGFPE): it runs in a child, whose crash is an error naming the file,
-    // and whose own refusal (an InferenceError) stops inference as before.
-    ChildWork what;
-    what.subject = source_;
-    what.worker = "ONNX shape inference (libonnx)";
-    what.crash_hint = "the model is damaged or not a valid ONNX graph";
-    what.hang_hint = "a damaged model can make it loop";
-    what.timeout_s = 300;
-    const std::string answer = RunInChild(what, [&] {
-      onnx::ModelProto m = *model_;
-      try {
-        onnx::shape_inference::InferShapes(m);
-      } catch (const std::exception& e) {
-        return std::string("E") + e.what();
-      }
-      return "M" + m.SerializeAsString();
-    });
-    if (answer.empty() || answer[0] != 'M')
-      throw InferenceStopped(answer.empty() ? std::string() : answer.substr(1));
-    onnx::ModelProto inferred;
-    if (!inferred.ParseFromArray(answer.data() + 1, static_cast<int>(answer.size() - 1)))
-      throw Error(source_ + ": ONNX shape inference (libonnx) sent an unreadable model");
-    const auto add = [&](const onnx::ValueInfoProto& v) {
-      const TensorInfo t = FromValueInfo(v);
-      if (t.IsStatic() || (t.shape.empty() && v.type().tensor_type().has_shape()))
-        shapes[t.name] = t.shape;
-    };
-    for (const auto& v : inferred.graph().input()) add(v);
-    for (const auto& v : inferred.graph().value_info()) add(v);
-    for (const auto& v : inferred.graph().output()) add(v);
-    for (const auto& t : inferred.graph().initializer()) shapes[t.name()] = Dims(t);
-  };
+}  // namespace
 
-  // 2. Integer shape computations folded into constants (static Slice bounds). A folded slice
-  // gives shape inference the sizes downstream, so inference and folding alternate until done.
+std::vector<std::string> OnnxModel::PatchForOpenCv() {
+  auto& graph = *model_->mutable_graph();
+  const std::int64_t opset = Info().opset;
+  std::vector<std::string> log;
+  Names graph_outputs;
+  for (const auto& o : graph.output()) graph_outputs.insert(o.name());
+
+  if (const int n = ConstantsToInitializers(graph, graph_outputs))
+    log.push_back("turned " + std::to_string(n) + " Constant node(s) into initializers");
+  if (const int n = RemoveIdentities(graph, graph_outputs))
+    log.push_back("removed " + std::to_string(n) + " Identity node(s)");
+
+  // Integer shape computations folded into constants (static Slice bounds). A folded slice gives
+  // shape inference the sizes downstream, so inference and folding alternate until done.
+  Shapes shapes;
   std::map<std::string, int> folded_ops;
   bool inference_failed = false;
   for (bool progress = true; progress;) {
-    progress = false;
+    shapes.clear();
     try {
-      infer_shapes();
+      shapes = InferShapes(*model_, source_);
     } catch (const InferenceStopped& e) {
       if (!inference_failed) log.push_back(std::string("shape inference stopped: ") + e.what());
       inference_failed = true;
     }
-    std::unordered_map<std::string, IntTensor> known;
-    for (const auto& t : graph.initializer())
-      if (t.data_type() == onnx::TensorProto::INT64 || t.data_type() == onnx::TensorProto::INT32)
-        known[t.name()] = {Dims(t), IntValues(t)};
-    std::vector<std::string> new_constants;
-    auto* nodes = graph.mutable_node();
-    for (int i = 0; i < nodes->size();) {
-      const auto& node = nodes->Get(i);
-      IntTensor value;
-      bool folded = false;
-      if (node.op_type() == "Shape" && node.input_size() == 1 && node.output_size() == 1) {
-        const auto it = shapes.find(node.input(0));
-        if (it != shapes.end() && !it->second.empty()) {
-          value.dims = {static_cast<std::int64_t>(it->second.size())};
-          value.values = it->second;
-          folded = true;
-        }
-      } else if (node.output_size() == 1 && node.input_size() > 0) {
-        std::vector<const IntTensor*> in;
-        bool all = true;
-        for (const auto& name : node.input()) {
-          if (name.empty()) {
-            all = false;
-            break;
-          }
-          const auto it = known.find(name);
-          if (it == known.end()) {
-            all = false;
-            break;
-          }
-          in.push_back(&it->second);
-        }
-        folded = all && EvalIntNode(node, in, opset, value);
-      }
-      if (folded && !graph_outputs.count(node.output(0))) {
-        ++folded_ops[node.op_type()];
-        known[node.output(0)] = value;
-        new_constants.push_back(node.output(0));
-        nodes->DeleteSubrange(i, 1);
-        progress = true;
-      } else {
-        ++i;
-      }
-    }
-    for (const auto& name : new_constants) {
-      const IntTensor& v = known[name];
-      auto* t = graph.add_initializer();
-      t->set_name(name);
-      t->set_data_type(onnx::TensorProto::INT64);
-      for (auto d : v.dims) t->add_dims(d);
-      t->set_raw_data(v.values.data(), v.values.size() * sizeof(std::int64_t));
-      shapes[name] = v.dims;
-    }
+    progress = FoldIntegerNodesOnce(graph, opset, graph_outputs, shapes, folded_ops);
   }
-  {
-    if (!folded_ops.empty()) {
-      std::vector<std::string> parts;
-      int total = 0;
-      for (const auto& [op, count] : folded_ops) {
-        parts.push_back(op + " x" + std::to_string(count));
-        total += count;
-      }
-      log.push_back("folded " + std::to_string(total) + " integer shape node(s) into constants (" +
-                    Join(parts, ", ") + "), making their slices static");
+  if (!folded_ops.empty()) {
+    std::vector<std::string> parts;
+    int total = 0;
+    for (const auto& [op, count] : folded_ops) {
+      parts.push_back(op + " x" + std::to_string(count));
+      total += count;
     }
+    log.push_back("folded " + std::to_string(total) + " integer shape node(s) into constants (" +
+                  Join(parts, ", ") + "), making their slices static");
   }
 
-  // 3. Constants that broadcast over a leading or middle axis, expanded to the full shape.
-  {
-    std::unordered_map<std::string, int> init_index;
-    for (int i = 0; i < graph.initializer_size(); ++i) init_index[graph.initializer(i).name()] = i;
-    int n = 0;
-    std::vector<std::string> examples;
-    for (auto& node : *graph.mutable_node()) {
-      const std::string& op = node.op_type();
-      if ((op != "Mul" && op != "Add" && op != "Sub" && op != "Div") || node.input_size() != 2)
-        continue;
-      for (int k = 0; k < 2; ++k) {
-        const auto it = init_index.find(node.input(k));
-        const auto other = shapes.find(node.input(1 - k));
-        if (it == init_index.end() || other == shapes.end() || init_index.count(node.input(1 - k)))
-          continue;
-        const auto& t = graph.initializer(it->second);
-        if (t.data_type() != onnx::TensorProto::FLOAT) continue;
-        const auto cshape = Dims(t);
-        const auto out = Broadcast(cshape, other->second);
-        if (!NeedsExpansion(cshape, out)) continue;
-        const std::string name = node.input(k) + "_expanded_" + std::to_string(n);
-        auto* e = graph.add_initializer();
-        e->set_name(name);
-        e->set_data_type(onnx::TensorProto::FLOAT);
-        for (auto d : out) e->add_dims(d);
-        const auto values = ExpandTo(FloatValues(t), cshape, out);
-        e->set_raw_data(values.data(), values.size() * sizeof(float));
-        if (examples.size() < 3)
-          examples.push_back(op + " '" + node.name() + "' " + ShapeText(cshape) + " -> " +
-                             ShapeText(out));
-        node.set_input(k, name);
-        shapes[name] = out;
-        init_index[name] = graph.initializer_size() - 1;
-        ++n;
-      }
-    }
-    if (n)
-      log.push_back("expanded " + std::to_string(n) + " broadcast constant(s) to full shape (" +
-                    Join(examples, "; ") + ")");
-  }
-
-  // Dead nodes and unused initializers go.
-  {
-    int removed_nodes = 0;
-    bool changed = true;
-    while (changed) {
-      changed = false;
-      std::unordered_set<std::string> used(graph_outputs.begin(), graph_outputs.end());
-      for (const auto& node : graph.node())
-        for (const auto& in : node.input()) used.insert(in);
-      auto* nodes = graph.mutable_node();
-      for (int i = nodes->size(); i-- > 0;) {
-        const auto& node = nodes->Get(i);
-        const bool any = std::any_of(node.output().begin(), node.output().end(),
-                                     [&](const std::string& o) { return used.count(o) > 0; });
-        if (!any) {
-          nodes->DeleteSubrange(i, 1);
-          ++removed_nodes;
-          changed = true;
-        }
-      }
-    }
-    std::unordered_set<std::string> used(graph_outputs.begin(), graph_outputs.end());
-    for (const auto& node : graph.node())
-      for (const auto& in : node.input()) used.insert(in);
-    auto* inits = graph.mutable_initializer();
-    for (int i = inits->size(); i-- > 0;)
-      if (!used.count(inits->Get(i).name())) inits->DeleteSubrange(i, 1);
-    // Initializers listed as graph inputs (old exporters) that are gone.
-    auto* inputs = graph.mutable_input();
-    std::unordered_set<std::string> init_names;
-    for (const auto& t : graph.initializer()) init_names.insert(t.name());
-    for (int i = inputs->size(); i-- > 0;)
-      if (!used.count(inputs->Get(i).name()) && !init_names.count(inputs->Get(i).name()))
-        inputs->DeleteSubrange(i, 1);
-    if (removed_nodes) log.push_back("removed " + std::to_string(removed_nodes) + " dead node(s)");
-  }
+  std::vector<std::string> examples;
+  if (const int n = ExpandBroadcastConstants(graph, shapes, examples))
+    log.push_back("expanded " + std::to_string(n) + " broadcast constant(s) to full shape (" +
+                  Join(examples, "; ") + ")");
+  if (const int n = RemoveDeadNodes(graph, graph_outputs))
+    log.push_back("removed " + std::to_string(n) + " dead node(s)");
   graph.clear_value_info();
   return log;
 }

@@ -160,14 +160,10 @@ nlohmann::json ReadJsonIfPresent(const fs::path& file) {
   }
 }
 
-ReportFiles WriteReport(const ReportInputs& in) {
-  const fs::path dir = in.run / "report";
-  fs::create_directories(dir);
-  fs::remove_all(dir / "img");
-  Page page(dir);
-  const std::string title = "cad2skill run " + fs::absolute(in.run).filename().string();
+namespace {
 
-  // Stages and their times.
+// Stages and their times.
+void StagesSection(Page& page, const ReportInputs& in) {
   page.Section("Stages");
   {
     Table t{{"stage", "status", "seconds"}, {}};
@@ -181,8 +177,10 @@ ReportFiles WriteReport(const ReportInputs& in) {
     page.Add(t);
     page.Text("Seconds are those of the run that made each stage; a skipped stage was unchanged.");
   }
+}
 
-  // Dataset.
+// The dataset's statistics, class histogram and samples.
+void DatasetSection(Page& page, const ReportInputs& in) {
   page.Section("Dataset");
   const Json stats = ReadJsonIfPresent(in.run / "dataset" / "report" / "stats.json");
   if (stats.is_object()) {
@@ -210,8 +208,10 @@ ReportFiles WriteReport(const ReportInputs& in) {
   } else {
     page.Text("Not generated yet.");
   }
+}
 
-  // Training.
+// The epochs' losses and metrics.
+void TrainingSection(Page& page, const ReportInputs& in) {
   page.Section("Training");
   const auto results = ReadCsv(in.run / "train" / "results.csv");
   if (results.size() >= 2) {
@@ -241,8 +241,10 @@ ReportFiles WriteReport(const ReportInputs& in) {
   } else {
     page.Text("Not trained yet.");
   }
+}
 
-  // Validation (the paper's Table 3).
+// Validation on the held-out split (the paper's Table 3).
+void ValidationSection(Page& page, const ReportInputs& in) {
   page.Section("Validation on the held-out split");
   const Json val = ReadJsonIfPresent(in.run / "validate" / "metrics.json");
   if (val.is_object() && val.contains("metrics")) {
@@ -267,11 +269,12 @@ ReportFiles WriteReport(const ReportInputs& in) {
   } else {
     page.Text("Not validated yet.");
   }
+}
 
-  // Demonstration.
+// The demonstration: the recording, its depth and every class's detection rates.
+void DetectionRatesSection(Page& page, const ReportInputs& in) {
   page.Section("Demonstration");
-  const fs::path imitate = in.run / "imitate";
-  const Json rates = ReadJsonIfPresent(imitate / "detection_rates.json");
+  const Json rates = ReadJsonIfPresent(in.run / "imitate" / "detection_rates.json");
   page.Text(fmt::format("Recording: {} ({}).", in.recording.string(),
                         in.simulated ? "simulated" : "the user's"));
   const Json demo = ReadJsonIfPresent(in.run / "demo" / "demo_summary.json");
@@ -309,6 +312,10 @@ ReportFiles WriteReport(const ReportInputs& in) {
   } else {
     page.Text("Not imitated yet.");
   }
+}
+
+// The task order and the skill sequence found.
+void SegmentationText(Page& page, const fs::path& imitate) {
   const Json seg = ReadJsonIfPresent(imitate / "segmentation.json");
   if (seg.is_object()) {
     std::string order;
@@ -321,6 +328,10 @@ ReportFiles WriteReport(const ReportInputs& in) {
                         fmt::format("{}-{}", st.value("start", 0), st.value("end", 0))});
     page.Add(t);
   }
+}
+
+// Against the simulation's ground truth (a simulated demonstration only).
+void EvaluationText(Page& page, const fs::path& imitate) {
   const Json eval = ReadJsonIfPresent(imitate / "evaluation.json");
   if (eval.is_object()) {
     page.Text(fmt::format(
@@ -348,6 +359,10 @@ ReportFiles WriteReport(const ReportInputs& in) {
           "with the hand in view.",
           1000 * eval.value("hand_median_error_m", 0.0), eval.value("hand_frames_compared", 0)));
   }
+}
+
+// The imitation's plots: trajectories, then segmentation, then the rest.
+void ImitationPlots(Page& page, const fs::path& imitate) {
   if (fs::is_directory(imitate / "plots")) {
     std::vector<fs::path> plots;
     for (const auto& e : fs::directory_iterator(imitate / "plots"))
@@ -363,7 +378,10 @@ ReportFiles WriteReport(const ReportInputs& in) {
     for (const auto& p : plots) page.Image(p, p.stem().string());
     page.EndGallery();
   }
+}
 
+// The robot program: the new positions and the gripper events.
+void PlanSection(Page& page, const ReportInputs& in) {
   // Plan.
   page.Section("Robot program");
   const Json plan = ReadJsonIfPresent(in.run / "plan" / "plan.json");
@@ -392,6 +410,25 @@ ReportFiles WriteReport(const ReportInputs& in) {
   } else {
     page.Text("Not planned yet.");
   }
+}
+
+}  // namespace
+
+ReportFiles WriteReport(const ReportInputs& in) {
+  const fs::path dir = in.run / "report";
+  fs::create_directories(dir);
+  fs::remove_all(dir / "img");
+  Page page(dir);
+  const std::string title = "cad2skill run " + fs::absolute(in.run).filename().string();
+  StagesSection(page, in);
+  DatasetSection(page, in);
+  TrainingSection(page, in);
+  ValidationSection(page, in);
+  DetectionRatesSection(page, in);
+  SegmentationText(page, in.run / "imitate");
+  EvaluationText(page, in.run / "imitate");
+  ImitationPlots(page, in.run / "imitate");
+  PlanSection(page, in);
 
   const std::string html = fmt::format(
       "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>{0}</title>\n"

@@ -104,6 +104,70 @@ bool SameCamera(const CameraIntrinsics& a, const CameraIntrinsics& b) {
 
 }  // namespace
 
+namespace {
+
+// Pairs each colour frame with the depth frame nearest in time (within half the median colour
+// frame step) into rec.frames and the bag's message lists; frames before both streams have
+// started or after either has ended are left out, any other frame without a partner is an error.
+void PairFrames(const fs::path& file, const std::vector<BagMessageRef>& cm,
+                const std::vector<BagMessageRef>& dm, BagSource& bag, Recording& rec) {
+  if (cm.size() < 2 || dm.empty())
+    throw Error(
+        fmt::format("{}: {} colour and {} depth frames", file.string(), cm.size(), dm.size()));
+  std::vector<double> steps;
+  for (std::size_t i = 1; i < cm.size(); ++i)
+    steps.push_back(static_cast<double>(cm[i].time_ns - cm[i - 1].time_ns));
+  std::nth_element(steps.begin(), steps.begin() + static_cast<long>(steps.size() / 2), steps.end());
+  const double tolerance = 0.5 * steps[steps.size() / 2];
+  // Frames before both streams have started or after either has ended are not an error.
+  const std::uint64_t t0 = std::max(cm.front().time_ns, dm.front().time_ns);
+  const std::uint64_t t1 = std::min(cm.back().time_ns, dm.back().time_ns);
+  std::vector<bool> depth_used(dm.size(), false);
+  std::vector<int> color_missing, depth_missing;
+  for (std::size_t i = 0; i < cm.size(); ++i) {
+    const std::uint64_t t = cm[i].time_ns;
+    if (static_cast<double>(t) + tolerance < static_cast<double>(t0) ||
+        static_cast<double>(t) > static_cast<double>(t1) + tolerance)
+      continue;
+    const auto it =
+        std::lower_bound(dm.begin(), dm.end(), t,
+                         [](const BagMessageRef& m, std::uint64_t v) { return m.time_ns < v; });
+    std::size_t best = dm.size();
+    double best_dt = tolerance;
+    for (auto c : {it, it == dm.begin() ? it : it - 1}) {
+      if (c == dm.end()) continue;
+      const double dt = std::abs(static_cast<double>(c->time_ns) - static_cast<double>(t));
+      if (dt <= best_dt) {
+        best_dt = dt;
+        best = static_cast<std::size_t>(c - dm.begin());
+      }
+    }
+    if (best == dm.size() || depth_used[best]) {
+      color_missing.push_back(static_cast<int>(i));
+      continue;
+    }
+    depth_used[best] = true;
+    const int index = static_cast<int>(bag.color.size());
+    bag.color.push_back(cm[i]);
+    bag.depth.push_back(dm[best]);
+    rec.frames.push_back(
+        {index, static_cast<double>(cm[i].time_ns - cm.front().time_ns) * 1e-9, {}, {}});
+  }
+  for (std::size_t j = 0; j < dm.size(); ++j) {
+    const auto t = static_cast<double>(dm[j].time_ns);
+    if (!depth_used[j] && t + tolerance >= static_cast<double>(t0) &&
+        t <= static_cast<double>(t1) + tolerance)
+      depth_missing.push_back(static_cast<int>(j));
+  }
+  if (!color_missing.empty() || !depth_missing.empty())
+    throw Error(fmt::format(
+        "{}: frames without a partner within {:.1f} ms: colour frames [{}] have no depth frame, "
+        "depth frames [{}] no colour frame (indices in each stream)",
+        file.string(), tolerance * 1e-6, ListIndices(color_missing), ListIndices(depth_missing)));
+}
+
+}  // namespace
+
 Recording OpenBagRecording(const fs::path& file) {
   Recording rec;
   rec.dir = file;
@@ -171,61 +235,8 @@ Recording OpenBagRecording(const fs::path& file) {
   }
 
   // Pair colour frames with the depth frame nearest in time.
-  const auto& cm = bag.reader.messages(color.image->id);
-  const auto& dm = bag.reader.messages(depth.image->id);
-  if (cm.size() < 2 || dm.empty())
-    throw Error(
-        fmt::format("{}: {} colour and {} depth frames", file.string(), cm.size(), dm.size()));
-  std::vector<double> steps;
-  for (std::size_t i = 1; i < cm.size(); ++i)
-    steps.push_back(static_cast<double>(cm[i].time_ns - cm[i - 1].time_ns));
-  std::nth_element(steps.begin(), steps.begin() + static_cast<long>(steps.size() / 2), steps.end());
-  const double tolerance = 0.5 * steps[steps.size() / 2];
-  // Frames before both streams have started or after either has ended are not an error.
-  const std::uint64_t t0 = std::max(cm.front().time_ns, dm.front().time_ns);
-  const std::uint64_t t1 = std::min(cm.back().time_ns, dm.back().time_ns);
-  std::vector<bool> depth_used(dm.size(), false);
-  std::vector<int> color_missing, depth_missing;
-  for (std::size_t i = 0; i < cm.size(); ++i) {
-    const std::uint64_t t = cm[i].time_ns;
-    if (static_cast<double>(t) + tolerance < static_cast<double>(t0) ||
-        static_cast<double>(t) > static_cast<double>(t1) + tolerance)
-      continue;
-    const auto it =
-        std::lower_bound(dm.begin(), dm.end(), t,
-                         [](const BagMessageRef& m, std::uint64_t v) { return m.time_ns < v; });
-    std::size_t best = dm.size();
-    double best_dt = tolerance;
-    for (auto c : {it, it == dm.begin() ? it : it - 1}) {
-      if (c == dm.end()) continue;
-      const double dt = std::abs(static_cast<double>(c->time_ns) - static_cast<double>(t));
-      if (dt <= best_dt) {
-        best_dt = dt;
-        best = static_cast<std::size_t>(c - dm.begin());
-      }
-    }
-    if (best == dm.size() || depth_used[best]) {
-      color_missing.push_back(static_cast<int>(i));
-      continue;
-    }
-    depth_used[best] = true;
-    const int index = static_cast<int>(bag.color.size());
-    bag.color.push_back(cm[i]);
-    bag.depth.push_back(dm[best]);
-    rec.frames.push_back(
-        {index, static_cast<double>(cm[i].time_ns - cm.front().time_ns) * 1e-9, {}, {}});
-  }
-  for (std::size_t j = 0; j < dm.size(); ++j) {
-    const auto t = static_cast<double>(dm[j].time_ns);
-    if (!depth_used[j] && t + tolerance >= static_cast<double>(t0) &&
-        t <= static_cast<double>(t1) + tolerance)
-      depth_missing.push_back(static_cast<int>(j));
-  }
-  if (!color_missing.empty() || !depth_missing.empty())
-    throw Error(fmt::format(
-        "{}: frames without a partner within {:.1f} ms: colour frames [{}] have no depth frame, "
-        "depth frames [{}] no colour frame (indices in each stream)",
-        file.string(), tolerance * 1e-6, ListIndices(color_missing), ListIndices(depth_missing)));
+  PairFrames(file, bag.reader.messages(color.image->id), bag.reader.messages(depth.image->id), bag,
+             rec);
   if (rec.frames.empty())
     throw Error(fmt::format("{}: colour and depth never overlap", file.string()));
   return rec;

@@ -117,141 +117,147 @@ struct RowSums {
 
 struct NoScratch {};
 
-}  // namespace
+constexpr float kEps = 1e-3f;
+// The B3 spline's taps.
+constexpr float kKernel[5] = {1.f / 16, 1.f / 4, 3.f / 8, 1.f / 4, 1.f / 16};
 
-Image<float> Denoise(const RenderResult& r, const DenoiseConfig& config, DenoiseProfile* profile) {
-  using Clock = std::chrono::steady_clock;
-  auto mark = Clock::now();
-  const auto lap = [&](double DenoiseProfile::*field) {
-    const auto now = Clock::now();
-    if (profile) profile->*field = std::chrono::duration<double>(now - mark).count();
-    mark = now;
-  };
-  const int w = r.color.width(), h = r.color.height();
-  if (r.variance.width() != w || r.normal.width() != w || r.depth.width() != w ||
-      r.albedo.width() != w || r.instance.width() != w) {
-    throw Error("denoise: the render's outputs differ in size");
+// The guides and the demodulated colour as planes (one float per pixel each), so that a row of
+// taps is a run of contiguous values.
+struct Planes {
+  int w = 0, h = 0, threads = 1;
+  std::size_t n = 0;
+  std::vector<float> nx, ny, nz, ax, ay, az, depth, inst;
+  std::vector<float> c0, c1, c2, lum, var;
+
+  float LuminanceAt(std::size_t i) const { return Luminance(Eigen::Vector3f(c0[i], c1[i], c2[i])); }
+  void UpdateLuminance() {
+    for (std::size_t i = 0; i < n; ++i) lum[i] = LuminanceAt(i);
   }
-  const int threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  const std::size_t n = static_cast<std::size_t>(w) * static_cast<std::size_t>(h);
-  constexpr float kEps = 1e-3f;
-  const Image<float>& albedo = r.sample_albedo.empty() ? r.albedo : r.sample_albedo;
+};
 
-  // Planes (one float per pixel each), so that a row of taps is a run of contiguous values.
-  std::vector<float> nx(n), ny(n), nz(n), ax(n), ay(n), az(n), depth(n), inst(n);
-  std::vector<float> c0(n), c1(n), c2(n), lum(n), var(n);
-  // Demodulate: filter irradiance-like values so that texture detail is kept.
-  ParallelRows<NoScratch>(h, threads, [&](int y, NoScratch&) {
+// Demodulate: filter irradiance-like values (colour over albedo) so that texture detail is kept.
+Planes Demodulate(const RenderResult& r, int threads) {
+  Planes p;
+  p.w = r.color.width();
+  p.h = r.color.height();
+  p.threads = threads;
+  const int w = p.w;
+  p.n = static_cast<std::size_t>(p.w) * static_cast<std::size_t>(p.h);
+  for (auto* v : {&p.nx, &p.ny, &p.nz, &p.ax, &p.ay, &p.az, &p.depth, &p.inst, &p.c0, &p.c1, &p.c2,
+                  &p.lum, &p.var})
+    v->resize(p.n);
+  const Image<float>& albedo = r.sample_albedo.empty() ? r.albedo : r.sample_albedo;
+  ParallelRows<NoScratch>(p.h, threads, [&](int y, NoScratch&) {
     for (int x = 0; x < w; ++x) {
       const std::size_t i = static_cast<std::size_t>(y) * w + x;
-      nx[i] = r.normal.at(x, y, 0);
-      ny[i] = r.normal.at(x, y, 1);
-      nz[i] = r.normal.at(x, y, 2);
-      ax[i] = albedo.at(x, y, 0);
-      ay[i] = albedo.at(x, y, 1);
-      az[i] = albedo.at(x, y, 2);
-      depth[i] = r.depth.at(x, y);
-      inst[i] = static_cast<float>(r.instance.at(x, y));  // exact: ids are 16-bit
-      c0[i] = r.color.at(x, y, 0) / std::max(kEps, ax[i]);
-      c1[i] = r.color.at(x, y, 1) / std::max(kEps, ay[i]);
-      c2[i] = r.color.at(x, y, 2) / std::max(kEps, az[i]);
-      const float a = std::max(kEps, Luminance(Eigen::Vector3f(ax[i], ay[i], az[i])));
-      var[i] = r.variance.at(x, y) / (a * a);
+      p.nx[i] = r.normal.at(x, y, 0);
+      p.ny[i] = r.normal.at(x, y, 1);
+      p.nz[i] = r.normal.at(x, y, 2);
+      p.ax[i] = albedo.at(x, y, 0);
+      p.ay[i] = albedo.at(x, y, 1);
+      p.az[i] = albedo.at(x, y, 2);
+      p.depth[i] = r.depth.at(x, y);
+      p.inst[i] = static_cast<float>(r.instance.at(x, y));  // exact: ids are 16-bit
+      p.c0[i] = r.color.at(x, y, 0) / std::max(kEps, p.ax[i]);
+      p.c1[i] = r.color.at(x, y, 1) / std::max(kEps, p.ay[i]);
+      p.c2[i] = r.color.at(x, y, 2) / std::max(kEps, p.az[i]);
+      const float a = std::max(kEps, Luminance(Eigen::Vector3f(p.ax[i], p.ay[i], p.az[i])));
+      p.var[i] = r.variance.at(x, y) / (a * a);
     }
   });
-  const auto luminance = [&](std::size_t i) {
-    return Luminance(Eigen::Vector3f(c0[i], c1[i], c2[i]));
-  };
-  for (std::size_t i = 0; i < n; ++i) lum[i] = luminance(i);
-  lap(&DenoiseProfile::demodulate_s);
+  p.UpdateLuminance();
+  return p;
+}
 
-  // Fireflies: a pixel far brighter than all of its 3x3 neighbours (beyond their mean plus
-  // `firefly_sigmas` standard deviations) is scaled down to that bound before filtering; at low
-  // sample counts these outliers would otherwise survive the luminance edge-stopping.
-  if (config.firefly_sigmas > 0) {
-    std::vector<float> scale(n, 1.0f);
-    ParallelRows<NoScratch>(h, threads, [&](int y, NoScratch&) {
-      for (int x = 0; x < w; ++x) {
-        float sum = 0, sum2 = 0;
-        int count = 0;
-        for (int dy = -1; dy <= 1; ++dy) {
-          for (int dx = -1; dx <= 1; ++dx) {
-            const int qx = x + dx, qy = y + dy;
-            if ((dx == 0 && dy == 0) || qx < 0 || qy < 0 || qx >= w || qy >= h) continue;
-            const float l = lum[static_cast<std::size_t>(qy) * w + qx];
-            sum += l;
-            sum2 += l * l;
-            ++count;
-          }
-        }
-        const float mean = sum / count;
-        const float sd = std::sqrt(std::max(0.f, sum2 / count - mean * mean));
-        const float bound = mean + config.firefly_sigmas * sd + 1e-3f;
-        const std::size_t i = static_cast<std::size_t>(y) * w + x;
-        if (lum[i] > bound) scale[i] = bound / lum[i];
-      }
-    });
-    for (std::size_t i = 0; i < n; ++i) {
-      if (scale[i] == 1.0f) continue;
-      c0[i] *= scale[i];
-      c1[i] *= scale[i];
-      c2[i] *= scale[i];
-      lum[i] = luminance(i);
-    }
-  }
-  lap(&DenoiseProfile::firefly_s);
-
-  // The per-pixel variance of a few samples is itself noisy: smooth it with a 5x5 B3 spline
-  // before it scales the luminance edge-stopping (as SVGF does). The kernel is separable and
-  // its renormalisation at the border too (the taps inside form a rectangle): rows, then columns.
-  static const float kKernel[5] = {1.f / 16, 1.f / 4, 3.f / 8, 1.f / 4, 1.f / 16};
-  {
-    std::vector<float> rows(n), wrow(static_cast<std::size_t>(w));
+// Fireflies: a pixel far brighter than all of its 3x3 neighbours (beyond their mean plus
+// `sigmas` standard deviations) is scaled down to that bound before filtering; at low sample
+// counts these outliers would otherwise survive the luminance edge-stopping.
+void ClampFireflies(Planes& p, float sigmas) {
+  const int w = p.w, h = p.h;
+  std::vector<float> scale(p.n, 1.0f);
+  ParallelRows<NoScratch>(h, p.threads, [&](int y, NoScratch&) {
     for (int x = 0; x < w; ++x) {
-      float wsum = 0;
-      for (int d = -2; d <= 2; ++d)
-        if (x + d >= 0 && x + d < w) wsum += kKernel[d + 2];
-      wrow[static_cast<std::size_t>(x)] = wsum;
+      float sum = 0, sum2 = 0;
+      int count = 0;
+      for (int dy = -1; dy <= 1; ++dy) {
+        for (int dx = -1; dx <= 1; ++dx) {
+          const int qx = x + dx, qy = y + dy;
+          if ((dx == 0 && dy == 0) || qx < 0 || qy < 0 || qx >= w || qy >= h) continue;
+          const float l = p.lum[static_cast<std::size_t>(qy) * w + qx];
+          sum += l;
+          sum2 += l * l;
+          ++count;
+        }
+      }
+      const float mean = sum / count;
+      const float sd = std::sqrt(std::max(0.f, sum2 / count - mean * mean));
+      const float bound = mean + sigmas * sd + 1e-3f;
+      const std::size_t i = static_cast<std::size_t>(y) * w + x;
+      if (p.lum[i] > bound) scale[i] = bound / p.lum[i];
     }
-    ParallelRows<NoScratch>(h, threads, [&](int y, NoScratch&) {
-      const float* in = var.data() + static_cast<std::size_t>(y) * w;
-      float* out = rows.data() + static_cast<std::size_t>(y) * w;
-      for (int x = 0; x < w; ++x) {
-        float sum = 0;
-        for (int d = -2; d <= 2; ++d)
-          if (x + d >= 0 && x + d < w) sum += kKernel[d + 2] * in[x + d];
-        out[x] = sum;
-      }
-    });
-    ParallelRows<NoScratch>(h, threads, [&](int y, NoScratch&) {
-      float wcol = 0;
-      for (int d = -2; d <= 2; ++d)
-        if (y + d >= 0 && y + d < h) wcol += kKernel[d + 2];
-      float* out = var.data() + static_cast<std::size_t>(y) * w;
-      std::vector<float> sum(static_cast<std::size_t>(w), 0.0f);
-      for (int d = -2; d <= 2; ++d) {
-        if (y + d < 0 || y + d >= h) continue;
-        const float* in = rows.data() + static_cast<std::size_t>(y + d) * w;
-        for (int x = 0; x < w; ++x) sum[static_cast<std::size_t>(x)] += kKernel[d + 2] * in[x];
-      }
-      for (int x = 0; x < w; ++x)
-        out[x] = sum[static_cast<std::size_t>(x)] / (wrow[static_cast<std::size_t>(x)] * wcol);
-    });
+  });
+  for (std::size_t i = 0; i < p.n; ++i) {
+    if (scale[i] == 1.0f) continue;
+    p.c0[i] *= scale[i];
+    p.c1[i] *= scale[i];
+    p.c2[i] *= scale[i];
+    p.lum[i] = p.LuminanceAt(i);
   }
-  lap(&DenoiseProfile::variance_s);
+}
 
-  // The a-trous levels. For each pixel, the taps in row-major order as before; here a tap offset
-  // is applied to a whole row at once (accumulators per pixel of the row), so the inner loop is
-  // branch-free over contiguous planes and vectorizes.
+// The per-pixel variance of a few samples is itself noisy: smooth it with a 5x5 B3 spline
+// before it scales the luminance edge-stopping (as SVGF does). The kernel is separable and its
+// renormalisation at the border too (the taps inside form a rectangle): rows, then columns.
+void SmoothVariance(Planes& p) {
+  const int w = p.w, h = p.h;
+  std::vector<float> rows(p.n), wrow(static_cast<std::size_t>(w));
+  for (int x = 0; x < w; ++x) {
+    float wsum = 0;
+    for (int d = -2; d <= 2; ++d)
+      if (x + d >= 0 && x + d < w) wsum += kKernel[d + 2];
+    wrow[static_cast<std::size_t>(x)] = wsum;
+  }
+  ParallelRows<NoScratch>(h, p.threads, [&](int y, NoScratch&) {
+    const float* in = p.var.data() + static_cast<std::size_t>(y) * w;
+    float* out = rows.data() + static_cast<std::size_t>(y) * w;
+    for (int x = 0; x < w; ++x) {
+      float sum = 0;
+      for (int d = -2; d <= 2; ++d)
+        if (x + d >= 0 && x + d < w) sum += kKernel[d + 2] * in[x + d];
+      out[x] = sum;
+    }
+  });
+  ParallelRows<NoScratch>(h, p.threads, [&](int y, NoScratch&) {
+    float wcol = 0;
+    for (int d = -2; d <= 2; ++d)
+      if (y + d >= 0 && y + d < h) wcol += kKernel[d + 2];
+    float* out = p.var.data() + static_cast<std::size_t>(y) * w;
+    std::vector<float> sum(static_cast<std::size_t>(w), 0.0f);
+    for (int d = -2; d <= 2; ++d) {
+      if (y + d < 0 || y + d >= h) continue;
+      const float* in = rows.data() + static_cast<std::size_t>(y + d) * w;
+      for (int x = 0; x < w; ++x) sum[static_cast<std::size_t>(x)] += kKernel[d + 2] * in[x];
+    }
+    for (int x = 0; x < w; ++x)
+      out[x] = sum[static_cast<std::size_t>(x)] / (wrow[static_cast<std::size_t>(x)] * wcol);
+  });
+}
+
+// The a-trous levels. For each pixel, the taps in row-major order; a tap offset is applied to
+// a whole row at once (accumulators per pixel of the row), so the inner loop is branch-free over
+// contiguous planes and vectorizes.
+void FilterLevels(Planes& p, const DenoiseConfig& config) {
+  const int w = p.w, h = p.h;
+  const std::size_t n = p.n;
   const float inv_sigma_a2 = 1.0f / (config.sigma_albedo * config.sigma_albedo);
   std::vector<float> n0(n), n1(n), n2(n), var_next(n), inv_depth(n), inv_lum(n);
   for (int level = 0; level < config.levels; ++level) {
     const int step = 1 << level;
     for (std::size_t i = 0; i < n; ++i) {
-      inv_depth[i] = 1.0f / (config.sigma_depth * std::max(depth[i], 1e-3f) * step + 1e-6f);
-      inv_lum[i] = 1.0f / (config.sigma_luminance * std::sqrt(std::max(0.f, var[i])) + 1e-4f);
+      inv_depth[i] = 1.0f / (config.sigma_depth * std::max(p.depth[i], 1e-3f) * step + 1e-6f);
+      inv_lum[i] = 1.0f / (config.sigma_luminance * std::sqrt(std::max(0.f, p.var[i])) + 1e-4f);
     }
-    ParallelRows<RowSums>(h, threads, [&](int y, RowSums& acc) {
+    ParallelRows<RowSums>(h, p.threads, [&](int y, RowSums& acc) {
       const auto width = static_cast<std::size_t>(w);
       for (auto* v : {&acc.s0, &acc.s1, &acc.s2, &acc.w, &acc.v}) v->assign(width, 0.0f);
       const std::size_t prow = static_cast<std::size_t>(y) * width;
@@ -264,39 +270,70 @@ Image<float> Denoise(const RenderResult& r, const DenoiseConfig& config, Denoise
           const int x0 = std::max(0, -off), x1 = std::min(w, w - off);
           const float k = kKernel[dx + 2] * kKernel[dy + 2];
           const std::size_t q = qrow + static_cast<std::size_t>(static_cast<long>(off));
-          AccumulateTaps(x0, x1, k, config.sigma_normal, inv_sigma_a2, &nx[prow], &ny[prow],
-                         &nz[prow], &nx[q], &ny[q], &nz[q], &ax[prow], &ay[prow], &az[prow], &ax[q],
-                         &ay[q], &az[q], &depth[prow], &depth[q], &inst[prow], &inst[q], &lum[prow],
-                         &lum[q], &inv_depth[prow], &inv_lum[prow], &c0[q], &c1[q], &c2[q], &var[q],
-                         acc.s0.data(), acc.s1.data(), acc.s2.data(), acc.w.data(), acc.v.data());
+          AccumulateTaps(x0, x1, k, config.sigma_normal, inv_sigma_a2, &p.nx[prow], &p.ny[prow],
+                         &p.nz[prow], &p.nx[q], &p.ny[q], &p.nz[q], &p.ax[prow], &p.ay[prow],
+                         &p.az[prow], &p.ax[q], &p.ay[q], &p.az[q], &p.depth[prow], &p.depth[q],
+                         &p.inst[prow], &p.inst[q], &p.lum[prow], &p.lum[q], &inv_depth[prow],
+                         &inv_lum[prow], &p.c0[q], &p.c1[q], &p.c2[q], &p.var[q], acc.s0.data(),
+                         acc.s1.data(), acc.s2.data(), acc.w.data(), acc.v.data());
         }
       }
       for (int x = 0; x < w; ++x) {
-        const std::size_t p = prow + static_cast<std::size_t>(x);
+        const std::size_t i = prow + static_cast<std::size_t>(x);
         const float ws = acc.w[static_cast<std::size_t>(x)];
-        n0[p] = ws > 0 ? acc.s0[static_cast<std::size_t>(x)] / ws : c0[p];
-        n1[p] = ws > 0 ? acc.s1[static_cast<std::size_t>(x)] / ws : c1[p];
-        n2[p] = ws > 0 ? acc.s2[static_cast<std::size_t>(x)] / ws : c2[p];
-        var_next[p] = ws > 0 ? acc.v[static_cast<std::size_t>(x)] / (ws * ws) : var[p];
+        n0[i] = ws > 0 ? acc.s0[static_cast<std::size_t>(x)] / ws : p.c0[i];
+        n1[i] = ws > 0 ? acc.s1[static_cast<std::size_t>(x)] / ws : p.c1[i];
+        n2[i] = ws > 0 ? acc.s2[static_cast<std::size_t>(x)] / ws : p.c2[i];
+        var_next[i] = ws > 0 ? acc.v[static_cast<std::size_t>(x)] / (ws * ws) : p.var[i];
       }
     });
-    std::swap(c0, n0);
-    std::swap(c1, n1);
-    std::swap(c2, n2);
-    std::swap(var, var_next);
-    for (std::size_t i = 0; i < n; ++i) lum[i] = luminance(i);
+    std::swap(p.c0, n0);
+    std::swap(p.c1, n1);
+    std::swap(p.c2, n2);
+    std::swap(p.var, var_next);
+    p.UpdateLuminance();
   }
-  lap(&DenoiseProfile::atrous_s);
+}
 
-  Image<float> out(w, h, 3);
-  for (int y = 0; y < h; ++y) {
-    for (int x = 0; x < w; ++x) {
-      const std::size_t i = static_cast<std::size_t>(y) * w + x;
-      out.at(x, y, 0) = c0[i] * std::max(kEps, ax[i]);
-      out.at(x, y, 1) = c1[i] * std::max(kEps, ay[i]);
-      out.at(x, y, 2) = c2[i] * std::max(kEps, az[i]);
+// Colour again: the filtered irradiance times the albedo.
+Image<float> Remodulate(const Planes& p) {
+  Image<float> out(p.w, p.h, 3);
+  for (int y = 0; y < p.h; ++y) {
+    for (int x = 0; x < p.w; ++x) {
+      const std::size_t i = static_cast<std::size_t>(y) * p.w + x;
+      out.at(x, y, 0) = p.c0[i] * std::max(kEps, p.ax[i]);
+      out.at(x, y, 1) = p.c1[i] * std::max(kEps, p.ay[i]);
+      out.at(x, y, 2) = p.c2[i] * std::max(kEps, p.az[i]);
     }
   }
+  return out;
+}
+
+}  // namespace
+
+Image<float> Denoise(const RenderResult& r, const DenoiseConfig& config, DenoiseProfile* profile) {
+  using Clock = std::chrono::steady_clock;
+  auto mark = Clock::now();
+  const auto lap = [&](double DenoiseProfile::*field) {
+    const auto now = Clock::now();
+    if (profile) profile->*field = std::chrono::duration<double>(now - mark).count();
+    mark = now;
+  };
+  const int w = r.color.width();
+  if (r.variance.width() != w || r.normal.width() != w || r.depth.width() != w ||
+      r.albedo.width() != w || r.instance.width() != w) {
+    throw Error("denoise: the render's outputs differ in size");
+  }
+  const int threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  Planes p = Demodulate(r, threads);
+  lap(&DenoiseProfile::demodulate_s);
+  if (config.firefly_sigmas > 0) ClampFireflies(p, config.firefly_sigmas);
+  lap(&DenoiseProfile::firefly_s);
+  SmoothVariance(p);
+  lap(&DenoiseProfile::variance_s);
+  FilterLevels(p, config);
+  lap(&DenoiseProfile::atrous_s);
+  Image<float> out = Remodulate(p);
   lap(&DenoiseProfile::remodulate_s);
   return out;
 }

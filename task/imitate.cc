@@ -26,22 +26,11 @@
 namespace cad2skill::task {
 namespace fs = std::filesystem;
 
-ImitateConfig ReadImitateConfig(ConfigNode& root) {
-  ImitateConfig c;
-  auto n = root.Map("imitate");
-  std::vector<double> m(16, 0.0);
-  for (int i = 0; i < 4; ++i) m[static_cast<std::size_t>(i * 5)] = 1;
-  c.robot_from_camera_given = n.Has("robot_from_camera");
-  c.approach_axis_given = n.Has("approach_axis");
-  n.Read("robot_from_camera", &m, 16, Range::Any());
-  for (int r = 0; r < 4; ++r)
-    for (int k = 0; k < 4; ++k)
-      c.robot_from_camera.matrix()(r, k) = m[static_cast<std::size_t>(r * 4 + k)];
-  std::vector<double> axis = {0, 0, 1};
-  n.Read("approach_axis", &axis, 3, Range::Any());
-  c.approach_axis = Eigen::Vector3d(axis[0], axis[1], axis[2]);
-  if (c.approach_axis.norm() < 1e-9) n.Fail("approach_axis", "must not be zero");
-  n.Read("approach_offset_m", &c.approach_offset_m, Range::NonNegative());
+namespace {
+
+// imitate.table, imitate.depth_background and imitate.kalman.
+void ReadTableAndTracks(ConfigNode& n, ImitateConfig* config) {
+  ImitateConfig& c = *config;
   {
     auto t = n.Map("table");
     t.Read("inlier_m", &c.table.inlier_m, Range::Closed(1e-4, 1));
@@ -63,6 +52,11 @@ ImitateConfig ReadImitateConfig(ConfigNode& root) {
     k.Read("measurement_sigma_m", &c.tracks.kalman.measurement_sigma_m, Range::Positive());
     k.Finish();
   }
+}
+
+// imitate.gmm and imitate.depth_model.
+void ReadGmmAndDepthModel(ConfigNode& n, ImitateConfig* config) {
+  ImitateConfig& c = *config;
   {
     auto g = n.Map("gmm");
     g.Read("components", &c.segment.components, Range::Closed(2, 10));
@@ -78,6 +72,11 @@ ImitateConfig ReadImitateConfig(ConfigNode& root) {
     d.Read("input_height", &c.depth_model.input_height, Range::Closed(8, 8192));
     d.Finish();
   }
+}
+
+// The segmentation's event rules: imitate.release, imitate.grasp and imitate.hand_stops.
+void ReadEventRules(ConfigNode& n, ImitateConfig* config) {
+  ImitateConfig& c = *config;
   {
     auto r = n.Map("release");
     r.Read("hand_search_frames", &c.segment.hand_search_frames, Range::Closed(1, 100000));
@@ -104,6 +103,11 @@ ImitateConfig ReadImitateConfig(ConfigNode& root) {
     h.Read("settle_tolerance_m", &c.segment.settle_tolerance_m, Range::Positive());
     h.Finish();
   }
+}
+
+// imitate.dmp and imitate.foreground.
+void ReadDmpAndForeground(ConfigNode& n, ImitateConfig* config) {
+  ImitateConfig& c = *config;
   {
     auto d = n.Map("dmp");
     d.Read("basis", &c.dmp.basis, Range::Closed(2, dmp::kMaxBasis));
@@ -133,6 +137,11 @@ ImitateConfig ReadImitateConfig(ConfigNode& root) {
     f.Read("moved_camera_fraction", &g.moved_camera_fraction, Range::Closed(0, 1));
     f.Finish();
   }
+}
+
+// imitate.gate.
+void ReadGate(ConfigNode& n, ImitateConfig* config) {
+  ImitateConfig& c = *config;
   {
     auto g = n.Map("gate");
     trajectory::GateOptions& t = c.gate;
@@ -157,6 +166,31 @@ ImitateConfig ReadImitateConfig(ConfigNode& root) {
     g.Read("confident_overrides_weak", &t.confident_overrides_weak);
     g.Finish();
   }
+}
+
+}  // namespace
+
+ImitateConfig ReadImitateConfig(ConfigNode& root) {
+  ImitateConfig c;
+  auto n = root.Map("imitate");
+  std::vector<double> m(16, 0.0);
+  for (int i = 0; i < 4; ++i) m[static_cast<std::size_t>(i * 5)] = 1;
+  c.robot_from_camera_given = n.Has("robot_from_camera");
+  c.approach_axis_given = n.Has("approach_axis");
+  n.Read("robot_from_camera", &m, 16, Range::Any());
+  for (int r = 0; r < 4; ++r)
+    for (int k = 0; k < 4; ++k)
+      c.robot_from_camera.matrix()(r, k) = m[static_cast<std::size_t>(r * 4 + k)];
+  std::vector<double> axis = {0, 0, 1};
+  n.Read("approach_axis", &axis, 3, Range::Any());
+  c.approach_axis = Eigen::Vector3d(axis[0], axis[1], axis[2]);
+  if (c.approach_axis.norm() < 1e-9) n.Fail("approach_axis", "must not be zero");
+  n.Read("approach_offset_m", &c.approach_offset_m, Range::NonNegative());
+  ReadTableAndTracks(n, &c);
+  ReadGmmAndDepthModel(n, &c);
+  ReadEventRules(n, &c);
+  ReadDmpAndForeground(n, &c);
+  ReadGate(n, &c);
   n.Read("tiles", &c.tiles, {"auto", "on", "off"});
   n.Read("tile_scale", &c.tile_scale, Range::Closed(0.05, 4));
   n.Read("cross_class_iou", &c.cross_class_iou, Range::Closed(0, 1));
@@ -506,60 +540,52 @@ void WriteImitationOutputs(const ImitateResult& r, const ImitateOptions& o, int 
   WriteImitationPlots(r, o.out);
 }
 
-}  // namespace
-
-ImitateResult RunImitation(const ImitateOptions& o) {
-  const recording::Recording rec = recording::OpenRecording(o.recording);
-  const CameraIntrinsics& cam = rec.intrinsics.camera;
-  const int n = static_cast<int>(rec.frames.size());
-  ImitateResult result;
-  for (const auto& f : rec.frames) {
-    result.times.push_back(f.timestamp_s - rec.frames[0].timestamp_s);
-    result.frame_indices.push_back(f.index);
-  }
-  const ImitateConfig& cfg = o.config;
-
-  // Class names: hand first, then the objects. The objects' own names decide whether they carry
-  // the hand.
-  std::optional<detect::Detector> objects;
-  std::vector<std::string> object_names = o.names;
-  if (!o.detections.empty()) {
-    if (o.names.empty()) throw UsageError("--detections needs the class names (--names or --data)");
-  } else {
-    if (o.objects_model.empty()) throw UsageError("give --objects (an ONNX model) or --detections");
-    objects.emplace(detect::Detector::Load(o.objects_model));
-    object_names = objects->names();
-  }
-  const auto own_hand = std::find(object_names.begin(), object_names.end(), o.hand_class);
-  const bool objects_have_hand = own_hand != object_names.end();
+// The classes of the imitation: the hand first, then the objects; where the hand comes from; and
+// each detector class's place among them (0: the hand, -1: dropped).
+struct ClassMap {
   HandSource source = HandSource::kModel;
+  std::vector<std::string> names;
+  std::vector<int> remap;
+};
+
+ClassMap MapClasses(const ImitateOptions& o, const std::vector<std::string>& object_names) {
+  ClassMap m;
+  const bool objects_have_hand =
+      std::find(object_names.begin(), object_names.end(), o.hand_class) != object_names.end();
   if (o.hand == "auto" || (o.hand.empty() && !objects_have_hand))
-    source = HandSource::kForeground;
+    m.source = HandSource::kForeground;
   else if (o.hand == "none" || o.hand.empty())
-    source = HandSource::kObjects;
-  if (source == HandSource::kObjects && !objects_have_hand)
+    m.source = HandSource::kObjects;
+  if (m.source == HandSource::kObjects && !objects_have_hand)
     throw Error(fmt::format(
         "--hand none takes the hand from the objects' class '{}', but {} has no such class "
         "(classes: {}); use --hand auto or a hand model",
         o.hand_class, o.detections.empty() ? o.objects_model.string() : "--names/--data",
         fmt::join(object_names, ", ")));
-  result.hand_source = source == HandSource::kForeground ? "foreground"
-                       : source == HandSource::kModel    ? "model"
-                                                         : "detections";
-  std::vector<std::string>& names = result.names;
-  names = {o.hand_class};
-  std::vector<int> remap;  // object class -> our class (0: the hand, -1: dropped)
+  m.names = {o.hand_class};
   for (const auto& name : object_names) {
     if (name == o.hand_class) {
-      remap.push_back(source == HandSource::kObjects ? 0 : -1);
+      m.remap.push_back(m.source == HandSource::kObjects ? 0 : -1);
       continue;
     }
-    remap.push_back(static_cast<int>(names.size()));
-    names.push_back(name);
+    m.remap.push_back(static_cast<int>(m.names.size()));
+    m.names.push_back(name);
   }
-
   // Names become file names (trajectories/NAME.csv, plots): two must not share one.
-  CheckFileNames(names, "imitate: class names");
+  CheckFileNames(m.names, "imitate: class names");
+  return m;
+}
+
+// Every frame's detections in the classes of `classes`: read from --detections, or found by the
+// objects' model (tiled where the frames are larger than its input) and the hand model. Written
+// to OUT/detections when a model found them.
+std::vector<trajectory::FrameDetections> FindDetections(const ImitateOptions& o,
+                                                        const recording::Recording& rec,
+                                                        const ClassMap& classes,
+                                                        std::optional<detect::Detector>& objects,
+                                                        int object_classes) {
+  const CameraIntrinsics& cam = rec.intrinsics.camera;
+  const int n = static_cast<int>(rec.frames.size());
   std::vector<trajectory::FrameDetections> dets(static_cast<std::size_t>(n));
   const auto add = [&](int f, detect::Detection d, int cls) {
     if (cls < 0) return;
@@ -567,7 +593,7 @@ ImitateResult RunImitation(const ImitateOptions& o) {
     dets[static_cast<std::size_t>(f)].push_back(d);
   };
   std::optional<detect::Detector> hand_model;
-  if (source == HandSource::kModel) {
+  if (classes.source == HandSource::kModel) {
     hand_model.emplace(detect::Detector::Load(o.hand));
     const auto& hn = hand_model->names();
     if (std::find(hn.begin(), hn.end(), o.hand_class) == hn.end())
@@ -579,130 +605,155 @@ ImitateResult RunImitation(const ImitateOptions& o) {
       for (const auto& d : detect::ReadObbPredictions(
                o.detections /
                    (recording::FrameName(rec.frames[static_cast<std::size_t>(f)].index) + ".txt"),
-               cam.width, cam.height, static_cast<int>(object_names.size()),
-               /*confidence_optional=*/true))
-        add(f, d, remap[static_cast<std::size_t>(d.class_id)]);
+               cam.width, cam.height, object_classes, /*confidence_optional=*/true))
+        add(f, d, classes.remap[static_cast<std::size_t>(d.class_id)]);
   }
-  if (objects || hand_model) {
-    detect::DecodeOptions decode;
-    decode.conf = std::min(cfg.confidence, cfg.gate.floor_confidence);
-    const Tiling tiles = objects ? TilesFor(cam, *objects, cfg) : Tiling{};
-    if (tiles.cols * tiles.rows > 1)
-      log::Info(
-          "imitate: objects detected on {} x {} tiles of {}x{} in the {}x{} frames ({}x{} input)",
-          tiles.cols, tiles.rows, tiles.tw, tiles.th, cam.width, cam.height, objects->input_width(),
-          objects->input_height());
-    const bool one_model = hand_model && objects &&
-                           fs::weakly_canonical(o.objects_model) == fs::weakly_canonical(o.hand);
-    const auto hand_id = hand_model ? std::find(hand_model->names().begin(),
-                                                hand_model->names().end(), o.hand_class) -
-                                          hand_model->names().begin()
-                                    : -1;
-    for (int f = 0; f < n; ++f) {
-      const cv::Mat bgr = FrameBgr(rec, f);
-      std::vector<detect::Detection> found;
-      if (objects) found = DetectTiled(*objects, bgr, decode, tiles);
-      for (const auto& d : found) add(f, d, remap[static_cast<std::size_t>(d.class_id)]);
-      if (hand_model)
-        for (const auto& d : one_model ? found : hand_model->Detect(bgr, decode))
-          if (d.class_id == hand_id) add(f, d, 0);
-    }
+  if (!objects && !hand_model) return dets;
+  const ImitateConfig& cfg = o.config;
+  detect::DecodeOptions decode;
+  decode.conf = std::min(cfg.confidence, cfg.gate.floor_confidence);
+  const Tiling tiles = objects ? TilesFor(cam, *objects, cfg) : Tiling{};
+  if (tiles.cols * tiles.rows > 1)
+    log::Info(
+        "imitate: objects detected on {} x {} tiles of {}x{} in the {}x{} frames ({}x{} input)",
+        tiles.cols, tiles.rows, tiles.tw, tiles.th, cam.width, cam.height, objects->input_width(),
+        objects->input_height());
+  const bool one_model = hand_model && objects &&
+                         fs::weakly_canonical(o.objects_model) == fs::weakly_canonical(o.hand);
+  const auto hand_id =
+      hand_model ? std::find(hand_model->names().begin(), hand_model->names().end(), o.hand_class) -
+                       hand_model->names().begin()
+                 : -1;
+  for (int f = 0; f < n; ++f) {
+    const cv::Mat bgr = FrameBgr(rec, f);
+    std::vector<detect::Detection> found;
+    if (objects) found = DetectTiled(*objects, bgr, decode, tiles);
+    for (const auto& d : found) add(f, d, classes.remap[static_cast<std::size_t>(d.class_id)]);
+    if (hand_model)
+      for (const auto& d : one_model ? found : hand_model->Detect(bgr, decode))
+        if (d.class_id == hand_id) add(f, d, 0);
   }
-  if (objects || hand_model) WriteDetections(o.out / "detections", rec, names, dets, cam);
-  if (o.drop_detections > 0) dets = trajectory::DropDetections(dets, o.drop_detections, o.seed);
-  // One object at one place: where boxes of different classes overlap (probiou >= cross_class_iou),
-  // the most confident stays (a resting octagon also seen as a weak cuboid must not restart the
-  // cuboid's track there). The hand's boxes take no part.
-  if (cfg.cross_class_iou < 1)
-    for (auto& fd : dets) {
-      std::vector<OrientedBox> boxes;
-      std::vector<float> scores;
-      std::vector<std::size_t> index;
-      for (std::size_t k = 0; k < fd.size(); ++k)
-        if (fd[k].class_id != 0) {
-          boxes.push_back(fd[k].box);
-          scores.push_back(fd[k].confidence);
-          index.push_back(k);
-        }
-      std::vector<bool> keep(fd.size(), true);
-      for (std::size_t k : index) keep[k] = false;
-      for (const int i : detect::FastNmsRotated(boxes, scores, cfg.cross_class_iou))
-        keep[index[static_cast<std::size_t>(i)]] = true;
-      std::vector<detect::Detection> kept;
-      for (std::size_t k = 0; k < fd.size(); ++k)
-        if (keep[k]) kept.push_back(fd[k]);
-      fd = std::move(kept);
-    }
-  // One track per class through weak and missed detections; then, with the hand known, once
-  // more with the hand rule (a lost piece is re-found only where the hand has been).
-  {
-    trajectory::GateOptions gate = cfg.gate;
-    gate.start_confidence = std::max(gate.floor_confidence, cfg.confidence);
-    const auto raw = dets;
-    dets = trajectory::GateDetections(raw, static_cast<int>(names.size()), cam.width, gate,
-                                      &result.gate);
-    HandFromForeground(o, rec, source, dets, &result);
-    if (gate.hand_rule) {
-      std::vector<std::optional<OrientedBox>> hand(dets.size());
-      int seen = 0;
-      for (std::size_t f = 0; f < dets.size(); ++f)
-        for (const auto& d : dets[f])
-          if (d.class_id == 0) {
-            hand[f] = d.box;
-            ++seen;
-          }
-      if (seen > 0) {
-        const trajectory::GateStats first = result.gate;
-        auto gated = trajectory::GateDetections(raw, static_cast<int>(names.size()), cam.width,
-                                                gate, &result.gate, &hand, 0);
-        for (std::size_t f = 0; f < dets.size(); ++f) {  // the hand as found above
-          auto& g = gated[f];
-          g.erase(std::remove_if(g.begin(), g.end(), [](const auto& d) { return d.class_id == 0; }),
-                  g.end());
-          for (const auto& d : dets[f])
-            if (d.class_id == 0) g.push_back(d);
-        }
-        dets = std::move(gated);
-        result.gate.tracked[0] = first.tracked[0];
-        result.gate.confident[0] = first.confident[0];
+  WriteDetections(o.out / "detections", rec, classes.names, dets, cam);
+  return dets;
+}
+
+// One object at one place: where boxes of different classes overlap (probiou >= iou), the most
+// confident stays (a resting octagon also seen as a weak cuboid must not restart the cuboid's
+// track there). The hand's boxes take no part.
+void KeepOneClassPerPlace(std::vector<trajectory::FrameDetections>& dets, double iou) {
+  for (auto& fd : dets) {
+    std::vector<OrientedBox> boxes;
+    std::vector<float> scores;
+    std::vector<std::size_t> index;
+    for (std::size_t k = 0; k < fd.size(); ++k)
+      if (fd[k].class_id != 0) {
+        boxes.push_back(fd[k].box);
+        scores.push_back(fd[k].confidence);
+        index.push_back(k);
       }
-    }
+    std::vector<bool> keep(fd.size(), true);
+    for (std::size_t k : index) keep[k] = false;
+    for (const int i : detect::FastNmsRotated(boxes, scores, iou))
+      keep[index[static_cast<std::size_t>(i)]] = true;
+    std::vector<detect::Detection> kept;
+    for (std::size_t k = 0; k < fd.size(); ++k)
+      if (keep[k]) kept.push_back(fd[k]);
+    fd = std::move(kept);
   }
-  // Only classes seen at least once become tracks (the others are reported).
-  result.detections_per_class.assign(names.size(), 0);
+}
+
+// One track per class through weak and missed detections; then, with the hand known (from the
+// detections or the foreground), once more with the hand rule (a lost piece is re-found only
+// where the hand has been).
+std::vector<trajectory::FrameDetections> GateTracks(
+    const ImitateOptions& o, const recording::Recording& rec, HandSource source,
+    const std::vector<trajectory::FrameDetections>& raw, ImitateResult* result) {
+  const ImitateConfig& cfg = o.config;
+  const int classes = static_cast<int>(result->names.size());
+  const int width = rec.intrinsics.camera.width;
+  trajectory::GateOptions gate = cfg.gate;
+  gate.start_confidence = std::max(gate.floor_confidence, cfg.confidence);
+  auto dets = trajectory::GateDetections(raw, classes, width, gate, &result->gate);
+  HandFromForeground(o, rec, source, dets, result);
+  if (!gate.hand_rule) return dets;
+  std::vector<std::optional<OrientedBox>> hand(dets.size());
+  int seen = 0;
+  for (std::size_t f = 0; f < dets.size(); ++f)
+    for (const auto& d : dets[f])
+      if (d.class_id == 0) {
+        hand[f] = d.box;
+        ++seen;
+      }
+  if (seen == 0) return dets;
+  const trajectory::GateStats first = result->gate;
+  auto gated = trajectory::GateDetections(raw, classes, width, gate, &result->gate, &hand, 0);
+  for (std::size_t f = 0; f < dets.size(); ++f) {  // the hand as found above
+    auto& g = gated[f];
+    g.erase(std::remove_if(g.begin(), g.end(), [](const auto& d) { return d.class_id == 0; }),
+            g.end());
+    for (const auto& d : dets[f])
+      if (d.class_id == 0) g.push_back(d);
+  }
+  result->gate.tracked[0] = first.tracked[0];
+  result->gate.confident[0] = first.confident[0];
+  return gated;
+}
+
+// Only classes seen at least once become tracks (the others are reported); the hand and every
+// piece asked for must be seen. Returns the detections renumbered by track, and the tracks'
+// classes and names.
+struct TrackClasses {
+  std::vector<trajectory::FrameDetections> detections;  // class_id: the track's index
+  std::vector<int> class_of_track;
+  std::vector<std::string> names;
+};
+
+TrackClasses SeenClasses(const ImitateOptions& o,
+                         const std::vector<trajectory::FrameDetections>& dets,
+                         ImitateResult* result) {
+  const auto& names = result->names;
+  result->detections_per_class.assign(names.size(), 0);
   for (const auto& fd : dets) {
     std::vector<bool> seen(names.size(), false);
     for (const auto& d : fd) seen[static_cast<std::size_t>(d.class_id)] = true;
-    for (std::size_t c = 0; c < names.size(); ++c) result.detections_per_class[c] += seen[c];
+    for (std::size_t c = 0; c < names.size(); ++c) result->detections_per_class[c] += seen[c];
   }
-  if (result.detections_per_class[0] == 0)
+  if (result->detections_per_class[0] == 0)
     throw Error(
         fmt::format("{}: the hand ('{}') is never detected", o.recording.string(), o.hand_class));
   for (const auto& p : o.pieces) {
     const auto it = std::find(names.begin(), names.end(), p);
     if (it == names.end())
       throw Error(fmt::format("object '{}' is not a class of the detector", p));
-    if (result.detections_per_class[static_cast<std::size_t>(it - names.begin())] == 0)
+    if (result->detections_per_class[static_cast<std::size_t>(it - names.begin())] == 0)
       throw Error(fmt::format("object '{}' is never detected in {}", p, o.recording.string()));
   }
-  std::vector<std::string> track_names;
-  std::vector<int> class_of_track;
+  TrackClasses t;
   for (std::size_t c = 0; c < names.size(); ++c) {
-    if (result.detections_per_class[c] == 0) {
+    if (result->detections_per_class[c] == 0) {
       log::Warn("imitate: '{}' is never detected; left out", names[c]);
       continue;
     }
-    class_of_track.push_back(static_cast<int>(c));
-    track_names.push_back(names[c]);
+    t.class_of_track.push_back(static_cast<int>(c));
+    t.names.push_back(names[c]);
   }
-  std::vector<trajectory::FrameDetections> compact(dets.size());
+  t.detections.resize(dets.size());
   for (std::size_t f = 0; f < dets.size(); ++f)
     for (auto d : dets[f]) {
-      const auto it = std::find(class_of_track.begin(), class_of_track.end(), d.class_id);
-      if (it == class_of_track.end()) continue;
-      d.class_id = static_cast<int>(it - class_of_track.begin());
-      compact[f].push_back(d);
+      const auto it = std::find(t.class_of_track.begin(), t.class_of_track.end(), d.class_id);
+      if (it == t.class_of_track.end()) continue;
+      d.class_id = static_cast<int>(it - t.class_of_track.begin());
+      t.detections[f].push_back(d);
     }
+  return t;
+}
+
+// The 3D tracks: sensor depth, the optional monocular depth model where the sensor has none,
+// the foreground hand's own depth, and the static scene behind moving boxes.
+std::vector<trajectory::Track> TracksInDepth(const ImitateOptions& o,
+                                             const recording::Recording& rec, const TrackClasses& t,
+                                             const ImitateResult& result,
+                                             const Image<float>& static_depth) {
   const auto depth_of = [&](int f) {
     return recording::ReadDepthMetres(rec, rec.frames[static_cast<std::size_t>(f)]);
   };
@@ -722,27 +773,30 @@ ImitateResult RunImitation(const ImitateOptions& o) {
     };
   }
   std::vector<std::vector<double>> measured;  // by track: the foreground hand's own depth
-  if (!result.hand_depth_m.empty() && !class_of_track.empty() && class_of_track[0] == 0)
+  if (!result.hand_depth_m.empty() && !t.class_of_track.empty() && t.class_of_track[0] == 0)
     measured.push_back(result.hand_depth_m);
-  int static_frames = 0;
-  const Image<float> static_depth = StaticDepth(o, rec, &static_frames);
-  result.tracks = trajectory::BuildTracks(
-      track_names, compact, depth_of, cam, result.times, o.config.tracks, model_depth_of, measured,
+  auto tracks = trajectory::BuildTracks(
+      t.names, t.detections, depth_of, rec.intrinsics.camera, result.times, o.config.tracks,
+      model_depth_of, measured,
       o.config.tracks.background_margin_m > 0 ? static_depth : Image<float>());
-  for (const auto& t : result.tracks)
-    if (t.background_frames > 0)
+  for (const auto& track : tracks)
+    if (track.background_frames > 0)
       log::Info("imitate: {}: {} window depth(s) were the static scene behind the moving box",
-                t.name, t.background_frames);
+                track.name, track.background_frames);
   if (model_failures > 0)
     log::Warn("imitate: the depth model could not be scaled on {} frame(s)", model_failures);
+  return tracks;
+}
 
-  // The task's objects: given, or every one that travels.
-  segmentation::Trajectory hand{result.tracks[0].name, result.tracks[0].smoothed, {}};
-  for (const auto fill : result.tracks[0].fill)
+// The task's objects, given or every one that travels, segmented against the hand.
+void SegmentPieces(const ImitateOptions& o, double fps, ImitateResult* result) {
+  const int n = static_cast<int>(result->times.size());
+  segmentation::Trajectory hand{result->tracks[0].name, result->tracks[0].smoothed, {}};
+  for (const auto fill : result->tracks[0].fill)
     hand.valid.push_back(fill != trajectory::Fill::kBackfilled);
   std::vector<segmentation::Trajectory> moving;
-  for (std::size_t k = 1; k < result.tracks.size(); ++k) {
-    const auto& t = result.tracks[k];
+  for (std::size_t k = 1; k < result->tracks.size(); ++k) {
+    const auto& t = result->tracks[k];
     // Moved from where it was to somewhere else: the means of the first and the last tenth of
     // the frames apart (occlusion shifts a box's centre for a while, but it ends where it began).
     const int tenth = std::max(1, n / 10);
@@ -757,40 +811,40 @@ ImitateResult RunImitation(const ImitateOptions& o) {
     if (wanted)
       moving.push_back({t.name, t.smoothed, {}});
     else
-      result.static_objects.push_back(t.name);
+      result->static_objects.push_back(t.name);
   }
   if (moving.empty())
     throw Error("imitate: no detected object moves; nothing was picked and placed");
-  result.segmentation =
-      segmentation::Segment(hand, moving, segmentation::AtFrameRate(o.config.segment, rec.fps()));
+  result->segmentation =
+      segmentation::Segment(hand, moving, segmentation::AtFrameRate(o.config.segment, fps));
+}
 
-  // Skills and the task model (robot frame).
-  TaskModel& task = result.task;
-  task.recording = o.recording.string();
-  task.fps = rec.fps();
-  task.robot_from_camera = o.config.robot_from_camera;
-  task.approach_offset_m = o.config.approach_offset_m;
+// The task model's actions (robot frame): per piece grasped and released, the grasp and release
+// poses with their box angles, the pre/post poses along the approach axis and the reach and
+// move DMPs.
+void BuildActions(const ImitateOptions& o, const TrackClasses& t, ImitateResult* result) {
+  const int n = static_cast<int>(result->times.size());
+  TaskModel& task = result->task;
   const Pose& rc = task.robot_from_camera;
-  ApproachFromTable(o, rec, static_depth, static_frames, &task);
   Eigen::MatrixXd hand_robot(n, 3);
   for (int f = 0; f < n; ++f)
-    hand_robot.row(f) = Robot(rc, result.tracks[0].smoothed, f).transpose();
+    hand_robot.row(f) = Robot(rc, result->tracks[0].smoothed, f).transpose();
   const auto track_of = [&](const std::string& name) -> const trajectory::Track& {
-    for (const auto& t : result.tracks)
-      if (t.name == name) return t;
+    for (const auto& track : result->tracks)
+      if (track.name == name) return track;
     throw Error("imitate: no track " + name);
   };
   const auto box_angle = [&](int track_class, int frame) {
     for (int d = 0; d <= 15; ++d)
       for (int f : {frame - d, frame + d}) {
         if (f < 0 || f >= n) continue;
-        for (const auto& det : compact[static_cast<std::size_t>(f)])
+        for (const auto& det : t.detections[static_cast<std::size_t>(f)])
           if (det.class_id == track_class) return det.box.angle_rad;
       }
     return 0.0;
   };
   int reach_start = 0;
-  for (const auto& s : result.segmentation.objects) {
+  for (const auto& s : result->segmentation.objects) {
     if (s.release <= s.grasp) {
       // No carry between grasp and release: not a pick-and-place the robot can repeat (its
       // reach and move DMPs would be fitted to no motion); segmentation.json keeps what was found.
@@ -802,14 +856,13 @@ ImitateResult RunImitation(const ImitateOptions& o) {
     }
     Action a;
     a.object = s.name;
-    const auto& steps = result.segmentation.sequence;
-    for (const auto& st : steps)
+    for (const auto& st : result->segmentation.sequence)
       if (st.skill == "reach" && st.object == s.name) reach_start = st.start;
     a.reach_start_frame = reach_start;
     a.grasp_frame = s.grasp;
     a.release_frame = s.release;
-    a.grasp_time_s = result.times[static_cast<std::size_t>(s.grasp)];
-    a.release_time_s = result.times[static_cast<std::size_t>(s.release)];
+    a.grasp_time_s = result->times[static_cast<std::size_t>(s.grasp)];
+    a.release_time_s = result->times[static_cast<std::size_t>(s.release)];
     a.grasp = hand_robot.row(s.grasp).transpose();
     a.release = hand_robot.row(s.release).transpose();
     a.object_initial = rc * s.initial;
@@ -824,19 +877,71 @@ ImitateResult RunImitation(const ImitateOptions& o) {
     a.post_release = a.release + up;
     const auto fit = [&](int from, int to) {
       if (to - from < 2) to = std::min(n - 1, from + 2);
-      std::vector<double> t(result.times.begin() + from, result.times.begin() + to + 1);
-      return dmp::Dmp::Fit(t, hand_robot.middleRows(from, to - from + 1), o.config.dmp);
+      std::vector<double> times(result->times.begin() + from, result->times.begin() + to + 1);
+      return dmp::Dmp::Fit(times, hand_robot.middleRows(from, to - from + 1), o.config.dmp);
     };
     a.reach = fit(reach_start, s.grasp);
     a.move = fit(s.grasp, s.release);
     task.actions.push_back(std::move(a));
   }
+}
+
+}  // namespace
+
+ImitateResult RunImitation(const ImitateOptions& o) {
+  const recording::Recording rec = recording::OpenRecording(o.recording);
+  const int n = static_cast<int>(rec.frames.size());
+  ImitateResult result;
+  for (const auto& f : rec.frames) {
+    result.times.push_back(f.timestamp_s - rec.frames[0].timestamp_s);
+    result.frame_indices.push_back(f.index);
+  }
+
+  // Class names: hand first, then the objects. The objects' own names decide whether they carry
+  // the hand.
+  std::optional<detect::Detector> objects;
+  std::vector<std::string> object_names = o.names;
+  if (!o.detections.empty()) {
+    if (o.names.empty()) throw UsageError("--detections needs the class names (--names or --data)");
+  } else {
+    if (o.objects_model.empty()) throw UsageError("give --objects (an ONNX model) or --detections");
+    objects.emplace(detect::Detector::Load(o.objects_model));
+    object_names = objects->names();
+  }
+  const ClassMap classes = MapClasses(o, object_names);
+  result.hand_source = classes.source == HandSource::kForeground ? "foreground"
+                       : classes.source == HandSource::kModel    ? "model"
+                                                                 : "detections";
+  result.names = classes.names;
+
+  std::vector<trajectory::FrameDetections> dets =
+      FindDetections(o, rec, classes, objects, static_cast<int>(object_names.size()));
+  if (o.drop_detections > 0) dets = trajectory::DropDetections(dets, o.drop_detections, o.seed);
+  if (o.config.cross_class_iou < 1) KeepOneClassPerPlace(dets, o.config.cross_class_iou);
+  dets = GateTracks(o, rec, classes.source, dets, &result);
+  const TrackClasses tracked = SeenClasses(o, dets, &result);
+  int static_frames = 0;
+  const Image<float> static_depth = StaticDepth(o, rec, &static_frames);
+  result.tracks = TracksInDepth(o, rec, tracked, result, static_depth);
+  SegmentPieces(o, rec.fps(), &result);
+
+  // Skills and the task model (robot frame).
+  TaskModel& task = result.task;
+  task.recording = o.recording.string();
+  task.fps = rec.fps();
+  task.robot_from_camera = o.config.robot_from_camera;
+  task.approach_offset_m = o.config.approach_offset_m;
+  ApproachFromTable(o, rec, static_depth, static_frames, &task);
+  BuildActions(o, tracked, &result);
 
   WriteImitationOutputs(result, o, n);
   return result;
 }
 
-TruthComparison CompareWithTruth(const ImitateResult& result, const fs::path& events_json) {
+namespace {
+
+// The order and each piece's grasp and release errors against truth/events.json.
+TruthComparison CompareEvents(const ImitateResult& result, const fs::path& events_json) {
   nlohmann::json ev;
   try {
     ev = nlohmann::json::parse(ReadFile(events_json));
@@ -875,13 +980,18 @@ TruthComparison CompareWithTruth(const ImitateResult& result, const fs::path& ev
     c.pieces.push_back(piece);
   }
   c.order_correct = c.found_order == c.true_order;
-  const fs::path truth = events_json.parent_path();
+  return c;
+}
+
+// Coverage: frames with a track among those where the truth (truth/visibility) shows half of the
+// piece or more.
+void AddCoverage(const ImitateResult& result, const fs::path& truth, TruthComparison* comparison) {
+  TruthComparison& c = *comparison;
   const auto track_of = [&](const std::string& name) -> const trajectory::Track* {
     for (const auto& t : result.tracks)
       if (t.name == name) return &t;
     return nullptr;
   };
-  // Coverage: frames with a track among those where the truth shows half of the piece or more.
   for (auto& piece : c.pieces) {
     const auto it = std::find(result.names.begin(), result.names.end(), piece.name);
     if (it != result.names.end()) {
@@ -925,7 +1035,12 @@ TruthComparison CompareWithTruth(const ImitateResult& result, const fs::path& ev
         c.min_coverage = c.min_coverage < 0 ? cov : std::min(c.min_coverage, cov);
       }
   }
-  // The hand: the smoothed track against the palm centre, where the truth labels show the hand.
+}
+
+// The hand: the smoothed track against the palm centre (truth/hand.csv), where the truth labels
+// show the hand.
+void CompareHand(const ImitateResult& result, const fs::path& truth, TruthComparison* comparison) {
+  TruthComparison& c = *comparison;
   const fs::path hand_csv = truth / "hand.csv", data_yaml = truth / "data.yaml";
   if (fs::exists(hand_csv) && fs::exists(data_yaml) && !result.tracks.empty()) {
     const auto truth_names = detect::ReadDataYaml(data_yaml, "").names;
@@ -968,6 +1083,15 @@ TruthComparison CompareWithTruth(const ImitateResult& result, const fs::path& ev
       c.hand_frames_compared = static_cast<int>(err.size());
     }
   }
+}
+
+}  // namespace
+
+TruthComparison CompareWithTruth(const ImitateResult& result, const fs::path& events_json) {
+  TruthComparison c = CompareEvents(result, events_json);
+  const fs::path truth = events_json.parent_path();
+  AddCoverage(result, truth, &c);
+  CompareHand(result, truth, &c);
   return c;
 }
 

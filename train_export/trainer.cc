@@ -437,6 +437,176 @@ int LoadStartWeights(YoloObbImpl& net, const fs::path& checkpoint, const std::st
   return fresh;
 }
 
+namespace {
+
+// The learning-rate schedule and warm-up (Ultralytics'): a linear decay from lr0 to lr0 * lrf,
+// and a warm-up of max(warmup_epochs x batches, 100) iterations that raises the learning rate,
+// the SGD momentum and the gradient accumulation to their values. A run shorter than that would
+// train at a fraction of its learning rate throughout (a one-epoch run at nearly 0): then the
+// warm-up takes the first half of the run.
+struct Schedule {
+  double lr0 = 0, momentum = 0, warmup_bias_lr = 0;
+  int warmup_iters = -1;
+  int accumulate = 1;
+  bool sgd = false;
+
+  static double Interp(double x, double x0, double x1, double y0, double y1) {
+    if (x <= x0) return y0;
+    if (x >= x1) return y1;
+    return y0 + (y1 - y0) * (x - x0) / (x1 - x0);
+  }
+
+  // Sets iteration `ni`'s learning rates (and SGD momentum) of every parameter group; returns
+  // the accumulation (batches per optimizer step) and the last group's learning rate.
+  std::pair<int, double> Apply(torch::optim::Optimizer& opt, const TrainOptions& o, int ni,
+                               int epoch) const {
+    const double lf = (1 - static_cast<double>(epoch) / o.epochs) * (1.0 - o.lrf) + o.lrf;
+    int acc = accumulate;
+    if (ni <= warmup_iters)
+      acc = std::max(1, static_cast<int>(std::lround(
+                            Interp(ni, 0, warmup_iters, 1, static_cast<double>(o.nbs) / o.batch))));
+    double lr_now = 0;
+    auto& groups = opt.param_groups();
+    for (std::size_t g = 0; g < groups.size(); ++g) {
+      double lr = lr0 * lf;
+      if (ni <= warmup_iters)
+        lr = Interp(ni, 0, warmup_iters, g == 2 ? warmup_bias_lr : 0.0, lr0 * lf);
+      groups[g].options().set_lr(lr);
+      if (sgd && ni <= warmup_iters)
+        static_cast<torch::optim::SGDOptions&>(groups[g].options())
+            .momentum(Interp(ni, 0, warmup_iters, 0.8, momentum));
+      lr_now = lr;
+    }
+    return {acc, lr_now};
+  }
+};
+
+Schedule MakeSchedule(const OptimizerSetup& setup, const TrainOptions& o, int batches_per_epoch) {
+  Schedule s;
+  s.lr0 = setup.lr0;
+  s.momentum = setup.momentum;
+  s.warmup_bias_lr = setup.warmup_bias_lr;
+  s.sgd = setup.name == "sgd";
+  s.accumulate = Accumulate(o);
+  const int total_iters = o.epochs * batches_per_epoch;
+  s.warmup_iters =
+      o.warmup_epochs > 0
+          ? std::max(static_cast<int>(std::lround(o.warmup_epochs * batches_per_epoch)), 100)
+          : -1;
+  if (s.warmup_iters >= total_iters) {
+    s.warmup_iters = total_iters / 2 >= 1 ? total_iters / 2 : -1;
+    log::Info("train: {} iterations in all, under the warm-up's; warm-up over the first {}",
+              total_iters, std::max(s.warmup_iters, 0));
+  }
+  return s;
+}
+
+// The start of the run: the checkpoint's models and record to resume (its optimizer state is
+// read later from the returned archive), or the start weights, or random weights (then the EMA
+// starts as a copy).
+std::unique_ptr<torch::serialize::InputArchive> StartModels(const TrainOptions& o,
+                                                            const fs::path& last, int nc,
+                                                            YoloObb& net, YoloObb& ema,
+                                                            Meta& meta) {
+  std::unique_ptr<torch::serialize::InputArchive> resume_archive;
+  if (o.resume) {
+    resume_archive = std::make_unique<torch::serialize::InputArchive>(OpenCheckpoint(last));
+    const Meta m = ReadMeta(*resume_archive, last);
+    if (m.names != meta.names || m.model != o.model || m.image_size != o.image_size)
+      throw Error(last.string() + ": was trained with model " + m.model + ", image size " +
+                  std::to_string(m.image_size) + " and " + std::to_string(m.names.size()) +
+                  " classes; resume with the same --model, --imgsz and data");
+    meta = m;
+    LoadModule(*resume_archive, "model", *net, last);
+    LoadModule(*resume_archive, "ema", *ema, last);
+    log::Info("train: resuming {} after epoch {}", last.string(), meta.epoch + 1);
+    return resume_archive;
+  }
+  if (!o.weights.empty()) {
+    const int fresh = LoadStartWeights(*net, o.weights, o.model);
+    if (fresh == 0) {
+      log::Info("train: starting from {}", o.weights.string());
+    } else {
+      log::Info(
+          "train: starting from {}: {} tensors of the class head re-initialised for {} classes",
+          o.weights.string(), fresh, nc);
+    }
+  }
+  CopyWeights(ema, net);
+  return resume_archive;
+}
+
+// One epoch's training batches: the losses' means, the last learning rate, images/s and where
+// the seconds went. `last_step` is the iteration of the last optimizer step (carried over).
+EpochRecord TrainEpoch(YoloObb& net, YoloObb& ema, torch::optim::Optimizer& opt, TrainDataset& data,
+                       const TrainOptions& o, const Schedule& schedule, int epoch,
+                       int batches_per_epoch, std::int64_t& ema_updates, int& last_step) {
+  const auto t0 = std::chrono::steady_clock::now();
+  net->train();
+  const bool mosaic = epoch < o.epochs - o.close_mosaic;
+  BatchLoader loader(data, o.batch, o.seed, epoch, true, mosaic, o.augment);
+  Batch batch;
+  double sum_box = 0, sum_cls = 0, sum_dfl = 0, lr_now = 0;
+  int seen = 0, images = 0;
+  opt.zero_grad();
+  StageSeconds stages;
+  for (int bi = 0; bi < batches_per_epoch; ++bi) {
+    const auto w0 = std::chrono::steady_clock::now();
+    if (!loader.Next(batch)) break;
+    stages.data += SecondsSince(w0);
+    const int ni = bi + batches_per_epoch * epoch;
+    const auto [acc, lr] = schedule.Apply(opt, o, ni, epoch);
+    lr_now = lr;
+    const bool step = ni - last_step >= acc;
+    const LossValue loss = TrainBatch(net, ema, opt, batch, o, step, ema_updates, stages);
+    if (step) last_step = ni;
+    sum_box += loss.box;
+    sum_cls += loss.cls;
+    sum_dfl += loss.dfl;
+    ++seen;
+    images += batch.size;
+    const double s = SecondsSince(t0);
+    log::Info(
+        "train: epoch {}/{} batch {}/{} box {:.4f} cls {:.4f} dfl {:.4f} instances {} lr {:.3g} "
+        "{:.1f} img/s",
+        epoch + 1, o.epochs, bi + 1, batches_per_epoch, sum_box / seen, sum_cls / seen,
+        sum_dfl / seen, batch.targets.size(), lr_now, images / s);
+  }
+  EpochRecord rec;
+  rec.epoch = epoch;
+  rec.box_loss = seen ? sum_box / seen : 0;
+  rec.cls_loss = seen ? sum_cls / seen : 0;
+  rec.dfl_loss = seen ? sum_dfl / seen : 0;
+  rec.lr = lr_now;
+  const double train_s = SecondsSince(t0);
+  rec.images_per_second = images / std::max(train_s, 1e-9);
+  rec.stages = stages;
+  log::Info("train: epoch {} training {:.1f} s ({:.1f} img/s): {}; {} images cached ({} MB)",
+            epoch + 1, train_s, rec.images_per_second, StagesText(stages), data.cached_images(),
+            data.cached_bytes() >> 20);
+  return rec;
+}
+
+// Validation of the exported EMA weights `onnx`, through the runtime (the same code as `val`):
+// the metrics into `rec`; returns the fitness (without a val split: the lowest training loss).
+double ValidateEpoch(const std::string& onnx, const detect::LabelledSet& val_set,
+                     const TrainOptions& o, EpochRecord& rec) {
+  if (!o.validate || val_set.images.empty()) return -rec.box_loss - rec.cls_loss - rec.dfl_loss;
+  detect::Detector det = detect::Detector::FromModel(
+      detect::OnnxModel::FromBytes(onnx, fmt::format("epoch {} EMA", rec.epoch + 1)));
+  detect::DecodeOptions decode;
+  decode.conf = 0.01f;
+  decode.iou = 0.7;
+  const auto report = detect::EvaluateDetector(det, val_set, decode);
+  rec.precision = report.metrics.precision;
+  rec.recall = report.metrics.recall;
+  rec.map50 = report.metrics.map50;
+  rec.map50_95 = report.metrics.map50_95;
+  return report.metrics.Fitness();
+}
+
+}  // namespace
+
 TrainSummary Train(const TrainOptions& o) {
   if (o.data_yaml.empty()) throw UsageError("train needs --data DATA.yaml");
   if (o.out.empty()) throw UsageError("train needs --out runs/NAME");
@@ -469,39 +639,14 @@ TrainSummary Train(const TrainOptions& o) {
   net->InitBiases(o.image_size);
   YoloObb ema = MakeNet(o.model, nc);
   const fs::path last = o.out / "weights/last.pt", best = o.out / "weights/best.pt";
-  std::unique_ptr<torch::serialize::InputArchive> resume_archive;
-  if (o.resume) {
-    resume_archive = std::make_unique<torch::serialize::InputArchive>(OpenCheckpoint(last));
-    const Meta m = ReadMeta(*resume_archive, last);
-    if (m.names != names || m.model != o.model || m.image_size != o.image_size)
-      throw Error(last.string() + ": was trained with model " + m.model + ", image size " +
-                  std::to_string(m.image_size) + " and " + std::to_string(m.names.size()) +
-                  " classes; resume with the same --model, --imgsz and data");
-    meta = m;
-    LoadModule(*resume_archive, "model", *net, last);
-    LoadModule(*resume_archive, "ema", *ema, last);
-    log::Info("train: resuming {} after epoch {}", last.string(), meta.epoch + 1);
-  } else if (!o.weights.empty()) {
-    const int fresh = LoadStartWeights(*net, o.weights, o.model);
-    if (fresh == 0) {
-      log::Info("train: starting from {}", o.weights.string());
-    } else {
-      log::Info(
-          "train: starting from {}: {} tensors of the class head re-initialised for {} classes",
-          o.weights.string(), fresh, nc);
-    }
-  }
-  if (!o.resume) CopyWeights(ema, net);
+  const auto resume_archive = StartModels(o, last, nc, net, ema, meta);
   UseTrainingLayout(o, net, ema);
 
   const int batches_per_epoch = o.max_batches > 0
                                     ? std::min(o.max_batches, (data.size() + o.batch - 1) / o.batch)
                                     : (data.size() + o.batch - 1) / o.batch;
-  const int accumulate = Accumulate(o);
   OptimizerSetup setup = MakeOptimizer(net, o, nc, data.size());
   auto& opt = setup.opt;
-  const std::string& optimizer = setup.name;
-  const double lr0 = setup.lr0, momentum = setup.momentum, warmup_bias_lr = setup.warmup_bias_lr;
   if (resume_archive) {
     torch::serialize::InputArchive sub;
     if (resume_archive->try_read("optimizer", sub)) opt->load(sub);
@@ -515,28 +660,10 @@ TrainSummary Train(const TrainOptions& o) {
         for (const auto& p : net->parameters()) n += p.numel();
         return n;
       }(),
-      nc, data.size(), data.instances(), val_set.images.size(), o.image_size, o.batch, optimizer,
-      lr0, threads);
+      nc, data.size(), data.instances(), val_set.images.size(), o.image_size, o.batch, setup.name,
+      setup.lr0, threads);
+  const Schedule schedule = MakeSchedule(setup, o, batches_per_epoch);
 
-  const auto lf = [&](double epoch) { return (1 - epoch / o.epochs) * (1.0 - o.lrf) + o.lrf; };
-  // Ultralytics' warm-up: max(warmup_epochs x batches, 100) iterations. A run shorter than that
-  // would train at a fraction of its learning rate throughout (a one-epoch run at nearly 0):
-  // then the warm-up takes the first half of the run.
-  const int total_iters = o.epochs * batches_per_epoch;
-  int warmup_iters =
-      o.warmup_epochs > 0
-          ? std::max(static_cast<int>(std::lround(o.warmup_epochs * batches_per_epoch)), 100)
-          : -1;
-  if (warmup_iters >= total_iters) {
-    warmup_iters = total_iters / 2 >= 1 ? total_iters / 2 : -1;
-    log::Info("train: {} iterations in all, under the warm-up's; warm-up over the first {}",
-              total_iters, std::max(warmup_iters, 0));
-  }
-  const auto interp = [](double x, double x0, double x1, double y0, double y1) {
-    if (x <= x0) return y0;
-    if (x >= x1) return y1;
-    return y0 + (y1 - y0) * (x - x0) / (x1 - x0);
-  };
   TrainSummary summary;
   summary.best_fitness = meta.best_fitness;
   summary.best_epoch = meta.best_epoch;
@@ -545,82 +672,11 @@ TrainSummary Train(const TrainOptions& o) {
   int last_step = -1;
   for (int epoch = meta.epoch + 1; epoch < o.epochs; ++epoch) {
     const auto t0 = std::chrono::steady_clock::now();
-    net->train();
-    const bool mosaic = epoch < o.epochs - o.close_mosaic;
-    BatchLoader loader(data, o.batch, o.seed, epoch, true, mosaic, o.augment);
-    Batch batch;
-    double sum_box = 0, sum_cls = 0, sum_dfl = 0, lr_now = 0;
-    int seen = 0, images = 0;
-    opt->zero_grad();
-    StageSeconds stages;
-    for (int bi = 0; bi < batches_per_epoch; ++bi) {
-      const auto w0 = std::chrono::steady_clock::now();
-      if (!loader.Next(batch)) break;
-      stages.data += SecondsSince(w0);
-      const int ni = bi + batches_per_epoch * epoch;
-      int acc = accumulate;
-      if (ni <= warmup_iters) {
-        acc = std::max(1, static_cast<int>(std::lround(interp(
-                              ni, 0, warmup_iters, 1, static_cast<double>(o.nbs) / o.batch))));
-      }
-      auto& groups = opt->param_groups();
-      for (std::size_t g = 0; g < groups.size(); ++g) {
-        double lr = lr0 * lf(epoch);
-        if (ni <= warmup_iters)
-          lr = interp(ni, 0, warmup_iters, g == 2 ? warmup_bias_lr : 0.0, lr0 * lf(epoch));
-        groups[g].options().set_lr(lr);
-        if (optimizer == "sgd" && ni <= warmup_iters) {
-          static_cast<torch::optim::SGDOptions&>(groups[g].options())
-              .momentum(interp(ni, 0, warmup_iters, 0.8, momentum));
-        }
-        lr_now = lr;
-      }
-      const bool step = ni - last_step >= acc;
-      const LossValue loss = TrainBatch(net, ema, *opt, batch, o, step, ema_updates, stages);
-      if (step) last_step = ni;
-      sum_box += loss.box;
-      sum_cls += loss.cls;
-      sum_dfl += loss.dfl;
-      ++seen;
-      images += batch.size;
-      const double s = SecondsSince(t0);
-      log::Info(
-          "train: epoch {}/{} batch {}/{} box {:.4f} cls {:.4f} dfl {:.4f} instances {} lr {:.3g} "
-          "{:.1f} img/s",
-          epoch + 1, o.epochs, bi + 1, batches_per_epoch, sum_box / seen, sum_cls / seen,
-          sum_dfl / seen, batch.targets.size(), lr_now, images / s);
-    }
-    EpochRecord rec;
-    rec.epoch = epoch;
-    rec.box_loss = seen ? sum_box / seen : 0;
-    rec.cls_loss = seen ? sum_cls / seen : 0;
-    rec.dfl_loss = seen ? sum_dfl / seen : 0;
-    rec.lr = lr_now;
-    const double train_s = SecondsSince(t0);
-    rec.images_per_second = images / std::max(train_s, 1e-9);
-    rec.stages = stages;
-    log::Info("train: epoch {} training {:.1f} s ({:.1f} img/s): {}; {} images cached ({} MB)",
-              epoch + 1, train_s, rec.images_per_second, StagesText(stages), data.cached_images(),
-              data.cached_bytes() >> 20);
+    EpochRecord rec = TrainEpoch(net, ema, *opt, data, o, schedule, epoch, batches_per_epoch,
+                                 ema_updates, last_step);
     const auto v0 = std::chrono::steady_clock::now();
-    // Validation of the exported EMA weights, through the runtime (the same code as `val`).
     const std::string onnx = ExportBytes(ema, names, o.image_size);
-    double fitness = 0;
-    if (o.validate && !val_set.images.empty()) {
-      detect::Detector det = detect::Detector::FromModel(
-          detect::OnnxModel::FromBytes(onnx, fmt::format("epoch {} EMA", epoch + 1)));
-      detect::DecodeOptions decode;
-      decode.conf = 0.01f;
-      decode.iou = 0.7;
-      const auto report = detect::EvaluateDetector(det, val_set, decode);
-      rec.precision = report.metrics.precision;
-      rec.recall = report.metrics.recall;
-      rec.map50 = report.metrics.map50;
-      rec.map50_95 = report.metrics.map50_95;
-      fitness = report.metrics.Fitness();
-    } else {
-      fitness = -rec.box_loss - rec.cls_loss - rec.dfl_loss;  // no val split: lowest training loss
-    }
+    const double fitness = ValidateEpoch(onnx, val_set, o, rec);
     rec.validate_s = SecondsSince(v0);
     rec.seconds = SecondsSince(t0);
     summary.epochs.push_back(rec);

@@ -17,6 +17,7 @@
 #include "detect/onnx_builder.h"
 #include "tests/support/cli_runner.h"
 #include "tests/support/onnx_models.h"
+#include "tests/support/test_dir.h"
 
 namespace cad2skill {
 namespace {
@@ -28,12 +29,7 @@ using ::testing::HasSubstr;
 class ImitateCli : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ =
-        new fs::path(fs::temp_directory_path() /
-                     fmt::format("cad2skill_e2e_imitate_{}_{}", ::getpid(),
-                                 ::testing::UnitTest::GetInstance()->current_test_info()->name()));
-    fs::remove_all(*dir_);
-    fs::create_directories(*dir_);
+    dir_ = new fs::path(cad2skill::testing::FreshTestDir("cad2skill_e2e_imitate"));
   }
   void TearDown() override {
     fs::remove_all(*dir_);
@@ -86,8 +82,8 @@ TEST_F(ImitateCli, RecordingToTaskToRobotProgramAndTheStepsAlone) {
     constexpr int kSize = 64, kC = 6;
     const int n = detect::NumAnchors(kSize);
     std::vector<float> v(static_cast<std::size_t>(kC * n), 0.0f);
-    for (int r = 0; r < kC; ++r)
-      v[static_cast<std::size_t>(r * n + 5)] = std::array<float, kC>{8, 20, 6, 6, 0.9f, 0}[r];
+    for (int row = 0; row < kC; ++row)
+      v[static_cast<std::size_t>(row * n + 5)] = std::array<float, kC>{8, 20, 6, 6, 0.9f, 0}[row];
     std::ofstream(*dir_ / "hand.onnx", std::ios::binary)
         << testing::ConstantOutputModel(kSize, kC, v, "{0: 'hand'}");
   }
