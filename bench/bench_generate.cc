@@ -22,7 +22,7 @@ int main(int argc, char** argv) {
         dataset::LoadProjectConfig(std::string(CAD2SKILL_SOURCE_DIR) + "/configs/paper.yaml");
     dataset::GenerateOptions options;
     options.scenes = scenes;
-    options.views = views;
+    options.render.views = views;
     options.out = std::filesystem::temp_directory_path() / "cad2skill_bench_generate";
     std::filesystem::remove_all(options.out);
     const auto s = dataset::RunGenerate(config, options);

@@ -103,22 +103,15 @@ Command RenderCommand() {
           [](CLI::App& app) {
             auto flags = std::make_shared<ConfigFlags>();
             auto options = std::make_shared<dataset::RenderRunOptions>();
-            auto size = std::make_shared<std::string>();
             flags->Add(app, false);
             app.add_option("--scene", options->scenes,
                            "scene_NNNN.json file(s) from `drop`, or folder(s) of them")
                 ->required()
                 ->check(CLI::ExistingPath);
             app.add_option("--out", options->out, "output folder")->required();
-            app.add_option("--views", options->views, "camera views per scene (default: config)")
-                ->check(CLI::Range(1, kMaxViews));
-            app.add_option("--spp", options->spp, "samples per pixel (default: config)")
-                ->check(CLI::Range(1, kMaxSpp));
-            app.add_option("--renderer", options->renderer, "pathtrace or raster (default: config)")
-                ->check(CLI::IsMember({"pathtrace", "raster"}));
-            app.add_option("--size", *size, "image size WxH, e.g. 640x480 (default: config)");
+            const auto parse_overrides = AddRenderOverrideFlags(app, &options->render);
             return [=] {
-              if (!size->empty()) ParseSize(*size, &options->width, &options->height);
+              parse_overrides();
               render::RenderSetup setup;
               if (!flags->file.empty()) {
                 setup = dataset::LoadProjectConfig(flags->file, flags->overrides).render;
@@ -137,7 +130,6 @@ Command GenerateCommand() {
           [](CLI::App& app) {
             auto flags = std::make_shared<ConfigFlags>();
             auto options = std::make_shared<dataset::GenerateOptions>();
-            auto size = std::make_shared<std::string>();
             auto shard = std::make_shared<std::string>();
             auto shard_count = std::make_shared<int>(0);
             flags->Add(app);
@@ -145,21 +137,14 @@ Command GenerateCommand() {
             app.add_option("--scenes", options->scenes, "number of scenes (rooms)")
                 ->required()
                 ->check(CLI::Range(1, kMaxScenes));
-            app.add_option("--views", options->views, "camera views per scene (default: config)")
-                ->check(CLI::Range(1, kMaxViews));
-            app.add_option("--spp", options->spp, "samples per pixel (default: config)")
-                ->check(CLI::Range(1, kMaxSpp));
-            app.add_option("--renderer", options->renderer,
-                           "pathtrace or raster (default: config render.renderer)")
-                ->check(CLI::IsMember({"pathtrace", "raster"}));
-            app.add_option("--size", *size, "image size WxH (default: config)");
+            const auto parse_overrides = AddRenderOverrideFlags(app, &options->render);
             app.add_option("--shard", *shard,
                            "this process's share I/N (default: from SLURM_ARRAY_TASK_ID, "
                            "JOB_COMPLETION_INDEX or AWS_BATCH_JOB_ARRAY_INDEX, else 0/1)");
             app.add_option("--shard-count", *shard_count,
                            "N for a Kubernetes Indexed Job (JOB_COMPLETION_INDEX)");
             return [=] {
-              if (!size->empty()) ParseSize(*size, &options->width, &options->height);
+              parse_overrides();
               options->shard = dataset::ResolveShard(*shard, *shard_count);
               options->progress = true;
               const auto config = dataset::LoadProjectConfig(flags->file, flags->overrides);

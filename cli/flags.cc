@@ -43,6 +43,21 @@ void ParseSize(const std::string& size, int* w, int* h) {
     throw UsageError(fmt::format("--size: {}: each side at most {} pixels", size, kMaxSide));
 }
 
+std::function<void()> AddRenderOverrideFlags(CLI::App& app, dataset::RenderOverrides* overrides) {
+  auto size = std::make_shared<std::string>();
+  app.add_option("--views", overrides->views, "camera views per scene (default: config)")
+      ->check(CLI::Range(1, kMaxViews));
+  app.add_option("--spp", overrides->spp, "samples per pixel (default: config)")
+      ->check(CLI::Range(1, kMaxSpp));
+  app.add_option("--renderer", overrides->renderer,
+                 "pathtrace or raster (default: config render.renderer)")
+      ->check(CLI::IsMember({"pathtrace", "raster"}));
+  app.add_option("--size", *size, "image size WxH, e.g. 640x480 (default: config)");
+  return [size, overrides] {
+    if (!size->empty()) ParseSize(*size, &overrides->width, &overrides->height);
+  };
+}
+
 std::vector<std::string> SplitList(const std::string& text, char sep) {
   std::vector<std::string> out;
   std::stringstream ss(text);

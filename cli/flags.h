@@ -2,11 +2,15 @@
 // points as users type them; each parse error is a UsageError naming the flag and the value.
 #pragma once
 
+#include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
 #include <CLI/CLI.hpp>
 #include <Eigen/Core>
+
+#include "dataset/render_scenes.h"
 
 namespace cad2skill::cli {
 
@@ -18,6 +22,10 @@ CLI::Validator FiniteRange(double lo, double hi);
 
 // "WxH" into width and height, each side 1 to kMaxSide pixels; throws UsageError.
 void ParseSize(const std::string& size, int* w, int* h);
+
+// --views, --spp, --renderer and --size into `overrides` (each defaults to the config's). Call
+// the returned function before the overrides are used: it parses --size.
+std::function<void()> AddRenderOverrideFlags(CLI::App& app, dataset::RenderOverrides* overrides);
 
 // Items of `text` split at `sep`, empty ones dropped.
 std::vector<std::string> SplitList(const std::string& text, char sep);

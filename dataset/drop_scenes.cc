@@ -35,20 +35,17 @@ scene::SceneRecord DropScene(const ProjectConfig& config, const physics_drop::Dr
   return record;
 }
 
-namespace {
-
-// A scene file counts as done when it parses and was made with the same config.
-bool SceneDone(const std::filesystem::path& file, const std::string& config_hash) {
+std::optional<scene::SceneRecord> ReadFinishedScene(const std::filesystem::path& file,
+                                                    const std::string& config_hash) {
   std::error_code ec;
-  if (!std::filesystem::exists(file, ec)) return false;
+  if (!std::filesystem::exists(file, ec)) return std::nullopt;
   try {
-    return scene::ReadSceneFile(file).config_hash == config_hash;
+    scene::SceneRecord record = scene::ReadSceneFile(file);
+    if (record.config_hash == config_hash) return record;
   } catch (const Error&) {
-    return false;
   }
+  return std::nullopt;
 }
-
-}  // namespace
 
 DropRunSummary RunDrop(const ProjectConfig& config, const DropRunOptions& options) {
   if (options.scenes < 0 || options.first_scene < 0) {
@@ -75,7 +72,7 @@ DropRunSummary RunDrop(const ProjectConfig& config, const DropRunOptions& option
       const int index = options.first_scene + k;
       const auto file = options.out / SceneFileName(index);
       try {
-        if (SceneDone(file, config.hash)) {
+        if (ReadFinishedScene(file, config.hash)) {
           std::lock_guard lock(mutex);
           ++summary.skipped;
           continue;

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -35,6 +36,11 @@ std::string SceneFileName(int index);
 // as a self-contained record (object meshes by absolute path).
 scene::SceneRecord DropScene(const ProjectConfig& config, const physics_drop::Dropper& dropper,
                              int index);
+
+// The scene record in `file` when it is there, parses and was made with the config of hash
+// `config_hash`; nothing otherwise (missing, cut short by an interrupted run, another config).
+std::optional<scene::SceneRecord> ReadFinishedScene(const std::filesystem::path& file,
+                                                    const std::string& config_hash);
 
 // Drops scenes [first_scene, first_scene + scenes) and writes OUT/scene_NNNN.json for each,
 // plus the resolved config and manifest. A scene's file already there with the same config hash

@@ -19,6 +19,7 @@
 #include "dataset/drop_scenes.h"
 #include "physics_drop/drop.h"
 #include "scene/scene_record.h"
+#include "train_export/bop.h"
 #include "train_export/yolo_dataset.h"
 
 namespace cad2skill::dataset {
@@ -139,37 +140,20 @@ std::string OtherRun(const std::filesystem::path& out, const nlohmann::ordered_j
                      fmt::join(differ, "; "), lines);
 }
 
-}  // namespace
-
-GenerateSummary RunGenerate(const ProjectConfig& config, const GenerateOptions& options) {
-  if (options.scenes < 1) throw UsageError("--scenes must be at least 1");
-  const auto t_start = Clock::now();
-  GenerateSummary summary;
-  const auto objects = scene::LoadObjects(config.scene);
-  const std::vector<std::string> names = scene::ClassNames(config.scene.objects);
-  std::vector<const Mesh*> meshes;
-  for (const auto& o : objects) meshes.push_back(&o.mesh);
-  const physics_drop::Dropper dropper(objects, config.scene.room, config.drop);
-  RenderRunOptions render_options;
-  render_options.views = options.views;
-  render_options.spp = options.spp;
-  render_options.renderer = options.renderer;
-  render_options.width = options.width;
-  render_options.height = options.height;
-  BopSceneRenderer renderer(config.render, meshes, render_options);
-  const int views = options.views > 0 ? options.views : config.render.render.views;
-
-  // The run record: the same bytes from every shard.
+// The run record (manifest.json, the same bytes from every shard) and the resolved config. A
+// folder of a run with other settings is an error, or is emptied first (restart_if_changed).
+void StartRun(const ProjectConfig& config, const render::RenderSetup& setup,
+              const GenerateOptions& options, const std::vector<std::string>& names) {
   scene::DatasetManifest run_record;
   run_record.version = kVersion;
   run_record.seed = config.seed;
   run_record.config_hash = config.hash;
   run_record.scenes = options.scenes;
-  run_record.views = views;
-  run_record.spp = options.spp > 0 ? options.spp : config.render.render.spp;
-  run_record.renderer = options.renderer.empty() ? config.render.render.renderer : options.renderer;
-  run_record.width = options.width;
-  run_record.height = options.height;
+  run_record.views = setup.render.views;
+  run_record.spp = setup.render.spp;
+  run_record.renderer = setup.render.renderer;
+  run_record.width = options.render.width;  // 0: the config's
+  run_record.height = options.render.height;
   run_record.names = names;
   const std::string manifest_text = scene::ManifestToJson(run_record);
   const auto manifest = nlohmann::ordered_json::parse(manifest_text);
@@ -185,15 +169,36 @@ GenerateSummary RunGenerate(const ProjectConfig& config, const GenerateOptions& 
   }
   WriteFileAtomic(options.out / "config.resolved.yaml", config.resolved_yaml);
   WriteFileAtomic(options.out / "manifest.json", manifest_text);
+}
+
+// Each object's class by BOP obj_id (its index + 1). Classes come first (ReadSceneSpec); a
+// distractor maps to no class (-1: not labelled).
+std::map<int, int> ClassOfObjId(std::size_t classes, std::size_t objects) {
+  std::map<int, int> class_of_obj_id;
+  for (std::size_t i = 0; i < objects; ++i)
+    class_of_obj_id[static_cast<int>(i) + 1] = i < classes ? static_cast<int>(i) : -1;
+  return class_of_obj_id;
+}
+
+}  // namespace
+
+GenerateSummary RunGenerate(const ProjectConfig& config, const GenerateOptions& options) {
+  if (options.scenes < 1) throw UsageError("--scenes must be at least 1");
+  const auto t_start = Clock::now();
+  GenerateSummary summary;
+  const auto objects = scene::LoadObjects(config.scene);
+  const std::vector<std::string> names = scene::ClassNames(config.scene.objects);
+  std::vector<const Mesh*> meshes;
+  for (const auto& o : objects) meshes.push_back(&o.mesh);
+  const physics_drop::Dropper dropper(objects, config.scene.room, config.drop);
+  const render::RenderSetup setup = WithOverrides(config.render, options.render);
+  BopSceneRenderer renderer(setup, meshes);
+  const int views = setup.render.views;
+  StartRun(config, setup, options, names);
 
   train_export::LabelConfig label_config = config.dataset;
   label_config.names = names;
-  std::map<int, int> class_of_obj_id;
-  // Classes come first (ReadSceneSpec); a distractor's obj_id maps to no class (-1: not
-  // labelled).
-  for (int c = 0; c < static_cast<int>(names.size()); ++c) class_of_obj_id[c + 1] = c;
-  for (std::size_t i = names.size(); i < objects.size(); ++i)
-    class_of_obj_id[static_cast<int>(i) + 1] = -1;
+  const std::map<int, int> class_of_obj_id = ClassOfObjId(names.size(), objects.size());
   std::vector<int> mine;
   for (int s = options.shard.index; s < options.scenes; s += options.shard.count) mine.push_back(s);
   const bool tty = options.progress && ::isatty(2);
@@ -207,37 +212,23 @@ GenerateSummary RunGenerate(const ProjectConfig& config, const GenerateOptions& 
     // Drop (kept when its file exists with the same config).
     auto t0 = Clock::now();
     const auto scene_file = options.out / "scenes" / SceneFileName(scene_index);
-    scene::SceneRecord record;
-    bool have = false;
-    if (std::filesystem::exists(scene_file)) {
-      try {
-        record = scene::ReadSceneFile(scene_file);
-        have = record.config_hash == config.hash;
-      } catch (const Error&) {
-        have = false;
-      }
-    }
-    if (!have) {
+    std::optional<scene::SceneRecord> record = ReadFinishedScene(scene_file, config.hash);
+    if (!record) {
       record = DropScene(config, dropper, scene_index);
-      WriteFileAtomic(scene_file, scene::SceneToJson(record));
+      WriteFileAtomic(scene_file, scene::SceneToJson(*record));
     }
     summary.physics_s += SecondsSince(t0);
     // Render (a scene folder with scene_gt_info.json is complete).
     const auto bop_dir = options.out / "bop" / SceneFolderName(scene_index);
     RenderRunSummary rs;
-    if (!std::filesystem::exists(bop_dir / "scene_gt_info.json")) {
+    if (!std::filesystem::exists(bop_dir / train_export::bop::kGtInfoFile)) {
       try {
-        renderer.Render(record, bop_dir, &rs);
+        renderer.Render(*record, bop_dir, &rs);
       } catch (const Error& e) {
         throw Error(fmt::format("scene {}: {}", scene_index, e.what()));
       }
     }
-    summary.render.setup += rs.times.setup;
-    summary.render.cameras += rs.times.cameras;
-    summary.render.render += rs.times.render;
-    summary.render.denoise += rs.times.denoise;
-    summary.render.masks += rs.times.masks;
-    summary.render.encode += rs.times.encode;
+    summary.render += rs.times;
     // Labels, then the meta file that marks the scene as done.
     t0 = Clock::now();
     const std::string split = train_export::IsValScene(config.seed, scene_index, options.scenes,

@@ -31,10 +31,7 @@ Shard ResolveShard(const std::string& flag, int shard_count,
 
 struct GenerateOptions {
   int scenes = 0;  // 0: the config's dataset size is not known, so this is required
-  int views = 0;   // 0: render.views
-  int spp = 0;
-  std::string renderer;  // "": render.renderer
-  int width = 0, height = 0;
+  RenderOverrides render;
   Shard shard;
   bool finalize = true;  // after a single-shard run
   std::filesystem::path out;

@@ -18,45 +18,17 @@
 #include "render/rasterizer.h"
 #include "render/renderer.h"
 #include "scene/scene_record.h"
+#include "train_export/bop.h"
 
 namespace cad2skill::dataset {
+namespace bop = train_export::bop;
 namespace {
 
 using Clock = SteadyClock;
 
-std::string Id(int i) { return fmt::format("{:06d}", i); }
-
-nlohmann::json Rotation(const Eigen::Matrix3d& r) {
-  nlohmann::json j = nlohmann::json::array();
-  for (int a = 0; a < 3; ++a)
-    for (int b = 0; b < 3; ++b) j.push_back(r(a, b));
-  return j;
-}
-
-nlohmann::json TranslationMm(const Eigen::Vector3d& t) {
-  return {1000 * t.x(), 1000 * t.y(), 1000 * t.z()};
-}
-
-// [x, y, w, h] of the set pixels, or [-1, -1, -1, -1] (BOP's value for none).
-template <typename Pred>
-nlohmann::json BBox(int w, int h, Pred&& set) {
-  int x0 = w, y0 = h, x1 = -1, y1 = -1;
-  for (int y = 0; y < h; ++y) {
-    for (int x = 0; x < w; ++x) {
-      if (!set(x, y)) continue;
-      x0 = std::min(x0, x);
-      y0 = std::min(y0, y);
-      x1 = std::max(x1, x);
-      y1 = std::max(y1, y);
-    }
-  }
-  if (x1 < 0) return {-1, -1, -1, -1};
-  return {x0, y0, x1 - x0 + 1, y1 - y0 + 1};
-}
-
 }  // namespace
 
-std::string SceneFolderName(int index) { return Id(index); }
+std::string SceneFolderName(int index) { return train_export::bop::Id(index); }
 
 struct BopSceneRenderer::Impl {
   render::RenderSetup setup;
@@ -70,38 +42,39 @@ struct BopSceneRenderer::Impl {
   int views = 0;
   std::string ext;
 
-  Impl(const render::RenderSetup& s, const std::vector<const Mesh*>& meshes,
-       const RenderRunOptions& options)
-      : setup(s) {
-    views = options.views > 0 ? options.views : setup.render.views;
+  Impl(const render::RenderSetup& s, const std::vector<const Mesh*>& meshes) : setup(s) {
+    views = setup.render.views;
     intrinsics = setup.camera.intrinsics;
-    if (options.width > 0) intrinsics = intrinsics.Resized(options.width, options.height);
     if (!setup.materials.textures_dir.empty()) {
       textures = std::make_unique<render::TextureLibrary>(setup.materials.textures_dir);
     }
-    settings.spp = options.spp > 0 ? options.spp : setup.render.spp;
+    settings.spp = setup.render.spp;
     settings.max_bounces = setup.render.max_bounces;
     settings.light_selection = setup.render.light_selection;
     settings.threads = setup.render.threads;
     ext = setup.render.image_format == "png" ? ".png" : ".jpg";
-    const std::string renderer =
-        options.renderer.empty() ? setup.render.renderer : options.renderer;
     render::RasterSettings rs;
     rs.shadows = setup.render.raster_shadows;
     rs.ambient = static_cast<float>(setup.render.raster_ambient);
-    images = render::MakeRenderer(renderer, meshes, rs);
+    images = render::MakeRenderer(setup.render.renderer, meshes, rs);
     if (!images->path_tracer()) sampler = std::make_unique<render::PathTracer>(meshes);
   }
 };
 
-BopSceneRenderer::BopSceneRenderer(const render::RenderSetup& setup,
-                                   const std::vector<const Mesh*>& meshes,
-                                   const RenderRunOptions& options)
-    : impl_(std::make_unique<Impl>(setup, meshes, options)) {
-  if ((options.width > 0) != (options.height > 0)) {
+render::RenderSetup WithOverrides(render::RenderSetup setup, const RenderOverrides& o) {
+  if ((o.width > 0) != (o.height > 0)) {
     throw UsageError("--size needs both a width and a height (WxH)");
   }
+  if (o.views > 0) setup.render.views = o.views;
+  if (o.spp > 0) setup.render.spp = o.spp;
+  if (!o.renderer.empty()) setup.render.renderer = o.renderer;
+  if (o.width > 0) setup.camera.intrinsics = setup.camera.intrinsics.Resized(o.width, o.height);
+  return setup;
 }
+
+BopSceneRenderer::BopSceneRenderer(const render::RenderSetup& setup,
+                                   const std::vector<const Mesh*>& meshes)
+    : impl_(std::make_unique<Impl>(setup, meshes)) {}
 
 BopSceneRenderer::~BopSceneRenderer() = default;
 
@@ -113,7 +86,7 @@ void BopSceneRenderer::Render(const scene::SceneRecord& record, const std::files
   render::RenderSettings settings = impl_->settings;
   const int views = impl_->views;
   const std::string& ext = impl_->ext;
-  const auto done_marker = dir / "scene_gt_info.json";
+  const auto done_marker = dir / bop::kGtInfoFile;
   auto t0 = Clock::now();
   Rng scene_rng(
       DeriveSeed(record.seed, RngStream::kMaterials, {static_cast<std::uint64_t>(record.index)}));
@@ -129,7 +102,7 @@ void BopSceneRenderer::Render(const scene::SceneRecord& record, const std::files
   }
   summary->times.setup += SecondsSince(t0);
 
-  nlohmann::ordered_json cameras, gts, infos;
+  std::vector<bop::View> bop_views;
   for (int v = 0; v < views; ++v) {
     t0 = Clock::now();
     Rng cam_rng(
@@ -169,7 +142,7 @@ void BopSceneRenderer::Render(const scene::SceneRecord& record, const std::files
     summary->times.masks += SecondsSince(t0);
 
     t0 = Clock::now();
-    const std::string id = Id(v);
+    const std::string id = bop::Id(v);
     render::WriteColor(color, dir / "rgb" / (id + ext), setup.render.jpeg_quality);
     render::WriteDepth(result.depth, dir / "depth" / (id + ".png"), setup.render.depth_scale_m);
     if (setup.render.aovs) {
@@ -179,53 +152,37 @@ void BopSceneRenderer::Render(const scene::SceneRecord& record, const std::files
     }
     const Pose camera_from_world = view.world_from_camera.inverse();
     const int w = intrinsics.width, h = intrinsics.height;
-    nlohmann::ordered_json gt = nlohmann::ordered_json::array();
-    nlohmann::ordered_json info = nlohmann::ordered_json::array();
+    bop::View& bop_view = bop_views.emplace_back();
+    bop_view.intrinsics = intrinsics;
+    bop_view.camera_from_world = camera_from_world;
+    bop_view.depth_scale_mm = setup.render.depth_scale_m * 1000.0;
     for (std::size_t k = 0; k < drawn.size(); ++k) {
       const auto& inst = record.instances[static_cast<std::size_t>(drawn[k])];
-      const Pose camera_from_object = camera_from_world * inst.world_from_object;
-      gt.push_back({{"cam_R_m2c", Rotation(camera_from_object.linear())},
-                    {"cam_t_m2c", TranslationMm(camera_from_object.translation())},
-                    {"obj_id", inst.object + 1},
-                    {"instance_id", drawn[k]}});
+      bop::Instance& bi = bop_view.instances.emplace_back();
+      bi.camera_from_object = camera_from_world * inst.world_from_object;
+      bi.obj_id = inst.object + 1;
+      bi.instance_id = drawn[k];
       const auto visible_id = static_cast<std::uint16_t>(k + 1);
       Image<std::uint8_t> visib(w, h, 1, 0);
-      int px_visib = 0;
       for (int y = 0; y < h; ++y) {
         for (int x = 0; x < w; ++x) {
           if (result.instance.at(x, y) == visible_id) {
             visib.at(x, y) = 255;
-            ++px_visib;
+            ++bi.px_count_visib;
           }
         }
       }
-      render::WriteMask(visib, dir / "mask_visib" / fmt::format("{}_{}.png", id, Id(int(k))));
-      nlohmann::ordered_json entry;
-      entry["bbox_visib"] = BBox(w, h, [&](int x, int y) { return visib.at(x, y) > 0; });
-      entry["px_count_visib"] = px_visib;
+      const std::string mask = bop::MaskName(v, static_cast<int>(k));
+      render::WriteMask(visib, dir / "mask_visib" / mask);
+      bi.bbox_visib = bop::MaskBox(visib);
       if (setup.render.amodal_masks) {
         const auto& full = amodal[k];
-        int px_all = 0;
-        for (std::size_t p = 0; p < full.size(); ++p) px_all += full.data()[p] > 0;
-        render::WriteMask(full, dir / "mask" / fmt::format("{}_{}.png", id, Id(int(k))));
-        entry["bbox_obj"] = BBox(w, h, [&](int x, int y) { return full.at(x, y) > 0; });
-        entry["px_count_all"] = px_all;
-        entry["px_count_valid"] = px_all;
-        entry["visib_fract"] = px_all > 0 ? static_cast<double>(px_visib) / px_all : 0.0;
+        for (std::size_t p = 0; p < full.size(); ++p) bi.px_count_all += full.data()[p] > 0;
+        render::WriteMask(full, dir / "mask" / mask);
+        bi.amodal = true;
+        bi.bbox_obj = bop::MaskBox(full);
       }
-      info.push_back(entry);
     }
-    const Eigen::Matrix3d rcw = camera_from_world.linear();
-    cameras[std::to_string(v)] = {
-        {"cam_K",
-         {intrinsics.fx, 0.0, intrinsics.cx, 0.0, intrinsics.fy, intrinsics.cy, 0.0, 0.0, 1.0}},
-        {"cam_R_w2c", Rotation(rcw)},
-        {"cam_t_w2c", TranslationMm(camera_from_world.translation())},
-        {"depth_scale", setup.render.depth_scale_m * 1000.0},
-        {"width", w},
-        {"height", h}};
-    gts[std::to_string(v)] = gt;
-    infos[std::to_string(v)] = info;
     summary->times.encode += SecondsSince(t0);
     ++summary->images;
     log::Debug("scene {} view {}: {} tries, {} instances visible, {:.1f} Mrays", record.index, v,
@@ -241,15 +198,17 @@ void BopSceneRenderer::Render(const scene::SceneRecord& record, const std::files
   meta["classes"] = nlohmann::ordered_json::array();
   for (const auto& o : record.objects) meta["classes"].push_back(o.name);
   WriteFileAtomic(dir / "scene_meta.json", meta.dump(2) + "\n");
-  WriteFileAtomic(dir / "scene_camera.json", cameras.dump(2) + "\n");
-  WriteFileAtomic(dir / "scene_gt.json", gts.dump(2) + "\n");
+  const bop::SceneFiles files = bop::SceneJson(bop_views);
+  WriteFileAtomic(dir / bop::kCameraFile, files.camera);
+  WriteFileAtomic(dir / bop::kGtFile, files.gt);
   // Written last: its presence marks the scene as complete.
-  WriteFileAtomic(done_marker, infos.dump(2) + "\n");
+  WriteFileAtomic(done_marker, files.gt_info);
   summary->times.encode += SecondsSince(t0);
   ++summary->scenes;
 }
 
-RenderRunSummary RunRender(const render::RenderSetup& setup, const RenderRunOptions& options) {
+RenderRunSummary RunRender(const render::RenderSetup& config, const RenderRunOptions& options) {
+  const render::RenderSetup setup = WithOverrides(config, options.render);
   RenderRunSummary summary;
   // Folders stand for the scene_*.json files in them, in name order.
   std::vector<std::filesystem::path> scene_files;
@@ -274,7 +233,7 @@ RenderRunSummary RunRender(const render::RenderSetup& setup, const RenderRunOpti
   for (const auto& scene_file : scene_files) {
     const scene::SceneRecord record = scene::ReadSceneFile(scene_file);
     const auto dir = options.out / SceneFolderName(record.index);
-    if (std::filesystem::exists(dir / "scene_gt_info.json")) {
+    if (std::filesystem::exists(dir / bop::kGtInfoFile)) {
       ++summary.skipped;
       continue;
     }
@@ -295,7 +254,7 @@ RenderRunSummary RunRender(const render::RenderSetup& setup, const RenderRunOpti
       specs_of_objects = record.objects;
       std::vector<const Mesh*> meshes;
       for (const auto& o : objects) meshes.push_back(&o.mesh);
-      renderer = std::make_unique<BopSceneRenderer>(setup, meshes, options);
+      renderer = std::make_unique<BopSceneRenderer>(setup, meshes);
     }
     summary.times.setup += SecondsSince(t0);
     try {

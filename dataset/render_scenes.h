@@ -13,14 +13,24 @@
 
 namespace cad2skill::dataset {
 
+// The render settings a run may override (the CLI's flags, the pipeline's generate section);
+// 0 or "": the config's.
+struct RenderOverrides {
+  int views = 0;         // render.views
+  int spp = 0;           // render.spp
+  std::string renderer;  // render.renderer: pathtrace or raster
+  int width = 0;         // camera.width / height (intrinsics scaled to the new size)
+  int height = 0;
+};
+
+// The config's render setup with the overrides applied: the one place where "0 means the
+// config" is resolved. Throws UsageError for a size with one side.
+render::RenderSetup WithOverrides(render::RenderSetup setup, const RenderOverrides& overrides);
+
 struct RenderRunOptions {
   std::vector<std::filesystem::path> scenes;  // scene_NNNN.json files from `drop`
   std::filesystem::path out;
-  int views = 0;         // 0: render.views from the config
-  int spp = 0;           // 0: render.spp
-  std::string renderer;  // "": render.renderer; pathtrace or raster
-  int width = 0;         // 0: camera.width / height (intrinsics scaled to a new size)
-  int height = 0;
+  RenderOverrides render;
 };
 
 // Seconds spent per stage, summed over the images.
@@ -31,6 +41,16 @@ struct StageTimes {
   double denoise = 0;
   double masks = 0;   // amodal masks
   double encode = 0;  // image and JSON writing
+
+  StageTimes& operator+=(const StageTimes& o) {
+    setup += o.setup;
+    cameras += o.cameras;
+    render += o.render;
+    denoise += o.denoise;
+    masks += o.masks;
+    encode += o.encode;
+    return *this;
+  }
 };
 
 struct RenderRunSummary {
@@ -47,9 +67,9 @@ std::string SceneFolderName(int index);
 // Renders scenes of one set of objects into BOP scene folders; the meshes' BVHs are built once.
 class BopSceneRenderer {
  public:
-  // `meshes` are indexed by class id and must outlive the renderer.
-  BopSceneRenderer(const render::RenderSetup& setup, const std::vector<const Mesh*>& meshes,
-                   const RenderRunOptions& options);
+  // `setup` with its overrides applied (WithOverrides); `meshes` are indexed by class id and must
+  // outlive the renderer.
+  BopSceneRenderer(const render::RenderSetup& setup, const std::vector<const Mesh*>& meshes);
   ~BopSceneRenderer();
   // Renders every view of `record` into `dir` (scene_gt_info.json written last). Adds to the
   // summary's counts and stage times.

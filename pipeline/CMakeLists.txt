@@ -1,5 +1,5 @@
 cad2skill_library(cad2skill_pipeline
-  SOURCES pipeline.cc report.cc
+  SOURCES stage.cc pipeline.cc report.cc
   PUBLIC cad2skill_dataset nlohmann_json::nlohmann_json
   PRIVATE Threads::Threads cad2skill_demo cad2skill_task cad2skill_detect cad2skill_assets)
 

@@ -20,6 +20,10 @@
 
 #include <Eigen/Core>
 
+#include "dataset/generate.h"
+#include "pipeline/stage.h"
+#include "train_export/trainer.h"
+
 namespace cad2skill::pipeline {
 
 struct PipelineConfig {
@@ -32,18 +36,25 @@ struct PipelineConfig {
   // the detector sees the hand it will meet as background; -1: 2 without `hand`, else 0.
   int hand_distractors = -1;
 
-  struct Generate {
-    int scenes = 24, views = 25, width = 320, height = 240, spp = 0;
-    std::string renderer = "raster";
-  } generate;
-  struct Train {
-    int epochs = 10, imgsz = 320, batch = 16, max_batches = 0, close_mosaic = 2, threads = 0;
-    std::string model = "n";
-    std::uint64_t seed = 0;
-    // Start: auto (the shipped pretrained weights for `model` when there are some), pretrained,
-    // none, or a checkpoint path (relative to the config); train_export/pretrained.h.
-    std::string weights = "auto";
-  } train;
+  // The generate stage's options as `generate` takes them (the run sets `out` and `progress`).
+  dataset::GenerateOptions generate = [] {
+    dataset::GenerateOptions g;
+    g.scenes = 24;
+    g.render = {/*views=*/25, /*spp=*/0, /*renderer=*/"raster", /*width=*/320, /*height=*/240};
+    return g;
+  }();
+  // The train stage's options as `train` takes them (the run sets the data, the output folder
+  // and the start weights).
+  train_export::TrainOptions train = [] {
+    train_export::TrainOptions t;
+    t.epochs = 10;
+    t.image_size = 320;
+    t.close_mosaic = 2;
+    return t;
+  }();
+  // Start: auto (the shipped pretrained weights for `train.model` when there are some),
+  // pretrained, none, or a checkpoint path (relative to the config); train_export/pretrained.h.
+  std::string train_weights = "auto";
   struct Validate {
     double conf = 0.01;
   } validate;
@@ -95,23 +106,10 @@ struct PipelineOptions {
   bool progress = false;
 };
 
-struct StageRecord {
-  std::string name;
-  std::string status;  // "ran", "skipped" (unchanged), "not run" (outside --from/--until)
-  double seconds = 0;  // of the run that made it
-};
-
 struct PipelineSummary {
   std::vector<StageRecord> stages;
   std::filesystem::path report_html, report_md;
 };
-
-// One stage's key, the one way every stage is keyed: the code's version, the stage's name, its
-// resolved settings (values as read, so comments and formatting do not count), the keys of the
-// stages it reads, and the content (SHA-256) of the input files it reads, so a changed mesh
-// file re-runs generate. Throws Error naming a missing input file.
-std::string StageKey(const std::string& stage, const std::vector<std::string>& settings,
-                     const std::vector<std::filesystem::path>& files);
 
 // Throws Error for a stage that needs an earlier one which has not run (with --from), naming it.
 PipelineSummary RunPipeline(const PipelineConfig& config, const PipelineOptions& options);

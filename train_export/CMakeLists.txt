@@ -2,7 +2,7 @@ find_package(OpenCV 4 CONFIG REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(Torch CONFIG REQUIRED)
 
 cad2skill_library(cad2skill_train_export
-  SOURCES yolo_dataset.cc train_data.cc trainer.cc pretrained.cc torch/yolo_net.cc torch/loss.cc
+  SOURCES bop.cc yolo_dataset.cc train_data.cc trainer.cc pretrained.cc torch/yolo_net.cc torch/loss.cc
   PUBLIC cad2skill_annotate cad2skill_render cad2skill_detect cad2skill_core
   PRIVATE nlohmann_json::nlohmann_json opencv_core opencv_imgproc opencv_imgcodecs torch)
 # The shipped pretrained weights (assets/models/); $CAD2SKILL_MODELS_DIR overrides at run time.

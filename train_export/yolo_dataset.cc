@@ -22,6 +22,8 @@
 #include "core/temp_files.h"
 #include "core/yaml_text.h"
 #include "render/image_io.h"
+#include "train_export/bop.h"
+#include "train_export/bop_json.h"
 
 namespace cad2skill::train_export {
 namespace fs = std::filesystem;
@@ -73,19 +75,14 @@ void LinkOrCopy(const fs::path& from, const fs::path& to) {
 // (cam_R_m2c, cam_t_m2c in mm), in the pixel-corner convention.
 std::optional<OrientedBox> ProjectedMeshBox(const ordered_json& cam, const ordered_json& gt,
                                             const Mesh& mesh, const fs::path& file) {
-  const auto& k = Key(cam, "cam_K", file);
-  const auto& r = Key(gt, "cam_R_m2c", file);
-  const auto& t = Key(gt, "cam_t_m2c", file);
-  Eigen::Matrix3d rot;
-  for (int i = 0; i < 9; ++i) rot(i / 3, i % 3) = r[i].get<double>();
-  const Eigen::Vector3d trans(t[0].get<double>() / 1000, t[1].get<double>() / 1000,
-                              t[2].get<double>() / 1000);
+  const CameraIntrinsics k = bop::ReadIntrinsics(cam, file);
+  const Pose camera_from_object = bop::ReadCameraFromObject(gt, file);
   std::vector<Eigen::Vector2d> pts;
   for (const auto& p : mesh.positions) {
-    const Eigen::Vector3d c = rot * p.cast<double>() + trans;
+    const Eigen::Vector3d c =
+        camera_from_object.linear() * p.cast<double>() + camera_from_object.translation();
     if (c.z() <= 0) continue;
-    pts.emplace_back(k[0].get<double>() * c.x() / c.z() + k[2].get<double>() + 0.5,
-                     k[4].get<double>() * c.y() / c.z() + k[5].get<double>() + 0.5);
+    pts.emplace_back(k.fx * c.x() / c.z() + k.cx + 0.5, k.fy * c.y() / c.z() + k.cy + 0.5);
   }
   if (pts.empty()) return std::nullopt;
   return annotate::MinAreaRect(pts);
@@ -146,9 +143,9 @@ SceneLabels ConvertBopScene(const fs::path& bop_scene, int scene_index, const st
   if (config.source == ObbSource::kMesh && !meshes_by_class) {
     throw Error("obb_source: mesh needs the object meshes (use generate, or a mask source)");
   }
-  const auto cameras_file = bop_scene / "scene_camera.json";
-  const auto gt_file = bop_scene / "scene_gt.json";
-  const auto info_file = bop_scene / "scene_gt_info.json";
+  const auto cameras_file = bop_scene / bop::kCameraFile;
+  const auto gt_file = bop_scene / bop::kGtFile;
+  const auto info_file = bop_scene / bop::kGtInfoFile;
   const ordered_json cameras = ReadJson(cameras_file);
   const ordered_json gts = ReadJson(gt_file);
   const ordered_json infos = ReadJson(info_file);
@@ -163,8 +160,7 @@ SceneLabels ConvertBopScene(const fs::path& bop_scene, int scene_index, const st
   // Views in numeric order.
   std::vector<int> views;
   for (const auto& [key, value] : gts.items()) {
-    views.push_back(static_cast<int>(
-        ParseInteger(key, (bop_scene / "scene_gt.json").string() + ": view id", 0, 999999)));
+    views.push_back(static_cast<int>(ParseInteger(key, gt_file.string() + ": view id", 0, 999999)));
   }
   std::sort(views.begin(), views.end());
   for (int v : views) {
@@ -225,7 +221,7 @@ SceneLabels ConvertBopScene(const fs::path& bop_scene, int scene_index, const st
               cam, gt[k], *meshes_by_class->at(static_cast<std::size_t>(cls->second)), gt_file);
         } else {
           const char* folder = config.source == ObbSource::kFullMask ? "mask" : "mask_visib";
-          const fs::path mask_file = bop_scene / folder / fmt::format("{}_{:06d}.png", id, k);
+          const fs::path mask_file = bop_scene / folder / bop::MaskName(v, static_cast<int>(k));
           box = annotate::MaskOrientedBox(render::ReadMask(mask_file));
         }
         if (!box) {
@@ -463,7 +459,7 @@ FinalizeSummary ExportFromBop(const fs::path& bop_dir, const fs::path& out,
   }
   std::vector<fs::path> scenes;
   for (const auto& e : fs::directory_iterator(bop_dir)) {
-    if (e.is_directory() && fs::exists(e.path() / "scene_gt.json")) scenes.push_back(e.path());
+    if (e.is_directory() && fs::exists(e.path() / bop::kGtFile)) scenes.push_back(e.path());
   }
   std::sort(scenes.begin(), scenes.end());
   if (scenes.empty()) {
@@ -471,9 +467,9 @@ FinalizeSummary ExportFromBop(const fs::path& bop_dir, const fs::path& out,
   }
   std::set<int> obj_ids;
   for (const auto& s : scenes) {
-    const ordered_json gt = ReadJson(s / "scene_gt.json");
+    const ordered_json gt = ReadJson(s / bop::kGtFile);
     for (const auto& [view, list] : gt.items()) {
-      for (const auto& g : list) obj_ids.insert(IntKey(g, "obj_id", s / "scene_gt.json"));
+      for (const auto& g : list) obj_ids.insert(IntKey(g, "obj_id", s / bop::kGtFile));
     }
   }
   std::map<int, int> class_of_obj_id;

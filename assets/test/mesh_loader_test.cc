@@ -21,6 +21,7 @@
 #include "assets/primitives.h"
 #include "core/error.h"
 #include "core/io.h"
+#include "tests/support/test_dir.h"
 
 namespace cad2skill::assets {
 namespace {
@@ -30,11 +31,7 @@ using ::testing::HasSubstr;
 class MeshLoaderTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = std::filesystem::temp_directory_path() /
-           ("cad2skill_loader_" +
-            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
-    std::filesystem::remove_all(dir_);
-    std::filesystem::create_directories(dir_);
+    dir_ = cad2skill::testing::FreshTestDir("cad2skill_loader");
     // A 20 x 30 x 40 (mm) box as OBJ: the source every other format is exported from.
     box_obj_ = dir_ / "box.obj";
     WriteObj(MakeBox({20, 30, 40}), box_obj_);

@@ -17,6 +17,7 @@
 #include "dataset/generate.h"
 #include "dataset/project_config.h"
 #include "dataset/render_scenes.h"
+#include "tests/support/test_dir.h"
 
 namespace cad2skill {
 namespace {
@@ -45,13 +46,7 @@ drop:
 
 class DatasetDir : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           fmt::format("cad2skill_dataset_{}_{}", ::getpid(),
-                       ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
+  void SetUp() override { dir_ = cad2skill::testing::FreshTestDir("cad2skill_dataset"); }
   void TearDown() override { fs::remove_all(dir_); }
   fs::path dir_;
 };

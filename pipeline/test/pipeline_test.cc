@@ -49,6 +49,63 @@ TEST(StageKey, SettingsUpstreamKeysAndFileContentEachChangeIt) {
   fs::remove_all(dir);
 }
 
+// The one rule of every stage: run when new or changed, skipped when done with the same key,
+// forced by --from, refused before --from when not done; a resumable stage keeps its folder
+// only for a run with its own key.
+TEST(StageRunner, RunsSkipsResumesAndForces) {
+  const fs::path dir =
+      fs::temp_directory_path() / ("cad2skill_stage_runner_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  int runs = 0;
+  Stage s{"train", dir / "train", "key1", /*resumable=*/false, [&] {
+            ++runs;
+            WriteFileAtomic(dir / "train" / "out.txt", std::to_string(runs));
+          }};
+  const StageRange all{0, 5, ""};
+  EXPECT_FALSE(StageDone(s));
+  EXPECT_EQ(RunOrSkip(s, 1, all).status, "ran");
+  EXPECT_TRUE(StageDone(s));
+  EXPECT_EQ(StartedKey(s), "key1");
+  EXPECT_EQ(RunOrSkip(s, 1, all).status, "skipped");
+  EXPECT_EQ(runs, 1);
+  // --from this stage (or an earlier one) runs it again.
+  EXPECT_EQ(RunOrSkip(s, 1, StageRange{1, 5, "train"}).status, "ran");
+  EXPECT_EQ(runs, 2);
+  // Before --from: left alone when done; outside --until: not run.
+  EXPECT_EQ(RunOrSkip(s, 1, StageRange{2, 5, "validate"}).status, "skipped");
+  EXPECT_EQ(RunOrSkip(s, 1, StageRange{0, 0, ""}).status, "not run");
+  EXPECT_EQ(runs, 2);
+
+  // A new key: a stage that cannot resume starts from an empty folder.
+  WriteFileAtomic(s.dir / "left_over.txt", "x");
+  s.key = "key2";
+  EXPECT_FALSE(StageDone(s));
+  try {
+    RunOrSkip(s, 1, StageRange{2, 5, "validate"});
+    FAIL() << "a stage before --from that is not done with its key was accepted";
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("--from validate: stage 'train' has not run"));
+  }
+  EXPECT_EQ(RunOrSkip(s, 1, all).status, "ran");
+  EXPECT_FALSE(fs::exists(s.dir / "left_over.txt"));
+
+  // A resumable stage interrupted with its key keeps its folder; with another key it does not.
+  Stage r{"generate", dir / "generate", "g1", /*resumable=*/true, [&] {
+            ++runs;
+            WriteFileAtomic(dir / "generate" / "scene_1.json", "{}");
+            throw Error("interrupted");
+          }};
+  EXPECT_THROW(RunOrSkip(r, 0, all), Error);
+  EXPECT_EQ(StartedKey(r), "g1");
+  EXPECT_FALSE(StageDone(r));
+  r.run = [&] { EXPECT_TRUE(fs::exists(dir / "generate" / "scene_1.json")); };
+  EXPECT_EQ(RunOrSkip(r, 0, all).status, "ran");
+  r.key = "g2";
+  r.run = [&] { EXPECT_FALSE(fs::exists(dir / "generate" / "scene_1.json")); };
+  EXPECT_EQ(RunOrSkip(r, 0, all).status, "ran");
+  fs::remove_all(dir);
+}
+
 }  // namespace
 }  // namespace cad2skill::pipeline
 

@@ -16,6 +16,7 @@
 #include "recording/realsense_bag.h"
 #include "recording/recording.h"
 #include "tests/support/synthetic_bag.h"
+#include "tests/support/test_dir.h"
 
 namespace cad2skill::recording {
 namespace {
@@ -25,13 +26,7 @@ using ::testing::HasSubstr;
 
 class BagTest : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("cad2skill_bag_" + std::to_string(::getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
+  void SetUp() override { dir_ = cad2skill::testing::FreshTestDir("cad2skill_bag"); }
   void TearDown() override { fs::remove_all(dir_); }
   fs::path dir_;
 };

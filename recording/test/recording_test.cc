@@ -13,6 +13,7 @@
 
 #include "core/error.h"
 #include "core/io.h"
+#include "tests/support/test_dir.h"
 
 namespace cad2skill::recording {
 namespace {
@@ -23,10 +24,7 @@ using ::testing::HasSubstr;
 class RecordingTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("cad2skill_rec_" + std::to_string(::getpid()) + "_" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
+    dir_ = cad2skill::testing::FreshTestDir("cad2skill_rec", /*create=*/false);
   }
   void TearDown() override { fs::remove_all(dir_); }
 

@@ -6,6 +6,7 @@
 
 #include "core/error.h"
 #include "core/io.h"
+#include "tests/support/test_dir.h"
 
 namespace cad2skill::render {
 namespace {
@@ -14,13 +15,7 @@ using ::testing::HasSubstr;
 
 class Textures : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ = std::filesystem::temp_directory_path() /
-           ("cad2skill_tex_" +
-            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
-    std::filesystem::remove_all(dir_);
-    std::filesystem::create_directories(dir_);
-  }
+  void SetUp() override { dir_ = cad2skill::testing::FreshTestDir("cad2skill_tex"); }
   void TearDown() override { std::filesystem::remove_all(dir_); }
   void Asset(const std::string& name, bool opacity = false) {
     const auto d = dir_ / name;

@@ -13,6 +13,7 @@
 #include "core/io.h"
 #include "scene/scene_record.h"
 #include "tests/support/cli_runner.h"
+#include "tests/support/test_dir.h"
 
 namespace cad2skill {
 namespace {
@@ -24,13 +25,7 @@ using Result = testing::CliResult;
 
 class Cli : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("cad2skill_e2e_" +
-            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
+  void SetUp() override { dir_ = cad2skill::testing::FreshTestDir("cad2skill_e2e"); }
   void TearDown() override { fs::remove_all(dir_); }
 
   Result Run(const std::string& args) { return testing::RunCli(dir_, args); }

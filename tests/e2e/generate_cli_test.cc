@@ -19,6 +19,7 @@
 #include "core/io.h"
 #include "dataset/generate.h"
 #include "tests/support/cli_runner.h"
+#include "tests/support/test_dir.h"
 
 namespace cad2skill {
 namespace {
@@ -30,13 +31,7 @@ using Result = testing::CliResult;
 
 class GenerateCli : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           fmt::format("cad2skill_gen_{}_{}", ::getpid(),
-                       ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
+  void SetUp() override { dir_ = cad2skill::testing::FreshTestDir("cad2skill_gen"); }
   void TearDown() override { fs::remove_all(dir_); }
 
   Result Run(const std::string& args) { return testing::RunCli(dir_, args); }

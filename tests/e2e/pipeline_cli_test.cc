@@ -23,6 +23,7 @@
 
 #include "core/io.h"
 #include "tests/support/cli_runner.h"
+#include "tests/support/test_dir.h"
 
 namespace cad2skill {
 namespace {
@@ -32,13 +33,7 @@ using ::testing::HasSubstr;
 
 class PipelineCli : public ::testing::Test {
  protected:
-  void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           fmt::format("cad2skill_e2e_pipeline_{}_{}", ::getpid(),
-                       ::testing::UnitTest::GetInstance()->current_test_info()->name());
-    fs::remove_all(dir_);
-    fs::create_directories(dir_);
-  }
+  void SetUp() override { dir_ = cad2skill::testing::FreshTestDir("cad2skill_e2e_pipeline"); }
   void TearDown() override { fs::remove_all(dir_); }
   testing::CliResult Run(const std::string& args) { return testing::RunCli(dir_, args); }
   static std::string Config() {

@@ -8,6 +8,9 @@
 #include "core/error.h"
 #include "core/io.h"
 #include "render/image_io.h"
+#include "tests/support/test_dir.h"
+#include "train_export/bop.h"
+#include "train_export/bop_json.h"
 
 namespace cad2skill::train_export {
 namespace {
@@ -37,10 +40,7 @@ TEST(Split, KeepsScenesWholeWithTheExactFraction) {
 class Bop : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("cad2skill_bop_" +
-            std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
-    fs::remove_all(dir_);
+    dir_ = cad2skill::testing::FreshTestDir("cad2skill_bop", /*create=*/false);
   }
   void TearDown() override { fs::remove_all(dir_); }
 
@@ -149,6 +149,54 @@ TEST_F(Bop, ErrorsNameTheProblem) {
   } catch (const Error& e) {
     EXPECT_THAT(e.what(), HasSubstr("2 of 2 scenes are not finished (e.g. 0, 1)"));
   }
+}
+
+// The BOP writer and reader share one definition: what SceneJson writes reads back as the same
+// camera and pose; a damaged pose is an Error naming the file and the key.
+TEST(BopFormat, WhatIsWrittenReadsBack) {
+  bop::View view;
+  view.intrinsics = {64, 48, 50.0, 51.0, 31.5, 23.5};
+  view.camera_from_world.translation() = Eigen::Vector3d(0.1, -0.2, 0.9);
+  bop::Instance inst;
+  inst.camera_from_object = Pose(Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized()));
+  inst.camera_from_object.translation() = Eigen::Vector3d(0.01, 0.02, 0.5);
+  inst.obj_id = 3;
+  Image<std::uint8_t> mask(64, 48, 1, 0);
+  for (int y = 10; y < 15; ++y)
+    for (int x = 20; x < 30; ++x) mask.at(x, y) = 255;
+  inst.bbox_visib = bop::MaskBox(mask);
+  EXPECT_EQ(inst.bbox_visib, (std::array<int, 4>{20, 10, 10, 5}));
+  EXPECT_EQ(bop::MaskBox(Image<std::uint8_t>(4, 4, 1, 0)), (std::array<int, 4>{-1, -1, -1, -1}));
+  inst.px_count_visib = 50;
+  inst.amodal = true;
+  inst.px_count_all = 100;
+  view.instances = {inst};
+  const bop::SceneFiles files = bop::SceneJson({view, view});
+  const auto cameras = nlohmann::ordered_json::parse(files.camera);
+  const auto gts = nlohmann::ordered_json::parse(files.gt);
+  const auto infos = nlohmann::ordered_json::parse(files.gt_info);
+  ASSERT_TRUE(cameras.contains("1"));
+  const CameraIntrinsics k = bop::ReadIntrinsics(cameras["1"], "scene_camera.json");
+  EXPECT_EQ(k.fx, 50.0);
+  EXPECT_EQ(k.fy, 51.0);
+  EXPECT_EQ(k.cx, 31.5);
+  EXPECT_EQ(k.cy, 23.5);
+  const Pose back = bop::ReadCameraFromObject(gts["0"][0], "scene_gt.json");
+  EXPECT_TRUE(back.isApprox(inst.camera_from_object, 1e-12));
+  EXPECT_EQ(gts["0"][0]["obj_id"], 3);
+  EXPECT_DOUBLE_EQ(infos["0"][0]["visib_fract"].get<double>(), 0.5);
+  EXPECT_EQ(bop::MaskName(2, 7), "000002_000007.png");
+
+  auto damaged = gts["0"][0];
+  damaged["cam_R_m2c"] = {1.0};
+  try {
+    bop::ReadCameraFromObject(damaged, "scene_gt.json");
+    FAIL() << "a 1-element rotation was accepted";
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("scene_gt.json: key 'cam_R_m2c': expected 9 finite numbers"));
+  }
+  damaged.erase("cam_t_m2c");
+  EXPECT_THROW(bop::ReadCameraFromObject(damaged, "scene_gt.json"), Error);
 }
 
 }  // namespace
