@@ -101,6 +101,38 @@ std::optional<OrientedBox> IdOrientedBox(const Image<std::uint16_t>& ids, std::u
   return BoxOfPixels(ids.width(), ids.height(), [&](int x, int y) { return ids.at(x, y) == id; });
 }
 
+std::vector<std::optional<OrientedBox>> IdOrientedBoxes(const Image<std::uint16_t>& ids,
+                                                        std::uint16_t max_id) {
+  // Per id, the points BoxOfPixels makes, in its order: row by row, each row's first and last.
+  std::vector<std::vector<Eigen::Vector2d>> pts(max_id);
+  std::vector<int> first(static_cast<std::size_t>(max_id) + 1, -1), last(first.size(), -1);
+  std::vector<std::uint16_t> seen;  // the ids of this row, in no order
+  for (int y = 0; y < ids.height(); ++y) {
+    for (int x = 0; x < ids.width(); ++x) {
+      const std::uint16_t id = ids.at(x, y);
+      if (id == 0 || id > max_id) continue;
+      if (first[id] < 0) {
+        first[id] = x;
+        seen.push_back(id);
+      }
+      last[id] = x;
+    }
+    for (const std::uint16_t id : seen) {
+      auto& p = pts[id - 1u];
+      p.emplace_back(first[id], y);
+      p.emplace_back(first[id], y + 1);
+      p.emplace_back(last[id] + 1, y);
+      p.emplace_back(last[id] + 1, y + 1);
+      first[id] = last[id] = -1;
+    }
+    seen.clear();
+  }
+  std::vector<std::optional<OrientedBox>> boxes(max_id);
+  for (std::size_t k = 0; k < pts.size(); ++k)
+    if (!pts[k].empty()) boxes[k] = MinAreaRect(pts[k]);
+  return boxes;
+}
+
 std::string YoloObbLine(int class_id, const OrientedBox& box, int image_width, int image_height) {
   std::string line = std::to_string(class_id);
   for (const auto& c : box.Corners()) {

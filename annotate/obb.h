@@ -23,6 +23,10 @@ OrientedBox MinAreaRect(const std::vector<Eigen::Vector2d>& points);
 std::optional<OrientedBox> MaskOrientedBox(const Image<std::uint8_t>& mask);
 // The same for the pixels equal to `id` in an id image.
 std::optional<OrientedBox> IdOrientedBox(const Image<std::uint16_t>& ids, std::uint16_t id);
+// IdOrientedBox of every id 1..max_id in one pass over the image (element id - 1; ids above
+// max_id are ignored): the same boxes as one call per id.
+std::vector<std::optional<OrientedBox>> IdOrientedBoxes(const Image<std::uint16_t>& ids,
+                                                        std::uint16_t max_id);
 
 // One label line. Corners are divided by width and height and clipped to [0, 1].
 std::string YoloObbLine(int class_id, const OrientedBox& box, int image_width, int image_height);

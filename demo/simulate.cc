@@ -82,11 +82,6 @@ FramePoses PosesAt(const Timeline& tl, double frame) {
   return fp;
 }
 
-std::uint8_t ToByte(float linear, float exposure) {
-  const float v = render::DisplayValue(linear * exposure);
-  return static_cast<std::uint8_t>(std::lround(std::clamp(v, 0.f, 1.f) * 255.f));
-}
-
 // The run's identity: resolved config, seed, image size and renderer. A record of another
 // demonstration in `out` is refused; otherwise the record and the resolved config are written.
 void CheckAndWriteRunRecord(const DemoConfig& config, const Timeline& tl,
@@ -256,7 +251,8 @@ FrameStats WriteFrame(const FrameContext& c, recording::RecordingWriter& writer,
   tp = Clock::now();
   Image<std::uint8_t> rgb(cam.width, cam.height, 3);
   const auto exposure = static_cast<float>(c.config.look.exposure);
-  for (std::size_t i = 0; i < rgb.size(); ++i) rgb.data()[i] = ToByte(color.data()[i], exposure);
+  for (std::size_t i = 0; i < rgb.size(); ++i)
+    rgb.data()[i] = render::DisplayByte(color.data()[i] * exposure);
   // Labels of every instance seen by at least min_pixels, and the depth statistics.
   std::vector<int> pixels(hand + 3, 0), valid(hand + 3, 0);
   for (int y = 0; y < cam.height; ++y) {
@@ -267,9 +263,10 @@ FrameStats WriteFrame(const FrameContext& c, recording::RecordingWriter& writer,
     }
   }
   std::string labels;
+  const auto boxes = annotate::IdOrientedBoxes(r.instance, static_cast<std::uint16_t>(hand + 1));
   for (std::size_t k = 0; k <= hand; ++k) {
     if (pixels[k + 1] < c.min_pixels) continue;
-    const auto box = annotate::IdOrientedBox(r.instance, static_cast<std::uint16_t>(k + 1));
+    const auto& box = boxes[k];
     if (!box) continue;
     const int cls = k == hand ? c.hand_class : tl.instance_object[k];
     labels += annotate::YoloObbLine(cls, *box, cam.width, cam.height) + "\n";

@@ -13,6 +13,6 @@ set_source_files_properties(denoise.cc PROPERTIES COMPILE_OPTIONS -fno-trapping-
 if(CAD2SKILL_TESTS)
   cad2skill_test(render_test
     SOURCES test/bsdf_test.cc test/path_tracer_test.cc test/material_test.cc test/rasterizer_test.cc test/renderer_test.cc
-      test/denoise_test.cc test/randomize_test.cc
+      test/denoise_test.cc test/randomize_test.cc test/image_io_test.cc
     LIBS cad2skill_render cad2skill_assets opencv_core opencv_imgcodecs)
 endif()

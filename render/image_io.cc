@@ -1,6 +1,8 @@
 #include "render/image_io.h"
 
 #include <algorithm>
+#include <array>
+#include <bit>
 #include <cmath>
 #include <vector>
 
@@ -60,8 +62,66 @@ float DisplayValue(float x) {
   return SrgbOetf(mapped);
 }
 
+namespace {
+
+// The formula DisplayByte stands for.
+std::uint8_t DisplayByteOf(float x) {
+  return static_cast<std::uint8_t>(std::lround(255.f * std::clamp(DisplayValue(x), 0.f, 1.f)));
+}
+
+constexpr float kDisplaySaturated = 1e6f;  // DisplayValue > 1 long before; overflows near 1e19
+
+// thresholds[b - 1]: the least non-negative float whose byte is b or more (b = 1..255). The
+// bit patterns of non-negative floats are ordered as the floats, so bisection over them finds
+// the exact float where the byte steps up.
+const std::array<float, 255>& DisplayThresholds() {
+  static const std::array<float, 255> thresholds = [] {
+    std::array<float, 255> t{};
+    const auto bits = [](float f) { return std::bit_cast<std::uint32_t>(f); };
+    const auto value = [](std::uint32_t u) { return std::bit_cast<float>(u); };
+    for (int b = 1; b <= 255; ++b) {
+      std::uint32_t lo = 0, hi = bits(kDisplaySaturated);  // byte(lo) < b <= byte(hi)
+      if (DisplayByteOf(value(hi)) < b) {
+        t[static_cast<std::size_t>(b - 1)] = kDisplaySaturated;
+        continue;
+      }
+      while (hi - lo > 1) {
+        const std::uint32_t mid = lo + (hi - lo) / 2;
+        (DisplayByteOf(value(mid)) >= b ? hi : lo) = mid;
+      }
+      t[static_cast<std::size_t>(b - 1)] = value(hi);
+    }
+    return t;
+  }();
+  return thresholds;
+}
+
+}  // namespace
+
+std::uint8_t DisplayByte(float x) {
+  if (!(x > 0)) return DisplayByteOf(0.f);
+  if (x >= kDisplaySaturated) return 255;
+  const auto& t = DisplayThresholds();
+  const auto i = static_cast<std::size_t>(std::upper_bound(t.begin(), t.end(), x) - t.begin());
+  // The formula is monotonic only up to its rounding: within a few hundred floats of a step it
+  // may go up and down again (measured: up to ~200 floats). There the formula itself decides.
+  constexpr std::uint32_t kNearStep = 4096;  // floats
+  const auto bits = std::bit_cast<std::uint32_t>(x);
+  const auto near = [&](float step) {
+    const auto s = std::bit_cast<std::uint32_t>(step);
+    return (bits > s ? bits - s : s - bits) <= kNearStep;
+  };
+  if ((i > 0 && near(t[i - 1])) || (i < t.size() && near(t[i]))) return DisplayByteOf(x);
+  return static_cast<std::uint8_t>(i);
+}
+
 void WriteColor(const Image<float>& rgb, const std::filesystem::path& file, int jpeg_quality) {
-  const cv::Mat m = ToBgr8(rgb, DisplayValue);
+  cv::Mat m(rgb.height(), rgb.width(), CV_8UC3);
+  for (int y = 0; y < rgb.height(); ++y) {
+    auto* row = m.ptr<std::uint8_t>(y);
+    for (int x = 0; x < rgb.width(); ++x)
+      for (int c = 0; c < 3; ++c) row[3 * x + (2 - c)] = DisplayByte(rgb.at(x, y, c));
+  }
   Encode(m, file, {cv::IMWRITE_JPEG_QUALITY, jpeg_quality});
 }
 

@@ -2,6 +2,7 @@
 // PNG), 16-bit depth PNGs with a scale, 8- and 16-bit masks. Files are written atomically.
 #pragma once
 
+#include <cstdint>
 #include <filesystem>
 
 #include "core/image.h"
@@ -10,6 +11,13 @@ namespace cad2skill::render {
 
 // ACES-fitted filmic curve then the sRGB transfer function: linear radiance to [0, 1].
 float DisplayValue(float linear);
+// The display byte of a linear value: round(255 * DisplayValue(linear)), with NaN and
+// negatives 0 and beyond 1e6 255, by a binary search over the 255 thresholds where the byte
+// changes (found once, by bisection over the floats with DisplayValue itself), and the formula
+// itself within 4,096 floats of a threshold, where its rounding makes it step back and forth:
+// the same bytes as the formula (checked on every float below 1e6), without its power function
+// per channel.
+std::uint8_t DisplayByte(float linear);
 
 // Writes linear RGB as an 8-bit sRGB image; the format follows the extension (.jpg or .png).
 void WriteColor(const Image<float>& linear_rgb, const std::filesystem::path& file,

@@ -118,5 +118,32 @@ TEST(Obb, LabelLinesRoundTripAndClip) {
   EXPECT_THROW(ParseYoloObbLine("1 0 0 0 0 0 0 0 1.5", "z"), Error);
 }
 
+// One pass over an id image gives each id the box one call per id gives.
+TEST(Obb, IdBoxesInOnePassAreThoseOfOneCallPerId) {
+  Image<std::uint16_t> ids(97, 61, 1, 0);
+  // Overlapping discs and bars of five ids, drawn in turn; id 6 is beyond max_id.
+  const int cx[6] = {20, 30, 70, 50, 10, 80}, cy[6] = {20, 30, 40, 10, 50, 55};
+  const int radius[6] = {12, 9, 15, 6, 8, 5};
+  for (int k = 0; k < 6; ++k)
+    for (int y = 0; y < ids.height(); ++y)
+      for (int x = 0; x < ids.width(); ++x)
+        if ((x - cx[k]) * (x - cx[k]) + 3 * (y - cy[k]) * (y - cy[k]) <= radius[k] * radius[k] ||
+            (k == 3 && y == 44 && x > 5))
+          ids.at(x, y) = static_cast<std::uint16_t>(k + 1);
+  const auto boxes = IdOrientedBoxes(ids, 7);
+  ASSERT_EQ(boxes.size(), 7u);
+  for (std::uint16_t id = 1; id <= 7; ++id) {
+    const auto one = IdOrientedBox(ids, id);
+    ASSERT_EQ(one.has_value(), boxes[id - 1u].has_value()) << id;
+    if (!one) continue;
+    EXPECT_EQ(one->center, boxes[id - 1u]->center) << id;
+    EXPECT_EQ(one->width, boxes[id - 1u]->width) << id;
+    EXPECT_EQ(one->height, boxes[id - 1u]->height) << id;
+    EXPECT_EQ(one->angle_rad, boxes[id - 1u]->angle_rad) << id;
+  }
+  EXPECT_FALSE(boxes[6].has_value());             // id 7 is nowhere
+  EXPECT_EQ(IdOrientedBoxes(ids, 2).size(), 2u);  // ids above max_id are left out
+}
+
 }  // namespace
 }  // namespace cad2skill::annotate
