@@ -1,7 +1,9 @@
 #include "assets/import_guard.h"
 
+#include <algorithm>
 #include <cerrno>
 #include <charconv>
+#include <cmath>
 #include <cstdint>
 #include <cstdlib>
 #include <cstring>
@@ -131,6 +133,81 @@ bool ReadVector(const std::string& bytes, std::size_t* at, std::vector<T>* v) {
   // An empty vector's data() may be null, which memcpy must not get even for 0 bytes.
   if (n > 0) std::memcpy(static_cast<void*>(v->data()), bytes.data() + *at, n * sizeof(T));
   *at += n * sizeof(T);
+  return true;
+}
+
+// Strings and plain values in the same framing as AppendVector.
+void AppendString(std::string* out, const std::string& s) {
+  AppendVector(out, std::vector<char>(s.begin(), s.end()));
+}
+
+bool ReadString(const std::string& bytes, std::size_t* at, std::string* s) {
+  std::vector<char> v;
+  if (!ReadVector(bytes, at, &v)) return false;
+  s->assign(v.begin(), v.end());
+  return true;
+}
+
+template <typename T>
+void AppendValue(std::string* out, const T& value) {
+  AppendVector(out, std::vector<T>{value});
+}
+
+template <typename T>
+bool ReadValue(const std::string& bytes, std::size_t* at, T* value) {
+  std::vector<T> v;
+  if (!ReadVector(bytes, at, &v) || v.size() != 1) return false;
+  *value = v[0];
+  return true;
+}
+
+void AppendMaterials(std::string* out, const std::vector<MaterialInfo>& materials) {
+  AppendValue<std::uint64_t>(out, materials.size());
+  for (const MaterialInfo& m : materials) {
+    AppendString(out, m.name);
+    AppendVector(out, std::vector<double>(m.base_color.begin(), m.base_color.end()));
+    AppendVector(out, std::vector<double>{m.metallic.value_or(NAN), m.roughness.value_or(NAN),
+                                          m.emissive[0], m.emissive[1], m.emissive[2], m.opacity});
+    AppendValue<std::uint64_t>(out, m.triangles);
+    AppendValue<std::uint64_t>(out, m.textures.size());
+    for (const TextureRef& t : m.textures) {
+      AppendString(out, t.kind);
+      AppendString(out, t.path);
+      AppendValue<std::uint8_t>(out, static_cast<std::uint8_t>(t.embedded | (t.found << 1)));
+    }
+  }
+}
+
+bool ReadMaterials(const std::string& bytes, std::size_t* at, std::vector<MaterialInfo>* out) {
+  std::uint64_t n = 0;
+  if (!ReadValue(bytes, at, &n) || n > bytes.size()) return false;
+  for (std::uint64_t i = 0; i < n; ++i) {
+    MaterialInfo m;
+    std::vector<double> base, values;
+    std::uint64_t triangles = 0, textures = 0;
+    if (!ReadString(bytes, at, &m.name) || !ReadVector(bytes, at, &base) || base.size() != 4 ||
+        !ReadVector(bytes, at, &values) || values.size() != 6 ||
+        !ReadValue(bytes, at, &triangles) || !ReadValue(bytes, at, &textures) ||
+        textures > bytes.size())
+      return false;
+    std::copy(base.begin(), base.end(), m.base_color.begin());
+    if (!std::isnan(values[0])) m.metallic = values[0];
+    if (!std::isnan(values[1])) m.roughness = values[1];
+    m.emissive = {values[2], values[3], values[4]};
+    m.opacity = values[5];
+    m.triangles = static_cast<std::size_t>(triangles);
+    for (std::uint64_t k = 0; k < textures; ++k) {
+      TextureRef t;
+      std::uint8_t flags = 0;
+      if (!ReadString(bytes, at, &t.kind) || !ReadString(bytes, at, &t.path) ||
+          !ReadValue(bytes, at, &flags))
+        return false;
+      t.embedded = flags & 1;
+      t.found = (flags & 2) != 0;
+      m.textures.push_back(std::move(t));
+    }
+    out->push_back(std::move(m));
+  }
   return true;
 }
 
@@ -359,6 +436,7 @@ ImportResult ImportInChild(const std::filesystem::path& file, const std::string&
     AppendVector(&out, r.mesh.normals);
     AppendVector(&out, r.mesh.uvs);
     AppendVector(&out, r.mesh.triangles);
+    AppendMaterials(&out, r.materials);
     return out;
   });
   ImportResult r;
@@ -370,7 +448,8 @@ ImportResult ImportInChild(const std::filesystem::path& file, const std::string&
     at = sizeof meshes;
   }
   ok = ok && ReadVector(bytes, &at, &r.mesh.positions) && ReadVector(bytes, &at, &r.mesh.normals) &&
-       ReadVector(bytes, &at, &r.mesh.uvs) && ReadVector(bytes, &at, &r.mesh.triangles);
+       ReadVector(bytes, &at, &r.mesh.uvs) && ReadVector(bytes, &at, &r.mesh.triangles) &&
+       ReadMaterials(bytes, &at, &r.materials);
   if (!ok) throw Error(fmt::format("{}: {} sent a short result", what.subject, what.worker));
   r.source_meshes = static_cast<std::size_t>(meshes);
   return r;

@@ -9,6 +9,7 @@
 #include <functional>
 #include <string>
 
+#include "assets/mesh_loader.h"
 #include "core/mesh.h"
 
 namespace cad2skill::assets {
@@ -22,6 +23,7 @@ void CheckPlyHeader(const std::filesystem::path& file);
 struct ImportResult {
   Mesh mesh;
   std::size_t source_meshes = 0;
+  std::vector<MaterialInfo> materials;
 };
 
 // Runs `import` in a forked child and returns what it made. A child that throws gives an Error

@@ -23,7 +23,7 @@ std::string Lower(std::string s) {
 }
 
 void AppendNode(const aiScene& scene, const aiNode& node, const aiMatrix4x4& parent, Mesh& out,
-                std::size_t* meshes) {
+                std::size_t* meshes, std::vector<std::size_t>* material_triangles) {
   const aiMatrix4x4 world = parent * node.mTransformation;
   aiMatrix3x3 normal_matrix(world);
   normal_matrix.Inverse().Transpose();
@@ -55,6 +55,8 @@ void AppendNode(const aiScene& scene, const aiNode& node, const aiMatrix4x4& par
     }
     if (part.triangles.empty()) continue;
     ++*meshes;
+    if (mesh.mMaterialIndex < material_triangles->size())
+      (*material_triangles)[mesh.mMaterialIndex] += part.triangles.size();
     if (out.positions.empty()) {
       out = std::move(part);
     } else {
@@ -62,11 +64,60 @@ void AppendNode(const aiScene& scene, const aiNode& node, const aiMatrix4x4& par
     }
   }
   for (unsigned c = 0; c < node.mNumChildren; ++c) {
-    AppendNode(scene, *node.mChildren[c], world, out, meshes);
+    AppendNode(scene, *node.mChildren[c], world, out, meshes, material_triangles);
   }
 }
 
-Mesh LoadWithAssimp(const std::filesystem::path& file, std::size_t* meshes) {
+// What `mesh-info` lists of a material: the PBR values where the file has them (glTF), else the
+// classic ones, and every texture it names with whether it is there.
+MaterialInfo ReadMaterial(const aiScene& scene, const aiMaterial& m,
+                          const std::filesystem::path& file) {
+  MaterialInfo info;
+  aiString name;
+  if (m.Get(AI_MATKEY_NAME, name) == AI_SUCCESS) info.name = name.C_Str();
+  aiColor4D c;
+  if (m.Get(AI_MATKEY_BASE_COLOR, c) == AI_SUCCESS ||
+      m.Get(AI_MATKEY_COLOR_DIFFUSE, c) == AI_SUCCESS)
+    info.base_color = {c.r, c.g, c.b, c.a};
+  ai_real v = 0;
+  if (m.Get(AI_MATKEY_METALLIC_FACTOR, v) == AI_SUCCESS) info.metallic = v;
+  if (m.Get(AI_MATKEY_ROUGHNESS_FACTOR, v) == AI_SUCCESS) info.roughness = v;
+  aiColor3D e;
+  if (m.Get(AI_MATKEY_COLOR_EMISSIVE, e) == AI_SUCCESS) info.emissive = {e.r, e.g, e.b};
+  if (m.Get(AI_MATKEY_OPACITY, v) == AI_SUCCESS) info.opacity = v;
+  const std::pair<aiTextureType, const char*> kinds[] = {
+      {aiTextureType_BASE_COLOR, "base_color"},
+      {aiTextureType_DIFFUSE, "base_color"},
+      {aiTextureType_NORMALS, "normal"},
+      {aiTextureType_HEIGHT, "bump"},                 // OBJ's map_bump / bump
+      {aiTextureType_UNKNOWN, "metallic_roughness"},  // glTF's metallicRoughnessTexture
+      {aiTextureType_METALNESS, "metallic"},
+      {aiTextureType_DIFFUSE_ROUGHNESS, "roughness"},
+      {aiTextureType_OPACITY, "opacity"},
+      {aiTextureType_EMISSIVE, "emissive"},
+  };
+  for (const auto& [type, kind] : kinds) {
+    for (unsigned k = 0; k < m.GetTextureCount(type); ++k) {
+      aiString path;
+      if (m.GetTexture(type, k, &path) != AI_SUCCESS) continue;
+      TextureRef t;
+      t.kind = kind;
+      t.path = path.C_Str();
+      // One file named twice (glTF's base colour is also its diffuse texture) is listed once.
+      if (std::any_of(info.textures.begin(), info.textures.end(),
+                      [&](const TextureRef& o) { return o.path == t.path && o.kind == t.kind; }))
+        continue;
+      t.embedded = scene.GetEmbeddedTexture(path.C_Str()) != nullptr;
+      std::error_code ec;
+      t.found = t.embedded || std::filesystem::is_regular_file(file.parent_path() / t.path, ec);
+      info.textures.push_back(std::move(t));
+    }
+  }
+  return info;
+}
+
+Mesh LoadWithAssimp(const std::filesystem::path& file, std::size_t* meshes,
+                    std::vector<MaterialInfo>* materials) {
   Assimp::Importer importer;
   // Keep lines and points out; keep the file's normals (none are generated here).
   importer.SetPropertyInteger(AI_CONFIG_PP_SBP_REMOVE,
@@ -92,7 +143,14 @@ Mesh LoadWithAssimp(const std::filesystem::path& file, std::size_t* meshes) {
     throw Error(fmt::format("{}: assimp: {}", file.string(), importer.GetErrorString()));
   }
   Mesh out;
-  AppendNode(*scene, *scene->mRootNode, aiMatrix4x4(), out, meshes);
+  std::vector<std::size_t> material_triangles(scene->mNumMaterials, 0);
+  AppendNode(*scene, *scene->mRootNode, aiMatrix4x4(), out, meshes, &material_triangles);
+  for (unsigned k = 0; k < scene->mNumMaterials; ++k) {
+    if (material_triangles[k] == 0) continue;  // e.g. assimp's default material, unused
+    MaterialInfo info = ReadMaterial(*scene, *scene->mMaterials[k], file);
+    info.triangles = material_triangles[k];
+    materials->push_back(std::move(info));
+  }
   return out;
 }
 
@@ -179,11 +237,12 @@ Mesh LoadMesh(const std::filesystem::path& file, const LoadOptions& options, Loa
     if (ext == ".ply") CheckPlyHeader(file);
     ImportResult imported = ImportInChild(file, "assimp", options.import_timeout_s, [&] {
       ImportResult i;
-      i.mesh = LoadWithAssimp(file, &i.source_meshes);
+      i.mesh = LoadWithAssimp(file, &i.source_meshes, &i.materials);
       return i;
     });
     mesh = std::move(imported.mesh);
     r.source_meshes = imported.source_meshes;
+    r.materials = std::move(imported.materials);
   }
   if (mesh.triangles.empty()) {
     throw Error(fmt::format("{}: no triangles in file", file.string()));

@@ -2,9 +2,13 @@
 // in metres.
 #pragma once
 
+#include <array>
+#include <cstddef>
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <string_view>
+#include <vector>
 
 #include "core/mesh.h"
 
@@ -31,11 +35,37 @@ struct LoadOptions {
   double import_timeout_s = 300;
 };
 
+// A texture a material names: its role, the path as the file gives it (relative to the file's
+// folder, or "*N" for one embedded in the file), and whether it is there.
+struct TextureRef {
+  std::string
+      kind;  // base_color, normal, metallic_roughness, metallic, roughness, opacity, emissive
+  std::string path;
+  bool embedded = false;
+  bool found = false;  // embedded, or a file at the path
+};
+
+// A material of the file as the importer reads it: glTF's PBR values where the file has them,
+// else the classic ones (diffuse colour, dissolve). Listed by `mesh-info`; the renderers use the
+// object's `color` so far (docs/cad-import.md).
+struct MaterialInfo {
+  std::string name;
+  std::array<double, 4> base_color{1, 1, 1, 1};  // RGBA as the file gives it
+  std::optional<double> metallic, roughness;
+  std::array<double, 3> emissive{0, 0, 0};
+  double opacity = 1;
+  std::vector<TextureRef> textures;
+  std::size_t triangles = 0;  // triangles of the loaded mesh that use it
+};
+
 struct LoadReport {
   std::string format;             // "obj", "stl", "step", ...
   std::size_t source_meshes = 0;  // meshes (or faces, for STEP) merged into one
   std::size_t degenerate_removed = 0;
   std::size_t boundary_edges = 0;  // after welding; 0 for a closed mesh
+  // Those the triangles use: none for STEP and IGES; formats without materials (STL, PLY) give
+  // the importer's default one.
+  std::vector<MaterialInfo> materials;
 };
 
 // File extensions LoadMesh reads, lower case with the dot.

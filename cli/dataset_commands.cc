@@ -10,6 +10,7 @@
 #include "assets/mesh_loader.h"
 #include "cli/flags.h"
 #include "core/error.h"
+#include "core/yaml_text.h"
 #include "dataset/drop_scenes.h"
 #include "dataset/generate.h"
 #include "dataset/project_config.h"
@@ -36,6 +37,37 @@ Command ValidateConfigCommand() {
             };
           }};
 }
+
+namespace {
+
+// mesh-info's `materials:` list, in YAML like the lines before it (names and paths quoted).
+void PrintMaterials(const std::vector<assets::MaterialInfo>& materials) {
+  if (materials.empty()) {
+    fmt::print("materials: []\n");
+    return;
+  }
+  fmt::print("materials:\n");
+  for (const auto& m : materials) {
+    const auto& c = m.base_color;
+    fmt::print(
+        "  - name: {}\n    triangles: {}\n    base_color: [{:.6g}, {:.6g}, {:.6g}, {:.6g}]\n",
+        YamlScalar(m.name), m.triangles, c[0], c[1], c[2], c[3]);
+    if (m.metallic) fmt::print("    metallic: {:.6g}\n", *m.metallic);
+    if (m.roughness) fmt::print("    roughness: {:.6g}\n", *m.roughness);
+    fmt::print("    emissive: [{:.6g}, {:.6g}, {:.6g}]\n    opacity: {:.6g}\n", m.emissive[0],
+               m.emissive[1], m.emissive[2], m.opacity);
+    if (m.textures.empty()) {
+      fmt::print("    textures: []\n");
+      continue;
+    }
+    fmt::print("    textures:\n");
+    for (const auto& t : m.textures)
+      fmt::print("      - {{kind: {}, path: {}, embedded: {}, found: {}}}\n", t.kind,
+                 YamlScalar(t.path), t.embedded, t.found);
+  }
+}
+
+}  // namespace
 
 Command MeshInfoCommand() {
   return {"mesh-info", "load a mesh or CAD file and print its size, triangles and topology",
@@ -64,6 +96,7 @@ Command MeshInfoCommand() {
                   box.min.x(), box.min.y(), box.min.z(), report.boundary_edges == 0,
                   report.boundary_edges, report.degenerate_removed, SignedVolume(mesh),
                   !mesh.normals.empty(), !mesh.uvs.empty());
+              PrintMaterials(report.materials);
             };
           }};
 }

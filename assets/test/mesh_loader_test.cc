@@ -313,5 +313,46 @@ TEST_F(MeshLoaderTest, DegenerateTrianglesAreDroppedAndOpenMeshesCounted) {
   EXPECT_GT(report.boundary_edges, 0u);
 }
 
+// The materials a file names, per material: its values, the triangles that use it, and its
+// textures with whether they are there. Formats without materials show the importer's default.
+TEST_F(MeshLoaderTest, MaterialsAndTexturesAreListed) {
+  const auto obj = dir_ / "part.obj";
+  WriteFileAtomic(obj,
+                  "mtllib part.mtl\nv 0 0 0\nv 10 0 0\nv 10 10 0\nv 0 10 0\nv 0 0 10\n"
+                  "vt 0 0\nvt 1 0\nvt 1 1\nusemtl red\nf 1/1 2/2 3/3\nf 1/1 3/3 4/3\n"
+                  "usemtl label\nf 1/1 2/2 5/3\n");
+  WriteFileAtomic(dir_ / "part.mtl",
+                  "newmtl red\nKd 0.8 0.1 0.1\nnewmtl label\nKd 1 1 1\nd 0.5\n"
+                  "map_Kd textures/checker.png\nmap_bump missing_normal.png\n");
+  std::filesystem::create_directories(dir_ / "textures");
+  WriteFileAtomic(dir_ / "textures" / "checker.png", "not decoded here");
+  LoadReport report;
+  LoadMesh(obj, {}, &report);
+  ASSERT_EQ(report.materials.size(), 2u);
+  const MaterialInfo& red = report.materials[0];
+  const MaterialInfo& label = report.materials[1];
+  EXPECT_EQ(red.name, "red");
+  EXPECT_EQ(red.triangles, 2u);
+  EXPECT_NEAR(red.base_color[0], 0.8, 1e-6);
+  EXPECT_NEAR(red.base_color[1], 0.1, 1e-6);
+  EXPECT_TRUE(red.textures.empty());
+  EXPECT_EQ(label.name, "label");
+  EXPECT_EQ(label.triangles, 1u);
+  EXPECT_NEAR(label.opacity, 0.5, 1e-6);
+  ASSERT_EQ(label.textures.size(), 2u);
+  EXPECT_EQ(label.textures[0].kind, "base_color");
+  EXPECT_EQ(label.textures[0].path, "textures/checker.png");
+  EXPECT_TRUE(label.textures[0].found);
+  EXPECT_FALSE(label.textures[0].embedded);
+  EXPECT_EQ(label.textures[1].kind, "bump");
+  EXPECT_FALSE(label.textures[1].found);
+
+  LoadReport stl;
+  LoadMesh(Export("stlb", "stl"), {}, &stl);
+  ASSERT_EQ(stl.materials.size(), 1u);
+  EXPECT_EQ(stl.materials[0].triangles, 12u);
+  EXPECT_TRUE(stl.materials[0].textures.empty());
+}
+
 }  // namespace
 }  // namespace cad2skill::assets

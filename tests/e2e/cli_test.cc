@@ -113,6 +113,7 @@ TEST_F(Cli, MeshInfo) {
   EXPECT_EQ(r.code, 0) << r.err;
   EXPECT_THAT(r.out, HasSubstr("size_m: [0.2, 0.15, 0.08]"));
   EXPECT_THAT(r.out, HasSubstr("closed: true"));
+  EXPECT_THAT(r.out, HasSubstr("materials:\n  - name: "));  // OBJ without an MTL: the default
   const Result missing = Run("mesh-info /nonexistent/part.stl");
   EXPECT_EQ(missing.code, 1);
   EXPECT_THAT(missing.err, HasSubstr("/nonexistent/part.stl: mesh file not found"));
