@@ -150,14 +150,14 @@ bool ReadString(const std::string& bytes, std::size_t* at, std::string* s) {
 
 template <typename T>
 void AppendValue(std::string* out, const T& value) {
-  AppendVector(out, std::vector<T>{value});
+  out->append(reinterpret_cast<const char*>(&value), sizeof value);
 }
 
 template <typename T>
 bool ReadValue(const std::string& bytes, std::size_t* at, T* value) {
-  std::vector<T> v;
-  if (!ReadVector(bytes, at, &v) || v.size() != 1) return false;
-  *value = v[0];
+  if (bytes.size() - *at < sizeof(T)) return false;
+  std::memcpy(value, bytes.data() + *at, sizeof(T));
+  *at += sizeof(T);
   return true;
 }
 
@@ -430,8 +430,7 @@ ImportResult ImportInChild(const std::filesystem::path& file, const std::string&
   const std::string bytes = RunInChild(what, [&] {
     const ImportResult r = import();
     std::string out;
-    const std::uint64_t meshes = r.source_meshes;
-    out.append(reinterpret_cast<const char*>(&meshes), sizeof meshes);
+    AppendValue<std::uint64_t>(&out, r.source_meshes);
     AppendVector(&out, r.mesh.positions);
     AppendVector(&out, r.mesh.normals);
     AppendVector(&out, r.mesh.uvs);
@@ -442,14 +441,10 @@ ImportResult ImportInChild(const std::filesystem::path& file, const std::string&
   ImportResult r;
   std::uint64_t meshes = 0;
   std::size_t at = 0;
-  bool ok = bytes.size() >= sizeof meshes;
-  if (ok) {
-    std::memcpy(&meshes, bytes.data(), sizeof meshes);
-    at = sizeof meshes;
-  }
-  ok = ok && ReadVector(bytes, &at, &r.mesh.positions) && ReadVector(bytes, &at, &r.mesh.normals) &&
-       ReadVector(bytes, &at, &r.mesh.uvs) && ReadVector(bytes, &at, &r.mesh.triangles) &&
-       ReadMaterials(bytes, &at, &r.materials);
+  const bool ok = ReadValue(bytes, &at, &meshes) && ReadVector(bytes, &at, &r.mesh.positions) &&
+                  ReadVector(bytes, &at, &r.mesh.normals) && ReadVector(bytes, &at, &r.mesh.uvs) &&
+                  ReadVector(bytes, &at, &r.mesh.triangles) &&
+                  ReadMaterials(bytes, &at, &r.materials);
   if (!ok) throw Error(fmt::format("{}: {} sent a short result", what.subject, what.worker));
   r.source_meshes = static_cast<std::size_t>(meshes);
   return r;

@@ -28,7 +28,7 @@ using Clock = SteadyClock;
 
 }  // namespace
 
-std::string SceneFolderName(int index) { return train_export::bop::Id(index); }
+std::string SceneFolderName(int index) { return bop::Id(index); }
 
 struct BopSceneRenderer::Impl {
   render::RenderSetup setup;
