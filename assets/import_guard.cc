@@ -174,7 +174,11 @@ void AppendMaterials(std::string* out, const std::vector<MaterialInfo>& material
       AppendString(out, t.kind);
       AppendString(out, t.path);
       AppendValue<std::uint8_t>(out, static_cast<std::uint8_t>(t.embedded | (t.found << 1)));
+      AppendVector(out, t.embedded_data);
+      AppendValue<std::int32_t>(out, t.embedded_width);
+      AppendValue<std::int32_t>(out, t.embedded_height);
     }
+    AppendValue<std::uint8_t>(out, m.importer_default ? 1 : 0);
   }
 }
 
@@ -199,13 +203,21 @@ bool ReadMaterials(const std::string& bytes, std::size_t* at, std::vector<Materi
     for (std::uint64_t k = 0; k < textures; ++k) {
       TextureRef t;
       std::uint8_t flags = 0;
+      std::int32_t width = 0, height = 0;
       if (!ReadString(bytes, at, &t.kind) || !ReadString(bytes, at, &t.path) ||
-          !ReadValue(bytes, at, &flags))
+          !ReadValue(bytes, at, &flags) || !ReadVector(bytes, at, &t.embedded_data) ||
+          !ReadValue(bytes, at, &width) || !ReadValue(bytes, at, &height) || width < 0 ||
+          height < 0)
         return false;
       t.embedded = flags & 1;
       t.found = (flags & 2) != 0;
+      t.embedded_width = width;
+      t.embedded_height = height;
       m.textures.push_back(std::move(t));
     }
+    std::uint8_t importer_default = 0;
+    if (!ReadValue(bytes, at, &importer_default)) return false;
+    m.importer_default = importer_default != 0;
     out->push_back(std::move(m));
   }
   return true;
@@ -435,6 +447,7 @@ ImportResult ImportInChild(const std::filesystem::path& file, const std::string&
     AppendVector(&out, r.mesh.normals);
     AppendVector(&out, r.mesh.uvs);
     AppendVector(&out, r.mesh.triangles);
+    AppendVector(&out, r.mesh.triangle_materials);
     AppendMaterials(&out, r.materials);
     return out;
   });
@@ -444,8 +457,17 @@ ImportResult ImportInChild(const std::filesystem::path& file, const std::string&
   const bool ok = ReadValue(bytes, &at, &meshes) && ReadVector(bytes, &at, &r.mesh.positions) &&
                   ReadVector(bytes, &at, &r.mesh.normals) && ReadVector(bytes, &at, &r.mesh.uvs) &&
                   ReadVector(bytes, &at, &r.mesh.triangles) &&
+                  ReadVector(bytes, &at, &r.mesh.triangle_materials) &&
                   ReadMaterials(bytes, &at, &r.materials);
   if (!ok) throw Error(fmt::format("{}: {} sent a short result", what.subject, what.worker));
+  const bool materials_fit =
+      r.mesh.triangle_materials.empty() ||
+      (r.mesh.triangle_materials.size() == r.mesh.triangles.size() &&
+       std::all_of(r.mesh.triangle_materials.begin(), r.mesh.triangle_materials.end(),
+                   [&](std::uint32_t m) { return m < r.materials.size(); }));
+  if (!materials_fit)
+    throw Error(fmt::format("{}: {} sent triangle materials that do not match its {} material(s)",
+                            what.subject, what.worker, r.materials.size()));
   r.source_meshes = static_cast<std::size_t>(meshes);
   return r;
 }

@@ -22,8 +22,16 @@ std::string Lower(std::string s) {
   return s;
 }
 
-void AppendNode(const aiScene& scene, const aiNode& node, const aiMatrix4x4& parent, Mesh& out,
-                std::size_t* meshes, std::vector<std::size_t>* material_triangles) {
+bool AnyTextureCoords(const aiScene& scene) {
+  for (unsigned m = 0; m < scene.mNumMeshes; ++m)
+    if (scene.mMeshes[m]->HasTextureCoords(0)) return true;
+  return false;
+}
+
+// Appends the node's meshes and its children's; each triangle's material is the assimp index
+// (made compact by the caller). With `uvs`, a mesh without texture coordinates gets (0, 0).
+void AppendNode(const aiScene& scene, const aiNode& node, const aiMatrix4x4& parent, bool uvs,
+                Mesh& out, std::size_t* meshes, std::vector<std::size_t>* material_triangles) {
   const aiMatrix4x4 world = parent * node.mTransformation;
   aiMatrix3x3 normal_matrix(world);
   normal_matrix.Inverse().Transpose();
@@ -47,6 +55,8 @@ void AppendNode(const aiScene& scene, const aiNode& node, const aiMatrix4x4& par
       for (unsigned v = 0; v < mesh.mNumVertices; ++v) {
         part.uvs.emplace_back(mesh.mTextureCoords[0][v].x, mesh.mTextureCoords[0][v].y);
       }
+    } else if (uvs) {
+      part.uvs.assign(mesh.mNumVertices, Eigen::Vector2f::Zero());
     }
     for (unsigned f = 0; f < mesh.mNumFaces; ++f) {
       const aiFace& face = mesh.mFaces[f];
@@ -54,6 +64,7 @@ void AppendNode(const aiScene& scene, const aiNode& node, const aiMatrix4x4& par
       part.triangles.emplace_back(face.mIndices[0], face.mIndices[1], face.mIndices[2]);
     }
     if (part.triangles.empty()) continue;
+    part.triangle_materials.assign(part.triangles.size(), mesh.mMaterialIndex);
     ++*meshes;
     if (mesh.mMaterialIndex < material_triangles->size())
       (*material_triangles)[mesh.mMaterialIndex] += part.triangles.size();
@@ -64,7 +75,7 @@ void AppendNode(const aiScene& scene, const aiNode& node, const aiMatrix4x4& par
     }
   }
   for (unsigned c = 0; c < node.mNumChildren; ++c) {
-    AppendNode(scene, *node.mChildren[c], world, out, meshes, material_triangles);
+    AppendNode(scene, *node.mChildren[c], world, uvs, out, meshes, material_triangles);
   }
 }
 
@@ -75,6 +86,7 @@ MaterialInfo ReadMaterial(const aiScene& scene, const aiMaterial& m,
   MaterialInfo info;
   aiString name;
   if (m.Get(AI_MATKEY_NAME, name) == AI_SUCCESS) info.name = name.C_Str();
+  info.importer_default = info.name == AI_DEFAULT_MATERIAL_NAME;
   aiColor4D c;
   if (m.Get(AI_MATKEY_BASE_COLOR, c) == AI_SUCCESS ||
       m.Get(AI_MATKEY_COLOR_DIFFUSE, c) == AI_SUCCESS)
@@ -107,7 +119,17 @@ MaterialInfo ReadMaterial(const aiScene& scene, const aiMaterial& m,
       if (std::any_of(info.textures.begin(), info.textures.end(),
                       [&](const TextureRef& o) { return o.path == t.path && o.kind == t.kind; }))
         continue;
-      t.embedded = scene.GetEmbeddedTexture(path.C_Str()) != nullptr;
+      if (const aiTexture* embedded = scene.GetEmbeddedTexture(path.C_Str())) {
+        t.embedded = true;
+        // A compressed one is mWidth bytes of an image file; a raw one mWidth x mHeight texels.
+        const std::size_t bytes = embedded->mHeight == 0
+                                      ? embedded->mWidth
+                                      : std::size_t{4} * embedded->mWidth * embedded->mHeight;
+        const auto* data = reinterpret_cast<const std::uint8_t*>(embedded->pcData);
+        t.embedded_data.assign(data, data + bytes);
+        t.embedded_width = static_cast<int>(embedded->mWidth);
+        t.embedded_height = static_cast<int>(embedded->mHeight);
+      }
       std::error_code ec;
       t.found = t.embedded || std::filesystem::is_regular_file(file.parent_path() / t.path, ec);
       info.textures.push_back(std::move(t));
@@ -144,13 +166,19 @@ Mesh LoadWithAssimp(const std::filesystem::path& file, std::size_t* meshes,
   }
   Mesh out;
   std::vector<std::size_t> material_triangles(scene->mNumMaterials, 0);
-  AppendNode(*scene, *scene->mRootNode, aiMatrix4x4(), out, meshes, &material_triangles);
+  AppendNode(*scene, *scene->mRootNode, aiMatrix4x4(), AnyTextureCoords(*scene), out, meshes,
+             &material_triangles);
+  // The materials the triangles use, in the file's order; triangles index that list.
+  std::vector<std::uint32_t> compact(scene->mNumMaterials, 0);
   for (unsigned k = 0; k < scene->mNumMaterials; ++k) {
     if (material_triangles[k] == 0) continue;  // e.g. assimp's default material, unused
     MaterialInfo info = ReadMaterial(*scene, *scene->mMaterials[k], file);
     info.triangles = material_triangles[k];
+    compact[k] = static_cast<std::uint32_t>(materials->size());
     materials->push_back(std::move(info));
   }
+  for (auto& m : out.triangle_materials) m = m < compact.size() ? compact[m] : 0;
+  if (out.triangle_materials.size() != out.triangles.size()) out.triangle_materials.clear();
   return out;
 }
 

@@ -4,6 +4,7 @@
 
 #include <array>
 #include <cstddef>
+#include <cstdint>
 #include <filesystem>
 #include <optional>
 #include <string>
@@ -43,11 +44,15 @@ struct TextureRef {
   std::string path;
   bool embedded = false;
   bool found = false;  // embedded, or a file at the path
+  // An embedded texture's bytes as the file holds them: an image file (PNG, JPEG, ...) when
+  // `embedded_height` is 0, else embedded_width x embedded_height texels of B, G, R, A bytes.
+  std::vector<std::uint8_t> embedded_data;
+  int embedded_width = 0, embedded_height = 0;
 };
 
 // A material of the file as the importer reads it: glTF's PBR values where the file has them,
-// else the classic ones (diffuse colour, dissolve). Listed by `mesh-info`; the renderers use the
-// object's `color` so far (docs/cad-import.md).
+// else the classic ones (diffuse colour, dissolve). Listed by `mesh-info`; rendered by both
+// renderers when the object's look is the file's (render/object_look.h, docs/cad-import.md).
 struct MaterialInfo {
   std::string name;
   std::array<double, 4> base_color{1, 1, 1, 1};  // RGBA as the file gives it
@@ -56,6 +61,9 @@ struct MaterialInfo {
   double opacity = 1;
   std::vector<TextureRef> textures;
   std::size_t triangles = 0;  // triangles of the loaded mesh that use it
+  // Whether it is the importer's stand-in for a file without materials (STL, PLY, an OBJ
+  // without its MTL file).
+  bool importer_default = false;
 };
 
 struct LoadReport {
@@ -72,7 +80,9 @@ struct LoadReport {
 const std::vector<std::string>& SupportedExtensions();
 
 // Loads every mesh of a file, merged into one object in metres (scene-graph transforms baked in),
-// keeping per-vertex normals and UVs where the file has them. Degenerate triangles are dropped
+// keeping per-vertex normals and UVs where the file has them (parts without UVs of a file with
+// UVs get (0, 0)) and each triangle's material (Mesh::triangle_materials, an index into
+// `report->materials`). Degenerate triangles are dropped
 // and counted; an open mesh gets a warning. Throws Error naming the file when it is missing,
 // unreadable, of an unsupported format, has no triangles or non-finite coordinates, when its
 // PLY header does not match its body, or when the importer crashes or runs past

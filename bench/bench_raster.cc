@@ -2,7 +2,7 @@
 // randomized room, at 640x480 and 1280x720 (colour, ids and depth read back), beside the path
 // tracer's ids-and-depth pass on the same view.
 //
-//   bench_raster [--frames 30]
+//   bench_raster [--frames 30] [--textured]
 #include <chrono>
 #include <cstdio>
 #include <cstring>
@@ -22,10 +22,13 @@ int main(int argc, char** argv) {
   using namespace cad2skill;
   using Clock = std::chrono::steady_clock;
   int frames = 30;
-  for (int i = 1; i + 1 < argc; ++i)
-    if (!std::strcmp(argv[i], "--frames")) frames = std::atoi(argv[i + 1]);
+  bool textured = false;  // the objects with a textured look (bench_scene.h)
+  for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "--frames") && i + 1 < argc) frames = std::atoi(argv[i + 1]);
+    if (!std::strcmp(argv[i], "--textured")) textured = true;
+  }
   try {
-    const bench::BenchScene bs = bench::LoadBenchScene();
+    const bench::BenchScene bs = bench::LoadBenchScene(textured);
     const auto& config = bs.config;
     const auto& randomized = bs.randomized;
     const auto& meshes = bs.meshes;
@@ -42,10 +45,10 @@ int main(int argc, char** argv) {
       raster.SetScene(randomized.scene);
       const double init_s = std::chrono::duration<double>(Clock::now() - t_init).count();
       std::printf(
-          "scene: %zu instances, %zu mesh triangles; renderer %s; shadows %s; context, upload and "
-          "room bake %.0f ms\n",
-          randomized.scene.instances.size(), bs.triangles, raster.renderer_name().c_str(),
-          shadows ? "on" : "off", 1000 * init_s);
+          "scene: %zu instances, %zu mesh triangles, objects %s; renderer %s; shadows %s; context, "
+          "upload and room bake %.0f ms\n",
+          randomized.scene.instances.size(), bs.triangles, textured ? "textured" : "flat",
+          raster.renderer_name().c_str(), shadows ? "on" : "off", 1000 * init_s);
       for (const auto& [w, h] : {std::pair{640, 480}, std::pair{1280, 720}}) {
         const CameraIntrinsics cam = base.Resized(w, h);
         const auto t_first = Clock::now();

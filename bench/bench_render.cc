@@ -7,7 +7,7 @@
 //  4. PSNR of 16, 64 and 256 samples, with and without the denoiser, against 1024 samples
 //     (at --psnr-size, 320x240 by default, to keep the reference affordable).
 //
-//   bench_render [--threads N] [--psnr-size WxH] [--no-psnr] [--light-selection]
+//   bench_render [--threads N] [--psnr-size WxH] [--no-psnr] [--light-selection] [--textured]
 #include <chrono>
 #include <cstdio>
 #include <cstring>
@@ -36,6 +36,7 @@ int main(int argc, char** argv) {
   int psnr_w = 320, psnr_h = 240;
   bool psnr = true;
   bool light_selection = false;
+  bool textured = false;  // the objects with a textured look (bench_scene.h)
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--threads") && i + 1 < argc) threads = std::atoi(argv[++i]);
     if (!std::strcmp(argv[i], "--psnr-size") && i + 1 < argc) {
@@ -43,9 +44,10 @@ int main(int argc, char** argv) {
     }
     if (!std::strcmp(argv[i], "--no-psnr")) psnr = false;
     if (!std::strcmp(argv[i], "--light-selection")) light_selection = true;
+    if (!std::strcmp(argv[i], "--textured")) textured = true;
   }
   try {
-    const bench::BenchScene bs = bench::LoadBenchScene();
+    const bench::BenchScene bs = bench::LoadBenchScene(textured);
     const auto& config = bs.config;
     const auto& randomized = bs.randomized;
     const auto t_build = Clock::now();
@@ -57,8 +59,9 @@ int main(int argc, char** argv) {
     Rng cam_rng(DeriveSeed(config.seed, RngStream::kCameras, {0, 0}));
     const CameraIntrinsics cam = config.render.camera.intrinsics;
     const auto view = render::SampleView(tracer, randomized, config.render.camera, cam, cam_rng);
-    std::printf("scene: %zu instances, %zu mesh triangles, room material %s\n",
-                randomized.scene.instances.size(), bs.triangles, randomized.room_material.c_str());
+    std::printf("scene: %zu instances, %zu mesh triangles, room material %s, objects %s\n",
+                randomized.scene.instances.size(), bs.triangles, randomized.room_material.c_str(),
+                textured ? "textured" : "flat");
     std::printf("BVH builds: meshes %.2f ms (once), top level %.3f ms (per scene)\n\n",
                 1000 * build_s, 1000 * top_s);
 

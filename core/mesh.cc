@@ -72,14 +72,22 @@ std::size_t CountBoundaryEdges(const Mesh& mesh) {
 
 std::size_t RemoveDegenerateTriangles(Mesh& mesh, double min_area_m2) {
   const std::size_t before = mesh.triangles.size();
-  std::erase_if(mesh.triangles, [&](const Eigen::Vector3i& t) {
-    if (t[0] == t[1] || t[1] == t[2] || t[0] == t[2]) return true;
+  const bool has_materials = mesh.triangle_materials.size() == before;
+  std::size_t kept = 0;
+  for (std::size_t i = 0; i < before; ++i) {
+    const Eigen::Vector3i& t = mesh.triangles[i];
+    if (t[0] == t[1] || t[1] == t[2] || t[0] == t[2]) continue;
     const Eigen::Vector3d a = mesh.positions[t[0]].cast<double>();
     const Eigen::Vector3d b = mesh.positions[t[1]].cast<double>();
     const Eigen::Vector3d c = mesh.positions[t[2]].cast<double>();
-    return 0.5 * (b - a).cross(c - a).norm() <= min_area_m2;
-  });
-  return before - mesh.triangles.size();
+    if (0.5 * (b - a).cross(c - a).norm() <= min_area_m2) continue;
+    mesh.triangles[kept] = t;
+    if (has_materials) mesh.triangle_materials[kept] = mesh.triangle_materials[i];
+    ++kept;
+  }
+  mesh.triangles.resize(kept);
+  if (has_materials) mesh.triangle_materials.resize(kept);
+  return before - kept;
 }
 
 Mesh WeldVertices(const Mesh& mesh, double tolerance_m) {
@@ -103,6 +111,7 @@ Mesh WeldVertices(const Mesh& mesh, double tolerance_m) {
   out.triangles.reserve(mesh.triangles.size());
   for (const auto& t : mesh.triangles)
     out.triangles.emplace_back(remap[t[0]], remap[t[1]], remap[t[2]]);
+  out.triangle_materials = mesh.triangle_materials;
   return out;
 }
 
@@ -123,8 +132,16 @@ void AppendMesh(Mesh& mesh, const Mesh& other) {
   } else {
     mesh.uvs.clear();
   }
+  const bool keep_materials = mesh.triangle_materials.size() == mesh.triangles.size() &&
+                              other.triangle_materials.size() == other.triangles.size();
   for (const auto& t : other.triangles)
     mesh.triangles.push_back(t + Eigen::Vector3i::Constant(offset));
+  if (keep_materials) {
+    mesh.triangle_materials.insert(mesh.triangle_materials.end(), other.triangle_materials.begin(),
+                                   other.triangle_materials.end());
+  } else {
+    mesh.triangle_materials.clear();
+  }
 }
 
 void ComputeVertexNormals(Mesh& mesh) {

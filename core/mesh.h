@@ -15,6 +15,9 @@ struct Mesh {
   std::vector<Eigen::Vector3f> normals;  // empty, or one per position
   std::vector<Eigen::Vector2f> uvs;      // empty, or one per position
   std::vector<Eigen::Vector3i> triangles;
+  // Empty, or one per triangle: the file's material the triangle uses (an index into the
+  // loader's `LoadReport::materials`), so a multi-material part keeps its parts.
+  std::vector<std::uint32_t> triangle_materials;
 
   std::size_t NumTriangles() const { return triangles.size(); }
 };
@@ -52,10 +55,11 @@ std::size_t CountBoundaryEdges(const Mesh& mesh);
 std::size_t RemoveDegenerateTriangles(Mesh& mesh, double min_area_m2 = 1e-14);
 
 // Merges vertices closer than `tolerance_m` (positions only; normals and uvs of the kept vertex
-// stay). Used before topology checks on formats that store unshared vertices (STL).
+// stay; triangle materials are kept). Used before topology checks on formats that store unshared
+// vertices (STL).
 Mesh WeldVertices(const Mesh& mesh, double tolerance_m);
 
-// Appends `other` to `mesh` (drops normals/uvs of both if either lacks them).
+// Appends `other` to `mesh` (drops normals/uvs/triangle materials of both if either lacks them).
 void AppendMesh(Mesh& mesh, const Mesh& other);
 
 // Smooth per-vertex normals from area-weighted face normals.

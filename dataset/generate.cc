@@ -18,6 +18,7 @@
 #include "core/version.h"
 #include "dataset/drop_scenes.h"
 #include "physics_drop/drop.h"
+#include "render/object_look.h"
 #include "scene/scene_record.h"
 #include "train_export/bop.h"
 #include "train_export/yolo_dataset.h"
@@ -192,7 +193,8 @@ GenerateSummary RunGenerate(const ProjectConfig& config, const GenerateOptions& 
   for (const auto& o : objects) meshes.push_back(&o.mesh);
   const physics_drop::Dropper dropper(objects, config.scene.room, config.drop);
   const render::RenderSetup setup = WithOverrides(config.render, options.render);
-  BopSceneRenderer renderer(setup, meshes);
+  const auto looks = render::LoadObjectLooks(objects);
+  BopSceneRenderer renderer(setup, meshes, render::LookPointers(looks));
   const int views = setup.render.views;
   StartRun(config, setup, options, names);
 

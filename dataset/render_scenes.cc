@@ -13,6 +13,7 @@
 #include "core/timer.h"
 #include "render/denoise.h"
 #include "render/image_io.h"
+#include "render/object_look.h"
 #include "render/path_tracer.h"
 #include "render/randomize.h"
 #include "render/rasterizer.h"
@@ -37,12 +38,15 @@ struct BopSceneRenderer::Impl {
   // View sampling needs the path tracer's ray queries: the images' own, or one of its own
   // when the images are rasterized.
   std::unique_ptr<render::PathTracer> sampler;
+  std::vector<const render::ObjectLook*> looks;
   CameraIntrinsics intrinsics;
   render::RenderSettings settings;
   int views = 0;
   std::string ext;
 
-  Impl(const render::RenderSetup& s, const std::vector<const Mesh*>& meshes) : setup(s) {
+  Impl(const render::RenderSetup& s, const std::vector<const Mesh*>& meshes,
+       const std::vector<const render::ObjectLook*>& object_looks)
+      : setup(s), looks(object_looks) {
     views = setup.render.views;
     intrinsics = setup.camera.intrinsics;
     if (!setup.materials.textures_dir.empty()) {
@@ -73,8 +77,9 @@ render::RenderSetup WithOverrides(render::RenderSetup setup, const RenderOverrid
 }
 
 BopSceneRenderer::BopSceneRenderer(const render::RenderSetup& setup,
-                                   const std::vector<const Mesh*>& meshes)
-    : impl_(std::make_unique<Impl>(setup, meshes)) {}
+                                   const std::vector<const Mesh*>& meshes,
+                                   const std::vector<const render::ObjectLook*>& looks)
+    : impl_(std::make_unique<Impl>(setup, meshes, looks)) {}
 
 BopSceneRenderer::~BopSceneRenderer() = default;
 
@@ -91,7 +96,7 @@ void BopSceneRenderer::Render(const scene::SceneRecord& record, const std::files
   Rng scene_rng(
       DeriveSeed(record.seed, RngStream::kMaterials, {static_cast<std::uint64_t>(record.index)}));
   const render::RandomizedScene randomized =
-      render::RandomizeScene(record, setup, impl_->textures.get(), scene_rng);
+      render::RandomizeScene(record, setup, impl_->textures.get(), scene_rng, impl_->looks);
   images.SetScene(randomized.scene);
   if (impl_->sampler) impl_->sampler->SetScene(randomized.scene);
   const render::PathTracer& tracer = impl_->sampler ? *impl_->sampler : *images.path_tracer();
@@ -228,6 +233,7 @@ RenderRunSummary RunRender(const render::RenderSetup& config, const RenderRunOpt
   }
   // Scenes of the same objects share one renderer (and its BVHs).
   std::vector<scene::LoadedObject> objects;
+  std::vector<std::unique_ptr<render::ObjectLook>> looks;
   std::vector<scene::ObjectSpec> specs_of_objects;
   std::unique_ptr<BopSceneRenderer> renderer;
   for (const auto& scene_file : scene_files) {
@@ -238,23 +244,25 @@ RenderRunSummary RunRender(const render::RenderSetup& config, const RenderRunOpt
       continue;
     }
     const auto t0 = Clock::now();
-    const bool same = renderer && specs_of_objects.size() == record.objects.size() &&
-                      std::equal(specs_of_objects.begin(), specs_of_objects.end(),
-                                 record.objects.begin(), [](const auto& a, const auto& b) {
-                                   return a.name == b.name && a.mesh == b.mesh &&
-                                          a.load.unit == b.load.unit &&
-                                          a.load.recenter == b.load.recenter;
-                                 });
+    const bool same =
+        renderer && specs_of_objects.size() == record.objects.size() &&
+        std::equal(specs_of_objects.begin(), specs_of_objects.end(), record.objects.begin(),
+                   [](const auto& a, const auto& b) {
+                     return a.name == b.name && a.mesh == b.mesh && a.load.unit == b.load.unit &&
+                            a.load.recenter == b.load.recenter && a.appearance == b.appearance &&
+                            a.missing_textures_warn == b.missing_textures_warn;
+                   });
     if (!same) {
       renderer.reset();
       scene::SceneSpec spec;
       spec.objects = record.objects;
       spec.room = record.room;
       objects = scene::LoadObjects(spec);
+      looks = render::LoadObjectLooks(objects);
       specs_of_objects = record.objects;
       std::vector<const Mesh*> meshes;
       for (const auto& o : objects) meshes.push_back(&o.mesh);
-      renderer = std::make_unique<BopSceneRenderer>(setup, meshes);
+      renderer = std::make_unique<BopSceneRenderer>(setup, meshes, render::LookPointers(looks));
     }
     summary.times.setup += SecondsSince(t0);
     try {

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "core/mesh.h"
+#include "render/material.h"
 #include "render/render_config.h"
 #include "scene/scene_record.h"
 
@@ -69,7 +70,10 @@ class BopSceneRenderer {
  public:
   // `setup` with its overrides applied (WithOverrides); `meshes` are indexed by class id and must
   // outlive the renderer.
-  BopSceneRenderer(const render::RenderSetup& setup, const std::vector<const Mesh*>& meshes);
+  // `looks`: one per mesh, null for one drawn in its colour (render::LoadObjectLooks), or empty;
+  // they too must outlive the renderer.
+  BopSceneRenderer(const render::RenderSetup& setup, const std::vector<const Mesh*>& meshes,
+                   const std::vector<const render::ObjectLook*>& looks = {});
   ~BopSceneRenderer();
   // Renders every view of `record` into `dir` (scene_gt_info.json written last). Adds to the
   // summary's counts and stage times.

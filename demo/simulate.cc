@@ -29,6 +29,7 @@
 #include "render/bsdf.h"
 #include "render/denoise.h"
 #include "render/image_io.h"
+#include "render/object_look.h"
 #include "render/path_tracer.h"
 #include "render/rasterizer.h"
 #include "render/renderer.h"
@@ -130,8 +131,22 @@ struct DemoScenes {
   std::vector<float> luminance;
 };
 
+// The look's mean base colour: its first material's factor times the texture's 1 x 1 level.
+Eigen::Vector3f MeanBaseColor(const render::ObjectLook& look) {
+  if (look.parts.empty()) return Eigen::Vector3f::Ones();
+  const render::PartMaterial& p = look.parts.front();
+  if (!p.base_color_map) return p.base_color;
+  const render::Texture& t = *p.base_color_map;
+  const Image<float>& mean = t.level(t.levels() - 1);
+  Eigen::Vector3f m = Eigen::Vector3f::Constant(mean.at(0, 0, 0));
+  for (int c = 1; c < std::min(3, mean.channels()); ++c) m[c] = mean.at(0, 0, c);
+  return p.base_color.cwiseProduct(m);
+}
+
+// `looks`: per object, the file's look or null (render::LoadObjectLooks).
 DemoScenes MakeDemoScenes(const DemoConfig& config, const std::vector<scene::LoadedObject>& objects,
-                          const Timeline& tl, const HandColors& colors) {
+                          const std::vector<const render::ObjectLook*>& looks, const Timeline& tl,
+                          const HandColors& colors) {
   const HandConfig& hc = config.hand;
   const SceneLookConfig& look = config.look;
   DemoScenes s;
@@ -153,6 +168,10 @@ DemoScenes MakeDemoScenes(const DemoConfig& config, const std::vector<scene::Loa
     ri.material.color_a = Eigen::Vector3d(c[0], c[1], c[2]).cast<float>();
     ri.material.roughness_a = static_cast<float>(look.object_roughness);
     ri.material.specular = static_cast<float>(look.object_specular);
+    if (const render::ObjectLook* file = looks[static_cast<std::size_t>(ri.mesh)]) {
+      ri.material.look = file;
+      ri.material.color_a = MeanBaseColor(*file);  // the depth sensor's luminance
+    }
     scene.instances.push_back(ri);
   }
   s.with_hand = scene;
@@ -513,7 +532,9 @@ SimulateSummary SimulateDemo(const DemoConfig& config_in, const SimulateOptions&
 
   const DemoMeshes meshes(config.hand, objects);
   const HandColors colors = DrawHandColors(config.hand, config.seed);
-  const DemoScenes scenes = MakeDemoScenes(config, objects, tl, colors);
+  const auto looks = render::LoadObjectLooks(objects);
+  const DemoScenes scenes =
+      MakeDemoScenes(config, objects, render::LookPointers(looks), tl, colors);
   render::RasterSettings rs;
   rs.shadows = config.look.shadows;
   rs.ambient = static_cast<float>(config.look.ambient);

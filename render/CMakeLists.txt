@@ -2,7 +2,7 @@ find_package(embree 3 CONFIG REQUIRED)
 find_package(OpenCV 4 CONFIG REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(OpenGL REQUIRED COMPONENTS OpenGL EGL)
 cad2skill_library(cad2skill_render
-  SOURCES path_tracer.cc material.cc denoise.cc image_io.cc render_config.cc randomize.cc
+  SOURCES path_tracer.cc material.cc texture.cc object_look.cc denoise.cc image_io.cc render_config.cc randomize.cc
     rasterizer.cc renderer.cc
   PUBLIC cad2skill_scene cad2skill_core
   PRIVATE embree opencv_core opencv_imgcodecs Threads::Threads OpenGL::OpenGL OpenGL::EGL)
@@ -13,6 +13,6 @@ set_source_files_properties(denoise.cc PROPERTIES COMPILE_OPTIONS -fno-trapping-
 if(CAD2SKILL_TESTS)
   cad2skill_test(render_test
     SOURCES test/bsdf_test.cc test/path_tracer_test.cc test/material_test.cc test/rasterizer_test.cc test/renderer_test.cc
-      test/denoise_test.cc test/randomize_test.cc test/image_io_test.cc
-    LIBS cad2skill_render cad2skill_assets opencv_core opencv_imgcodecs)
+      test/denoise_test.cc test/randomize_test.cc test/image_io_test.cc test/look_test.cc
+    LIBS cad2skill_render cad2skill_assets opencv_core opencv_imgcodecs nlohmann_json::nlohmann_json)
 endif()

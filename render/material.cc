@@ -267,6 +267,74 @@ SurfacePoint Evaluate(const SurfaceMaterial& m, const Eigen::Vector2f& uv) {
   return sp;
 }
 
+Eigen::Vector3f ApplyJitter(const LookJitter& j, const Eigen::Vector3f& rgb) {
+  if (j.hue_shift == 0 && j.saturation_scale == 1 && j.value_scale == 1) return rgb;
+  // HSV as core/color.h, in float (the rasterizer's shader does the same arithmetic).
+  const float value = rgb.maxCoeff(), low = rgb.minCoeff(), chroma = value - low;
+  float saturation = value > 0 ? chroma / value : 0.f;
+  float hue = 0;
+  if (chroma > 0) {
+    if (value == rgb.x()) {
+      hue = (rgb.y() - rgb.z()) / chroma;
+    } else if (value == rgb.y()) {
+      hue = 2 + (rgb.z() - rgb.x()) / chroma;
+    } else {
+      hue = 4 + (rgb.x() - rgb.y()) / chroma;
+    }
+  }
+  hue += j.hue_shift;
+  hue -= 6.f * std::floor(hue / 6.f);
+  saturation = std::clamp(saturation * j.saturation_scale, 0.f, 1.f);
+  const float v = std::clamp(value * j.value_scale, 0.f, 1.f);
+  const int sector = std::min(static_cast<int>(hue), 5);
+  const float f = hue - static_cast<float>(sector), p = v * (1 - saturation),
+              q = v * (1 - saturation * f), t = v * (1 - saturation * (1 - f));
+  switch (sector) {
+    case 0:
+      return {v, t, p};
+    case 1:
+      return {q, v, p};
+    case 2:
+      return {p, v, t};
+    case 3:
+      return {p, q, v};
+    case 4:
+      return {t, p, v};
+    default:
+      return {v, p, q};
+  }
+}
+
+SurfacePoint EvaluatePart(const SurfaceMaterial& m, std::uint32_t part, const Eigen::Vector2f& uv,
+                          float footprint_uv) {
+  const PartMaterial& pm = m.look->parts[part < m.look->parts.size() ? part : 0];
+  SurfacePoint sp;
+  sp.bsdf.specular = m.specular;
+  Eigen::Vector3f base = pm.base_color;
+  if (pm.base_color_map)
+    base = base.cwiseProduct(pm.base_color_map->Sample(uv, footprint_uv).head<3>());
+  float roughness = pm.roughness, metallic = pm.metallic;
+  if (pm.metallic_roughness_map) {
+    const Eigen::Vector4f mr = pm.metallic_roughness_map->Sample(uv, footprint_uv);
+    roughness *= mr.y();
+    metallic *= mr.z();
+  }
+  if (pm.roughness_map) roughness *= pm.roughness_map->Sample(uv, footprint_uv).x();
+  if (pm.metallic_map) metallic *= pm.metallic_map->Sample(uv, footprint_uv).x();
+  sp.bsdf.base_color = ApplyJitter(m.jitter, base.cwiseMax(0.f).cwiseMin(1.f));
+  sp.bsdf.roughness = std::clamp(roughness * m.jitter.roughness_scale, 0.f, 1.f);
+  sp.bsdf.metallic = m.jitter.metallic >= 0 ? m.jitter.metallic : std::clamp(metallic, 0.f, 1.f);
+  if (pm.normal_map) {
+    const Eigen::Vector3f n =
+        2.f * pm.normal_map->Sample(uv, footprint_uv).head<3>() - Eigen::Vector3f::Ones();
+    if (n.z() > 1e-3f) sp.normal_tangent = n.normalized();
+  }
+  sp.emission = pm.emissive;
+  if (pm.emissive_map)
+    sp.emission = sp.emission.cwiseProduct(pm.emissive_map->Sample(uv, footprint_uv).head<3>());
+  return sp;
+}
+
 SurfaceMaterial RandomProcedural(Pattern family, Rng& rng) {
   SurfaceMaterial m;
   m.pattern = family;

@@ -13,6 +13,7 @@
 #include "core/image.h"
 #include "core/rng.h"
 #include "render/bsdf.h"
+#include "render/texture.h"
 
 namespace cad2skill::render {
 
@@ -49,6 +50,46 @@ std::vector<std::filesystem::path> FindTextureAssets(const std::filesystem::path
 // Loads one asset; throws Error naming the file that is missing or cannot be decoded.
 TextureSet LoadTextureSet(const std::filesystem::path& asset_folder);
 
+// One material of a mesh file, in glTF's metallic-roughness model (OBJ's classic values mapped
+// to it: render/object_look.h). Every factor multiplies its texture where there is one.
+struct PartMaterial {
+  std::string name;
+  Eigen::Vector3f base_color{1, 1, 1};  // linear RGB
+  float opacity = 1;                    // listed; surfaces are drawn opaque
+  float metallic = 0, roughness = 0.5f;
+  Eigen::Vector3f emissive{0, 0, 0};                // radiance, W / (m^2 sr)
+  const Texture* base_color_map = nullptr;          // linear RGB (alpha in the 4th channel)
+  const Texture* metallic_roughness_map = nullptr;  // glTF's: roughness in G, metallic in B
+  const Texture* metallic_map = nullptr;            // metallic in the first channel
+  const Texture* roughness_map = nullptr;           // roughness in the first channel
+  // Tangent space, texels t in [0, 1] read as 2 t - 1; y along +v (OpenGL's convention).
+  const Texture* normal_map = nullptr;
+  const Texture* emissive_map = nullptr;
+};
+
+// The look of one mesh file: its materials, indexed by Mesh::triangle_materials, and the
+// textures they point to (one copy however many instances use it).
+struct ObjectLook {
+  std::vector<PartMaterial> parts;
+  std::vector<std::unique_ptr<Texture>> textures;
+  bool textured() const { return !textures.empty(); }
+};
+
+// A per-instance variation of a file's look (materials.file_look): hue turned by `hue_shift`
+// sectors (6 a full turn), saturation and value scaled, roughness scaled, metallic replaced
+// when `metallic` >= 0. Applied to the base colour after the texture lookup, the same way in
+// both renderers.
+struct LookJitter {
+  float hue_shift = 0, saturation_scale = 1, value_scale = 1;
+  float roughness_scale = 1;
+  float metallic = -1;
+  bool identity() const {
+    return hue_shift == 0 && saturation_scale == 1 && value_scale == 1 && roughness_scale == 1 &&
+           metallic < 0;
+  }
+};
+Eigen::Vector3f ApplyJitter(const LookJitter& j, const Eigen::Vector3f& rgb);
+
 struct SurfaceMaterial {
   Pattern pattern = Pattern::kConstant;
   Eigen::Vector3f color_a{0.7f, 0.7f, 0.7f};
@@ -61,6 +102,9 @@ struct SurfaceMaterial {
   float specular = 0.5f;
   float seed = 0.0f;                    // offsets the pattern
   const TextureSet* texture = nullptr;  // with Pattern::kTexture
+  // The mesh file's materials, per triangle, in place of the fields above (EvaluatePart).
+  const ObjectLook* look = nullptr;
+  LookJitter jitter;
 };
 
 // The BSDF parameters and the perturbed normal in the tangent frame ((0,0,1) when flat) at
@@ -68,8 +112,15 @@ struct SurfaceMaterial {
 struct SurfacePoint {
   BsdfParams bsdf;
   Eigen::Vector3f normal_tangent{0, 0, 1};
+  Eigen::Vector3f emission{0, 0, 0};  // emitted radiance
 };
 SurfacePoint Evaluate(const SurfaceMaterial& m, const Eigen::Vector2f& uv);
+
+// A mesh file's material `part` of m.look at the mesh's texture coordinates `uv`, filtered over
+// `footprint_uv` (Texture::Sample), with m.jitter applied. The normal is in the frame of the
+// triangle's UV tangents (x along +u, y along +v). A part out of range is the first one.
+SurfacePoint EvaluatePart(const SurfaceMaterial& m, std::uint32_t part, const Eigen::Vector2f& uv,
+                          float footprint_uv);
 
 // A random room material of a procedural family (random colours, scale and roughness).
 SurfaceMaterial RandomProcedural(Pattern family, Rng& rng);

@@ -65,6 +65,13 @@ struct Hit {
   Eigen::Vector2f uv;  // surface coordinates in metres (room) for patterns
   int instance = -1;   // object instance, or -1
   int room_part = -1;  // RoomPart, or -1
+  // Of an instance drawn with its file's look: the triangle's material, the mesh's texture
+  // coordinates, the world directions of +u and +v (zero when the triangle's UVs are
+  // degenerate), texture units per metre, and |cos| of the ray with the facet.
+  std::uint32_t part = 0;
+  Eigen::Vector2f mesh_uv{0, 0};
+  Vec3 tangent_u = Vec3::Zero(), tangent_v = Vec3::Zero();
+  float uv_per_metre = 0, cos_facet = 1;
   bool Valid() const { return t < kInf; }
 };
 
@@ -141,6 +148,28 @@ struct PathTracer::Impl {
     rtcReleaseGeometry(g);
   }
 
+  // The texture lookup's inputs at barycentrics (u, v) of triangle `prim` (see Hit).
+  static void SetTextureFrame(const Mesh& mesh, unsigned prim, float u, float v,
+                              const Eigen::Matrix3f& rot, const Vec3& d, Hit* h) {
+    const Eigen::Vector3i tri = mesh.triangles[prim];
+    if (mesh.triangle_materials.size() == mesh.triangles.size())
+      h->part = mesh.triangle_materials[prim];
+    h->cos_facet = std::abs(h->ng.dot(d));
+    if (mesh.uvs.size() != mesh.positions.size()) return;
+    const Eigen::Vector2f t0 = mesh.uvs[tri[0]], t1 = mesh.uvs[tri[1]], t2 = mesh.uvs[tri[2]];
+    h->mesh_uv = (1 - u - v) * t0 + u * t1 + v * t2;
+    // dP/du and dP/dv from the triangle's edges in position and in UV.
+    const Vec3 e1 = mesh.positions[tri[1]] - mesh.positions[tri[0]];
+    const Vec3 e2 = mesh.positions[tri[2]] - mesh.positions[tri[0]];
+    const Eigen::Vector2f d1 = t1 - t0, d2 = t2 - t0;
+    const float det = d1.x() * d2.y() - d2.x() * d1.y();
+    const float area2 = e1.cross(e2).norm();
+    if (!(std::abs(det) > 1e-12f) || !(area2 > 0)) return;
+    h->tangent_u = rot * ((e1 * d2.y() - e2 * d1.y()) / det);
+    h->tangent_v = rot * ((e2 * d1.x() - e1 * d2.x()) / det);
+    h->uv_per_metre = std::sqrt(std::abs(det) / area2);
+  }
+
   Hit Intersect(RTCScene s, const Vec3& o, const Vec3& d, float tnear, float tfar) const {
     RTCIntersectContext ctx;
     rtcInitIntersectContext(&ctx);
@@ -181,6 +210,7 @@ struct PathTracer::Impl {
         h.ns = h.ng;
       }
       h.uv = Eigen::Vector2f(h.p.x(), h.p.y());
+      if (ri.material.look) SetTextureFrame(mesh, rh.hit.primID, rh.hit.u, rh.hit.v, rot, d, &h);
     } else {
       h.room_part = static_cast<int>(rh.hit.geomID);
       switch (h.room_part) {
@@ -286,9 +316,37 @@ struct PathTracer::Impl {
     return scene.room_material;
   }
 
+  // The material at a hit; `cone_width`: the ray cone's width there (metres), which sets the
+  // texture filter's footprint.
+  SurfacePoint EvaluateAt(const Hit& h, float cone_width) const {
+    const SurfaceMaterial& m = MaterialOf(h);
+    if (h.instance < 0 || !m.look) return Evaluate(m, h.uv);
+    const float footprint = cone_width * h.uv_per_metre / std::max(h.cos_facet, 0.05f);
+    return EvaluatePart(m, h.part, h.mesh_uv, footprint);
+  }
+
+  // The shading normal with the material's perturbation: in the frame of the texture's +u and
+  // +v for a file's normal map, else in any frame around ns.
+  static Vec3 PerturbedNormal(const Hit& h, const SurfacePoint& sp) {
+    const Vec3& nt = sp.normal_tangent;
+    Vec3 t, b;
+    if (h.tangent_u != Vec3::Zero()) {
+      // Gram-Schmidt of +u and +v against the shading normal.
+      t = (h.tangent_u - h.ns * h.ns.dot(h.tangent_u)).normalized();
+      b = h.tangent_v - h.ns * h.ns.dot(h.tangent_v);
+      b = (b - t * t.dot(b)).normalized();
+      if (!t.allFinite() || !b.allFinite()) Basis(h.ns, &t, &b);
+    } else {
+      Basis(h.ns, &t, &b);
+    }
+    return (t * nt.x() + b * nt.y() + h.ns * nt.z()).normalized();
+  }
+
   // Radiance along a camera ray. Counts rays into *rays.
+  // `spread`: the angle of a pixel's ray cone (radians), for texture filtering.
   Vec3 Li(Vec3 o, Vec3 d, const RenderSettings& settings, Rng& rng, std::uint64_t* rays,
-          Vec3* first_albedo, const FirstVertexSamples& first) const {
+          Vec3* first_albedo, const FirstVertexSamples& first, float spread) const {
+    float travelled = 0;  // along the path so far: the cone's width is spread * distance
     // rays[0]: camera, rays[1]: bounce, rays[2]: shadow.
     Vec3 L = Vec3::Zero(), beta = Vec3::Ones();
     float prev_pdf = 0;  // BSDF pdf of the direction that led here (0: camera ray)
@@ -321,13 +379,12 @@ struct PathTracer::Impl {
       }
 
       // Shading frame, with the material's normal perturbation.
-      const SurfacePoint sp = Evaluate(MaterialOf(h), h.uv);
+      travelled += h.t;
+      const SurfacePoint sp = EvaluateAt(h, spread * travelled);
       if (depth == 0) *first_albedo = sp.bsdf.base_color;
+      if (sp.emission != Vec3::Zero()) L += beta.cwiseProduct(sp.emission);
       Vec3 t, b;
-      Basis(h.ns, &t, &b);
-      Vec3 n =
-          (t * sp.normal_tangent.x() + b * sp.normal_tangent.y() + h.ns * sp.normal_tangent.z())
-              .normalized();
+      Vec3 n = PerturbedNormal(h, sp);
       if (n.dot(-d) <= 0) n = h.ns;
       if (n.dot(-d) <= 0) n = h.ng;  // seen from behind its shading normal: use the facet's
       Basis(n, &t, &b);
@@ -516,6 +573,11 @@ void ForEachTile(int width, int height, int threads, Fn&& fn) {
   for (auto& t : pool) t.join();
 }
 
+// The angle one pixel subtends at the image centre: a camera ray cone's spread.
+float PixelSpread(const CameraIntrinsics& cam) {
+  return static_cast<float>(2.0 / (cam.fx + cam.fy));
+}
+
 Vec3 CameraRay(const CameraIntrinsics& cam, const Eigen::Matrix3f& world_from_camera_rot, float u,
                float v) {
   const Vec3 d(static_cast<float>((u - cam.cx) / cam.fx), static_cast<float>((v - cam.cy) / cam.fy),
@@ -537,6 +599,7 @@ RenderResult PathTracer::RenderIds(const CameraIntrinsics& camera, const Pose& w
   const Eigen::Matrix3f rot = world_from_camera.linear().cast<float>();
   const Vec3 o = world_from_camera.translation().cast<float>();
   const Vec3 forward = rot.col(2);
+  const float spread = PixelSpread(camera);
   ForEachTile(w, hgt, threads, [&](int x0, int y0, int x1, int y1) {
     for (int y = y0; y < y1; ++y) {
       for (int x = x0; x < x1; ++x) {
@@ -545,7 +608,7 @@ RenderResult PathTracer::RenderIds(const CameraIntrinsics& camera, const Pose& w
         if (!h.Valid()) continue;
         r.depth.at(x, y) = h.t * d.dot(forward);
         r.instance.at(x, y) = static_cast<std::uint16_t>(h.instance + 1);
-        const SurfacePoint sp = Evaluate(impl_->MaterialOf(h), h.uv);
+        const SurfacePoint sp = impl_->EvaluateAt(h, spread * h.t);
         for (int c = 0; c < 3; ++c) {
           r.normal.at(x, y, c) = h.ns[c];
           r.albedo.at(x, y, c) = sp.bsdf.base_color[c];
@@ -571,6 +634,7 @@ RenderResult PathTracer::Render(const CameraIntrinsics& camera, const Pose& worl
   int sx = static_cast<int>(std::sqrt(static_cast<double>(spp)));
   while (spp % sx) --sx;
   const int sy = spp / sx;
+  const float spread = PixelSpread(camera);
   std::atomic<std::uint64_t> counts[3] = {0, 0, 0};
   ForEachTile(w, hgt, settings.threads, [&](int x0, int y0, int x1, int y1) {
     std::uint64_t tile_rays[3] = {0, 0, 0};
@@ -601,8 +665,8 @@ RenderResult PathTracer::Render(const CameraIntrinsics& camera, const Pose& worl
           first.bsdf[0] = (perm_lobe[s] + U(rng)) / spp;
           const float u = x + Tent(jx), v = y + Tent(jy);
           Vec3 albedo = Vec3::Ones();
-          const Vec3 L =
-              impl_->Li(o, CameraRay(camera, rot, u, v), settings, rng, tile_rays, &albedo, first);
+          const Vec3 L = impl_->Li(o, CameraRay(camera, rot, u, v), settings, rng, tile_rays,
+                                   &albedo, first, spread);
           sum += L;
           albedo_sum += albedo;
           const double l = Luminance(L);

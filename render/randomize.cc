@@ -20,6 +20,32 @@ Eigen::Vector3f DrawColor(const Distribution& d, Rng& rng) {
 
 double Deg(double d) { return d * std::numbers::pi / 180.0; }
 
+// An instance's material from its class colour: the colour (or one drawn between `color` and
+// `color_to`, or of a random hue) with a jitter per channel, random roughness, specular and
+// metallic.
+SurfaceMaterial ColorMaterial(const scene::ObjectSpec& spec, const MaterialsConfig& mc, Rng& rng) {
+  SurfaceMaterial m;
+  // The base colour: the class's, or drawn per instance (a range, any hue); no draws for a
+  // plain colour, so its scenes keep their bytes.
+  Eigen::Vector3d base(spec.color[0], spec.color[1], spec.color[2]);
+  if (spec.color_to) {
+    const Eigen::Vector3d to((*spec.color_to)[0], (*spec.color_to)[1], (*spec.color_to)[2]);
+    base += rng.Uniform() * (to - base);
+  }
+  if (spec.random_hue) {
+    const Eigen::Vector3d hsv = RgbToHsv(base);
+    base = HsvToRgb(rng.Uniform(0, 6), hsv.y(), hsv.z());
+  }
+  for (int c = 0; c < 3; ++c) {
+    const double j = 1.0 + rng.Uniform(-mc.color_jitter, mc.color_jitter);
+    m.color_a[c] = static_cast<float>(std::clamp(base[c] * j, 0.0, 1.0));
+  }
+  m.roughness_a = static_cast<float>(mc.object_roughness.Sample(rng));
+  m.specular = static_cast<float>(mc.object_specular.Sample(rng));
+  m.metallic = static_cast<float>(mc.object_metallic.Sample(rng));
+  return m;
+}
+
 }  // namespace
 
 TextureLibrary::TextureLibrary(const std::filesystem::path& folder)
@@ -35,7 +61,8 @@ const TextureSet& TextureLibrary::Get(std::size_t index) {
 }
 
 RandomizedScene RandomizeScene(const scene::SceneRecord& record, const RenderSetup& setup,
-                               TextureLibrary* textures, Rng& rng) {
+                               TextureLibrary* textures, Rng& rng,
+                               const std::vector<const ObjectLook*>& looks) {
   RandomizedScene out;
   RenderScene& s = out.scene;
   s.room_half_extent_m = static_cast<float>(record.room.half_extent_m);
@@ -62,30 +89,34 @@ RandomizedScene RandomizeScene(const scene::SceneRecord& record, const RenderSet
     out.room_material = mc.families[k];
   }
 
-  // Objects: class colour with a jitter, random roughness, specular and metallic per instance.
+  // Objects: the file's look with a jitter (or, by chance, a random flat one), or the class
+  // colour with a jitter, random roughness, specular and metallic per instance.
   std::vector<Eigen::Vector3d> positions;
   for (std::size_t i = 0; i < record.instances.size(); ++i) {
     const auto& inst = record.instances[i];
     const auto& spec = record.objects.at(static_cast<std::size_t>(inst.object));
     SurfaceMaterial m;
-    // The base colour: the class's, or drawn per instance (a range, any hue); no draws for a
-    // plain colour, so its scenes keep their bytes.
-    Eigen::Vector3d base(spec.color[0], spec.color[1], spec.color[2]);
-    if (spec.color_to) {
-      const Eigen::Vector3d to((*spec.color_to)[0], (*spec.color_to)[1], (*spec.color_to)[2]);
-      base += rng.Uniform() * (to - base);
+    const auto object = static_cast<std::size_t>(inst.object);
+    if (object < looks.size() && looks[object]) {
+      // The file's look, varied; specular as the other objects'. Draws only for these objects,
+      // so scenes without them keep their bytes.
+      m.look = looks[object];
+      const auto jitter = [&](double j) { return static_cast<float>(1 + rng.Uniform(-j, j)); };
+      m.jitter.hue_shift =
+          static_cast<float>(6 * rng.Uniform(-mc.file_hue_jitter, mc.file_hue_jitter));
+      m.jitter.saturation_scale = jitter(mc.file_saturation_jitter);
+      m.jitter.value_scale = jitter(mc.file_value_jitter);
+      m.jitter.roughness_scale = jitter(mc.file_roughness_jitter);
+      m.specular = static_cast<float>(mc.object_specular.Sample(rng));
+      if (mc.file_replace_probability > 0 && rng.Uniform() < mc.file_replace_probability) {
+        const auto k = static_cast<std::size_t>(
+            rng.UniformInt(0, static_cast<std::int64_t>(mc.families.size()) - 1));
+        m = RandomProcedural(ParsePattern(mc.families[k]), rng);
+        m.pattern = Pattern::kConstant;
+      }
+    } else {
+      m = ColorMaterial(spec, mc, rng);
     }
-    if (spec.random_hue) {
-      const Eigen::Vector3d hsv = RgbToHsv(base);
-      base = HsvToRgb(rng.Uniform(0, 6), hsv.y(), hsv.z());
-    }
-    for (int c = 0; c < 3; ++c) {
-      const double j = 1.0 + rng.Uniform(-mc.color_jitter, mc.color_jitter);
-      m.color_a[c] = static_cast<float>(std::clamp(base[c] * j, 0.0, 1.0));
-    }
-    m.roughness_a = static_cast<float>(mc.object_roughness.Sample(rng));
-    m.specular = static_cast<float>(mc.object_specular.Sample(rng));
-    m.metallic = static_cast<float>(mc.object_metallic.Sample(rng));
     if (inst.left_room) continue;
     RenderInstance ri;
     ri.mesh = inst.object;

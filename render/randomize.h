@@ -34,10 +34,13 @@ struct RandomizedScene {
   std::string room_material;  // family or texture asset name
 };
 
-// Draws the scene's materials and lights from `rng`. `mesh_of_class` maps class ids to the
-// PathTracer's mesh indices. Instances that left the room are not drawn.
+// Draws the scene's materials and lights from `rng`. Instance meshes are the record's object
+// indices. `looks` (one per object, or empty): an object with a look is drawn with its file's
+// materials, jittered per instance (materials.file_*); the others with their colour. Instances
+// that left the room are not drawn.
 RandomizedScene RandomizeScene(const scene::SceneRecord& record, const RenderSetup& setup,
-                               TextureLibrary* textures, Rng& rng);
+                               TextureLibrary* textures, Rng& rng,
+                               const std::vector<const ObjectLook*>& looks = {});
 
 struct View {
   Pose world_from_camera = Pose::Identity();

@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <array>
 #include <cstring>
+#include <map>
 #include <string>
 #include <thread>
 
@@ -23,11 +24,15 @@ const char* kVertexShader = R"(#version 450 core
 layout(location = 0) in vec3 position;
 layout(location = 1) in vec3 normal;
 layout(location = 2) in vec2 uv;
+layout(location = 3) in vec3 tangent_u;
+layout(location = 4) in vec3 tangent_v;
 uniform mat4 camera_from_object;
 uniform mat4 clip_from_camera;
 uniform mat4 world_from_object;
 out vec3 world_position;
 out vec3 world_normal;
+out vec3 world_tangent_u;
+out vec3 world_tangent_v;
 out float camera_z;
 out vec2 surface_uv;
 void main() {
@@ -35,6 +40,8 @@ void main() {
   camera_z = c.z;
   world_position = (world_from_object * vec4(position, 1.0)).xyz;
   world_normal = mat3(world_from_object) * normal;
+  world_tangent_u = mat3(world_from_object) * tangent_u;
+  world_tangent_v = mat3(world_from_object) * tangent_v;
   surface_uv = uv;
   gl_Position = clip_from_camera * c;
 }
@@ -46,6 +53,8 @@ void main() {
 const char* kFragmentShader = R"(#version 450 core
 in vec3 world_position;
 in vec3 world_normal;
+in vec3 world_tangent_u;
+in vec3 world_tangent_v;
 in float camera_z;
 in vec2 surface_uv;
 uniform uint instance_id;
@@ -55,6 +64,14 @@ uniform float metallic;
 uniform float specular;
 uniform int use_texture;
 uniform sampler2D room_texture;
+// A mesh file's material (render::EvaluatePart): factors, which maps there are, the maps, and
+// the instance's jitter.
+uniform int use_look;
+uniform vec3 emissive;
+uniform int has_maps[6];  // base colour, metallic-roughness, metallic, roughness, normal, emissive
+uniform sampler2D look_maps[6];
+uniform vec4 jitter;  // hue shift, saturation scale, value scale, roughness scale
+uniform float metallic_override;
 uniform vec2 uv_origin;
 uniform vec2 uv_size;
 uniform vec3 camera_position;
@@ -80,8 +97,35 @@ const float PI = 3.14159265;
 
 float SmithG1(float nx, float a2) { return 2.0 * nx / (nx + sqrt(a2 + (1.0 - a2) * nx * nx)); }
 
+// render::ApplyJitter: the hue turned, saturation and value scaled (HSV as core/color.h).
+vec3 Jitter(vec3 rgb) {
+  if (jitter.x == 0.0 && jitter.y == 1.0 && jitter.z == 1.0) return rgb;
+  float value = max(rgb.r, max(rgb.g, rgb.b)), low = min(rgb.r, min(rgb.g, rgb.b));
+  float chroma = value - low;
+  float saturation = value > 0.0 ? chroma / value : 0.0;
+  float hue = 0.0;
+  if (chroma > 0.0) {
+    if (value == rgb.r) hue = (rgb.g - rgb.b) / chroma;
+    else if (value == rgb.g) hue = 2.0 + (rgb.b - rgb.r) / chroma;
+    else hue = 4.0 + (rgb.r - rgb.g) / chroma;
+  }
+  hue += jitter.x;
+  hue -= 6.0 * floor(hue / 6.0);
+  saturation = clamp(saturation * jitter.y, 0.0, 1.0);
+  float vv = clamp(value * jitter.z, 0.0, 1.0);
+  int sector = min(int(hue), 5);
+  float f = hue - float(sector), p = vv * (1.0 - saturation), q = vv * (1.0 - saturation * f),
+        t = vv * (1.0 - saturation * (1.0 - f));
+  if (sector == 0) return vec3(vv, t, p);
+  if (sector == 1) return vec3(q, vv, p);
+  if (sector == 2) return vec3(p, vv, t);
+  if (sector == 3) return vec3(p, q, vv);
+  if (sector == 4) return vec3(t, p, vv);
+  return vec3(vv, p, q);
+}
+
 // BSDF times cos(n, l); the specular part separately.
-vec3 Reflect(vec3 n, vec3 v, vec3 l, vec3 albedo, float rough, out vec3 spec) {
+vec3 Reflect(vec3 n, vec3 v, vec3 l, vec3 albedo, float rough, float metallic, out vec3 spec) {
   spec = vec3(0.0);
   float nl = dot(n, l);
   if (nl <= 0.0) return vec3(0.0);
@@ -131,18 +175,52 @@ void main() {
   if (dot(n, v) < 0.0) n = -n;  // two-sided
   vec3 albedo = base_color;
   float rough = roughness;
+  float metal = metallic;
+  vec3 emission = vec3(0.0);
   if (use_texture != 0) {
     vec4 t = texture(room_texture, (surface_uv - uv_origin) / uv_size);
     albedo = t.rgb;
     rough = t.a;
   }
-  vec3 radiance = ambient * albedo / PI;
+  if (use_look != 0) {
+    if (has_maps[0] != 0) albedo *= texture(look_maps[0], surface_uv).rgb;
+    if (has_maps[1] != 0) {
+      vec4 mr = texture(look_maps[1], surface_uv);
+      rough *= mr.g;
+      metal *= mr.b;
+    }
+    if (has_maps[3] != 0) rough *= texture(look_maps[3], surface_uv).r;
+    if (has_maps[2] != 0) metal *= texture(look_maps[2], surface_uv).r;
+    albedo = Jitter(clamp(albedo, 0.0, 1.0));
+    rough = clamp(rough * jitter.w, 0.0, 1.0);
+    metal = metallic_override >= 0.0 ? metallic_override : clamp(metal, 0.0, 1.0);
+    if (has_maps[4] != 0) {
+      vec3 nt = 2.0 * texture(look_maps[4], surface_uv).rgb - 1.0;
+      if (nt.z > 1e-3) {
+        nt = normalize(nt);
+        vec3 t = world_tangent_u - n * dot(n, world_tangent_u);
+        vec3 b = world_tangent_v - n * dot(n, world_tangent_v);
+        if (dot(t, t) > 0.0) {
+          t = normalize(t);
+          b = b - t * dot(t, b);
+          if (dot(b, b) > 0.0) {
+            vec3 np = normalize(t * nt.x + normalize(b) * nt.y + n * nt.z);
+            if (dot(np, v) > 0.0) n = np;
+          }
+        }
+      }
+    }
+    emission = emissive;
+    if (has_maps[5] != 0) emission *= texture(look_maps[5], surface_uv).rgb;
+  }
+  vec3 radiance = emission + ambient * albedo / PI;
   vec3 spec_sum = vec3(0.0), spec;
   if (point_on != 0) {
     vec3 l = point_position - world_position;
     float d2 = max(dot(l, l), 1e-6);
     float vis = shadows_on != 0 ? PointVisibility(world_position, n) : 1.0;
-    vec3 f = Reflect(n, v, l * inversesqrt(d2), albedo, rough, spec) * point_intensity / d2 * vis;
+    vec3 f =
+        Reflect(n, v, l * inversesqrt(d2), albedo, rough, metal, spec) * point_intensity / d2 * vis;
     radiance += f;
     spec_sum += spec * point_intensity / d2 * vis;
   }
@@ -150,7 +228,7 @@ void main() {
     // Diffuse from each quadrant with its shadow; the broad specular lobe of the whole plane
     // once, from its centre, scaled by the quadrants' mean visibility.
     float fd = 0.08 * specular + (1.0 - 0.08 * specular) * pow(1.0 - max(dot(n, v), 1e-4), 5.0);
-    vec3 diffuse = albedo / PI * (1.0 - metallic) * (1.0 - fd);
+    vec3 diffuse = albedo / PI * (1.0 - metal) * (1.0 - fd);
     float mean_vis = 0.0;
     vec3 centre = vec3(0.0);
     for (int k = 0; k < 4; ++k) {
@@ -166,7 +244,7 @@ void main() {
     vec3 l = centre - world_position;
     float d2 = max(dot(l, l), 1e-6);
     vec3 dir = l * inversesqrt(d2);
-    Reflect(n, v, dir, albedo, rough, spec);
+    Reflect(n, v, dir, albedo, rough, metal, spec);
     vec3 e = ceiling_radiance * 4.0 * ceiling_sub_area * max(dir.z, 0.0) / d2 * mean_vis;
     radiance += spec * e;
     spec_sum += spec * e;
@@ -232,10 +310,19 @@ GLuint Link(const char* vs_source, const char* fs_source) {
   return program;
 }
 
+// Floats per vertex: position, normal, uv, the world directions of +u and +v.
+constexpr int kVertexFloats = 14;
+
 struct GpuMesh {
   GLuint vao = 0, vbo = 0, ibo = 0;
   GLsizei count = 0;
   float radius = 0;  // largest distance of a vertex from the mesh origin
+  // The triangles of each of the file's materials, in one run of indices each.
+  struct Part {
+    std::uint32_t material = 0;
+    GLsizei first = 0, count = 0;  // indices
+  };
+  std::vector<Part> parts;
 };
 
 // OpenGL view matrix (camera looks down -z) from eye, target and up.
@@ -337,6 +424,9 @@ struct Rasterizer::Impl {
   std::array<Eigen::Matrix4f, 4> ceiling_clip_from_world;
   std::array<Eigen::Vector3f, 4> ceiling_centers;
   GLuint dummy_cube = 0, dummy_array = 0;
+  std::map<const Texture*, GLuint> textures;  // of the instances' looks
+  GLuint white_texture = 0;                   // bound to the look's samplers it has no map for
+  static constexpr int kLookUnit = 3;         // texture units 3-8: the look's maps
 
   void MakeCurrent() const {
     if (!eglMakeCurrent(display, EGL_NO_SURFACE, EGL_NO_SURFACE, context))
@@ -358,47 +448,105 @@ struct Rasterizer::Impl {
     glBufferData(GL_ELEMENT_ARRAY_BUFFER,
                  static_cast<GLsizeiptr>(indices.size() * sizeof(unsigned)), indices.data(),
                  GL_STATIC_DRAW);
-    constexpr GLsizei kStride = 8 * sizeof(float);
-    glEnableVertexAttribArray(0);
-    glVertexAttribPointer(0, 3, GL_FLOAT, GL_FALSE, kStride, nullptr);
-    glEnableVertexAttribArray(1);
-    glVertexAttribPointer(1, 3, GL_FLOAT, GL_FALSE, kStride,
-                          reinterpret_cast<void*>(3 * sizeof(float)));
-    glEnableVertexAttribArray(2);
-    glVertexAttribPointer(2, 2, GL_FLOAT, GL_FALSE, kStride,
-                          reinterpret_cast<void*>(6 * sizeof(float)));
+    constexpr GLsizei kStride = kVertexFloats * sizeof(float);
+    const std::pair<int, int> attributes[] = {{3, 0}, {3, 3}, {2, 6}, {3, 8}, {3, 11}};
+    for (GLuint a = 0; a < 5; ++a) {
+      glEnableVertexAttribArray(a);
+      glVertexAttribPointer(a, attributes[a].first, GL_FLOAT, GL_FALSE, kStride,
+                            reinterpret_cast<void*>(attributes[a].second * sizeof(float)));
+    }
     glBindVertexArray(0);
     m.count = static_cast<GLsizei>(indices.size());
-    for (std::size_t i = 0; i + 7 < interleaved.size(); i += 8)
+    for (std::size_t i = 0; i + kVertexFloats - 1 < interleaved.size(); i += kVertexFloats)
       m.radius = std::max(
           m.radius, Eigen::Vector3f(interleaved[i], interleaved[i + 1], interleaved[i + 2]).norm());
     return m;
   }
 
-  // Flat-shaded copy (face normals), so the colour matches the path tracer's geometric normals.
+  // Flat-shaded copy (face normals), so the colour matches the path tracer's geometric normals;
+  // with the mesh's UVs and each face's +u and +v directions (the path tracer's
+  // SetTextureFrame), its triangles grouped by material.
   GpuMesh UploadMesh(const Mesh& mesh) {
+    const bool uvs = mesh.uvs.size() == mesh.positions.size();
+    const bool by_material = mesh.triangle_materials.size() == mesh.triangles.size();
+    std::vector<std::size_t> order(mesh.triangles.size());
+    for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+    if (by_material)
+      std::stable_sort(order.begin(), order.end(), [&](std::size_t x, std::size_t y) {
+        return mesh.triangle_materials[x] < mesh.triangle_materials[y];
+      });
     std::vector<float> v;
     std::vector<unsigned> idx;
-    v.reserve(mesh.triangles.size() * 24);
-    for (const auto& t : mesh.triangles) {
-      const Eigen::Vector3f a = mesh.positions[static_cast<std::size_t>(t[0])];
-      const Eigen::Vector3f b = mesh.positions[static_cast<std::size_t>(t[1])];
-      const Eigen::Vector3f c = mesh.positions[static_cast<std::size_t>(t[2])];
-      Eigen::Vector3f n = (b - a).cross(c - a);
+    std::vector<GpuMesh::Part> parts;
+    v.reserve(mesh.triangles.size() * 3 * kVertexFloats);
+    for (const std::size_t k : order) {
+      const Eigen::Vector3i& t = mesh.triangles[k];
+      const std::uint32_t material = by_material ? mesh.triangle_materials[k] : 0;
+      if (parts.empty() || parts.back().material != material)
+        parts.push_back({material, static_cast<GLsizei>(idx.size()), 0});
+      parts.back().count += 3;
+      const Eigen::Vector3f p[3] = {mesh.positions[static_cast<std::size_t>(t[0])],
+                                    mesh.positions[static_cast<std::size_t>(t[1])],
+                                    mesh.positions[static_cast<std::size_t>(t[2])]};
+      Eigen::Vector2f uv[3] = {Eigen::Vector2f::Zero(), Eigen::Vector2f::Zero(),
+                               Eigen::Vector2f::Zero()};
+      if (uvs)
+        for (int i = 0; i < 3; ++i) uv[i] = mesh.uvs[static_cast<std::size_t>(t[i])];
+      Eigen::Vector3f n = (p[1] - p[0]).cross(p[2] - p[0]);
       if (n.squaredNorm() > 0) n.normalize();
-      for (const auto* p : {&a, &b, &c}) {
-        v.insert(v.end(), {p->x(), p->y(), p->z(), n.x(), n.y(), n.z(), 0.f, 0.f});
+      Eigen::Vector3f tu = Eigen::Vector3f::Zero(), tv = Eigen::Vector3f::Zero();
+      const Eigen::Vector3f e1 = p[1] - p[0], e2 = p[2] - p[0];
+      const Eigen::Vector2f d1 = uv[1] - uv[0], d2 = uv[2] - uv[0];
+      const float det = d1.x() * d2.y() - d2.x() * d1.y();
+      if (std::abs(det) > 1e-12f) {
+        tu = (e1 * d2.y() - e2 * d1.y()) / det;
+        tv = (e2 * d1.x() - e1 * d2.x()) / det;
+      }
+      for (int i = 0; i < 3; ++i) {
+        v.insert(v.end(), {p[i].x(), p[i].y(), p[i].z(), n.x(), n.y(), n.z(), uv[i].x(), uv[i].y(),
+                           tu.x(), tu.y(), tu.z(), tv.x(), tv.y(), tv.z()});
         idx.push_back(static_cast<unsigned>(idx.size()));
       }
     }
-    return Upload(v, idx);
+    GpuMesh m = Upload(v, idx);
+    m.parts = std::move(parts);
+    return m;
+  }
+
+  // The instances' textures on the GPU: the same levels the path tracer filters (no
+  // glGenerateMipmap), one copy per texture.
+  GLuint TextureOf(const Texture& t) {
+    if (auto it = textures.find(&t); it != textures.end()) return it->second;
+    GLuint tex = 0;
+    glGenTextures(1, &tex);
+    glBindTexture(GL_TEXTURE_2D, tex);
+    glTexStorage2D(GL_TEXTURE_2D, t.levels(), GL_RGBA16F, t.width(), t.height());
+    std::vector<float> rgba;
+    for (int l = 0; l < t.levels(); ++l) {
+      const Image<float>& img = t.level(l);
+      const std::size_t n = static_cast<std::size_t>(img.width()) * img.height();
+      rgba.assign(n * 4, 0.f);
+      for (std::size_t i = 0; i < n; ++i) {
+        rgba[i * 4 + 3] = 1.f;
+        for (int c = 0; c < img.channels(); ++c)
+          rgba[i * 4 + c] = img.data()[i * img.channels() + c];
+      }
+      glTexSubImage2D(GL_TEXTURE_2D, l, 0, 0, img.width(), img.height(), GL_RGBA, GL_FLOAT,
+                      rgba.data());
+    }
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_LINEAR);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_REPEAT);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_REPEAT);
+    textures.emplace(&t, tex);
+    return tex;
   }
 
   GpuMesh UploadRoomPart(const RoomPart& part) {
     std::vector<float> v;
     for (const auto& c : part.corners) {
       v.insert(v.end(), {c.x(), c.y(), c.z(), part.normal.x(), part.normal.y(), part.normal.z(),
-                         c[part.uv_axes[0]], c[part.uv_axes[1]]});
+                         c[part.uv_axes[0]], c[part.uv_axes[1]], 0.f, 0.f, 0.f, 0.f, 0.f, 0.f});
     }
     return Upload(v, {0, 1, 2, 0, 2, 3});
   }
@@ -689,14 +837,52 @@ struct Rasterizer::Impl {
       if (only_instance >= 0 && static_cast<int>(i) != only_instance) continue;
       const auto& inst = scene.instances[i];
       set_pose(inst.world_from_object);
-      // Objects: the material's first colour and roughness (their patterns are constant).
-      set_material(inst.material);
       glUniform1ui(l_id, static_cast<unsigned>(i + 1));
       const GpuMesh& m = meshes[static_cast<std::size_t>(inst.mesh)];
       glBindVertexArray(m.vao);
-      glDrawElements(GL_TRIANGLES, m.count, GL_UNSIGNED_INT, nullptr);
+      if (!inst.material.look) {
+        // Objects: the material's first colour and roughness (their patterns are constant).
+        set_material(inst.material);
+        glDrawElements(GL_TRIANGLES, m.count, GL_UNSIGNED_INT, nullptr);
+        continue;
+      }
+      glUniform1i(loc("use_look"), 1);
+      const LookJitter& j = inst.material.jitter;
+      glUniform4f(loc("jitter"), j.hue_shift, j.saturation_scale, j.value_scale, j.roughness_scale);
+      glUniform1f(loc("metallic_override"), j.metallic);
+      glUniform1f(l_spec, inst.material.specular);
+      for (const GpuMesh::Part& part : m.parts) {
+        DrawPart(*inst.material.look, part);
+      }
+      glUniform1i(loc("use_look"), 0);
     }
+    glActiveTexture(GL_TEXTURE0);
     glFinish();
+  }
+
+  // One material's triangles of an instance drawn with its file's look (EvaluatePart's
+  // factors and maps).
+  void DrawPart(const ObjectLook& look, const GpuMesh::Part& part) {
+    const PartMaterial& pm = look.parts[part.material < look.parts.size() ? part.material : 0];
+    glUniform3fv(Loc(program, "base_color"), 1, pm.base_color.data());
+    glUniform1f(Loc(program, "roughness"), pm.roughness);
+    glUniform1f(Loc(program, "metallic"), pm.metallic);
+    glUniform3fv(Loc(program, "emissive"), 1, pm.emissive.data());
+    const Texture* maps[6] = {pm.base_color_map, pm.metallic_roughness_map,
+                              pm.metallic_map,   pm.roughness_map,
+                              pm.normal_map,     pm.emissive_map};
+    GLint has[6], units[6];
+    for (int k = 0; k < 6; ++k) {
+      has[k] = maps[k] ? 1 : 0;
+      units[k] = kLookUnit + k;
+      glActiveTexture(static_cast<GLenum>(GL_TEXTURE0 + kLookUnit + k));
+      glBindTexture(GL_TEXTURE_2D, maps[k] ? TextureOf(*maps[k]) : white_texture);
+    }
+    glUniform1iv(Loc(program, "has_maps[0]"), 6, has);
+    glUniform1iv(Loc(program, "look_maps[0]"), 6, units);
+    glDrawElements(
+        GL_TRIANGLES, part.count, GL_UNSIGNED_INT,
+        reinterpret_cast<void*>(static_cast<std::size_t>(part.first) * sizeof(unsigned)));
   }
 
   template <typename T>
@@ -757,6 +943,12 @@ Rasterizer::Rasterizer(const std::vector<const Mesh*>& meshes, const RasterSetti
   glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
   glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_COMPARE_MODE, GL_COMPARE_REF_TO_TEXTURE);
   glEnable(GL_TEXTURE_CUBE_MAP_SEAMLESS);
+  glGenTextures(1, &im.white_texture);
+  glBindTexture(GL_TEXTURE_2D, im.white_texture);
+  glTexStorage2D(GL_TEXTURE_2D, 1, GL_RGBA16F, 1, 1);
+  const float white[4] = {1, 1, 1, 1};
+  glTexSubImage2D(GL_TEXTURE_2D, 0, 0, 0, 1, 1, GL_RGBA, GL_FLOAT, white);
+  glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
 }
 
 Rasterizer::~Rasterizer() {

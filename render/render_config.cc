@@ -68,6 +68,11 @@ RenderSetup ReadRenderSetup(ConfigNode& root) {
     n.Read("object_specular", &m.object_specular, Range::Closed(0, 1));
     n.Read("object_metallic", &m.object_metallic, Range::Closed(0, 1));
     n.Read("color_jitter", &m.color_jitter, Range::Closed(0, 1));
+    n.Read("file_hue_jitter", &m.file_hue_jitter, Range::Closed(0, 0.5));
+    n.Read("file_saturation_jitter", &m.file_saturation_jitter, Range::Closed(0, 1));
+    n.Read("file_value_jitter", &m.file_value_jitter, Range::Closed(0, 1));
+    n.Read("file_roughness_jitter", &m.file_roughness_jitter, Range::Closed(0, 1));
+    n.Read("file_replace_probability", &m.file_replace_probability, Range::Closed(0, 1));
     n.Finish();
   }
   {

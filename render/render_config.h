@@ -35,6 +35,17 @@ struct MaterialsConfig {
   Distribution object_specular = Distribution::Uniform(0, 1);
   Distribution object_metallic = Distribution::Constant(0);
   double color_jitter = 0.05;  // each channel of a class colour times 1 + U(-j, j)
+  // Objects drawn with their file's materials (appearance: file) keep its look, varied per
+  // instance: hue turned by U(-j, j) of a full turn, saturation, value and roughness times
+  // 1 + U(-j, j) (render::LookJitter).
+  double file_hue_jitter = 0.02;
+  double file_saturation_jitter = 0.1;
+  double file_value_jitter = 0.1;
+  double file_roughness_jitter = 0.2;
+  // With this probability an instance of such an object loses its file's look for a random
+  // one: a material of a random family in `families` drawn flat (its first colour, roughness
+  // and specular; both renderers draw objects' materials flat), the BOP recipe's distractor look.
+  double file_replace_probability = 0.0;
 };
 
 struct CameraConfig {

@@ -11,6 +11,18 @@
 
 namespace cad2skill::scene {
 
+const char* AppearanceName(Appearance a) {
+  switch (a) {
+    case Appearance::kAuto:
+      return "auto";
+    case Appearance::kFile:
+      return "file";
+    case Appearance::kColor:
+      return "color";
+  }
+  return "?";
+}
+
 SceneSpec ReadSceneSpec(ConfigNode& root, bool check_mesh_files) {
   SceneSpec spec;
   std::set<std::string> names;
@@ -68,6 +80,14 @@ SceneSpec ReadSceneSpec(ConfigNode& root, bool check_mesh_files) {
                   : collision == "decomposition" ? CollisionMode::kDecomposition
                                                  : CollisionMode::kAuto;
     node.Read("distractor", &o.distractor);
+    std::string appearance = node.Has("color") ? "color" : "auto";
+    node.Read("appearance", &appearance, {"auto", "file", "color"});
+    o.appearance = appearance == "file"    ? Appearance::kFile
+                   : appearance == "color" ? Appearance::kColor
+                                           : Appearance::kAuto;
+    std::string missing = "error";
+    node.Read("missing_textures", &missing, {"error", "warn"});
+    o.missing_textures_warn = missing == "warn";
     node.Finish();
     spec.objects.push_back(std::move(o));
   }

@@ -16,6 +16,12 @@ namespace cad2skill::scene {
 
 enum class CollisionMode { kAuto, kHull, kDecomposition };
 
+// Where an object's look comes from. kAuto: the file's materials when the file has its own
+// (render::HasOwnMaterials), else `color`; an object whose config gives `color` and no
+// `appearance` is kColor (the colour is an override).
+enum class Appearance { kAuto, kFile, kColor };
+const char* AppearanceName(Appearance a);
+
 // One CAD object (a class). Instances of it in a scene share its mesh.
 struct ObjectSpec {
   std::string name;                                    // class name, as in the dataset's `names`
@@ -34,6 +40,10 @@ struct ObjectSpec {
   std::optional<std::array<double, 3>> color_to;
   // Per instance, the base colour's hue drawn uniformly (its saturation and value kept).
   bool random_hue = false;
+  Appearance appearance = Appearance::kAuto;
+  // A texture of the file's materials that is missing or cannot be decoded: an error (false),
+  // or a warning and the material's flat factor (true; `missing_textures: warn`).
+  bool missing_textures_warn = false;
 };
 
 // The room of BlenderProc's BOP-challenge recipe: a square floor at z = 0 centred on the

@@ -40,6 +40,8 @@ std::string SceneToJson(const SceneRecord& s) {
     if (o.color_to) x["color_to"] = *o.color_to;
     if (o.random_hue) x["random_hue"] = true;
     if (o.distractor) x["distractor"] = true;
+    if (o.appearance != Appearance::kAuto) x["appearance"] = AppearanceName(o.appearance);
+    if (o.missing_textures_warn) x["missing_textures"] = "warn";
     j["objects"].push_back(std::move(x));
   }
   j["instances"] = ordered_json::array();
@@ -148,6 +150,22 @@ SceneRecord SceneFromJson(const std::string& text, const std::string& source) {
     if (o.contains("color_to")) spec.color_to = Get<std::array<double, 3>>(o, "color_to", where);
     if (o.contains("random_hue")) spec.random_hue = Get<bool>(o, "random_hue", where);
     if (o.contains("distractor")) spec.distractor = Get<bool>(o, "distractor", where);
+    if (o.contains("appearance")) {
+      const auto a = Get<std::string>(o, "appearance", where);
+      if (a == "file") {
+        spec.appearance = Appearance::kFile;
+      } else if (a == "color") {
+        spec.appearance = Appearance::kColor;
+      } else if (a != "auto") {
+        throw Error(fmt::format("{}: appearance must be auto, file or color, got '{}'", where, a));
+      }
+    }
+    if (o.contains("missing_textures")) {
+      const auto m = Get<std::string>(o, "missing_textures", where);
+      if (m != "error" && m != "warn")
+        throw Error(fmt::format("{}: missing_textures must be error or warn, got '{}'", where, m));
+      spec.missing_textures_warn = m == "warn";
+    }
     for (const auto& c : {std::optional(spec.color), spec.color_to}) {
       if (!c) continue;
       for (const double v : *c)

@@ -4,11 +4,13 @@
 #include <assimp/scene.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+
 #include <BRepPrimAPI_MakeBox.hxx>
 #include <BRepPrimAPI_MakeCylinder.hxx>
 #include <IGESControl_Controller.hxx>
 #include <IGESControl_Writer.hxx>
 #include <STEPControl_Writer.hxx>
+#include <algorithm>
 #include <assimp/Exporter.hpp>
 #include <assimp/Importer.hpp>
 
@@ -327,8 +329,14 @@ TEST_F(MeshLoaderTest, MaterialsAndTexturesAreListed) {
   std::filesystem::create_directories(dir_ / "textures");
   WriteFileAtomic(dir_ / "textures" / "checker.png", "not decoded here");
   LoadReport report;
-  LoadMesh(obj, {}, &report);
+  const Mesh mesh = LoadMesh(obj, {}, &report);
   ASSERT_EQ(report.materials.size(), 2u);
+  // Each triangle names its material: the two of `red`, then the one of `label`.
+  ASSERT_EQ(mesh.triangle_materials.size(), 3u);
+  std::vector<std::uint32_t> uses(mesh.triangle_materials.begin(), mesh.triangle_materials.end());
+  std::sort(uses.begin(), uses.end());
+  EXPECT_EQ(uses, (std::vector<std::uint32_t>{0, 0, 1}));
+  EXPECT_FALSE(report.materials[0].importer_default);
   const MaterialInfo& red = report.materials[0];
   const MaterialInfo& label = report.materials[1];
   EXPECT_EQ(red.name, "red");
@@ -351,6 +359,7 @@ TEST_F(MeshLoaderTest, MaterialsAndTexturesAreListed) {
   LoadMesh(Export("stlb", "stl"), {}, &stl);
   ASSERT_EQ(stl.materials.size(), 1u);
   EXPECT_EQ(stl.materials[0].triangles, 12u);
+  EXPECT_TRUE(stl.materials[0].importer_default);  // no materials of its own
   EXPECT_TRUE(stl.materials[0].textures.empty());
 }
 

@@ -7,6 +7,7 @@
 
 #include "core/color.h"
 #include "core/rng.h"
+#include "render/object_look.h"
 #include "render/randomize.h"
 
 namespace cad2skill::render {
@@ -80,6 +81,75 @@ TEST(RandomizeScene, BaseColoursPlainRangedAndAnyHue) {
   EXPECT_LT(t_min, 0.05);  // the whole range is drawn
   EXPECT_GT(t_max, 0.95);
   EXPECT_EQ(sectors.size(), 6u);  // every hue sector
+}
+
+}  // namespace
+}  // namespace cad2skill::render
+
+namespace cad2skill::render {
+namespace {
+
+// An object with a look keeps it per instance, jittered within the configured ranges (or, with
+// file_replace_probability, a flat random material); objects without one are drawn as before.
+TEST(RandomizeScene, FileLooksAreJitteredWithinTheirRangesOrReplaced) {
+  scene::SceneRecord record;
+  scene::ObjectSpec textured, plain;
+  plain.color = {0.2, 0.4, 0.6};
+  record.objects = {textured, plain};
+  for (int i = 0; i < 200; ++i) {
+    scene::PlacedInstance p;
+    p.object = i % 2;
+    record.instances.push_back(p);
+  }
+  ObjectLook look;
+  look.parts.emplace_back();
+  RenderSetup setup;
+  setup.materials.file_hue_jitter = 0.05;
+  setup.materials.file_saturation_jitter = 0.2;
+  Rng rng(3);
+  const RandomizedScene r = RandomizeScene(record, setup, nullptr, rng, {&look, nullptr});
+  ASSERT_EQ(r.scene.instances.size(), 200u);
+  float hue_lo = 1, hue_hi = -1;
+  for (std::size_t i = 0; i < 200; ++i) {
+    const SurfaceMaterial& m = r.scene.instances[i].material;
+    if (i % 2) {
+      EXPECT_EQ(m.look, nullptr);
+      continue;
+    }
+    ASSERT_EQ(m.look, &look);
+    EXPECT_LE(std::abs(m.jitter.hue_shift), 6 * 0.05f + 1e-6f);
+    EXPECT_NEAR(m.jitter.saturation_scale, 1, 0.2 + 1e-6);
+    EXPECT_NEAR(m.jitter.value_scale, 1, 0.1 + 1e-6);
+    EXPECT_NEAR(m.jitter.roughness_scale, 1, 0.2 + 1e-6);
+    EXPECT_LT(m.jitter.metallic, 0);  // the file's metallic
+    hue_lo = std::min(hue_lo, m.jitter.hue_shift);
+    hue_hi = std::max(hue_hi, m.jitter.hue_shift);
+  }
+  EXPECT_LT(hue_lo, -0.2f);
+  EXPECT_GT(hue_hi, 0.2f);
+
+  setup.materials.file_replace_probability = 1;
+  Rng rng2(3);
+  const RandomizedScene replaced = RandomizeScene(record, setup, nullptr, rng2, {&look, nullptr});
+  for (std::size_t i = 0; i < 200; i += 2) {
+    EXPECT_EQ(replaced.scene.instances[i].material.look, nullptr);
+    EXPECT_EQ(replaced.scene.instances[i].material.pattern, Pattern::kConstant);
+  }
+  // Without looks, the objects' draws are those of a scene that never had any.
+  scene::SceneRecord only_plain = record;
+  only_plain.objects = {plain};
+  only_plain.instances.clear();
+  for (int i = 0; i < 5; ++i) {
+    scene::PlacedInstance p;
+    p.object = 0;
+    only_plain.instances.push_back(p);
+  }
+  Rng a(9), b(9);
+  const RandomizedScene with = RandomizeScene(only_plain, setup, nullptr, a, {nullptr});
+  const RandomizedScene without = RandomizeScene(only_plain, setup, nullptr, b);
+  for (std::size_t i = 0; i < 5; ++i)
+    EXPECT_EQ(with.scene.instances[i].material.color_a,
+              without.scene.instances[i].material.color_a);
 }
 
 }  // namespace

@@ -14,12 +14,14 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
 
 #include "core/error.h"
 #include "core/io.h"
 #include "dataset/generate.h"
 #include "tests/support/cli_runner.h"
 #include "tests/support/test_dir.h"
+#include "tests/support/textured_part.h"
 
 namespace cad2skill {
 namespace {
@@ -235,6 +237,89 @@ TEST_F(GenerateCli, DistractorsAreRenderedButNeverLabelled) {
     }
   }
   EXPECT_GT(distractors_visible, 0);
+}
+
+// The textured sample part (OBJ + MTL + PNG and GLB, no colour in the config) is drawn with
+// its texture by both renderers: inside its visible masks the image shows the label's colours
+// (a red band, a light and a brown checker), where the same part in its config colour is flat.
+TEST_F(GenerateCli, ATexturedPartIsRenderedWithItsTexture) {
+  const Mesh box = testing::TexturedBox({0.06f, 0.04f, 0.03f});
+  const cv::Mat label = testing::LabelTexture(128, 8);
+  testing::WriteTexturedObj(dir_, "box", box, label);
+  testing::GlbMaterial glb;
+  glb.base_color_texture = label;
+  testing::WriteGlb(dir_ / "box.glb", box, glb);
+  const auto config = [&](const std::string& extra) {
+    const auto file = dir_ / fmt::format("t{}.yaml", extra.size());
+    WriteFileAtomic(file,
+                    fmt::format("seed: 4\n"
+                                "objects:\n"
+                                "  - {{name: obj_box, mesh: box.obj, instances: 3{0}}}\n"
+                                "  - {{name: glb_box, mesh: box.glb, unit: m, instances: 3{0}}}\n"
+                                "lights: {{ceiling_strength: 5}}\n",
+                                extra));
+    return file;
+  };
+  // Over the visible masks: the fraction of pixels where blue leads red by 40 grey levels (the
+  // label's brown-blue cells; the flat colour [0.6, 0.4, 0.3] is red-led).
+  const auto blue_led = [&](const fs::path& out) {
+    int pixels = 0, blue = 0;
+    for (const auto& e : fs::directory_iterator(out / "bop" / "000000" / "mask_visib")) {
+      const cv::Mat mask = cv::imread(e.path().string(), cv::IMREAD_GRAYSCALE);
+      const std::string stem = e.path().stem().string();  // VIEW_INSTANCE
+      const auto rgb_file = out / "bop" / "000000" / "rgb" / (stem.substr(0, 6) + ".png");
+      const cv::Mat rgb = cv::imread(rgb_file.string(), cv::IMREAD_COLOR);
+      if (mask.empty() || rgb.empty()) continue;
+      for (int y = 0; y < mask.rows; ++y)
+        for (int x = 0; x < mask.cols; ++x)
+          if (mask.at<std::uint8_t>(y, x)) {
+            const cv::Vec3b c = rgb.at<cv::Vec3b>(y, x);  // B, G, R
+            ++pixels;
+            blue += c[0] > c[2] + 40;
+          }
+    }
+    return pixels > 200 ? static_cast<double>(blue) / pixels : -1.0;
+  };
+  for (const char* renderer : {"raster", "pathtrace"}) {
+    SCOPED_TRACE(renderer);
+    const auto textured = dir_ / fmt::format("textured_{}", renderer);
+    const auto flat = dir_ / fmt::format("flat_{}", renderer);
+    Result r = Run(fmt::format(
+        "generate --config {} --set drop.max_time_s=4 --set camera.min_visible_instances=1 "
+        "--set render.image_format=png --scenes 1 --views 2 --spp 4 --size 320x240 "
+        "--renderer {} --out {}",
+        config("").string(), renderer, textured.string()));
+    ASSERT_EQ(r.code, 0) << r.out << r.err;
+    r = Run(fmt::format(
+        "generate --config {} --set drop.max_time_s=4 --set camera.min_visible_instances=1 "
+        "--set render.image_format=png --scenes 1 --views 2 --spp 4 --size 320x240 "
+        "--renderer {} --out {}",
+        config(", color: [0.6, 0.4, 0.3]").string(), renderer, flat.string()));
+    ASSERT_EQ(r.code, 0) << r.out << r.err;
+    const double t = blue_led(textured), f = blue_led(flat);
+    ASSERT_GE(t, 0);
+    ASSERT_GE(f, 0);
+    // About half the label is its brown-blue cells; shading (a bluish room seen in a glossy
+    // part) turns few of the flat part's red-led pixels blue-led.
+    EXPECT_GT(t, 0.15) << "textured " << t << ", flat " << f;
+    EXPECT_LT(f, 0.05) << "textured " << t << ", flat " << f;
+    // The scene records keep where the look came from, and the report has its samples.
+    EXPECT_THAT(ReadFile(flat / "scenes" / "scene_0000.json"),
+                HasSubstr("\"appearance\": \"color\""));
+    EXPECT_THAT(ReadFile(textured / "scenes" / "scene_0000.json"),
+                ::testing::Not(HasSubstr("\"appearance\"")));
+    EXPECT_TRUE(fs::exists(textured / "report" / "samples"));
+  }
+  // A texture that is gone is an error naming the object, the material and the file.
+  fs::remove(dir_ / "box_color.png");
+  const Result r = Run(
+      fmt::format("generate --config {} --set drop.max_time_s=4 --scenes 1 --views 1 --size 80x60 "
+                  "--renderer raster --out {}",
+                  config("").string(), (dir_ / "gone").string()));
+  EXPECT_NE(r.code, 0);
+  EXPECT_THAT(r.err, HasSubstr("object 'obj_box'"));
+  EXPECT_THAT(r.err, HasSubstr("material 'label'"));
+  EXPECT_THAT(r.err, HasSubstr("box_color.png"));
 }
 
 TEST_F(GenerateCli, ARunResumesOnlyIntoAFolderWithItsOwnSettings) {

@@ -1,0 +1,81 @@
+#include "render/texture.h"
+
+#include <algorithm>
+#include <cmath>
+
+#include <fmt/format.h>
+
+#include "core/error.h"
+
+namespace cad2skill::render {
+namespace {
+
+// The 2 x 2 mean of `above` at half its size (rounded down, at least 1); an odd last row or
+// column is folded into the texel before it.
+Image<float> Halve(const Image<float>& above) {
+  const int w = std::max(1, above.width() / 2), h = std::max(1, above.height() / 2);
+  const int c = above.channels();
+  Image<float> out(w, h, c, 0.f);
+  for (int y = 0; y < h; ++y) {
+    const int y0 = std::min(2 * y, above.height() - 1),
+              y1 = std::min(2 * y + 1, above.height() - 1);
+    for (int x = 0; x < w; ++x) {
+      const int x0 = std::min(2 * x, above.width() - 1),
+                x1 = std::min(2 * x + 1, above.width() - 1);
+      for (int k = 0; k < c; ++k) {
+        out.at(x, y, k) = 0.25f * (above.at(x0, y0, k) + above.at(x1, y0, k) + above.at(x0, y1, k) +
+                                   above.at(x1, y1, k));
+      }
+    }
+  }
+  return out;
+}
+
+int Wrap(int i, int n) { return ((i % n) + n) % n; }
+
+}  // namespace
+
+Texture::Texture(std::string name, Image<float> texels) : name_(std::move(name)) {
+  if (texels.empty() || texels.channels() < 1 || texels.channels() > 4)
+    throw Error(fmt::format("texture '{}': {}x{} with {} channel(s) is not an image", name_,
+                            texels.width(), texels.height(), texels.channels()));
+  levels_.push_back(std::move(texels));
+  while (levels_.back().width() > 1 || levels_.back().height() > 1)
+    levels_.push_back(Halve(levels_.back()));
+}
+
+Eigen::Vector4f Texture::SampleLevel(const Eigen::Vector2f& uv, int level) const {
+  const Image<float>& img = levels_[static_cast<std::size_t>(std::clamp(level, 0, levels() - 1))];
+  const float u = uv.x() - std::floor(uv.x()), v = uv.y() - std::floor(uv.y());
+  const float x = u * static_cast<float>(img.width()) - 0.5f;
+  const float y = v * static_cast<float>(img.height()) - 0.5f;
+  const float fx = std::floor(x), fy = std::floor(y);
+  const int x0 = static_cast<int>(fx), y0 = static_cast<int>(fy);
+  const float tx = x - fx, ty = y - fy;
+  Eigen::Vector4f out(0, 0, 0, 0);
+  const int c = img.channels();
+  for (int dy = 0; dy < 2; ++dy) {
+    const int py = Wrap(y0 + dy, img.height());
+    for (int dx = 0; dx < 2; ++dx) {
+      const int px = Wrap(x0 + dx, img.width());
+      const float w = (dx ? tx : 1 - tx) * (dy ? ty : 1 - ty);
+      const float* t = &img.at(px, py, 0);
+      for (int k = 0; k < c; ++k) out[k] += w * t[k];
+    }
+  }
+  if (c < 4) out[3] = 1.f;
+  return out;
+}
+
+Eigen::Vector4f Texture::Sample(const Eigen::Vector2f& uv, float footprint_uv) const {
+  const float texels = footprint_uv * static_cast<float>(std::max(width(), height()));
+  const float lod = texels > 1.f ? std::log2(texels) : 0.f;
+  const float top = static_cast<float>(levels() - 1);
+  if (!(lod > 0.f)) return SampleLevel(uv, 0);  // also NaN
+  if (lod >= top) return SampleLevel(uv, levels() - 1);
+  const int l0 = static_cast<int>(lod);
+  const float t = lod - static_cast<float>(l0);
+  return (1 - t) * SampleLevel(uv, l0) + t * SampleLevel(uv, l0 + 1);
+}
+
+}  // namespace cad2skill::render
