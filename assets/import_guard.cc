@@ -179,6 +179,8 @@ void AppendMaterials(std::string* out, const std::vector<MaterialInfo>& material
       AppendValue<std::int32_t>(out, t.embedded_height);
     }
     AppendValue<std::uint8_t>(out, m.importer_default ? 1 : 0);
+    AppendString(out, m.alpha_mode);
+    AppendValue<double>(out, m.alpha_cutoff);
   }
 }
 
@@ -216,7 +218,9 @@ bool ReadMaterials(const std::string& bytes, std::size_t* at, std::vector<Materi
       m.textures.push_back(std::move(t));
     }
     std::uint8_t importer_default = 0;
-    if (!ReadValue(bytes, at, &importer_default)) return false;
+    if (!ReadValue(bytes, at, &importer_default) || !ReadString(bytes, at, &m.alpha_mode) ||
+        !ReadValue(bytes, at, &m.alpha_cutoff))
+      return false;
     m.importer_default = importer_default != 0;
     out->push_back(std::move(m));
   }

@@ -4,6 +4,7 @@
 #include <cctype>
 #include <cmath>
 
+#include <assimp/GltfMaterial.h>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
 #include <fmt/format.h>
@@ -97,6 +98,10 @@ MaterialInfo ReadMaterial(const aiScene& scene, const aiMaterial& m,
   aiColor3D e;
   if (m.Get(AI_MATKEY_COLOR_EMISSIVE, e) == AI_SUCCESS) info.emissive = {e.r, e.g, e.b};
   if (m.Get(AI_MATKEY_OPACITY, v) == AI_SUCCESS) info.opacity = v;
+  aiString alpha_mode;
+  if (m.Get(AI_MATKEY_GLTF_ALPHAMODE, alpha_mode) == AI_SUCCESS)
+    info.alpha_mode = alpha_mode.C_Str();
+  if (m.Get(AI_MATKEY_GLTF_ALPHACUTOFF, v) == AI_SUCCESS) info.alpha_cutoff = v;
   const std::pair<aiTextureType, const char*> kinds[] = {
       {aiTextureType_BASE_COLOR, "base_color"},
       {aiTextureType_DIFFUSE, "base_color"},

@@ -59,6 +59,9 @@ struct MaterialInfo {
   std::optional<double> metallic, roughness;
   std::array<double, 3> emissive{0, 0, 0};
   double opacity = 1;
+  // glTF's alphaMode (OPAQUE, MASK or BLEND) and alphaCutoff; empty for other formats.
+  std::string alpha_mode;
+  double alpha_cutoff = 0.5;
   std::vector<TextureRef> textures;
   std::size_t triangles = 0;  // triangles of the loaded mesh that use it
   // Whether it is the importer's stand-in for a file without materials (STL, PLY, an OBJ

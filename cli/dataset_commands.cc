@@ -56,6 +56,9 @@ void PrintMaterials(const std::vector<assets::MaterialInfo>& materials) {
     if (m.roughness) fmt::print("    roughness: {:.6g}\n", *m.roughness);
     fmt::print("    emissive: [{:.6g}, {:.6g}, {:.6g}]\n    opacity: {:.6g}\n", m.emissive[0],
                m.emissive[1], m.emissive[2], m.opacity);
+    if (!m.alpha_mode.empty())
+      fmt::print("    alpha_mode: {}\n    alpha_cutoff: {:.6g}\n", YamlScalar(m.alpha_mode),
+                 m.alpha_cutoff);
     if (m.textures.empty()) {
       fmt::print("    textures: []\n");
       continue;

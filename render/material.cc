@@ -305,6 +305,17 @@ Eigen::Vector3f ApplyJitter(const LookJitter& j, const Eigen::Vector3f& rgb) {
   }
 }
 
+float PartAlpha(const PartMaterial& p, const Eigen::Vector2f& uv) {
+  if (p.alpha_cutoff < 0) return 1.f;
+  float alpha = p.opacity;
+  if (p.base_color_map) alpha *= p.base_color_map->SampleLevel(uv, 0).w();
+  if (p.opacity_map) {
+    const Eigen::Vector4f o = p.opacity_map->SampleLevel(uv, 0);
+    alpha *= p.opacity_map->channels() == 4 ? o.w() : o.x();
+  }
+  return alpha;
+}
+
 SurfacePoint EvaluatePart(const SurfaceMaterial& m, std::uint32_t part, const Eigen::Vector2f& uv,
                           float footprint_uv) {
   const PartMaterial& pm = m.look->parts[part < m.look->parts.size() ? part : 0];
@@ -323,7 +334,7 @@ SurfacePoint EvaluatePart(const SurfaceMaterial& m, std::uint32_t part, const Ei
   if (pm.metallic_map) metallic *= pm.metallic_map->Sample(uv, footprint_uv).x();
   sp.bsdf.base_color = ApplyJitter(m.jitter, base.cwiseMax(0.f).cwiseMin(1.f));
   sp.bsdf.roughness = std::clamp(roughness * m.jitter.roughness_scale, 0.f, 1.f);
-  sp.bsdf.metallic = m.jitter.metallic >= 0 ? m.jitter.metallic : std::clamp(metallic, 0.f, 1.f);
+  sp.bsdf.metallic = std::clamp(metallic + m.jitter.metallic_offset, 0.f, 1.f);
   if (pm.normal_map) {
     const Eigen::Vector3f n =
         2.f * pm.normal_map->Sample(uv, footprint_uv).head<3>() - Eigen::Vector3f::Ones();

@@ -55,7 +55,12 @@ TextureSet LoadTextureSet(const std::filesystem::path& asset_folder);
 struct PartMaterial {
   std::string name;
   Eigen::Vector3f base_color{1, 1, 1};  // linear RGB
-  float opacity = 1;                    // listed; surfaces are drawn opaque
+  float opacity = 1;                    // the factor of the alpha test below
+  // Cut-out: where opacity x the base colour map's alpha x the opacity map is below this, the
+  // surface is not there (glTF's MASK; BLEND is drawn as a mask at 0.5; an opacity map of other
+  // formats at 0.5). Negative: opaque.
+  float alpha_cutoff = -1;
+  const Texture* opacity_map = nullptr;  // its alpha channel, or its first when it has no alpha
   float metallic = 0, roughness = 0.5f;
   Eigen::Vector3f emissive{0, 0, 0};                // radiance, W / (m^2 sr)
   const Texture* base_color_map = nullptr;          // linear RGB (alpha in the 4th channel)
@@ -67,6 +72,9 @@ struct PartMaterial {
   const Texture* emissive_map = nullptr;
 };
 
+// The alpha-tested opacity of a cut-out material at `uv` (base level); 1 for an opaque one.
+float PartAlpha(const PartMaterial& p, const Eigen::Vector2f& uv);
+
 // The look of one mesh file: its materials, indexed by Mesh::triangle_materials, and the
 // textures they point to (one copy however many instances use it).
 struct ObjectLook {
@@ -75,17 +83,17 @@ struct ObjectLook {
   bool textured() const { return !textures.empty(); }
 };
 
-// A per-instance variation of a file's look (materials.file_look): hue turned by `hue_shift`
-// sectors (6 a full turn), saturation and value scaled, roughness scaled, metallic replaced
-// when `metallic` >= 0. Applied to the base colour after the texture lookup, the same way in
-// both renderers.
+// A per-instance variation of a file's look (materials.file_*): hue turned by `hue_shift`
+// sectors (6 a full turn), saturation and value scaled, roughness scaled, `metallic_offset`
+// added to metallic (clamped to [0, 1]). Applied after the texture lookups, the same way in both
+// renderers.
 struct LookJitter {
   float hue_shift = 0, saturation_scale = 1, value_scale = 1;
   float roughness_scale = 1;
-  float metallic = -1;
+  float metallic_offset = 0;
   bool identity() const {
     return hue_shift == 0 && saturation_scale == 1 && value_scale == 1 && roughness_scale == 1 &&
-           metallic < 0;
+           metallic_offset == 0;
   }
 };
 Eigen::Vector3f ApplyJitter(const LookJitter& j, const Eigen::Vector3f& rgb);

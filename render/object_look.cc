@@ -162,10 +162,19 @@ ObjectLook LoadObjectLook(const assets::LoadReport& report, const std::filesyste
         p.emissive_map = texture(m, t, true);
         // An emissive texture without a factor is glTF's factor 1 (OBJ's map_Ke has none).
         if (p.emissive.isZero()) p.emissive = Eigen::Vector3f::Ones();
+      } else if (t.kind == "opacity") {
+        p.opacity_map = texture(m, t, false);
       } else if (t.kind == "bump") {
         log::Warn("{}: material '{}': bump map '{}' is not used (a normal map is)",
                   mesh_file.string(), m.name, t.path);
       }
+    }
+    // Cut-outs: glTF's MASK at its cutoff, BLEND as a mask at 0.5 (no translucency here);
+    // other formats when they have an opacity map (a `d` below 1 alone stays opaque).
+    if (m.alpha_mode == "MASK") {
+      p.alpha_cutoff = static_cast<float>(m.alpha_cutoff);
+    } else if (m.alpha_mode == "BLEND" || (m.alpha_mode.empty() && p.opacity_map)) {
+      p.alpha_cutoff = 0.5f;
     }
     look.parts.push_back(std::move(p));
   }

@@ -93,7 +93,44 @@ struct PathTracer::Impl {
     if (device) rtcReleaseDevice(device);
   }
 
-  RTCScene BuildMeshScene(const Mesh& mesh) const {
+  // What the alpha test of a mesh's triangles needs (Embree's filter functions get a pointer).
+  struct AlphaTest {
+    const Impl* impl;
+    int mesh;
+  };
+  std::vector<std::unique_ptr<AlphaTest>> alpha_tests;
+
+  // Whether the hit of triangle `prim` at barycentrics (u, v) of the instance with top-level id
+  // `inst` falls where its material is cut away.
+  bool CutAway(int mesh_index, unsigned inst, unsigned prim, float u, float v) const {
+    if (inst >= geom_to_instance.size() || geom_to_instance[inst] < 0) return false;
+    const SurfaceMaterial& m =
+        scene.instances[static_cast<std::size_t>(geom_to_instance[inst])].material;
+    if (!m.look) return false;
+    const Mesh& mesh = *meshes[static_cast<std::size_t>(mesh_index)];
+    const std::uint32_t part =
+        mesh.triangle_materials.size() == mesh.triangles.size() ? mesh.triangle_materials[prim] : 0;
+    const PartMaterial& pm = m.look->parts[part < m.look->parts.size() ? part : 0];
+    if (pm.alpha_cutoff < 0) return false;
+    const Eigen::Vector3i& t = mesh.triangles[prim];
+    const Eigen::Vector2f uv = (1 - u - v) * mesh.uvs[static_cast<std::size_t>(t[0])] +
+                               u * mesh.uvs[static_cast<std::size_t>(t[1])] +
+                               v * mesh.uvs[static_cast<std::size_t>(t[2])];
+    return PartAlpha(pm, uv) < pm.alpha_cutoff;
+  }
+
+  static void AlphaFilter(const RTCFilterFunctionNArguments* args) {
+    const auto* test = static_cast<const AlphaTest*>(args->geometryUserPtr);
+    for (unsigned i = 0; i < args->N; ++i) {
+      if (args->valid[i] != -1) continue;
+      if (test->impl->CutAway(test->mesh, RTCHitN_instID(args->hit, args->N, i, 0),
+                              RTCHitN_primID(args->hit, args->N, i),
+                              RTCHitN_u(args->hit, args->N, i), RTCHitN_v(args->hit, args->N, i)))
+        args->valid[i] = 0;  // not hit: the ray goes on
+    }
+  }
+
+  RTCScene BuildMeshScene(const Mesh& mesh) {
     RTCScene s = rtcNewScene(device);
     rtcSetSceneBuildQuality(s, RTC_BUILD_QUALITY_HIGH);
     RTCGeometry g = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
@@ -109,6 +146,15 @@ struct PathTracer::Impl {
                                 mesh.triangles.size()));
     for (std::size_t i = 0; i < mesh.triangles.size(); ++i) {
       for (int k = 0; k < 3; ++k) idx[3 * i + k] = static_cast<unsigned>(mesh.triangles[i][k]);
+    }
+    // A mesh with UVs may be drawn with a cut-out material: its hits are alpha-tested (the
+    // filter returns at once for instances without one).
+    if (mesh.uvs.size() == mesh.positions.size()) {
+      alpha_tests.push_back(
+          std::make_unique<AlphaTest>(AlphaTest{this, static_cast<int>(mesh_scenes.size())}));
+      rtcSetGeometryUserData(g, alpha_tests.back().get());
+      rtcSetGeometryIntersectFilterFunction(g, AlphaFilter);
+      rtcSetGeometryOccludedFilterFunction(g, AlphaFilter);
     }
     rtcCommitGeometry(g);
     rtcAttachGeometry(s, g);
@@ -699,7 +745,9 @@ Image<std::uint8_t> PathTracer::RenderAmodalMask(int instance, const CameraIntri
     throw Error(fmt::format("render: instance {} out of range", instance));
   }
   RTCScene alone = rtcNewScene(im.device);
-  im.AttachInstance(alone, im.scene.instances[static_cast<std::size_t>(instance)], 0);
+  // Under its id in the full scene, which the alpha test looks its material up by.
+  im.AttachInstance(alone, im.scene.instances[static_cast<std::size_t>(instance)],
+                    kRoomParts + static_cast<unsigned>(instance));
   rtcCommitScene(alone);
   Image<std::uint8_t> mask(camera.width, camera.height, 1, 0);
   // Only pixels inside the projection of the instance's bounding box can be hit.

@@ -107,6 +107,9 @@ RandomizedScene RandomizeScene(const scene::SceneRecord& record, const RenderSet
       m.jitter.saturation_scale = jitter(mc.file_saturation_jitter);
       m.jitter.value_scale = jitter(mc.file_value_jitter);
       m.jitter.roughness_scale = jitter(mc.file_roughness_jitter);
+      if (mc.file_metallic_jitter > 0)
+        m.jitter.metallic_offset =
+            static_cast<float>(rng.Uniform(-mc.file_metallic_jitter, mc.file_metallic_jitter));
       m.specular = static_cast<float>(mc.object_specular.Sample(rng));
       if (mc.file_replace_probability > 0 && rng.Uniform() < mc.file_replace_probability) {
         const auto k = static_cast<std::size_t>(

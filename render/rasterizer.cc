@@ -68,10 +68,14 @@ uniform sampler2D room_texture;
 // the instance's jitter.
 uniform int use_look;
 uniform vec3 emissive;
-uniform int has_maps[6];  // base colour, metallic-roughness, metallic, roughness, normal, emissive
-uniform sampler2D look_maps[6];
+// base colour, metallic-roughness, metallic, roughness, normal, emissive, opacity
+uniform int has_maps[7];
+uniform sampler2D look_maps[7];
 uniform vec4 jitter;  // hue shift, saturation scale, value scale, roughness scale
-uniform float metallic_override;
+uniform float metallic_offset;
+uniform float alpha_cutoff;  // render::PartAlpha's test; negative: opaque
+uniform float opacity;
+uniform int opacity_alpha;  // the opacity map's alpha channel (else its first)
 uniform vec2 uv_origin;
 uniform vec2 uv_size;
 uniform vec3 camera_position;
@@ -183,6 +187,16 @@ void main() {
     rough = t.a;
   }
   if (use_look != 0) {
+    if (alpha_cutoff >= 0.0) {
+      // render::PartAlpha at the base level.
+      float a = opacity;
+      if (has_maps[0] != 0) a *= textureLod(look_maps[0], surface_uv, 0.0).a;
+      if (has_maps[6] != 0) {
+        vec4 o = textureLod(look_maps[6], surface_uv, 0.0);
+        a *= opacity_alpha != 0 ? o.a : o.r;
+      }
+      if (a < alpha_cutoff) discard;
+    }
     if (has_maps[0] != 0) albedo *= texture(look_maps[0], surface_uv).rgb;
     if (has_maps[1] != 0) {
       vec4 mr = texture(look_maps[1], surface_uv);
@@ -193,7 +207,7 @@ void main() {
     if (has_maps[2] != 0) metal *= texture(look_maps[2], surface_uv).r;
     albedo = Jitter(clamp(albedo, 0.0, 1.0));
     rough = clamp(rough * jitter.w, 0.0, 1.0);
-    metal = metallic_override >= 0.0 ? metallic_override : clamp(metal, 0.0, 1.0);
+    metal = clamp(metal + metallic_offset, 0.0, 1.0);
     if (has_maps[4] != 0) {
       vec3 nt = 2.0 * texture(look_maps[4], surface_uv).rgb - 1.0;
       if (nt.z > 1e-3) {
@@ -259,22 +273,45 @@ void main() {
 
 const char* kShadowVertexShader = R"(#version 450 core
 layout(location = 0) in vec3 position;
+layout(location = 2) in vec2 uv;
 uniform mat4 world_from_object;
 uniform mat4 clip_from_world;
 out vec3 world_position;
+out vec2 surface_uv;
 void main() {
   vec4 w = world_from_object * vec4(position, 1.0);
   world_position = w.xyz;
+  surface_uv = uv;
   gl_Position = clip_from_world * w;
 }
 )";
 
-// Distance from the point light, for its cube map; the ceiling's maps only need depth.
+// Distance from the point light, for its cube map; the ceiling's maps only need depth. A cut-out
+// material's holes cast no shadow (the main pass's alpha test).
 const char* kShadowFragmentShader = R"(#version 450 core
 in vec3 world_position;
+in vec2 surface_uv;
 uniform vec3 light_position;
+uniform float alpha_cutoff;
+uniform float opacity;
+uniform int has_base_map;
+uniform int has_opacity_map;
+uniform int opacity_alpha;
+uniform sampler2D base_map;
+uniform sampler2D opacity_map;
 layout(location = 0) out float distance_out;
-void main() { distance_out = length(world_position - light_position); }
+void main() {
+  if (alpha_cutoff >= 0.0) {
+    float a = opacity;
+    if (has_base_map != 0) a *= textureLod(base_map, surface_uv, 0.0).a;
+    if (has_opacity_map != 0) {
+      vec4 o = textureLod(opacity_map, surface_uv, 0.0);
+      a *= opacity_alpha != 0 ? o.a : o.r;
+    }
+    if (a < alpha_cutoff) discard;
+  }
+  distance_out = length(world_position - light_position);
+}
 )";
 
 GLuint Compile(GLenum type, const char* source) {
@@ -658,13 +695,45 @@ struct Rasterizer::Impl {
   void DrawGeometry(const Eigen::Matrix4f& clip_from_world) {
     glUniformMatrix4fv(Loc(shadow_program, "clip_from_world"), 1, GL_FALSE, clip_from_world.data());
     const GLint wfo = Loc(shadow_program, "world_from_object");
+    const GLint cutoff = Loc(shadow_program, "alpha_cutoff");
+    glUniform1i(Loc(shadow_program, "base_map"), kLookUnit);
+    glUniform1i(Loc(shadow_program, "opacity_map"), kLookUnit + 6);
     for (const auto& inst : scene.instances) {
       const Eigen::Matrix4f m = inst.world_from_object.matrix().cast<float>();
       glUniformMatrix4fv(wfo, 1, GL_FALSE, m.data());
       const GpuMesh& g = meshes[static_cast<std::size_t>(inst.mesh)];
       glBindVertexArray(g.vao);
-      glDrawElements(GL_TRIANGLES, g.count, GL_UNSIGNED_INT, nullptr);
+      const ObjectLook* look = inst.material.look;
+      if (!look || !HasCutOut(*look)) {
+        glUniform1f(cutoff, -1.f);
+        glDrawElements(GL_TRIANGLES, g.count, GL_UNSIGNED_INT, nullptr);
+        continue;
+      }
+      for (const GpuMesh::Part& part : g.parts) {
+        const PartMaterial& pm =
+            look->parts[part.material < look->parts.size() ? part.material : 0];
+        glUniform1f(cutoff, pm.alpha_cutoff);
+        glUniform1f(Loc(shadow_program, "opacity"), pm.opacity);
+        glUniform1i(Loc(shadow_program, "has_base_map"), pm.base_color_map ? 1 : 0);
+        glUniform1i(Loc(shadow_program, "has_opacity_map"), pm.opacity_map ? 1 : 0);
+        glUniform1i(Loc(shadow_program, "opacity_alpha"),
+                    pm.opacity_map && pm.opacity_map->channels() == 4 ? 1 : 0);
+        glActiveTexture(static_cast<GLenum>(GL_TEXTURE0 + kLookUnit));
+        glBindTexture(GL_TEXTURE_2D,
+                      pm.base_color_map ? TextureOf(*pm.base_color_map) : white_texture);
+        glActiveTexture(static_cast<GLenum>(GL_TEXTURE0 + kLookUnit + 6));
+        glBindTexture(GL_TEXTURE_2D, pm.opacity_map ? TextureOf(*pm.opacity_map) : white_texture);
+        glDrawElements(
+            GL_TRIANGLES, part.count, GL_UNSIGNED_INT,
+            reinterpret_cast<void*>(static_cast<std::size_t>(part.first) * sizeof(unsigned)));
+      }
+      glActiveTexture(GL_TEXTURE0);
     }
+  }
+
+  static bool HasCutOut(const ObjectLook& look) {
+    return std::any_of(look.parts.begin(), look.parts.end(),
+                       [](const PartMaterial& p) { return p.alpha_cutoff >= 0; });
   }
 
   void RenderShadows() {
@@ -849,7 +918,7 @@ struct Rasterizer::Impl {
       glUniform1i(loc("use_look"), 1);
       const LookJitter& j = inst.material.jitter;
       glUniform4f(loc("jitter"), j.hue_shift, j.saturation_scale, j.value_scale, j.roughness_scale);
-      glUniform1f(loc("metallic_override"), j.metallic);
+      glUniform1f(loc("metallic_offset"), j.metallic_offset);
       glUniform1f(l_spec, inst.material.specular);
       for (const GpuMesh::Part& part : m.parts) {
         DrawPart(*inst.material.look, part);
@@ -868,18 +937,22 @@ struct Rasterizer::Impl {
     glUniform1f(Loc(program, "roughness"), pm.roughness);
     glUniform1f(Loc(program, "metallic"), pm.metallic);
     glUniform3fv(Loc(program, "emissive"), 1, pm.emissive.data());
-    const Texture* maps[6] = {pm.base_color_map, pm.metallic_roughness_map,
-                              pm.metallic_map,   pm.roughness_map,
-                              pm.normal_map,     pm.emissive_map};
-    GLint has[6], units[6];
-    for (int k = 0; k < 6; ++k) {
+    glUniform1f(Loc(program, "alpha_cutoff"), pm.alpha_cutoff);
+    glUniform1f(Loc(program, "opacity"), pm.opacity);
+    glUniform1i(Loc(program, "opacity_alpha"),
+                pm.opacity_map && pm.opacity_map->channels() == 4 ? 1 : 0);
+    const Texture* maps[7] = {
+        pm.base_color_map, pm.metallic_roughness_map, pm.metallic_map, pm.roughness_map,
+        pm.normal_map,     pm.emissive_map,           pm.opacity_map};
+    GLint has[7], units[7];
+    for (int k = 0; k < 7; ++k) {
       has[k] = maps[k] ? 1 : 0;
       units[k] = kLookUnit + k;
       glActiveTexture(static_cast<GLenum>(GL_TEXTURE0 + kLookUnit + k));
       glBindTexture(GL_TEXTURE_2D, maps[k] ? TextureOf(*maps[k]) : white_texture);
     }
-    glUniform1iv(Loc(program, "has_maps[0]"), 6, has);
-    glUniform1iv(Loc(program, "look_maps[0]"), 6, units);
+    glUniform1iv(Loc(program, "has_maps[0]"), 7, has);
+    glUniform1iv(Loc(program, "look_maps[0]"), 7, units);
     glDrawElements(
         GL_TRIANGLES, part.count, GL_UNSIGNED_INT,
         reinterpret_cast<void*>(static_cast<std::size_t>(part.first) * sizeof(unsigned)));

@@ -72,6 +72,7 @@ RenderSetup ReadRenderSetup(ConfigNode& root) {
     n.Read("file_saturation_jitter", &m.file_saturation_jitter, Range::Closed(0, 1));
     n.Read("file_value_jitter", &m.file_value_jitter, Range::Closed(0, 1));
     n.Read("file_roughness_jitter", &m.file_roughness_jitter, Range::Closed(0, 1));
+    n.Read("file_metallic_jitter", &m.file_metallic_jitter, Range::Closed(0, 1));
     n.Read("file_replace_probability", &m.file_replace_probability, Range::Closed(0, 1));
     n.Finish();
   }

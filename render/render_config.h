@@ -42,6 +42,7 @@ struct MaterialsConfig {
   double file_saturation_jitter = 0.1;
   double file_value_jitter = 0.1;
   double file_roughness_jitter = 0.2;
+  double file_metallic_jitter = 0.0;  // metallic + U(-j, j), clamped to [0, 1]
   // With this probability an instance of such an object loses its file's look for a random
   // one: a material of a random family in `families` drawn flat (its first colour, roughness
   // and specular; both renderers draw objects' materials flat), the BOP recipe's distractor look.

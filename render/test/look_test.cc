@@ -106,6 +106,15 @@ TEST_F(Looks, ObjAndGlbMaterialsAndTexturesAreRead) {
   EXPECT_EQ(glb_look.parts[0].base_color_map->level(0), t.level(0));
   EXPECT_FLOAT_EQ(glb_look.parts[0].metallic, 0.25f);
   EXPECT_FLOAT_EQ(glb_look.parts[0].roughness, 0.75f);
+  EXPECT_LT(glb_look.parts[0].alpha_cutoff, 0);  // OPAQUE: no alpha test
+  // glTF's MASK: a cut-out at its cutoff.
+  gm.alpha_mode = "MASK";
+  gm.alpha_cutoff = 0.3;
+  cad2skill::testing::WriteGlb(dir_ / "mask.glb", box, gm);
+  assets::LoadReport mask_report;
+  assets::LoadMesh(dir_ / "mask.glb", {assets::Unit::kMetre}, &mask_report);
+  EXPECT_EQ(mask_report.materials[0].alpha_mode, "MASK");
+  EXPECT_FLOAT_EQ(LoadObjectLook(mask_report, dir_ / "mask.glb").parts[0].alpha_cutoff, 0.3f);
   // glTF's v is flipped on import: the same UVs as the OBJ's.
   ASSERT_EQ(glb.uvs.size(), obj.uvs.size());
   for (std::size_t i = 0; i < glb.uvs.size(); ++i)
@@ -368,6 +377,99 @@ TEST(LookRendering, ANormalMapOfAKnownTiltShadesLikeTheTiltedGeometry) {
     // The light is 34 degrees off the vertical: the tilt turns the surface towards it, cosine
     // 0.83 -> 0.996; a map that did nothing would read as the flat quad.
     EXPECT_GT(values[renderer][0] / values[renderer][2], 1.15);
+  }
+}
+
+TEST(LookRendering, ACutOutIsNotThereForRaysIdsMasksOrShadows) {
+  // A quad whose texture's alpha is 0 on its left half (u < 0.5), drawn with a cut-out
+  // material, against a quad of the right half only: the same ids, amodal mask and image.
+  Image<float> texels(16, 16, 4);
+  for (int y = 0; y < 16; ++y)
+    for (int x = 0; x < 16; ++x) {
+      for (int c = 0; c < 3; ++c) texels.at(x, y, c) = 0.6f;
+      texels.at(x, y, 3) = x < 8 ? 0.f : 1.f;
+    }
+  ObjectLook look;
+  look.textures.push_back(std::make_unique<Texture>("cut", texels));
+  PartMaterial pm;
+  pm.roughness = 1;
+  pm.base_color_map = look.textures[0].get();
+  pm.alpha_cutoff = 0.5f;
+  look.parts.push_back(pm);
+  ObjectLook opaque_look;
+  pm.alpha_cutoff = -1;
+  opaque_look.parts.push_back(pm);
+  const Mesh full = cad2skill::testing::TexturedQuad(0.4f);
+  Mesh half = full;
+  half.positions = {{0, -0.2f, 0}, {0.2f, -0.2f, 0}, {0.2f, 0.2f, 0}, {0, 0.2f, 0}};
+  half.uvs = {{0.5f, 0}, {1, 0}, {1, 1}, {0.5f, 1}};
+  const auto scene_of = [&](int mesh, const ObjectLook& l) {
+    RenderScene s;
+    SurfaceMaterial floor;
+    floor.color_a = {0.5f, 0.5f, 0.5f};
+    s.room_material = floor;
+    s.lights.point_position = {0.15f, 0.05f, 0.8f};
+    s.lights.point_radius_m = 0.05f;
+    SurfaceMaterial m;
+    m.look = &l;
+    m.specular = 0;
+    Pose pose = Pose::Identity();
+    pose.translation() = Eigen::Vector3d(0, 0, 0.1);
+    s.instances.push_back({mesh, pose, m});
+    return s;
+  };
+  const RenderScene cut = scene_of(0, look), reference = scene_of(1, opaque_look),
+                    uncut = scene_of(0, opaque_look);
+  const CameraIntrinsics cam = DownCamera(96, 120);
+  const Pose view = LookAt(Eigen::Vector3d(0.05, 0.02, 1.0), Eigen::Vector3d::Zero(), 0.0);
+  const auto compare = [&](const RenderResult& a, const RenderResult& b,
+                           const Image<std::uint8_t>& ma, const Image<std::uint8_t>& mb,
+                           double* id_agree, double* mask_agree, double* colour_diff) {
+    int ids = 0, masks = 0;
+    double diff = 0, sum = 0;
+    for (int y = 0; y < cam.height; ++y)
+      for (int x = 0; x < cam.width; ++x) {
+        ids += a.instance.at(x, y) == b.instance.at(x, y);
+        masks += ma.at(x, y) == mb.at(x, y);
+        for (int c = 0; c < 3; ++c) {
+          diff += std::abs(a.color.at(x, y, c) - b.color.at(x, y, c));
+          sum += b.color.at(x, y, c);
+        }
+      }
+    const double n = cam.width * cam.height;
+    *id_agree = ids / n;
+    *mask_agree = masks / n;
+    *colour_diff = diff / sum;
+  };
+  RenderSettings settings;
+  settings.spp = 16;
+  for (int renderer = 0; renderer < 2; ++renderer) {
+    SCOPED_TRACE(renderer == 0 ? "path tracer" : "rasterizer");
+    RenderResult r[3];
+    Image<std::uint8_t> mask[3];
+    const RenderScene* scenes[3] = {&cut, &reference, &uncut};
+    for (int k = 0; k < 3; ++k) {
+      if (renderer == 0) {
+        PathTracer tracer({&full, &half});
+        tracer.SetScene(*scenes[k]);
+        r[k] = tracer.Render(cam, view, settings);
+        mask[k] = tracer.RenderAmodalMask(0, cam, view);
+      } else {
+        Rasterizer raster({&full, &half});
+        raster.SetScene(*scenes[k]);
+        r[k] = raster.Render(cam, view);
+        mask[k] = raster.RenderAmodalMask(0, cam, view);
+      }
+    }
+    double ids, masks, colour;
+    compare(r[0], r[1], mask[0], mask[1], &ids, &masks, &colour);
+    EXPECT_GE(ids, 0.995);
+    EXPECT_GE(masks, 0.995);
+    EXPECT_LT(colour, 0.03);  // the floor under the hole is lit as if nothing were there
+    // The same quad without the cut-out differs: its left half is there.
+    compare(r[2], r[1], mask[2], mask[1], &ids, &masks, &colour);
+    EXPECT_LT(ids, 0.95);
+    EXPECT_LT(masks, 0.95);
   }
 }
 

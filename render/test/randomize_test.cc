@@ -121,7 +121,7 @@ TEST(RandomizeScene, FileLooksAreJitteredWithinTheirRangesOrReplaced) {
     EXPECT_NEAR(m.jitter.saturation_scale, 1, 0.2 + 1e-6);
     EXPECT_NEAR(m.jitter.value_scale, 1, 0.1 + 1e-6);
     EXPECT_NEAR(m.jitter.roughness_scale, 1, 0.2 + 1e-6);
-    EXPECT_LT(m.jitter.metallic, 0);  // the file's metallic
+    EXPECT_EQ(m.jitter.metallic_offset, 0);  // the file's metallic (file_metallic_jitter 0)
     hue_lo = std::min(hue_lo, m.jitter.hue_shift);
     hue_hi = std::max(hue_hi, m.jitter.hue_shift);
   }

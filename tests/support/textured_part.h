@@ -106,6 +106,8 @@ struct GlbMaterial {
   double metallic = 0, roughness = 0.5;
   std::optional<cv::Mat> base_color_texture;  // sRGB, BGR
   std::optional<cv::Mat> normal_texture;      // tangent space, BGR of (n + 1) / 2
+  std::string alpha_mode;                     // glTF's alphaMode; empty: not written (OPAQUE)
+  double alpha_cutoff = 0.5;
 };
 
 // Writes a binary glTF (positions in metres) with one material, textures embedded as PNG.
@@ -170,6 +172,10 @@ inline void WriteGlb(const std::filesystem::path& file, const Mesh& mesh, const 
   if (mat.base_color_texture)
     pbr["baseColorTexture"] = {{"index", add_texture(*mat.base_color_texture)}};
   nlohmann::json material = {{"name", "part"}, {"pbrMetallicRoughness", pbr}};
+  if (!mat.alpha_mode.empty()) {
+    material["alphaMode"] = mat.alpha_mode;
+    material["alphaCutoff"] = mat.alpha_cutoff;
+  }
   if (mat.normal_texture) material["normalTexture"] = {{"index", add_texture(*mat.normal_texture)}};
   while (bin.size() % 4) bin.push_back(0);
   nlohmann::json primitive;
