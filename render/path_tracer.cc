@@ -99,6 +99,7 @@ struct PathTracer::Impl {
     int mesh;
   };
   std::vector<std::unique_ptr<AlphaTest>> alpha_tests;
+  std::vector<bool> alpha_tested;  // per mesh: built with the alpha test
 
   // Whether the hit of triangle `prim` at barycentrics (u, v) of the instance with top-level id
   // `inst` falls where its material is cut away.
@@ -130,7 +131,9 @@ struct PathTracer::Impl {
     }
   }
 
-  RTCScene BuildMeshScene(const Mesh& mesh) {
+  // `alpha_test`: with the filter function (meshes some instance draws with a cut-out; the
+  // others are built without, since a filter costs every hit a call).
+  RTCScene BuildMeshScene(const Mesh& mesh, bool alpha_test = false) {
     RTCScene s = rtcNewScene(device);
     rtcSetSceneBuildQuality(s, RTC_BUILD_QUALITY_HIGH);
     RTCGeometry g = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
@@ -147,11 +150,12 @@ struct PathTracer::Impl {
     for (std::size_t i = 0; i < mesh.triangles.size(); ++i) {
       for (int k = 0; k < 3; ++k) idx[3 * i + k] = static_cast<unsigned>(mesh.triangles[i][k]);
     }
-    // A mesh with UVs may be drawn with a cut-out material: its hits are alpha-tested (the
-    // filter returns at once for instances without one).
-    if (mesh.uvs.size() == mesh.positions.size()) {
-      alpha_tests.push_back(
-          std::make_unique<AlphaTest>(AlphaTest{this, static_cast<int>(mesh_scenes.size())}));
+    // A mesh an instance draws with a cut-out material: its hits are alpha-tested (the filter
+    // returns at once for its instances without one).
+    if (alpha_test && mesh.uvs.size() == mesh.positions.size()) {
+      const auto index =
+          static_cast<int>(std::find(meshes.begin(), meshes.end(), &mesh) - meshes.begin());
+      alpha_tests.push_back(std::make_unique<AlphaTest>(AlphaTest{this, index}));
       rtcSetGeometryUserData(g, alpha_tests.back().get());
       rtcSetGeometryIntersectFilterFunction(g, AlphaFilter);
       rtcSetGeometryOccludedFilterFunction(g, AlphaFilter);
@@ -553,6 +557,7 @@ PathTracer::PathTracer(const std::vector<const Mesh*>& meshes) : impl_(std::make
   }
   impl_->meshes = meshes;
   for (const Mesh* m : meshes) impl_->mesh_scenes.push_back(impl_->BuildMeshScene(*m));
+  impl_->alpha_tested.assign(meshes.size(), false);
   impl_->ceiling_material.color_a = Vec3(0.5f, 0.5f, 0.5f);
   impl_->ceiling_material.roughness_a = 1.0f;
   impl_->ceiling_material.specular = 0.0f;
@@ -567,6 +572,18 @@ void PathTracer::SetScene(const RenderScene& scene) {
       throw Error(fmt::format("render: mesh index {} out of range ({} meshes)", inst.mesh,
                               im.meshes.size()));
     }
+  }
+  // A mesh first drawn with a cut-out gets its BVH again, with the alpha test.
+  for (const auto& inst : scene.instances) {
+    const auto k = static_cast<std::size_t>(inst.mesh);
+    const ObjectLook* look = inst.material.look;
+    if (im.alpha_tested[k] || !look ||
+        std::none_of(look->parts.begin(), look->parts.end(),
+                     [](const PartMaterial& p) { return p.alpha_cutoff >= 0; }))
+      continue;
+    rtcReleaseScene(im.mesh_scenes[k]);
+    im.mesh_scenes[k] = im.BuildMeshScene(*im.meshes[k], true);
+    im.alpha_tested[k] = true;
   }
   if (im.top) rtcReleaseScene(im.top);
   im.scene = scene;

@@ -24,15 +24,17 @@ const char* kVertexShader = R"(#version 450 core
 layout(location = 0) in vec3 position;
 layout(location = 1) in vec3 normal;
 layout(location = 2) in vec2 uv;
+#ifdef LOOK
 layout(location = 3) in vec3 tangent_u;
 layout(location = 4) in vec3 tangent_v;
+out vec3 world_tangent_u;
+out vec3 world_tangent_v;
+#endif
 uniform mat4 camera_from_object;
 uniform mat4 clip_from_camera;
 uniform mat4 world_from_object;
 out vec3 world_position;
 out vec3 world_normal;
-out vec3 world_tangent_u;
-out vec3 world_tangent_v;
 out float camera_z;
 out vec2 surface_uv;
 void main() {
@@ -40,8 +42,10 @@ void main() {
   camera_z = c.z;
   world_position = (world_from_object * vec4(position, 1.0)).xyz;
   world_normal = mat3(world_from_object) * normal;
+#ifdef LOOK
   world_tangent_u = mat3(world_from_object) * tangent_u;
   world_tangent_v = mat3(world_from_object) * tangent_v;
+#endif
   surface_uv = uv;
   gl_Position = clip_from_camera * c;
 }
@@ -53,8 +57,6 @@ void main() {
 const char* kFragmentShader = R"(#version 450 core
 in vec3 world_position;
 in vec3 world_normal;
-in vec3 world_tangent_u;
-in vec3 world_tangent_v;
 in float camera_z;
 in vec2 surface_uv;
 uniform uint instance_id;
@@ -64,9 +66,12 @@ uniform float metallic;
 uniform float specular;
 uniform int use_texture;
 uniform sampler2D room_texture;
+#ifdef LOOK
 // A mesh file's material (render::EvaluatePart): factors, which maps there are, the maps, and
-// the instance's jitter.
-uniform int use_look;
+// the instance's jitter. Compiled into a second program: the objects in a colour and the room
+// are drawn by the one without (llvmpipe runs what a shader has, branches or not).
+in vec3 world_tangent_u;
+in vec3 world_tangent_v;
 uniform vec3 emissive;
 // base colour, metallic-roughness, metallic, roughness, normal, emissive, opacity
 uniform int has_maps[7];
@@ -76,6 +81,7 @@ uniform float metallic_offset;
 uniform float alpha_cutoff;  // render::PartAlpha's test; negative: opaque
 uniform float opacity;
 uniform int opacity_alpha;  // the opacity map's alpha channel (else its first)
+#endif
 uniform vec2 uv_origin;
 uniform vec2 uv_size;
 uniform vec3 camera_position;
@@ -101,6 +107,7 @@ const float PI = 3.14159265;
 
 float SmithG1(float nx, float a2) { return 2.0 * nx / (nx + sqrt(a2 + (1.0 - a2) * nx * nx)); }
 
+#ifdef LOOK
 // render::ApplyJitter: the hue turned, saturation and value scaled (HSV as core/color.h).
 vec3 Jitter(vec3 rgb) {
   if (jitter.x == 0.0 && jitter.y == 1.0 && jitter.z == 1.0) return rgb;
@@ -127,6 +134,7 @@ vec3 Jitter(vec3 rgb) {
   if (sector == 4) return vec3(t, p, vv);
   return vec3(vv, p, q);
 }
+#endif
 
 // BSDF times cos(n, l); the specular part separately.
 vec3 Reflect(vec3 n, vec3 v, vec3 l, vec3 albedo, float rough, float metallic, out vec3 spec) {
@@ -186,7 +194,8 @@ void main() {
     albedo = t.rgb;
     rough = t.a;
   }
-  if (use_look != 0) {
+#ifdef LOOK
+  {
     if (alpha_cutoff >= 0.0) {
       // render::PartAlpha at the base level.
       float a = opacity;
@@ -227,6 +236,7 @@ void main() {
     emission = emissive;
     if (has_maps[5] != 0) emission *= texture(look_maps[5], surface_uv).rgb;
   }
+#endif
   vec3 radiance = emission + ambient * albedo / PI;
   vec3 spec_sum = vec3(0.0), spec;
   if (point_on != 0) {
@@ -273,25 +283,31 @@ void main() {
 
 const char* kShadowVertexShader = R"(#version 450 core
 layout(location = 0) in vec3 position;
-layout(location = 2) in vec2 uv;
 uniform mat4 world_from_object;
 uniform mat4 clip_from_world;
 out vec3 world_position;
+#ifdef ALPHA
+layout(location = 2) in vec2 uv;
 out vec2 surface_uv;
+#endif
 void main() {
   vec4 w = world_from_object * vec4(position, 1.0);
   world_position = w.xyz;
+#ifdef ALPHA
   surface_uv = uv;
+#endif
   gl_Position = clip_from_world * w;
 }
 )";
 
-// Distance from the point light, for its cube map; the ceiling's maps only need depth. A cut-out
-// material's holes cast no shadow (the main pass's alpha test).
+// Distance from the point light, for its cube map; the ceiling's maps only need depth. In the
+// ALPHA program (instances with a cut-out material), holes cast no shadow (the main pass's test).
 const char* kShadowFragmentShader = R"(#version 450 core
 in vec3 world_position;
-in vec2 surface_uv;
 uniform vec3 light_position;
+layout(location = 0) out float distance_out;
+#ifdef ALPHA
+in vec2 surface_uv;
 uniform float alpha_cutoff;
 uniform float opacity;
 uniform int has_base_map;
@@ -299,8 +315,9 @@ uniform int has_opacity_map;
 uniform int opacity_alpha;
 uniform sampler2D base_map;
 uniform sampler2D opacity_map;
-layout(location = 0) out float distance_out;
+#endif
 void main() {
+#ifdef ALPHA
   if (alpha_cutoff >= 0.0) {
     float a = opacity;
     if (has_base_map != 0) a *= textureLod(base_map, surface_uv, 0.0).a;
@@ -310,6 +327,7 @@ void main() {
     }
     if (a < alpha_cutoff) discard;
   }
+#endif
   distance_out = length(world_position - light_position);
 }
 )";
@@ -328,9 +346,19 @@ GLuint Compile(GLenum type, const char* source) {
   return s;
 }
 
-GLuint Link(const char* vs_source, const char* fs_source) {
-  const GLuint vs = Compile(GL_VERTEX_SHADER, vs_source);
-  const GLuint fs = Compile(GL_FRAGMENT_SHADER, fs_source);
+// `define`: a name #defined after the #version line of both stages, or null.
+std::string WithDefine(const char* source, const char* define) {
+  std::string s = source;
+  if (!define) return s;
+  const std::size_t line = s.find('\n') + 1;
+  return s.insert(line, std::string("#define ") + define + "\n");
+}
+
+GLuint Link(const char* vs_text, const char* fs_text, const char* define = nullptr) {
+  const std::string vs_source = WithDefine(vs_text, define);
+  const std::string fs_source = WithDefine(fs_text, define);
+  const GLuint vs = Compile(GL_VERTEX_SHADER, vs_source.c_str());
+  const GLuint fs = Compile(GL_FRAGMENT_SHADER, fs_source.c_str());
   const GLuint program = glCreateProgram();
   glAttachShader(program, vs);
   glAttachShader(program, fs);
@@ -442,7 +470,8 @@ struct Rasterizer::Impl {
   RasterSettings settings;
   EGLDisplay display = EGL_NO_DISPLAY;
   EGLContext context = EGL_NO_CONTEXT;
-  GLuint program = 0, shadow_program = 0;
+  // The file looks' variants: LOOK (materials and maps) and ALPHA (the shadows' alpha test).
+  GLuint program = 0, look_program = 0, shadow_program = 0, shadow_alpha_program = 0;
   std::vector<GpuMesh> meshes;
   std::vector<GpuMesh> room_parts;
   std::vector<RoomPart> room_geometry;
@@ -571,7 +600,7 @@ struct Rasterizer::Impl {
       glTexSubImage2D(GL_TEXTURE_2D, l, 0, 0, img.width(), img.height(), GL_RGBA, GL_FLOAT,
                       rgba.data());
     }
-    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_LINEAR);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_NEAREST);
     glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
     glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_REPEAT);
     glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_REPEAT);
@@ -695,28 +724,45 @@ struct Rasterizer::Impl {
   void DrawGeometry(const Eigen::Matrix4f& clip_from_world) {
     glUniformMatrix4fv(Loc(shadow_program, "clip_from_world"), 1, GL_FALSE, clip_from_world.data());
     const GLint wfo = Loc(shadow_program, "world_from_object");
-    const GLint cutoff = Loc(shadow_program, "alpha_cutoff");
-    glUniform1i(Loc(shadow_program, "base_map"), kLookUnit);
-    glUniform1i(Loc(shadow_program, "opacity_map"), kLookUnit + 6);
+    bool cut_outs = false;
     for (const auto& inst : scene.instances) {
+      if (inst.material.look && HasCutOut(*inst.material.look)) {
+        cut_outs = true;
+        continue;
+      }
       const Eigen::Matrix4f m = inst.world_from_object.matrix().cast<float>();
       glUniformMatrix4fv(wfo, 1, GL_FALSE, m.data());
       const GpuMesh& g = meshes[static_cast<std::size_t>(inst.mesh)];
       glBindVertexArray(g.vao);
+      glDrawElements(GL_TRIANGLES, g.count, GL_UNSIGNED_INT, nullptr);
+    }
+    if (cut_outs) DrawCutOutGeometry(clip_from_world);
+  }
+
+  // The instances with a cut-out material, one run per material with its alpha test (the
+  // ALPHA program), for a shadow pass.
+  void DrawCutOutGeometry(const Eigen::Matrix4f& clip_from_world) {
+    const GLuint p = shadow_alpha_program;
+    glUseProgram(p);
+    glUniformMatrix4fv(Loc(p, "clip_from_world"), 1, GL_FALSE, clip_from_world.data());
+    glUniform3fv(Loc(p, "light_position"), 1, scene.lights.point_position.data());
+    glUniform1i(Loc(p, "base_map"), kLookUnit);
+    glUniform1i(Loc(p, "opacity_map"), kLookUnit + 6);
+    for (const auto& inst : scene.instances) {
       const ObjectLook* look = inst.material.look;
-      if (!look || !HasCutOut(*look)) {
-        glUniform1f(cutoff, -1.f);
-        glDrawElements(GL_TRIANGLES, g.count, GL_UNSIGNED_INT, nullptr);
-        continue;
-      }
+      if (!look || !HasCutOut(*look)) continue;
+      const Eigen::Matrix4f m = inst.world_from_object.matrix().cast<float>();
+      glUniformMatrix4fv(Loc(p, "world_from_object"), 1, GL_FALSE, m.data());
+      const GpuMesh& g = meshes[static_cast<std::size_t>(inst.mesh)];
+      glBindVertexArray(g.vao);
       for (const GpuMesh::Part& part : g.parts) {
         const PartMaterial& pm =
             look->parts[part.material < look->parts.size() ? part.material : 0];
-        glUniform1f(cutoff, pm.alpha_cutoff);
-        glUniform1f(Loc(shadow_program, "opacity"), pm.opacity);
-        glUniform1i(Loc(shadow_program, "has_base_map"), pm.base_color_map ? 1 : 0);
-        glUniform1i(Loc(shadow_program, "has_opacity_map"), pm.opacity_map ? 1 : 0);
-        glUniform1i(Loc(shadow_program, "opacity_alpha"),
+        glUniform1f(Loc(p, "alpha_cutoff"), pm.alpha_cutoff);
+        glUniform1f(Loc(p, "opacity"), pm.opacity);
+        glUniform1i(Loc(p, "has_base_map"), pm.base_color_map ? 1 : 0);
+        glUniform1i(Loc(p, "has_opacity_map"), pm.opacity_map ? 1 : 0);
+        glUniform1i(Loc(p, "opacity_alpha"),
                     pm.opacity_map && pm.opacity_map->channels() == 4 ? 1 : 0);
         glActiveTexture(static_cast<GLenum>(GL_TEXTURE0 + kLookUnit));
         glBindTexture(GL_TEXTURE_2D,
@@ -727,8 +773,9 @@ struct Rasterizer::Impl {
             GL_TRIANGLES, part.count, GL_UNSIGNED_INT,
             reinterpret_cast<void*>(static_cast<std::size_t>(part.first) * sizeof(unsigned)));
       }
-      glActiveTexture(GL_TEXTURE0);
     }
+    glActiveTexture(GL_TEXTURE0);
+    glUseProgram(shadow_program);
   }
 
   static bool HasCutOut(const ObjectLook& look) {
@@ -817,7 +864,6 @@ struct Rasterizer::Impl {
     glEnable(GL_DEPTH_TEST);
     glDepthFunc(GL_LESS);
     glDisable(GL_CULL_FACE);
-    glUseProgram(program);
     // OpenCV pinhole to clip space: pixel centre (u, v) lands at window (u + 0.5, v + 0.5), so
     // GL's bottom-up rows read back as image rows top-down with no flip.
     const double n = 0.01, f = 100.0, W = cam.width, H = cam.height;
@@ -829,102 +875,110 @@ struct Rasterizer::Impl {
     P(2, 2) = static_cast<float>((f + n) / (f - n));
     P(2, 3) = static_cast<float>(-2 * f * n / (f - n));
     P(3, 2) = 1;
-    const auto loc = [&](const char* uniform) { return Loc(program, uniform); };
-    glUniformMatrix4fv(loc("clip_from_camera"), 1, GL_FALSE, P.data());
-    const Eigen::Vector3f cam_pos = world_from_camera.translation().cast<float>();
-    glUniform3fv(loc("camera_position"), 1, cam_pos.data());
-    const Lights& L = scene.lights;
-    glUniform3fv(loc("point_position"), 1, L.point_position.data());
-    glUniform3fv(loc("point_intensity"), 1, L.point_intensity.data());
-    glUniform1f(loc("point_radius"), L.point_radius_m);
-    glUniform1i(loc("point_on"), scene.point_light ? 1 : 0);
-    glUniform3fv(loc("ceiling_radiance"), 1, L.ceiling_radiance.data());
-    const float q = 0.5f * L.ceiling_half_extent_m;
-    for (int k = 0; k < 4; ++k)
-      ceiling_centers[static_cast<std::size_t>(k)] =
-          Eigen::Vector3f((k & 1) ? q : -q, (k & 2) ? q : -q, L.ceiling_height_m);
-    glUniform3fv(loc("ceiling_centers[0]"), 4, ceiling_centers[0].data());
-    glUniform1f(loc("ceiling_sub_area"), L.ceiling_half_extent_m * L.ceiling_half_extent_m);
-    glUniform1i(loc("ceiling_on"), scene.ceiling_light ? 1 : 0);
-    glUniform1i(loc("shadows_on"), shadows ? 1 : 0);
-    glUniformMatrix4fv(loc("ceiling_clip_from_world[0]"), 4, GL_FALSE,
-                       ceiling_clip_from_world[0].data());
-    // Ambient: a fraction of the direct irradiance at the floor's centre.
-    Eigen::Vector3f e = Eigen::Vector3f::Zero();
-    if (scene.ceiling_light) {
-      const float h = L.ceiling_height_m, a = L.ceiling_half_extent_m;
-      e += L.ceiling_radiance * (4 * a * a) / (h * h + a * a);
-    }
-    if (scene.point_light) {
-      const Eigen::Vector3f l = L.point_position;
-      const float d2 = std::max(l.squaredNorm(), 1e-6f);
-      e += L.point_intensity * std::max(l.z(), 0.f) / std::sqrt(d2) / d2;
-    }
-    const Eigen::Vector3f ambient = settings.ambient * e;
-    glUniform3fv(loc("ambient"), 1, ambient.data());
-    glUniform1i(loc("room_texture"), 0);
-    glUniform1i(loc("point_shadow"), 1);
-    glUniform1i(loc("ceiling_shadow"), 2);
-    glActiveTexture(GL_TEXTURE1);
-    glBindTexture(GL_TEXTURE_CUBE_MAP, shadows ? cube_tex : dummy_cube);
-    glActiveTexture(GL_TEXTURE2);
-    glBindTexture(GL_TEXTURE_2D_ARRAY, shadows ? ceiling_tex : dummy_array);
-    glActiveTexture(GL_TEXTURE0);
+    // Every uniform a frame needs, then the room and the objects in a colour with `program`, the
+    // objects with a file's look with `look_program`.
+    const auto draw_with = [&](GLuint prog, bool looks) {
+      glUseProgram(prog);
+      const auto loc = [&](const char* uniform) { return Loc(prog, uniform); };
+      glUniformMatrix4fv(loc("clip_from_camera"), 1, GL_FALSE, P.data());
+      const Eigen::Vector3f cam_pos = world_from_camera.translation().cast<float>();
+      glUniform3fv(loc("camera_position"), 1, cam_pos.data());
+      const Lights& L = scene.lights;
+      glUniform3fv(loc("point_position"), 1, L.point_position.data());
+      glUniform3fv(loc("point_intensity"), 1, L.point_intensity.data());
+      glUniform1f(loc("point_radius"), L.point_radius_m);
+      glUniform1i(loc("point_on"), scene.point_light ? 1 : 0);
+      glUniform3fv(loc("ceiling_radiance"), 1, L.ceiling_radiance.data());
+      const float q = 0.5f * L.ceiling_half_extent_m;
+      for (int k = 0; k < 4; ++k)
+        ceiling_centers[static_cast<std::size_t>(k)] =
+            Eigen::Vector3f((k & 1) ? q : -q, (k & 2) ? q : -q, L.ceiling_height_m);
+      glUniform3fv(loc("ceiling_centers[0]"), 4, ceiling_centers[0].data());
+      glUniform1f(loc("ceiling_sub_area"), L.ceiling_half_extent_m * L.ceiling_half_extent_m);
+      glUniform1i(loc("ceiling_on"), scene.ceiling_light ? 1 : 0);
+      glUniform1i(loc("shadows_on"), shadows ? 1 : 0);
+      glUniformMatrix4fv(loc("ceiling_clip_from_world[0]"), 4, GL_FALSE,
+                         ceiling_clip_from_world[0].data());
+      // Ambient: a fraction of the direct irradiance at the floor's centre.
+      Eigen::Vector3f e = Eigen::Vector3f::Zero();
+      if (scene.ceiling_light) {
+        const float h = L.ceiling_height_m, a = L.ceiling_half_extent_m;
+        e += L.ceiling_radiance * (4 * a * a) / (h * h + a * a);
+      }
+      if (scene.point_light) {
+        const Eigen::Vector3f l = L.point_position;
+        const float d2 = std::max(l.squaredNorm(), 1e-6f);
+        e += L.point_intensity * std::max(l.z(), 0.f) / std::sqrt(d2) / d2;
+      }
+      const Eigen::Vector3f ambient = settings.ambient * e;
+      glUniform3fv(loc("ambient"), 1, ambient.data());
+      glUniform1i(loc("room_texture"), 0);
+      glUniform1i(loc("point_shadow"), 1);
+      glUniform1i(loc("ceiling_shadow"), 2);
+      glActiveTexture(GL_TEXTURE1);
+      glBindTexture(GL_TEXTURE_CUBE_MAP, shadows ? cube_tex : dummy_cube);
+      glActiveTexture(GL_TEXTURE2);
+      glBindTexture(GL_TEXTURE_2D_ARRAY, shadows ? ceiling_tex : dummy_array);
+      glActiveTexture(GL_TEXTURE0);
 
-    const Pose camera_from_world = world_from_camera.inverse();
-    const GLint l_cfo = loc("camera_from_object"), l_wfo = loc("world_from_object");
-    const GLint l_id = loc("instance_id"), l_color = loc("base_color");
-    const GLint l_rough = loc("roughness"), l_metal = loc("metallic"), l_spec = loc("specular");
-    const GLint l_tex = loc("use_texture"), l_uvo = loc("uv_origin"), l_uvs = loc("uv_size");
-    const auto set_pose = [&](const Pose& world_from_object) {
-      const Eigen::Matrix4f cfo = (camera_from_world * world_from_object).matrix().cast<float>();
-      const Eigen::Matrix4f wfo = world_from_object.matrix().cast<float>();
-      glUniformMatrix4fv(l_cfo, 1, GL_FALSE, cfo.data());
-      glUniformMatrix4fv(l_wfo, 1, GL_FALSE, wfo.data());
+      const Pose camera_from_world = world_from_camera.inverse();
+      const GLint l_cfo = loc("camera_from_object"), l_wfo = loc("world_from_object");
+      const GLint l_id = loc("instance_id"), l_color = loc("base_color");
+      const GLint l_rough = loc("roughness"), l_metal = loc("metallic"), l_spec = loc("specular");
+      const GLint l_tex = loc("use_texture"), l_uvo = loc("uv_origin"), l_uvs = loc("uv_size");
+      const auto set_pose = [&](const Pose& world_from_object) {
+        const Eigen::Matrix4f cfo = (camera_from_world * world_from_object).matrix().cast<float>();
+        const Eigen::Matrix4f wfo = world_from_object.matrix().cast<float>();
+        glUniformMatrix4fv(l_cfo, 1, GL_FALSE, cfo.data());
+        glUniformMatrix4fv(l_wfo, 1, GL_FALSE, wfo.data());
+      };
+      const auto set_material = [&](const SurfaceMaterial& m) {
+        glUniform3fv(l_color, 1, m.color_a.data());
+        glUniform1f(l_rough, m.roughness_a);
+        glUniform1f(l_metal, m.metallic);
+        glUniform1f(l_spec, m.specular);
+      };
+      if (!looks && scene.room && only_instance < 0) {
+        set_pose(Pose::Identity());
+        set_material(scene.room_material);
+        glUniform1ui(l_id, 0);
+        glUniform1i(l_tex, 1);
+        for (std::size_t p = 0; p < room_parts.size(); ++p) {
+          glBindTexture(GL_TEXTURE_2D, room_textures[p]);
+          glUniform2fv(l_uvo, 1, room_geometry[p].uv_origin.data());
+          glUniform2fv(l_uvs, 1, room_geometry[p].uv_size.data());
+          glBindVertexArray(room_parts[p].vao);
+          glDrawElements(GL_TRIANGLES, room_parts[p].count, GL_UNSIGNED_INT, nullptr);
+        }
+      }
+      glUniform1i(l_tex, 0);
+      for (std::size_t i = 0; i < scene.instances.size(); ++i) {
+        if (only_instance >= 0 && static_cast<int>(i) != only_instance) continue;
+        const auto& inst = scene.instances[i];
+        if ((inst.material.look != nullptr) != looks) continue;
+        set_pose(inst.world_from_object);
+        glUniform1ui(l_id, static_cast<unsigned>(i + 1));
+        const GpuMesh& m = meshes[static_cast<std::size_t>(inst.mesh)];
+        glBindVertexArray(m.vao);
+        if (!looks) {
+          // Objects: the material's first colour and roughness (their patterns are constant).
+          set_material(inst.material);
+          glDrawElements(GL_TRIANGLES, m.count, GL_UNSIGNED_INT, nullptr);
+          continue;
+        }
+        const LookJitter& j = inst.material.jitter;
+        glUniform4f(loc("jitter"), j.hue_shift, j.saturation_scale, j.value_scale,
+                    j.roughness_scale);
+        glUniform1f(loc("metallic_offset"), j.metallic_offset);
+        glUniform1f(l_spec, inst.material.specular);
+        for (const GpuMesh::Part& part : m.parts) DrawPart(*inst.material.look, part);
+      }
     };
-    const auto set_material = [&](const SurfaceMaterial& m) {
-      glUniform3fv(l_color, 1, m.color_a.data());
-      glUniform1f(l_rough, m.roughness_a);
-      glUniform1f(l_metal, m.metallic);
-      glUniform1f(l_spec, m.specular);
-    };
-    if (scene.room && only_instance < 0) {
-      set_pose(Pose::Identity());
-      set_material(scene.room_material);
-      glUniform1ui(l_id, 0);
-      glUniform1i(l_tex, 1);
-      for (std::size_t p = 0; p < room_parts.size(); ++p) {
-        glBindTexture(GL_TEXTURE_2D, room_textures[p]);
-        glUniform2fv(l_uvo, 1, room_geometry[p].uv_origin.data());
-        glUniform2fv(l_uvs, 1, room_geometry[p].uv_size.data());
-        glBindVertexArray(room_parts[p].vao);
-        glDrawElements(GL_TRIANGLES, room_parts[p].count, GL_UNSIGNED_INT, nullptr);
-      }
-    }
-    glUniform1i(l_tex, 0);
-    for (std::size_t i = 0; i < scene.instances.size(); ++i) {
-      if (only_instance >= 0 && static_cast<int>(i) != only_instance) continue;
-      const auto& inst = scene.instances[i];
-      set_pose(inst.world_from_object);
-      glUniform1ui(l_id, static_cast<unsigned>(i + 1));
-      const GpuMesh& m = meshes[static_cast<std::size_t>(inst.mesh)];
-      glBindVertexArray(m.vao);
-      if (!inst.material.look) {
-        // Objects: the material's first colour and roughness (their patterns are constant).
-        set_material(inst.material);
-        glDrawElements(GL_TRIANGLES, m.count, GL_UNSIGNED_INT, nullptr);
-        continue;
-      }
-      glUniform1i(loc("use_look"), 1);
-      const LookJitter& j = inst.material.jitter;
-      glUniform4f(loc("jitter"), j.hue_shift, j.saturation_scale, j.value_scale, j.roughness_scale);
-      glUniform1f(loc("metallic_offset"), j.metallic_offset);
-      glUniform1f(l_spec, inst.material.specular);
-      for (const GpuMesh::Part& part : m.parts) {
-        DrawPart(*inst.material.look, part);
-      }
-      glUniform1i(loc("use_look"), 0);
-    }
+    draw_with(program, false);
+    const bool any_look =
+        std::any_of(scene.instances.begin(), scene.instances.end(),
+                    [](const RenderInstance& r) { return r.material.look != nullptr; });
+    if (any_look) draw_with(look_program, true);
     glActiveTexture(GL_TEXTURE0);
     glFinish();
   }
@@ -933,13 +987,13 @@ struct Rasterizer::Impl {
   // factors and maps).
   void DrawPart(const ObjectLook& look, const GpuMesh::Part& part) {
     const PartMaterial& pm = look.parts[part.material < look.parts.size() ? part.material : 0];
-    glUniform3fv(Loc(program, "base_color"), 1, pm.base_color.data());
-    glUniform1f(Loc(program, "roughness"), pm.roughness);
-    glUniform1f(Loc(program, "metallic"), pm.metallic);
-    glUniform3fv(Loc(program, "emissive"), 1, pm.emissive.data());
-    glUniform1f(Loc(program, "alpha_cutoff"), pm.alpha_cutoff);
-    glUniform1f(Loc(program, "opacity"), pm.opacity);
-    glUniform1i(Loc(program, "opacity_alpha"),
+    glUniform3fv(Loc(look_program, "base_color"), 1, pm.base_color.data());
+    glUniform1f(Loc(look_program, "roughness"), pm.roughness);
+    glUniform1f(Loc(look_program, "metallic"), pm.metallic);
+    glUniform3fv(Loc(look_program, "emissive"), 1, pm.emissive.data());
+    glUniform1f(Loc(look_program, "alpha_cutoff"), pm.alpha_cutoff);
+    glUniform1f(Loc(look_program, "opacity"), pm.opacity);
+    glUniform1i(Loc(look_program, "opacity_alpha"),
                 pm.opacity_map && pm.opacity_map->channels() == 4 ? 1 : 0);
     const Texture* maps[7] = {
         pm.base_color_map, pm.metallic_roughness_map, pm.metallic_map, pm.roughness_map,
@@ -951,8 +1005,8 @@ struct Rasterizer::Impl {
       glActiveTexture(static_cast<GLenum>(GL_TEXTURE0 + kLookUnit + k));
       glBindTexture(GL_TEXTURE_2D, maps[k] ? TextureOf(*maps[k]) : white_texture);
     }
-    glUniform1iv(Loc(program, "has_maps[0]"), 7, has);
-    glUniform1iv(Loc(program, "look_maps[0]"), 7, units);
+    glUniform1iv(Loc(look_program, "has_maps[0]"), 7, has);
+    glUniform1iv(Loc(look_program, "look_maps[0]"), 7, units);
     glDrawElements(
         GL_TRIANGLES, part.count, GL_UNSIGNED_INT,
         reinterpret_cast<void*>(static_cast<std::size_t>(part.first) * sizeof(unsigned)));
@@ -1002,7 +1056,9 @@ Rasterizer::Rasterizer(const std::vector<const Mesh*>& meshes, const RasterSetti
   im.MakeCurrent();
   im.name = reinterpret_cast<const char*>(glGetString(GL_RENDERER));
   im.program = Link(kVertexShader, kFragmentShader);
+  im.look_program = Link(kVertexShader, kFragmentShader, "LOOK");
   im.shadow_program = Link(kShadowVertexShader, kShadowFragmentShader);
+  im.shadow_alpha_program = Link(kShadowVertexShader, kShadowFragmentShader, "ALPHA");
   for (const Mesh* m : meshes) im.meshes.push_back(im.UploadMesh(*m));
   im.CreateShadowTargets();
   // Complete (never sampled) textures for the shadow samplers when shadows are off.

@@ -70,12 +70,10 @@ Eigen::Vector4f Texture::SampleLevel(const Eigen::Vector2f& uv, int level) const
 Eigen::Vector4f Texture::Sample(const Eigen::Vector2f& uv, float footprint_uv) const {
   const float texels = footprint_uv * static_cast<float>(std::max(width(), height()));
   const float lod = texels > 1.f ? std::log2(texels) : 0.f;
-  const float top = static_cast<float>(levels() - 1);
-  if (!(lod > 0.f)) return SampleLevel(uv, 0);  // also NaN
-  if (lod >= top) return SampleLevel(uv, levels() - 1);
-  const int l0 = static_cast<int>(lod);
-  const float t = lod - static_cast<float>(l0);
-  return (1 - t) * SampleLevel(uv, l0) + t * SampleLevel(uv, l0 + 1);
+  // OpenGL's nearest level: 0 up to lod 0.5, else ceil(lod + 0.5) - 1.
+  if (!(lod > 0.5f)) return SampleLevel(uv, 0);  // also NaN
+  const int level = static_cast<int>(std::ceil(lod + 0.5f)) - 1;
+  return SampleLevel(uv, std::min(level, levels() - 1));
 }
 
 }  // namespace cad2skill::render

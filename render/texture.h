@@ -27,9 +27,9 @@ class Texture {
   const Image<float>& level(int i) const { return levels_.at(static_cast<std::size_t>(i)); }
 
   // The texel values at (u, v) (repeating; a texel's centre at ((x + 0.5) / w, (y + 0.5) / h)),
-  // filtered over a footprint of `footprint_uv` texture widths: the level log2(footprint *
-  // max(width, height)), linearly between the two levels around it (OpenGL's
-  // LINEAR_MIPMAP_LINEAR). Channels beyond channels() are 0 (alpha: 1).
+  // filtered over a footprint of `footprint_uv` texture widths: bilinear on the level nearest
+  // log2(footprint * max(width, height)) (OpenGL's LINEAR_MIPMAP_NEAREST: half the texel reads
+  // of trilinear, which llvmpipe pays per pixel). Channels beyond channels() are 0 (alpha: 1).
   Eigen::Vector4f Sample(const Eigen::Vector2f& uv, float footprint_uv) const;
   // Bilinear on one level.
   Eigen::Vector4f SampleLevel(const Eigen::Vector2f& uv, int level) const;

@@ -35,13 +35,14 @@ TEST(Texture, MipChainAndFilteredLookups) {
   // Repeat: u + 1 is u; halfway between texels 4 and 0 across the seam is their mean.
   EXPECT_FLOAT_EQ(t.SampleLevel({1 + 3.5f / 5, 1.5f / 3}, 0).x(), 13.f);
   EXPECT_FLOAT_EQ(t.SampleLevel({0.f, 0.5f / 3}, 0).x(), 2.f);
-  // A footprint of one texel is level 0; of two, level 1; of 1.5 ... between them.
+  // The nearest level, as OpenGL's: a footprint of 1.4 texels (lod 0.49) is level 0, of 1.5
+  // (0.58) level 1, of 2 and of 2.8 (lod 1.49) level 1, of 3 (1.58) level 2.
   const Eigen::Vector2f uv(0.3f, 0.4f);
   EXPECT_FLOAT_EQ(t.Sample(uv, 1.f / 5).x(), t.SampleLevel(uv, 0).x());
-  EXPECT_FLOAT_EQ(t.Sample(uv, 2.f / 5).x(), t.SampleLevel(uv, 1).x());
-  const float lod = std::log2(1.5f);
-  EXPECT_NEAR(t.Sample(uv, 1.5f / 5).x(),
-              (1 - lod) * t.SampleLevel(uv, 0).x() + lod * t.SampleLevel(uv, 1).x(), 1e-5);
+  EXPECT_FLOAT_EQ(t.Sample(uv, 1.4f / 5).x(), t.SampleLevel(uv, 0).x());
+  EXPECT_FLOAT_EQ(t.Sample(uv, 1.5f / 5).x(), t.SampleLevel(uv, 1).x());
+  EXPECT_FLOAT_EQ(t.Sample(uv, 2.8f / 5).x(), t.SampleLevel(uv, 1).x());
+  EXPECT_FLOAT_EQ(t.Sample(uv, 3.f / 5).x(), t.SampleLevel(uv, 2).x());
   EXPECT_FLOAT_EQ(t.Sample(uv, 100.f).x(), t.level(2).at(0, 0));
   EXPECT_THROW(Texture("empty", Image<float>()), Error);
 }
