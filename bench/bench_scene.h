@@ -47,9 +47,10 @@ inline std::unique_ptr<render::ObjectLook> BenchLook() {
     }
   }
   auto look = std::make_unique<render::ObjectLook>();
-  look->textures.push_back(std::make_unique<render::Texture>("color", std::move(color)));
-  look->textures.push_back(std::make_unique<render::Texture>("normal", std::move(normal)));
-  look->textures.push_back(std::make_unique<render::Texture>("mr", std::move(mr)));
+  look->textures.push_back(
+      std::make_unique<render::Texture>("color", color, render::TexelEncoding::kSrgb));
+  look->textures.push_back(std::make_unique<render::Texture>("normal", normal));
+  look->textures.push_back(std::make_unique<render::Texture>("mr", mr));
   render::PartMaterial part;
   part.base_color_map = look->textures[0].get();
   part.normal_map = look->textures[1].get();

@@ -137,9 +137,9 @@ Eigen::Vector3f MeanBaseColor(const render::ObjectLook& look) {
   const render::PartMaterial& p = look.parts.front();
   if (!p.base_color_map) return p.base_color;
   const render::Texture& t = *p.base_color_map;
-  const Image<float>& mean = t.level(t.levels() - 1);
-  Eigen::Vector3f m = Eigen::Vector3f::Constant(mean.at(0, 0, 0));
-  for (int c = 1; c < std::min(3, mean.channels()); ++c) m[c] = mean.at(0, 0, c);
+  const int top = t.levels() - 1;
+  Eigen::Vector3f m = Eigen::Vector3f::Constant(t.Texel(top, 0, 0, 0));
+  for (int c = 1; c < std::min(3, t.channels()); ++c) m[c] = t.Texel(top, 0, 0, c);
   return p.base_color.cwiseProduct(m);
 }
 

@@ -132,7 +132,8 @@ ObjectLook LoadObjectLook(const assets::LoadReport& report, const std::filesyste
     }
     if (image.depth() != CV_8U && image.depth() != CV_16U) image.convertTo(image, CV_8U);
     look.textures.push_back(std::make_unique<Texture>(
-        fmt::format("{}:{}", mesh_file.filename().string(), t.path), ToTexels(image, srgb)));
+        fmt::format("{}:{}", mesh_file.filename().string(), t.path), ToTexels(image, srgb),
+        srgb ? TexelEncoding::kSrgb : TexelEncoding::kLinear));
     decoded.emplace(key, look.textures.back().get());
     return look.textures.back().get();
   };

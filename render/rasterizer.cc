@@ -579,25 +579,28 @@ struct Rasterizer::Impl {
     return m;
   }
 
-  // The instances' textures on the GPU: the same levels the path tracer filters (no
-  // glGenerateMipmap), one copy per texture.
+  // The instances' textures on the GPU: the same bytes, level by level, the path tracer filters
+  // (no glGenerateMipmap), one copy per texture.
   GLuint TextureOf(const Texture& t) {
     if (auto it = textures.find(&t); it != textures.end()) return it->second;
     GLuint tex = 0;
     glGenTextures(1, &tex);
     glBindTexture(GL_TEXTURE_2D, tex);
-    glTexStorage2D(GL_TEXTURE_2D, t.levels(), GL_RGBA16F, t.width(), t.height());
-    std::vector<float> rgba;
+    const bool srgb = t.encoding() == TexelEncoding::kSrgb;
+    glTexStorage2D(GL_TEXTURE_2D, t.levels(), srgb ? GL_SRGB8_ALPHA8 : GL_RGBA8, t.width(),
+                   t.height());
+    std::vector<std::uint8_t> rgba;
+    glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
     for (int l = 0; l < t.levels(); ++l) {
-      const Image<float>& img = t.level(l);
+      const Image<std::uint8_t>& img = t.level(l);
       const std::size_t n = static_cast<std::size_t>(img.width()) * img.height();
-      rgba.assign(n * 4, 0.f);
+      rgba.assign(n * 4, 0);
       for (std::size_t i = 0; i < n; ++i) {
-        rgba[i * 4 + 3] = 1.f;
+        rgba[i * 4 + 3] = 255;
         for (int c = 0; c < img.channels(); ++c)
           rgba[i * 4 + c] = img.data()[i * img.channels() + c];
       }
-      glTexSubImage2D(GL_TEXTURE_2D, l, 0, 0, img.width(), img.height(), GL_RGBA, GL_FLOAT,
+      glTexSubImage2D(GL_TEXTURE_2D, l, 0, 0, img.width(), img.height(), GL_RGBA, GL_UNSIGNED_BYTE,
                       rgba.data());
     }
     glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_NEAREST);

@@ -33,19 +33,62 @@ Image<float> Halve(const Image<float>& above) {
 
 int Wrap(int i, int n) { return ((i % n) + n) % n; }
 
+// byte -> linear value tables: sRGB (OpenGL's decode) and byte / 255.
+struct Tables {
+  float srgb[256], linear[256];
+  Tables() {
+    for (int i = 0; i < 256; ++i) {
+      const double v = i / 255.0;
+      linear[i] = static_cast<float>(v);
+      srgb[i] = static_cast<float>(v <= 0.04045 ? v / 12.92 : std::pow((v + 0.055) / 1.055, 2.4));
+    }
+  }
+};
+const Tables& DecodeTables() {
+  static const Tables t;
+  return t;
+}
+
+std::uint8_t Encode(float v, bool srgb) {
+  double x = std::clamp(static_cast<double>(v), 0.0, 1.0);  // NaN -> 0
+  if (!(x >= 0)) x = 0;
+  if (srgb) x = x <= 0.0031308 ? 12.92 * x : 1.055 * std::pow(x, 1 / 2.4) - 0.055;
+  return static_cast<std::uint8_t>(std::lround(255.0 * x));
+}
+
+Image<std::uint8_t> Quantize(const Image<float>& img, bool srgb) {
+  Image<std::uint8_t> out(img.width(), img.height(), img.channels());
+  const int c = img.channels();
+  for (std::size_t i = 0; i < img.size(); ++i)
+    out.data()[i] = Encode(img.data()[i], srgb && static_cast<int>(i % c) < 3);
+  return out;
+}
+
 }  // namespace
 
-Texture::Texture(std::string name, Image<float> texels) : name_(std::move(name)) {
+Texture::Texture(std::string name, const Image<float>& texels, TexelEncoding encoding)
+    : name_(std::move(name)), encoding_(encoding) {
   if (texels.empty() || texels.channels() < 1 || texels.channels() > 4)
     throw Error(fmt::format("texture '{}': {}x{} with {} channel(s) is not an image", name_,
                             texels.width(), texels.height(), texels.channels()));
-  levels_.push_back(std::move(texels));
-  while (levels_.back().width() > 1 || levels_.back().height() > 1)
-    levels_.push_back(Halve(levels_.back()));
+  const bool srgb = encoding == TexelEncoding::kSrgb;
+  const Tables& t = DecodeTables();
+  for (int c = 0; c < 4; ++c) decode_[c] = srgb && c < 3 ? t.srgb : t.linear;
+  Image<float> linear = texels;
+  levels_.push_back(Quantize(linear, srgb));
+  while (linear.width() > 1 || linear.height() > 1) {
+    linear = Halve(linear);
+    levels_.push_back(Quantize(linear, srgb));
+  }
+}
+
+float Texture::Texel(int level, int x, int y, int c) const {
+  return decode_[c][levels_.at(static_cast<std::size_t>(level)).at(x, y, c)];
 }
 
 Eigen::Vector4f Texture::SampleLevel(const Eigen::Vector2f& uv, int level) const {
-  const Image<float>& img = levels_[static_cast<std::size_t>(std::clamp(level, 0, levels() - 1))];
+  const Image<std::uint8_t>& img =
+      levels_[static_cast<std::size_t>(std::clamp(level, 0, levels() - 1))];
   const float u = uv.x() - std::floor(uv.x()), v = uv.y() - std::floor(uv.y());
   const float x = u * static_cast<float>(img.width()) - 0.5f;
   const float y = v * static_cast<float>(img.height()) - 0.5f;
@@ -59,8 +102,8 @@ Eigen::Vector4f Texture::SampleLevel(const Eigen::Vector2f& uv, int level) const
     for (int dx = 0; dx < 2; ++dx) {
       const int px = Wrap(x0 + dx, img.width());
       const float w = (dx ? tx : 1 - tx) * (dy ? ty : 1 - ty);
-      const float* t = &img.at(px, py, 0);
-      for (int k = 0; k < c; ++k) out[k] += w * t[k];
+      const std::uint8_t* t = &img.at(px, py, 0);
+      for (int k = 0; k < c; ++k) out[k] += w * decode_[k][t[k]];
     }
   }
   if (c < 4) out[3] = 1.f;

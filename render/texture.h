@@ -1,8 +1,10 @@
-// Image textures of a mesh's materials: linear float texels with their mip chain, looked up
-// with repeat addressing and trilinear filtering. The rasterizer uploads the same levels, so
-// both renderers filter the same texels.
+// Image textures of a mesh's materials: 8-bit texels (sRGB for colour maps, linear for data)
+// with their mip chain, looked up with repeat addressing and bilinear filtering on the nearest
+// level. The rasterizer uploads the same bytes (SRGB8_ALPHA8 or RGBA8), so both renderers
+// filter the same texels, and llvmpipe samples 8-bit textures on its fast paths.
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -12,19 +14,28 @@
 
 namespace cad2skill::render {
 
+// How a texture's bytes hold its values: kSrgb, the colour channels sRGB-encoded (alpha, the
+// 4th channel, linear), as OpenGL's SRGB8_ALPHA8; kLinear, value = byte / 255.
+enum class TexelEncoding { kSrgb, kLinear };
+
 class Texture {
  public:
-  // `texels`: row 0 at v = 0 (the image's bottom row, as OpenGL and assimp's UVs have it), 1 to 4
-  // channels. Builds the chain down to 1 x 1, each level the 2 x 2 mean of the one above
-  // (sizes halved and rounded down, as OpenGL's). Throws Error when it is empty.
-  Texture(std::string name, Image<float> texels);
+  // `texels`: linear values in [0, 1] (clamped), row 0 at v = 0 (the image's bottom row, as
+  // OpenGL and assimp's UVs have it), 1 to 4 channels. Builds the chain down to 1 x 1, each level
+  // the 2 x 2 mean of the one above in linear values (sizes halved and rounded down, as
+  // OpenGL's), then stores every level as bytes. Throws Error when it is empty.
+  Texture(std::string name, const Image<float>& texels,
+          TexelEncoding encoding = TexelEncoding::kLinear);
 
   const std::string& name() const { return name_; }
+  TexelEncoding encoding() const { return encoding_; }
   int width() const { return levels_.front().width(); }
   int height() const { return levels_.front().height(); }
   int channels() const { return levels_.front().channels(); }
   int levels() const { return static_cast<int>(levels_.size()); }
-  const Image<float>& level(int i) const { return levels_.at(static_cast<std::size_t>(i)); }
+  const Image<std::uint8_t>& level(int i) const { return levels_.at(static_cast<std::size_t>(i)); }
+  // The linear value of one stored texel.
+  float Texel(int level, int x, int y, int c) const;
 
   // The texel values at (u, v) (repeating; a texel's centre at ((x + 0.5) / w, (y + 0.5) / h)),
   // filtered over a footprint of `footprint_uv` texture widths: bilinear on the level nearest
@@ -36,7 +47,9 @@ class Texture {
 
  private:
   std::string name_;
-  std::vector<Image<float>> levels_;
+  TexelEncoding encoding_;
+  std::vector<Image<std::uint8_t>> levels_;
+  const float* decode_[4];  // per channel: byte -> linear value
 };
 
 }  // namespace cad2skill::render

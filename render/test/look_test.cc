@@ -21,20 +21,28 @@ namespace {
 using ::testing::HasSubstr;
 
 TEST(Texture, MipChainAndFilteredLookups) {
+  // Values k / 255 are stored exactly in 8 bits.
   Image<float> img(5, 3, 1);
   for (int y = 0; y < 3; ++y)
-    for (int x = 0; x < 5; ++x) img.at(x, y) = static_cast<float>(x + 10 * y);
+    for (int x = 0; x < 5; ++x) img.at(x, y) = static_cast<float>(x + 10 * y) / 255.f;
   const Texture t("t", img);
   ASSERT_EQ(t.levels(), 3);  // 5x3, 2x1, 1x1 (OpenGL's sizes)
   EXPECT_EQ(t.level(1).width(), 2);
   EXPECT_EQ(t.level(1).height(), 1);
-  EXPECT_FLOAT_EQ(t.level(1).at(0, 0), 0.25f * (0 + 1 + 10 + 11));
+  // The mean of texels 0, 1, 10, 11 (5.5 / 255), rounded to a byte.
+  EXPECT_EQ(t.level(1).at(0, 0), 6);
   // Texel centres give the texel; alpha of a one-channel texture is 1.
-  EXPECT_FLOAT_EQ(t.SampleLevel({(3 + 0.5f) / 5, (1 + 0.5f) / 3}, 0).x(), 13.f);
+  EXPECT_FLOAT_EQ(t.SampleLevel({(3 + 0.5f) / 5, (1 + 0.5f) / 3}, 0).x(), 13 / 255.f);
   EXPECT_FLOAT_EQ(t.SampleLevel({(3 + 0.5f) / 5, (1 + 0.5f) / 3}, 0).w(), 1.f);
   // Repeat: u + 1 is u; halfway between texels 4 and 0 across the seam is their mean.
-  EXPECT_FLOAT_EQ(t.SampleLevel({1 + 3.5f / 5, 1.5f / 3}, 0).x(), 13.f);
-  EXPECT_FLOAT_EQ(t.SampleLevel({0.f, 0.5f / 3}, 0).x(), 2.f);
+  EXPECT_FLOAT_EQ(t.SampleLevel({1 + 3.5f / 5, 1.5f / 3}, 0).x(), 13 / 255.f);
+  EXPECT_NEAR(t.SampleLevel({0.f, 0.5f / 3}, 0).x(), 2 / 255.f, 1e-7);
+  // sRGB: colour channels stored encoded, decoded to the linear value within half a step.
+  Image<float> grey(1, 1, 4, 0.2f);
+  const Texture s("s", grey, TexelEncoding::kSrgb);
+  EXPECT_EQ(s.level(0).at(0, 0, 0), 124);  // 255 * (1.055 * 0.2^(1/2.4) - 0.055) = 124.1
+  EXPECT_EQ(s.level(0).at(0, 0, 3), 51);   // alpha stays linear: 0.2 * 255
+  EXPECT_NEAR(s.Texel(0, 0, 0, 0), 0.2f, 0.002f);
   // The nearest level, as OpenGL's: a footprint of 1.4 texels (lod 0.49) is level 0, of 1.5
   // (0.58) level 1, of 2 and of 2.8 (lod 1.49) level 1, of 3 (1.58) level 2.
   const Eigen::Vector2f uv(0.3f, 0.4f);
@@ -43,7 +51,7 @@ TEST(Texture, MipChainAndFilteredLookups) {
   EXPECT_FLOAT_EQ(t.Sample(uv, 1.5f / 5).x(), t.SampleLevel(uv, 1).x());
   EXPECT_FLOAT_EQ(t.Sample(uv, 2.8f / 5).x(), t.SampleLevel(uv, 1).x());
   EXPECT_FLOAT_EQ(t.Sample(uv, 3.f / 5).x(), t.SampleLevel(uv, 2).x());
-  EXPECT_FLOAT_EQ(t.Sample(uv, 100.f).x(), t.level(2).at(0, 0));
+  EXPECT_FLOAT_EQ(t.Sample(uv, 100.f).x(), t.Texel(2, 0, 0, 0));
   EXPECT_THROW(Texture("empty", Image<float>()), Error);
 }
 
@@ -88,8 +96,10 @@ TEST_F(Looks, ObjAndGlbMaterialsAndTexturesAreRead) {
   EXPECT_EQ(t.width(), 64);
   // The image's top rows (the red band) are at v = 1: the texture's last rows; sRGB made linear.
   const float red = std::pow((210 / 255.f + 0.055f) / 1.055f, 2.4f);
-  EXPECT_NEAR(t.level(0).at(10, 63, 0), red, 1e-5);
-  EXPECT_NEAR(t.level(0).at(10, 0, 0), std::pow((20 / 255.f + 0.055f) / 1.055f, 2.4f), 1e-5);
+  EXPECT_NEAR(t.Texel(0, 10, 63, 0), red, 1e-5);
+  EXPECT_NEAR(t.Texel(0, 10, 0, 0), std::pow((20 / 255.f + 0.055f) / 1.055f, 2.4f), 1e-5);
+  EXPECT_EQ(t.encoding(), TexelEncoding::kSrgb);
+  EXPECT_EQ(t.level(0).at(10, 63, 0), 210);  // the file's byte, kept
 
   // The same texture embedded in a GLB gives the same texels.
   cad2skill::testing::GlbMaterial gm;
@@ -178,7 +188,7 @@ TEST(LookRendering, ACheckerAtKnownUvsIsSeenAtThePredictedPixelsInBothRenderers)
       for (int c = 0; c < 3; ++c)
         img.at(x, y, c) = (is_light(x / kCell, y / kCell) ? light : dark)[c];
   ObjectLook look;
-  look.textures.push_back(std::make_unique<Texture>("checker", img));
+  look.textures.push_back(std::make_unique<Texture>("checker", img, TexelEncoding::kSrgb));
   PartMaterial pm;
   pm.roughness = 1;
   pm.base_color_map = look.textures[0].get();
