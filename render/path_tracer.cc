@@ -208,16 +208,12 @@ struct PathTracer::Impl {
     if (mesh.uvs.size() != mesh.positions.size()) return;
     const Eigen::Vector2f t0 = mesh.uvs[tri[0]], t1 = mesh.uvs[tri[1]], t2 = mesh.uvs[tri[2]];
     h->mesh_uv = (1 - u - v) * t0 + u * t1 + v * t2;
-    // dP/du and dP/dv from the triangle's edges in position and in UV.
-    const Vec3 e1 = mesh.positions[tri[1]] - mesh.positions[tri[0]];
-    const Vec3 e2 = mesh.positions[tri[2]] - mesh.positions[tri[0]];
-    const Eigen::Vector2f d1 = t1 - t0, d2 = t2 - t0;
-    const float det = d1.x() * d2.y() - d2.x() * d1.y();
-    const float area2 = e1.cross(e2).norm();
-    if (!(std::abs(det) > 1e-12f) || !(area2 > 0)) return;
-    h->tangent_u = rot * ((e1 * d2.y() - e2 * d1.y()) / det);
-    h->tangent_v = rot * ((e2 * d1.x() - e1 * d2.x()) / det);
-    h->uv_per_metre = std::sqrt(std::abs(det) / area2);
+    const UvFrame f = TriangleUvFrame(mesh.positions[tri[0]], mesh.positions[tri[1]],
+                                      mesh.positions[tri[2]], t0, t1, t2);
+    if (!f.valid) return;
+    h->tangent_u = rot * f.du;
+    h->tangent_v = rot * f.dv;
+    h->uv_per_metre = f.uv_per_metre;
   }
 
   Hit Intersect(RTCScene s, const Vec3& o, const Vec3& d, float tnear, float tfar) const {

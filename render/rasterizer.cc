@@ -560,14 +560,9 @@ struct Rasterizer::Impl {
         for (int i = 0; i < 3; ++i) uv[i] = mesh.uvs[static_cast<std::size_t>(t[i])];
       Eigen::Vector3f n = (p[1] - p[0]).cross(p[2] - p[0]);
       if (n.squaredNorm() > 0) n.normalize();
-      Eigen::Vector3f tu = Eigen::Vector3f::Zero(), tv = Eigen::Vector3f::Zero();
-      const Eigen::Vector3f e1 = p[1] - p[0], e2 = p[2] - p[0];
-      const Eigen::Vector2f d1 = uv[1] - uv[0], d2 = uv[2] - uv[0];
-      const float det = d1.x() * d2.y() - d2.x() * d1.y();
-      if (std::abs(det) > 1e-12f) {
-        tu = (e1 * d2.y() - e2 * d1.y()) / det;
-        tv = (e2 * d1.x() - e1 * d2.x()) / det;
-      }
+      const UvFrame frame = TriangleUvFrame(p[0], p[1], p[2], uv[0], uv[1], uv[2]);
+      const Eigen::Vector3f& tu = frame.du;
+      const Eigen::Vector3f& tv = frame.dv;
       for (int i = 0; i < 3; ++i) {
         v.insert(v.end(), {p[i].x(), p[i].y(), p[i].z(), n.x(), n.y(), n.z(), uv[i].x(), uv[i].y(),
                            tu.x(), tu.y(), tu.z(), tv.x(), tv.y(), tv.z()});

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include <fmt/format.h>
+#include <Eigen/Geometry>
 
 #include "core/error.h"
 
@@ -65,6 +66,23 @@ Image<std::uint8_t> Quantize(const Image<float>& img, bool srgb) {
 }
 
 }  // namespace
+
+UvFrame TriangleUvFrame(const Eigen::Vector3f& p0, const Eigen::Vector3f& p1,
+                        const Eigen::Vector3f& p2, const Eigen::Vector2f& t0,
+                        const Eigen::Vector2f& t1, const Eigen::Vector2f& t2) {
+  UvFrame f;
+  // dP/du and dP/dv from the triangle's edges in position and in UV.
+  const Eigen::Vector3f e1 = p1 - p0, e2 = p2 - p0;
+  const Eigen::Vector2f d1 = t1 - t0, d2 = t2 - t0;
+  const float det = d1.x() * d2.y() - d2.x() * d1.y();
+  const float area2 = e1.cross(e2).norm();
+  if (!(std::abs(det) > 1e-12f) || !(area2 > 0)) return f;
+  f.du = (e1 * d2.y() - e2 * d1.y()) / det;
+  f.dv = (e2 * d1.x() - e1 * d2.x()) / det;
+  f.uv_per_metre = std::sqrt(std::abs(det) / area2);
+  f.valid = true;
+  return f;
+}
 
 Texture::Texture(std::string name, const Image<float>& texels, TexelEncoding encoding)
     : name_(std::move(name)), encoding_(encoding) {

@@ -18,6 +18,19 @@ namespace cad2skill::render {
 // 4th channel, linear), as OpenGL's SRGB8_ALPHA8; kLinear, value = byte / 255.
 enum class TexelEncoding { kSrgb, kLinear };
 
+// How a triangle's texture coordinates run over it: the directions (object frame) of +u and +v,
+// dP/du and dP/dv, and texture units per metre. `valid` is false when its UVs or its area are
+// degenerate (the vectors are then zero). Both renderers' normal maps and the path tracer's
+// filter footprint use it.
+struct UvFrame {
+  Eigen::Vector3f du = Eigen::Vector3f::Zero(), dv = Eigen::Vector3f::Zero();
+  float uv_per_metre = 0;
+  bool valid = false;
+};
+UvFrame TriangleUvFrame(const Eigen::Vector3f& p0, const Eigen::Vector3f& p1,
+                        const Eigen::Vector3f& p2, const Eigen::Vector2f& t0,
+                        const Eigen::Vector2f& t1, const Eigen::Vector2f& t2);
+
 class Texture {
  public:
   // `texels`: linear values in [0, 1] (clamped), row 0 at v = 0 (the image's bottom row, as
