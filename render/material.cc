@@ -6,6 +6,7 @@
 #include <fmt/format.h>
 #include <opencv2/imgcodecs.hpp>
 
+#include "core/color.h"
 #include "core/error.h"
 #include "core/image_check.h"
 
@@ -269,40 +270,11 @@ SurfacePoint Evaluate(const SurfaceMaterial& m, const Eigen::Vector2f& uv) {
 
 Eigen::Vector3f ApplyJitter(const LookJitter& j, const Eigen::Vector3f& rgb) {
   if (j.hue_shift == 0 && j.saturation_scale == 1 && j.value_scale == 1) return rgb;
-  // HSV as core/color.h, in float (the rasterizer's shader does the same arithmetic).
-  const float value = rgb.maxCoeff(), low = rgb.minCoeff(), chroma = value - low;
-  float saturation = value > 0 ? chroma / value : 0.f;
-  float hue = 0;
-  if (chroma > 0) {
-    if (value == rgb.x()) {
-      hue = (rgb.y() - rgb.z()) / chroma;
-    } else if (value == rgb.y()) {
-      hue = 2 + (rgb.z() - rgb.x()) / chroma;
-    } else {
-      hue = 4 + (rgb.x() - rgb.y()) / chroma;
-    }
-  }
-  hue += j.hue_shift;
-  hue -= 6.f * std::floor(hue / 6.f);
-  saturation = std::clamp(saturation * j.saturation_scale, 0.f, 1.f);
-  const float v = std::clamp(value * j.value_scale, 0.f, 1.f);
-  const int sector = std::min(static_cast<int>(hue), 5);
-  const float f = hue - static_cast<float>(sector), p = v * (1 - saturation),
-              q = v * (1 - saturation * f), t = v * (1 - saturation * (1 - f));
-  switch (sector) {
-    case 0:
-      return {v, t, p};
-    case 1:
-      return {q, v, p};
-    case 2:
-      return {p, v, t};
-    case 3:
-      return {p, q, v};
-    case 4:
-      return {t, p, v};
-    default:
-      return {v, p, q};
-  }
+  // HSV as core/color.h (the rasterizer's shader does the same arithmetic in float).
+  const Eigen::Vector3d hsv = RgbToHsv(rgb.cast<double>());
+  return HsvToRgb(hsv.x() + j.hue_shift, std::clamp(hsv.y() * j.saturation_scale, 0.0, 1.0),
+                  std::clamp(hsv.z() * j.value_scale, 0.0, 1.0))
+      .cast<float>();
 }
 
 float PartAlpha(const PartMaterial& p, const Eigen::Vector2f& uv) {
