@@ -9,6 +9,7 @@
 #include <array>
 #include <cstring>
 #include <map>
+#include <set>
 #include <string>
 #include <thread>
 
@@ -24,7 +25,7 @@ const char* kVertexShader = R"(#version 450 core
 layout(location = 0) in vec3 position;
 layout(location = 1) in vec3 normal;
 layout(location = 2) in vec2 uv;
-#ifdef LOOK
+#if defined(LOOK) && (LOOK_MAPS & 16) != 0
 layout(location = 3) in vec3 tangent_u;
 layout(location = 4) in vec3 tangent_v;
 out vec3 world_tangent_u;
@@ -42,7 +43,7 @@ void main() {
   camera_z = c.z;
   world_position = (world_from_object * vec4(position, 1.0)).xyz;
   world_normal = mat3(world_from_object) * normal;
-#ifdef LOOK
+#if defined(LOOK) && (LOOK_MAPS & 16) != 0
   world_tangent_u = mat3(world_from_object) * tangent_u;
   world_tangent_v = mat3(world_from_object) * tangent_v;
 #endif
@@ -67,15 +68,23 @@ uniform float specular;
 uniform int use_texture;
 uniform sampler2D room_texture;
 #ifdef LOOK
-// A mesh file's material (render::EvaluatePart): factors, which maps there are, the maps, and
-// the instance's jitter. Compiled into a second program: the objects in a colour and the room
-// are drawn by the one without (llvmpipe runs what a shader has, branches or not).
+// A mesh file's material (render::EvaluatePart): factors, the maps, and the instance's jitter.
+// Compiled into programs of their own, one for each set of maps a material has (LOOK_MAPS, bit
+// k for map k of LookMapBit) and whether it has an alpha test (LOOK_ALPHA): llvmpipe runs every
+// texture fetch a shader has, uniform branch or not, so a map a material lacks is left out of
+// its program, and the objects in a colour and the room keep the program without any.
+#if (LOOK_MAPS & 16) != 0
 in vec3 world_tangent_u;
 in vec3 world_tangent_v;
+#endif
 uniform vec3 emissive;
-// base colour, metallic-roughness, metallic, roughness, normal, emissive, opacity
-uniform int has_maps[7];
-uniform sampler2D look_maps[7];
+uniform sampler2D base_color_map;
+uniform sampler2D metallic_roughness_map;
+uniform sampler2D metallic_map;
+uniform sampler2D roughness_map;
+uniform sampler2D normal_map;
+uniform sampler2D emissive_map;
+uniform sampler2D opacity_map;
 uniform vec4 jitter;  // hue shift, saturation scale, value scale, roughness scale
 uniform float metallic_offset;
 uniform float alpha_cutoff;  // render::PartAlpha's test; negative: opaque
@@ -189,36 +198,50 @@ void main() {
   float rough = roughness;
   float metal = metallic;
   vec3 emission = vec3(0.0);
+#ifndef LOOK
   if (use_texture != 0) {
     vec4 t = texture(room_texture, (surface_uv - uv_origin) / uv_size);
     albedo = t.rgb;
     rough = t.a;
   }
-#ifdef LOOK
+#else
   {
-    if (alpha_cutoff >= 0.0) {
+#if LOOK_ALPHA
+    {
       // render::PartAlpha at the base level.
       float a = opacity;
-      if (has_maps[0] != 0) a *= textureLod(look_maps[0], surface_uv, 0.0).a;
-      if (has_maps[6] != 0) {
-        vec4 o = textureLod(look_maps[6], surface_uv, 0.0);
-        a *= opacity_alpha != 0 ? o.a : o.r;
-      }
+#if (LOOK_MAPS & 1) != 0
+      a *= textureLod(base_color_map, surface_uv, 0.0).a;
+#endif
+#if (LOOK_MAPS & 64) != 0
+      vec4 o = textureLod(opacity_map, surface_uv, 0.0);
+      a *= opacity_alpha != 0 ? o.a : o.r;
+#endif
       if (a < alpha_cutoff) discard;
     }
-    if (has_maps[0] != 0) albedo *= texture(look_maps[0], surface_uv).rgb;
-    if (has_maps[1] != 0) {
-      vec4 mr = texture(look_maps[1], surface_uv);
+#endif
+#if (LOOK_MAPS & 1) != 0
+    albedo *= texture(base_color_map, surface_uv).rgb;
+#endif
+#if (LOOK_MAPS & 2) != 0
+    {
+      vec4 mr = texture(metallic_roughness_map, surface_uv);
       rough *= mr.g;
       metal *= mr.b;
     }
-    if (has_maps[3] != 0) rough *= texture(look_maps[3], surface_uv).r;
-    if (has_maps[2] != 0) metal *= texture(look_maps[2], surface_uv).r;
+#endif
+#if (LOOK_MAPS & 8) != 0
+    rough *= texture(roughness_map, surface_uv).r;
+#endif
+#if (LOOK_MAPS & 4) != 0
+    metal *= texture(metallic_map, surface_uv).r;
+#endif
     albedo = Jitter(clamp(albedo, 0.0, 1.0));
     rough = clamp(rough * jitter.w, 0.0, 1.0);
     metal = clamp(metal + metallic_offset, 0.0, 1.0);
-    if (has_maps[4] != 0) {
-      vec3 nt = 2.0 * texture(look_maps[4], surface_uv).rgb - 1.0;
+#if (LOOK_MAPS & 16) != 0
+    {
+      vec3 nt = 2.0 * texture(normal_map, surface_uv).rgb - 1.0;
       if (nt.z > 1e-3) {
         nt = normalize(nt);
         vec3 t = world_tangent_u - n * dot(n, world_tangent_u);
@@ -233,8 +256,11 @@ void main() {
         }
       }
     }
+#endif
     emission = emissive;
-    if (has_maps[5] != 0) emission *= texture(look_maps[5], surface_uv).rgb;
+#if (LOOK_MAPS & 32) != 0
+    emission *= texture(emissive_map, surface_uv).rgb;
+#endif
   }
 #endif
   vec3 radiance = emission + ambient * albedo / PI;
@@ -346,17 +372,16 @@ GLuint Compile(GLenum type, const char* source) {
   return s;
 }
 
-// `define`: a name #defined after the #version line of both stages, or null.
-std::string WithDefine(const char* source, const char* define) {
+// `defines`: lines ("#define NAME VALUE\n") put after the #version line of both stages.
+std::string WithDefines(const char* source, const std::string& defines) {
   std::string s = source;
-  if (!define) return s;
   const std::size_t line = s.find('\n') + 1;
-  return s.insert(line, std::string("#define ") + define + "\n");
+  return s.insert(line, defines);
 }
 
-GLuint Link(const char* vs_text, const char* fs_text, const char* define = nullptr) {
-  const std::string vs_source = WithDefine(vs_text, define);
-  const std::string fs_source = WithDefine(fs_text, define);
+GLuint Link(const char* vs_text, const char* fs_text, const std::string& defines = {}) {
+  const std::string vs_source = WithDefines(vs_text, defines);
+  const std::string fs_source = WithDefines(fs_text, defines);
   const GLuint vs = Compile(GL_VERTEX_SHADER, vs_source.c_str());
   const GLuint fs = Compile(GL_FRAGMENT_SHADER, fs_source.c_str());
   const GLuint program = glCreateProgram();
@@ -470,8 +495,10 @@ struct Rasterizer::Impl {
   RasterSettings settings;
   EGLDisplay display = EGL_NO_DISPLAY;
   EGLContext context = EGL_NO_CONTEXT;
-  // The file looks' variants: LOOK (materials and maps) and ALPHA (the shadows' alpha test).
-  GLuint program = 0, look_program = 0, shadow_program = 0, shadow_alpha_program = 0;
+  // The file looks' variants: LOOK (materials and maps; one program per LookKey, linked when
+  // first drawn) and ALPHA (the shadows' alpha test).
+  GLuint program = 0, shadow_program = 0, shadow_alpha_program = 0;
+  std::map<unsigned, GLuint> look_programs;
   std::vector<GpuMesh> meshes;
   std::vector<GpuMesh> room_parts;
   std::vector<RoomPart> room_geometry;
@@ -491,8 +518,8 @@ struct Rasterizer::Impl {
   std::array<Eigen::Vector3f, 4> ceiling_centers;
   GLuint dummy_cube = 0, dummy_array = 0;
   std::map<const Texture*, GLuint> textures;  // of the instances' looks
-  GLuint white_texture = 0;                   // bound to the look's samplers it has no map for
-  static constexpr int kLookUnit = 3;         // texture units 3-8: the look's maps
+  GLuint white_texture = 0;                   // bound to the cut-out shadow pass's absent maps
+  static constexpr int kLookUnit = 3;         // texture units 3-9: the look's maps
 
   void MakeCurrent() const {
     if (!eglMakeCurrent(display, EGL_NO_SURFACE, EGL_NO_SURFACE, context))
@@ -873,9 +900,11 @@ struct Rasterizer::Impl {
     P(2, 2) = static_cast<float>((f + n) / (f - n));
     P(2, 3) = static_cast<float>(-2 * f * n / (f - n));
     P(3, 2) = 1;
-    // Every uniform a frame needs, then the room and the objects in a colour with `program`, the
-    // objects with a file's look with `look_program`.
-    const auto draw_with = [&](GLuint prog, bool looks) {
+    // Every uniform a frame needs, then the room and the objects in a colour with `program`
+    // (look_key < 0), or the parts of the objects with a file's look whose material has that
+    // LookKey with its program.
+    const auto draw_with = [&](GLuint prog, int look_key) {
+      const bool looks = look_key >= 0;
       glUseProgram(prog);
       const auto loc = [&](const char* uniform) { return Loc(prog, uniform); };
       glUniformMatrix4fv(loc("clip_from_camera"), 1, GL_FALSE, P.data());
@@ -969,42 +998,77 @@ struct Rasterizer::Impl {
                     j.roughness_scale);
         glUniform1f(loc("metallic_offset"), j.metallic_offset);
         glUniform1f(l_spec, inst.material.specular);
-        for (const GpuMesh::Part& part : m.parts) DrawPart(*inst.material.look, part);
+        for (const GpuMesh::Part& part : m.parts) {
+          const PartMaterial& pm = PartOf(*inst.material.look, part);
+          if (static_cast<int>(LookKey(pm)) == look_key) DrawPart(prog, pm, part);
+        }
       }
     };
-    draw_with(program, false);
-    const bool any_look =
-        std::any_of(scene.instances.begin(), scene.instances.end(),
-                    [](const RenderInstance& r) { return r.material.look != nullptr; });
-    if (any_look) draw_with(look_program, true);
+    draw_with(program, -1);
+    std::set<unsigned> look_keys;
+    for (std::size_t i = 0; i < scene.instances.size(); ++i) {
+      const auto& inst = scene.instances[i];
+      if (!inst.material.look || (only_instance >= 0 && static_cast<int>(i) != only_instance))
+        continue;
+      for (const GpuMesh::Part& part : meshes[static_cast<std::size_t>(inst.mesh)].parts)
+        look_keys.insert(LookKey(PartOf(*inst.material.look, part)));
+    }
+    for (const unsigned key : look_keys) draw_with(LookProgram(key), static_cast<int>(key));
     glActiveTexture(GL_TEXTURE0);
     glFinish();
   }
 
-  // One material's triangles of an instance drawn with its file's look (EvaluatePart's
-  // factors and maps).
-  void DrawPart(const ObjectLook& look, const GpuMesh::Part& part) {
-    const PartMaterial& pm = look.parts[part.material < look.parts.size() ? part.material : 0];
-    glUniform3fv(Loc(look_program, "base_color"), 1, pm.base_color.data());
-    glUniform1f(Loc(look_program, "roughness"), pm.roughness);
-    glUniform1f(Loc(look_program, "metallic"), pm.metallic);
-    glUniform3fv(Loc(look_program, "emissive"), 1, pm.emissive.data());
-    glUniform1f(Loc(look_program, "alpha_cutoff"), pm.alpha_cutoff);
-    glUniform1f(Loc(look_program, "opacity"), pm.opacity);
-    glUniform1i(Loc(look_program, "opacity_alpha"),
-                pm.opacity_map && pm.opacity_map->channels() == 4 ? 1 : 0);
-    const Texture* maps[7] = {
-        pm.base_color_map, pm.metallic_roughness_map, pm.metallic_map, pm.roughness_map,
-        pm.normal_map,     pm.emissive_map,           pm.opacity_map};
-    GLint has[7], units[7];
-    for (int k = 0; k < 7; ++k) {
-      has[k] = maps[k] ? 1 : 0;
-      units[k] = kLookUnit + k;
-      glActiveTexture(static_cast<GLenum>(GL_TEXTURE0 + kLookUnit + k));
-      glBindTexture(GL_TEXTURE_2D, maps[k] ? TextureOf(*maps[k]) : white_texture);
+  static const PartMaterial& PartOf(const ObjectLook& look, const GpuMesh::Part& part) {
+    return look.parts[part.material < look.parts.size() ? part.material : 0];
+  }
+
+  // The maps of a material in the order of the LOOK shader's LOOK_MAPS bits, and their
+  // samplers' names.
+  static std::array<const Texture*, 7> LookMaps(const PartMaterial& pm) {
+    return {pm.base_color_map, pm.metallic_roughness_map, pm.metallic_map, pm.roughness_map,
+            pm.normal_map,     pm.emissive_map,           pm.opacity_map};
+  }
+  static constexpr const char* kLookMapNames[7] = {
+      "base_color_map", "metallic_roughness_map", "metallic_map", "roughness_map",
+      "normal_map",     "emissive_map",           "opacity_map"};
+
+  // Which LOOK program draws a material: bit k for map k of LookMaps, bit 7 for an alpha test.
+  static unsigned LookKey(const PartMaterial& pm) {
+    unsigned key = pm.alpha_cutoff >= 0 ? 128u : 0u;
+    const auto maps = LookMaps(pm);
+    for (unsigned k = 0; k < maps.size(); ++k)
+      if (maps[k]) key |= 1u << k;
+    return key;
+  }
+
+  GLuint LookProgram(unsigned key) {
+    auto it = look_programs.find(key);
+    if (it == look_programs.end()) {
+      const std::string defines = fmt::format(
+          "#define LOOK 1\n#define LOOK_MAPS {}\n#define LOOK_ALPHA {}\n", key & 127u, key >> 7);
+      it = look_programs.emplace(key, Link(kVertexShader, kFragmentShader, defines)).first;
     }
-    glUniform1iv(Loc(look_program, "has_maps[0]"), 7, has);
-    glUniform1iv(Loc(look_program, "look_maps[0]"), 7, units);
+    return it->second;
+  }
+
+  // One material's triangles of an instance drawn with its file's look (EvaluatePart's
+  // factors and maps) by `prog`, the LOOK program of its LookKey.
+  void DrawPart(GLuint prog, const PartMaterial& pm, const GpuMesh::Part& part) {
+    glUniform3fv(Loc(prog, "base_color"), 1, pm.base_color.data());
+    glUniform1f(Loc(prog, "roughness"), pm.roughness);
+    glUniform1f(Loc(prog, "metallic"), pm.metallic);
+    glUniform3fv(Loc(prog, "emissive"), 1, pm.emissive.data());
+    glUniform1f(Loc(prog, "alpha_cutoff"), pm.alpha_cutoff);
+    glUniform1f(Loc(prog, "opacity"), pm.opacity);
+    glUniform1i(Loc(prog, "opacity_alpha"),
+                pm.opacity_map && pm.opacity_map->channels() == 4 ? 1 : 0);
+    const auto maps = LookMaps(pm);
+    for (int k = 0; k < 7; ++k) {
+      if (!maps[static_cast<std::size_t>(k)]) continue;
+      glUniform1i(Loc(prog, kLookMapNames[k]), kLookUnit + k);
+      glActiveTexture(static_cast<GLenum>(GL_TEXTURE0 + kLookUnit + k));
+      glBindTexture(GL_TEXTURE_2D, TextureOf(*maps[static_cast<std::size_t>(k)]));
+    }
     glDrawElements(
         GL_TRIANGLES, part.count, GL_UNSIGNED_INT,
         reinterpret_cast<void*>(static_cast<std::size_t>(part.first) * sizeof(unsigned)));
@@ -1054,9 +1118,8 @@ Rasterizer::Rasterizer(const std::vector<const Mesh*>& meshes, const RasterSetti
   im.MakeCurrent();
   im.name = reinterpret_cast<const char*>(glGetString(GL_RENDERER));
   im.program = Link(kVertexShader, kFragmentShader);
-  im.look_program = Link(kVertexShader, kFragmentShader, "LOOK");
   im.shadow_program = Link(kShadowVertexShader, kShadowFragmentShader);
-  im.shadow_alpha_program = Link(kShadowVertexShader, kShadowFragmentShader, "ALPHA");
+  im.shadow_alpha_program = Link(kShadowVertexShader, kShadowFragmentShader, "#define ALPHA 1\n");
   for (const Mesh* m : meshes) im.meshes.push_back(im.UploadMesh(*m));
   im.CreateShadowTargets();
   // Complete (never sampled) textures for the shadow samplers when shadows are off.

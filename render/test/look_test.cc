@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <functional>
 
 #include "assets/mesh_loader.h"
 #include "core/error.h"
@@ -284,6 +285,154 @@ TEST(LookRendering, ACheckerAtKnownUvsIsSeenAtThePredictedPixelsInBothRenderers)
     EXPECT_NEAR(pj.albedo.at(cx, cy, c), want[c], 1e-5);
     EXPECT_NEAR(rj.albedo.at(cx, cy, c), want[c], 3e-3);
   }
+}
+
+// The rasterizer draws each set of maps with a program of its own (the maps a material lacks
+// are left out of it): every map, alone and all together, acts as its factor would. Constant
+// maps against the same material with the map's value multiplied into its factor, lit by the
+// ceiling and the point light (specular lobes show roughness and metallic).
+TEST(LookRendering, EachMapActsInTheRasterizerAsItsValueInTheFactorWould) {
+  ObjectLook look;
+  const auto constant = [&](const char* name, const Eigen::Vector4f& v, int channels,
+                            TexelEncoding encoding) {
+    Image<float> img(4, 4, channels);
+    for (int y = 0; y < 4; ++y)
+      for (int x = 0; x < 4; ++x)
+        for (int c = 0; c < channels; ++c) img.at(x, y, c) = v[c];
+    look.textures.push_back(std::make_unique<Texture>(name, img, encoding));
+    return look.textures.back().get();
+  };
+  // Texels on the byte grid, so that the stored value is the one written (colour maps decoded
+  // from sRGB: the reference reads the texel back).
+  const auto byte = [](int b) { return static_cast<float>(b) / 255.f; };
+  const Texture* base =
+      constant("base", {byte(200), byte(120), byte(60), 1}, 3, TexelEncoding::kSrgb);
+  const Texture* mr = constant("mr", {1, byte(77), byte(204), 1}, 3, TexelEncoding::kLinear);
+  const Texture* metal = constant("metal", {byte(102), 0, 0, 1}, 3, TexelEncoding::kLinear);
+  const Texture* rough = constant("rough", {byte(153), 0, 0, 1}, 3, TexelEncoding::kLinear);
+  const Texture* flat = constant("normal", {byte(128), byte(128), 1, 1}, 3, TexelEncoding::kLinear);
+  const Texture* glow =
+      constant("glow", {byte(255), byte(128), byte(64), 1}, 3, TexelEncoding::kSrgb);
+  const Texture* opaque = constant("opacity", {1, 1, 1, 1}, 3, TexelEncoding::kLinear);
+  const auto texel = [](const Texture* t) { return t->Sample({0.5f, 0.5f}, 0.f); };
+
+  PartMaterial factors;
+  factors.base_color = {0.9f, 0.8f, 1.0f};
+  factors.metallic = 1;
+  factors.roughness = 0.9f;
+  factors.emissive = {0.2f, 0.3f, 0.1f};
+  struct Case {
+    const char* what;
+    PartMaterial with_maps, reference;
+  };
+  std::vector<Case> cases;
+  const auto add = [&](const char* what, const std::function<void(PartMaterial&)>& map,
+                       const std::function<void(PartMaterial&)>& fold) {
+    Case c{what, factors, factors};
+    map(c.with_maps);
+    fold(c.reference);
+    cases.push_back(c);
+  };
+  const auto base_map = [&](PartMaterial& m) { m.base_color_map = base; };
+  const auto base_fold = [&](PartMaterial& m) {
+    m.base_color = m.base_color.cwiseProduct(texel(base).head<3>());
+  };
+  const auto mr_map = [&](PartMaterial& m) { m.metallic_roughness_map = mr; };
+  const auto mr_fold = [&](PartMaterial& m) {
+    m.roughness *= texel(mr)[1];
+    m.metallic *= texel(mr)[2];
+  };
+  const auto metal_map = [&](PartMaterial& m) { m.metallic_map = metal; };
+  const auto metal_fold = [&](PartMaterial& m) { m.metallic *= texel(metal)[0]; };
+  const auto rough_map = [&](PartMaterial& m) { m.roughness_map = rough; };
+  const auto rough_fold = [&](PartMaterial& m) { m.roughness *= texel(rough)[0]; };
+  const auto normal_map = [&](PartMaterial& m) { m.normal_map = flat; };
+  const auto none = [](PartMaterial&) {};
+  const auto glow_map = [&](PartMaterial& m) { m.emissive_map = glow; };
+  const auto glow_fold = [&](PartMaterial& m) {
+    m.emissive = m.emissive.cwiseProduct(texel(glow).head<3>());
+  };
+  const auto cut_map = [&](PartMaterial& m) {
+    m.opacity_map = opaque;
+    m.alpha_cutoff = 0.5f;
+  };
+  add("base colour", base_map, base_fold);
+  add("metallic-roughness", mr_map, mr_fold);
+  add("metallic", metal_map, metal_fold);
+  add("roughness", rough_map, rough_fold);
+  add("flat normal map", normal_map, none);
+  add("emissive", glow_map, glow_fold);
+  add("opaque opacity map", cut_map, none);
+  add(
+      "all seven",
+      [&](PartMaterial& m) {
+        base_map(m);
+        mr_map(m);
+        metal_map(m);
+        rough_map(m);
+        normal_map(m);
+        glow_map(m);
+        cut_map(m);
+      },
+      [&](PartMaterial& m) {
+        // The same normal map (its texels, 128 / 255, tilt the normal by 0.2 degrees: enough to
+        // move the sharp highlight this material has), the other six folded into the factors.
+        normal_map(m);
+        base_fold(m);
+        mr_fold(m);
+        metal_fold(m);
+        rough_fold(m);
+        glow_fold(m);
+      });
+
+  const Mesh quad = cad2skill::testing::TexturedQuad(0.4f);
+  RenderScene scene = LitFromAbove();
+  scene.point_light = true;
+  scene.lights.point_position = {0.3f, -0.2f, 0.8f};
+  scene.lights.point_intensity = {2, 2, 2};
+  scene.lights.point_radius_m = 0.02f;
+  RasterSettings rs;
+  rs.normals = true;
+  Rasterizer raster({&quad}, rs);
+  const CameraIntrinsics cam = DownCamera(48, 100);
+  const Pose world_from_camera = Above(1.0);
+  const auto draw = [&](const PartMaterial& pm) {
+    ObjectLook one;
+    one.parts.push_back(pm);
+    RenderScene s = scene;
+    SurfaceMaterial m;
+    m.look = &one;
+    s.instances.push_back({0, Pose::Identity(), m});
+    raster.SetScene(s);
+    return raster.Render(cam, world_from_camera);
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.what);
+    const RenderResult got = draw(c.with_maps), want = draw(c.reference);
+    int quad_pixels = 0;
+    double worst = 0;
+    for (int y = 0; y < cam.height; ++y)
+      for (int x = 0; x < cam.width; ++x) {
+        ASSERT_EQ(got.instance.at(x, y), want.instance.at(x, y));
+        if (want.instance.at(x, y) == 0) continue;
+        ++quad_pixels;
+        for (int ch = 0; ch < 3; ++ch) {
+          const double scale = std::max(1e-3f, std::abs(want.color.at(x, y, ch)));
+          worst =
+              std::max(worst, std::abs(got.color.at(x, y, ch) - want.color.at(x, y, ch)) / scale);
+          EXPECT_NEAR(got.albedo.at(x, y, ch), want.albedo.at(x, y, ch), 3e-3);
+        }
+      }
+    EXPECT_GT(quad_pixels, 400);
+    EXPECT_LT(worst, 0.01);
+  }
+  // And the alpha test's program drops what the opacity map cuts away.
+  PartMaterial cut = factors;
+  cut.opacity_map = constant("clear", {0.2f, 0.2f, 0.2f, 1}, 3, TexelEncoding::kLinear);
+  cut.alpha_cutoff = 0.5f;
+  const RenderResult none_left = draw(cut);
+  for (int y = 0; y < cam.height; ++y)
+    for (int x = 0; x < cam.width; ++x) ASSERT_EQ(none_left.instance.at(x, y), 0);
 }
 
 TEST_F(Looks, AGltfMirrorReflectsTheCeilingLightWhereGeometrySaysItShould) {
