@@ -8,6 +8,7 @@
 //     (at --psnr-size, 320x240 by default, to keep the reference affordable).
 //
 //   bench_render [--threads N] [--psnr-size WxH] [--no-psnr] [--light-selection] [--textured]
+//                [--packet N]   (paths traced together, 1-16: RenderSettings::packet)
 #include <chrono>
 #include <cstdio>
 #include <cstring>
@@ -37,6 +38,7 @@ int main(int argc, char** argv) {
   bool psnr = true;
   bool light_selection = false;
   bool textured = false;  // the objects with a textured look (bench_scene.h)
+  int packet = render::RenderSettings().packet;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--threads") && i + 1 < argc) threads = std::atoi(argv[++i]);
     if (!std::strcmp(argv[i], "--psnr-size") && i + 1 < argc) {
@@ -45,6 +47,7 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--no-psnr")) psnr = false;
     if (!std::strcmp(argv[i], "--light-selection")) light_selection = true;
     if (!std::strcmp(argv[i], "--textured")) textured = true;
+    if (!std::strcmp(argv[i], "--packet") && i + 1 < argc) packet = std::atoi(argv[++i]);
   }
   try {
     const bench::BenchScene bs = bench::LoadBenchScene(textured);
@@ -78,6 +81,7 @@ int main(int argc, char** argv) {
     settings.spp = 16;
     settings.threads = threads;
     settings.light_selection = light_selection;
+    settings.packet = packet;
     settings.seed = 1;
     tracer.Render(cam, view.world_from_camera, settings);  // warm-up
     const auto t0 = Clock::now();
@@ -89,18 +93,25 @@ int main(int argc, char** argv) {
     const double ceiling_s = result.camera_rays / tp.primary_single +
                              result.bounce_rays / tp.bounce_single +
                              result.shadow_rays / tp.shadow_single;
-    std::printf("path tracer, %dx%d, 16 spp, %d bounces, %d thread(s)\n", cam.width, cam.height,
-                settings.max_bounces, threads);
+    const double packet_ceiling_s = result.camera_rays / tp.primary_packet +
+                                    result.bounce_rays / tp.bounce_packet +
+                                    result.shadow_rays / tp.shadow_packet;
+    std::printf("path tracer, %dx%d, 16 spp, %d bounces, %d thread(s), packets of %d paths\n",
+                cam.width, cam.height, settings.max_bounces, threads, settings.packet);
     std::printf("  rays: %.2f M camera, %.2f M bounce, %.2f M shadow\n", result.camera_rays / 1e6,
                 result.bounce_rays / 1e6, result.shadow_rays / 1e6);
     std::printf(
         "  render %.2f s (%.2f Mrays/s), denoise %.2f s, total %.2f s per image "
-        "(goal <= 2.5 s)\n",
+        "(goal <= 1.2 s)\n",
         render_s, result.rays / render_s / 1e6, denoise_s, render_s + denoise_s);
     std::printf(
         "  the same rays at Embree's single-ray ceiling: %.2f s; ratio %.2f (goal >= "
-        "0.8)\n\n",
+        "0.8)\n",
         ceiling_s, ceiling_s / render_s);
+    std::printf(
+        "  the same rays at Embree's 16-packet ceiling: %.2f s; ratio %.2f (or goal >= "
+        "0.5)\n\n",
+        packet_ceiling_s, packet_ceiling_s / render_s);
 
     if (psnr) {
       const CameraIntrinsics small = cam.Resized(psnr_w, psnr_h);

@@ -1,9 +1,11 @@
 #include "render/path_tracer.h"
 
+#include <array>
 #include <atomic>
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <optional>
 #include <thread>
 
 #include <embree3/rtcore.h>
@@ -234,21 +236,29 @@ struct PathTracer::Impl {
     rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
     rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
     rtcIntersect1(s, &ctx, &rh);
+    return MakeHit(o, d, rh.ray.tfar, rh.hit.geomID, rh.hit.instID[0], rh.hit.primID, rh.hit.u,
+                   rh.hit.v);
+  }
+
+  // The hit Embree reported for the ray (o, d): distance, geometry and instance ids, triangle
+  // and barycentrics, from a single ray or one lane of a packet.
+  Hit MakeHit(const Vec3& o, const Vec3& d, float tfar, unsigned geom_id, unsigned inst_id,
+              unsigned prim_id, float bu, float bv) const {
     Hit h;
-    if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return h;
-    h.t = rh.ray.tfar;
+    if (geom_id == RTC_INVALID_GEOMETRY_ID) return h;
+    h.t = tfar;
     h.p = o + h.t * d;
-    if (rh.hit.instID[0] != RTC_INVALID_GEOMETRY_ID) {
-      const int inst = geom_to_instance.at(rh.hit.instID[0]);
+    if (inst_id != RTC_INVALID_GEOMETRY_ID) {
+      const int inst = geom_to_instance.at(inst_id);
       h.instance = inst;
       const RenderInstance& ri = scene.instances[static_cast<std::size_t>(inst)];
       const Mesh& mesh = *meshes[static_cast<std::size_t>(ri.mesh)];
-      const Eigen::Vector3i tri = mesh.triangles[rh.hit.primID];
+      const Eigen::Vector3i tri = mesh.triangles[prim_id];
       const Eigen::Matrix3f& rot = rotation_of_instance[static_cast<std::size_t>(inst)];
       const Vec3 a = mesh.positions[tri[0]], b = mesh.positions[tri[1]], c = mesh.positions[tri[2]];
       h.ng = (rot * (b - a).cross(c - a)).normalized();
       if (mesh.normals.size() == mesh.positions.size()) {
-        const float u = rh.hit.u, v = rh.hit.v;
+        const float u = bu, v = bv;
         const Vec3 n = (1 - u - v) * mesh.normals[tri[0]] + u * mesh.normals[tri[1]] +
                        v * mesh.normals[tri[2]];
         h.ns = n.squaredNorm() > 0 ? Vec3((rot * n).normalized()) : h.ng;
@@ -256,9 +266,9 @@ struct PathTracer::Impl {
         h.ns = h.ng;
       }
       h.uv = Eigen::Vector2f(h.p.x(), h.p.y());
-      if (ri.material.look) SetTextureFrame(mesh, rh.hit.primID, rh.hit.u, rh.hit.v, rot, d, &h);
+      if (ri.material.look) SetTextureFrame(mesh, prim_id, bu, bv, rot, d, &h);
     } else {
-      h.room_part = static_cast<int>(rh.hit.geomID);
+      h.room_part = static_cast<int>(geom_id);
       switch (h.room_part) {
         case kFloor:
           h.ng = Vec3(0, 0, 1);
@@ -388,160 +398,331 @@ struct PathTracer::Impl {
     return (t * nt.x() + b * nt.y() + h.ns * nt.z()).normalized();
   }
 
-  // Radiance along a camera ray. Counts rays into *rays.
-  // `spread`: the angle of a pixel's ray cone (radians), for texture filtering.
-  Vec3 Li(Vec3 o, Vec3 d, const RenderSettings& settings, Rng& rng, std::uint64_t* rays,
-          Vec3* first_albedo, const FirstVertexSamples& first, float spread) const {
+  // One camera sample's path: its ray, its pixel's generator and stratified first-vertex
+  // samples (in), its radiance and first-hit base colour (out), and the state carried from
+  // one vertex to the next while the paths of a packet are traced together.
+  struct Path {
+    Vec3 o, d;
+    Rng* rng = nullptr;
+    FirstVertexSamples first;
+    Vec3 L = Vec3::Zero(), albedo = Vec3::Ones();
+    Vec3 beta = Vec3::Ones();
     float travelled = 0;  // along the path so far: the cone's width is spread * distance
-    // rays[0]: camera, rays[1]: bounce, rays[2]: shadow.
-    Vec3 L = Vec3::Zero(), beta = Vec3::Ones();
-    float prev_pdf = 0;  // BSDF pdf of the direction that led here (0: camera ray)
+    float prev_pdf = 0;   // BSDF pdf of the direction that led here (0: camera ray)
     // Probability that the previous vertex's next-event estimation sampled each light (both at
     // the first vertex; one of the two, chosen by expected contribution, after it).
     float prev_sel_point = 1, prev_sel_ceiling = 1;
+    bool alive = true;
+    // This vertex: the hit, its shading frame and BSDF, the lights' selection probabilities
+    // (negative: not sampled here) and the shadow rays to each light, if any.
+    Hit h;
+    Vec3 t, b, n, origin;
+    std::optional<Bsdf> model;
+    std::optional<Bsdf::View> bsdf;
+    float sel_point = 0, sel_ceiling = 0;
+    struct ShadowRay {
+      bool traced = false, occluded = false;
+      Vec3 wi, wi_l;
+      float tfar = 0, pdf = 0;
+    } to_point, to_ceiling;
+
+    // A new path along (o, d) drawing from `generator` (its first-vertex samples set apart).
+    void Start(const Vec3& from, const Vec3& direction, Rng* generator) {
+      o = from;
+      d = direction;
+      rng = generator;
+      L = Vec3::Zero();
+      albedo = beta = Vec3::Ones();
+      travelled = prev_pdf = 0;
+      prev_sel_point = prev_sel_ceiling = 1;
+      alive = true;
+      bsdf.reset();
+      model.reset();
+    }
+  };
+
+  static constexpr int kPacket = 16;
+
+  // The first hits of paths[0, n) (n <= kPacket) along their (o, d), in one Embree packet.
+  void IntersectPaths(Path* paths, int n, float tnear) const {
+    RTCIntersectContext ctx;
+    rtcInitIntersectContext(&ctx);
+    alignas(64) RTCRayHit16 rh;
+    alignas(64) int valid[kPacket];
+    for (int k = 0; k < kPacket; ++k) {
+      const bool on = k < n && paths[k].alive;
+      valid[k] = on ? -1 : 0;
+      const Path& p = paths[on ? k : 0];
+      rh.ray.org_x[k] = p.o.x();
+      rh.ray.org_y[k] = p.o.y();
+      rh.ray.org_z[k] = p.o.z();
+      rh.ray.dir_x[k] = p.d.x();
+      rh.ray.dir_y[k] = p.d.y();
+      rh.ray.dir_z[k] = p.d.z();
+      rh.ray.tnear[k] = tnear;
+      rh.ray.tfar[k] = kInf;
+      rh.ray.mask[k] = 0xffffffffu;
+      rh.ray.time[k] = 0;
+      rh.ray.flags[k] = 0;
+      rh.ray.id[k] = 0;
+      rh.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
+      rh.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
+    }
+    rtcIntersect16(valid, top, &ctx, &rh);
+    for (int k = 0; k < n; ++k) {
+      if (!paths[k].alive) continue;
+      paths[k].h = MakeHit(paths[k].o, paths[k].d, rh.ray.tfar[k], rh.hit.geomID[k],
+                           rh.hit.instID[0][k], rh.hit.primID[k], rh.hit.u[k], rh.hit.v[k]);
+    }
+  }
+
+  // Whether each path's shadow ray `ray` (those with `traced`) is blocked, in one packet.
+  void OccludePaths(Path* paths, int n, Path::ShadowRay Path::*ray) const {
+    RTCIntersectContext ctx;
+    rtcInitIntersectContext(&ctx);
+    alignas(64) RTCRay16 r;
+    alignas(64) int valid[kPacket];
+    bool any = false;
+    for (int k = 0; k < kPacket; ++k) {
+      const bool on = k < n && paths[k].alive && (paths[k].*ray).traced;
+      any = any || on;
+      valid[k] = on ? -1 : 0;
+      const Path& p = paths[on ? k : 0];
+      const Path::ShadowRay& s = p.*ray;
+      r.org_x[k] = p.origin.x();
+      r.org_y[k] = p.origin.y();
+      r.org_z[k] = p.origin.z();
+      r.dir_x[k] = s.wi.x();
+      r.dir_y[k] = s.wi.y();
+      r.dir_z[k] = s.wi.z();
+      r.tnear[k] = 1e-4f;
+      r.tfar[k] = on ? s.tfar : 0.f;
+      r.mask[k] = 0xffffffffu;
+      r.time[k] = 0;
+      r.flags[k] = 0;
+      r.id[k] = 0;
+    }
+    if (!any) return;
+    rtcOccluded16(valid, top, &ctx, &r);
+    for (int k = 0; k < n; ++k) {
+      Path::ShadowRay& s = paths[k].*ray;
+      if (paths[k].alive && s.traced) s.occluded = r.tfar[k] < 0;
+    }
+  }
+
+  // Radiance along the camera rays of paths[0, n) (n <= kPacket), traced together: each depth
+  // intersects the live paths in one packet, shades each hit and draws its light samples, traces
+  // the shadow rays to each light in one packet, then adds what they carry and samples the next
+  // directions. Each path draws from its generator in the order a path traced alone would, so
+  // the radiance does not depend on which paths share a packet. Counts rays into *rays
+  // (camera, bounce, shadow). `spread`: the angle of a pixel's ray cone, for texture filtering.
+  void TracePaths(Path* paths, int n, const RenderSettings& settings, std::uint64_t* rays,
+                  float spread) const {
     for (int depth = 0;; ++depth) {
-      const Hit h = Intersect(top, o, d, depth == 0 ? 0.f : 1e-4f, kInf);
-      ++rays[depth == 0 ? 0 : 1];
-      const float t_light = depth > 0 ? SphereDistance(o, d) : kInf;
-      if (t_light < h.t) {
-        const float w = PowerHeuristic(prev_pdf, prev_sel_point * SpherePdf(o));
-        L += beta.cwiseProduct(SphereRadiance()) * w;
-        break;
-      }
-      if (!h.Valid()) {
-        L += beta.cwiseProduct(scene.lights.background);
-        if (depth == 0) *first_albedo = Vec3::Ones();
-        break;
-      }
-      if (h.room_part == kCeiling && (depth > 0 || scene.lights.ceiling_visible_to_camera)) {
-        if (depth == 0) *first_albedo = Vec3::Ones();
-        if (scene.ceiling_light && d.z() > 0) {
-          const float cos_l = d.z();
-          const float pdf_light = h.t * h.t / (CeilingArea() * cos_l);
-          const float w = depth == 0 ? 1.f : PowerHeuristic(prev_pdf, prev_sel_ceiling * pdf_light);
-          L += beta.cwiseProduct(scene.lights.ceiling_radiance) * w;
-        }
-        break;
-      }
-
-      // Shading frame, with the material's normal perturbation.
-      travelled += h.t;
-      const SurfacePoint sp = EvaluateAt(h, spread * travelled);
-      if (depth == 0) *first_albedo = sp.bsdf.base_color;
-      if (sp.emission != Vec3::Zero()) L += beta.cwiseProduct(sp.emission);
-      Vec3 t, b;
-      Vec3 n = PerturbedNormal(h, sp);
-      if (n.dot(-d) <= 0) n = h.ns;
-      if (n.dot(-d) <= 0) n = h.ng;  // seen from behind its shading normal: use the facet's
-      Basis(n, &t, &b);
-      const auto to_local = [&](const Vec3& v) { return Vec3(v.dot(t), v.dot(b), v.dot(n)); };
-      const Vec3 wo = to_local(-d);
-      const Bsdf bsdf_model(sp.bsdf);
-      const Bsdf::View bsdf(bsdf_model, wo);
-      const Vec3 origin = h.p + h.ng * 1e-4f;
-
-      // Next-event estimation: the point light's sphere and the ceiling plane. The first vertex
-      // samples both; with light_selection later ones sample one of them, chosen by its expected
-      // unoccluded contribution (fewer shadow rays, more noise).
-      float sel_point = scene.point_light ? 1.f : 0.f;
-      float sel_ceiling = scene.ceiling_light ? 1.f : 0.f;
-      if (depth > 0 && settings.light_selection && scene.point_light && scene.ceiling_light) {
-        const float d2_point = std::max(1e-4f, (scene.lights.point_position - h.p).squaredNorm());
-        const float d_ceil = std::max(1e-2f, scene.lights.ceiling_height_m - h.p.z());
-        const float w_point = Luminance(scene.lights.point_intensity) / d2_point;
-        const float w_ceil =
-            Luminance(scene.lights.ceiling_radiance) * CeilingArea() / (d_ceil * d_ceil);
-        sel_point = std::clamp(w_point / std::max(1e-12f, w_point + w_ceil), 0.1f, 0.9f);
-        sel_ceiling = 1 - sel_point;
-        if (U(rng) < sel_point) {
-          sel_ceiling = -sel_ceiling;  // negative: not sampled at this vertex
-        } else {
-          sel_point = -sel_point;
+      bool any = false;
+      for (int k = 0; k < n; ++k) any = any || paths[k].alive;
+      if (!any) break;
+      IntersectPaths(paths, n, depth == 0 ? 0.f : 1e-4f);
+      for (int k = 0; k < n; ++k) {
+        if (paths[k].alive) {
+          ++rays[depth == 0 ? 0 : 1];
+          ShadeVertex(paths[k], depth, settings, spread, rays);
         }
       }
-      if (sel_point > 0) {
-        const Vec3 to_c = scene.lights.point_position - h.p;
-        const float dist = to_c.norm();
-        const float gap = SphereConeGap(h.p);
-        if (gap > 0) {
-          const float pdf = 1.f / (2 * kPi * gap);
-          const bool strat = depth == 0 && first.valid;
-          // cos t = 1 - u gap; sin^2 t = u gap (2 - u gap), exact near the axis.
-          const float ug = (strat ? first.point[0] : U(rng)) * gap;
-          const float cos_t = 1 - ug;
-          const float sin_t = std::sqrt(std::max(0.f, ug * (2 - ug)));
-          const float phi = 2 * kPi * (strat ? first.point[1] : U(rng));
-          Vec3 ct, cb;
-          const Vec3 axis = to_c / dist;
-          Basis(axis, &ct, &cb);
-          const Vec3 wi =
-              (ct * (sin_t * std::cos(phi)) + cb * (sin_t * std::sin(phi)) + axis * cos_t)
-                  .normalized();
-          const Vec3 wi_l = to_local(wi);
-          if (wi_l.z() > 0 && wi.dot(h.ng) > 0) {
-            const float t_s = SphereDistance(h.p, wi);
-            ++rays[2];
-            if (t_s < kInf && !Occluded(origin, wi, 1e-4f, t_s * 0.999f)) {
-              float bsdf_pdf;
-              const Vec3 f = bsdf.EvalPdf(wi_l, &bsdf_pdf);
-              const float w = PowerHeuristic(sel_point * pdf, bsdf_pdf);
-              L += beta.cwiseProduct(f).cwiseProduct(SphereRadiance()) *
-                   (wi_l.z() * w / (sel_point * pdf));
-            }
-          }
-        }
-      }
-      if (sel_ceiling > 0) {
-        const float a = scene.lights.ceiling_half_extent_m;
-        const bool strat = depth == 0 && first.valid;
-        const float cu = strat ? first.ceiling[0] : U(rng);
-        const float cv = strat ? first.ceiling[1] : U(rng);
-        const Vec3 q(a * (2 * cu - 1), a * (2 * cv - 1), scene.lights.ceiling_height_m);
-        Vec3 wi = q - h.p;
-        const float dist2 = wi.squaredNorm();
-        const float dist = std::sqrt(dist2);
-        wi /= dist;
-        const float cos_l = wi.z();
-        const Vec3 wi_l = to_local(wi);
-        if (cos_l > 0 && wi_l.z() > 0 && wi.dot(h.ng) > 0) {
-          ++rays[2];
-          if (!Occluded(origin, wi, 1e-4f, dist * 0.999f)) {
-            const float pdf = dist2 / (CeilingArea() * cos_l);
-            float bsdf_pdf;
-            const Vec3 f = bsdf.EvalPdf(wi_l, &bsdf_pdf);
-            const float w = PowerHeuristic(sel_ceiling * pdf, bsdf_pdf);
-            L += beta.cwiseProduct(f).cwiseProduct(scene.lights.ceiling_radiance) *
-                 (wi_l.z() * w / (sel_ceiling * pdf));
-          }
-        }
-      }
-
-      if (depth >= settings.max_bounces) break;
-      Vec3 wi_l;
-      float pdf = 0;
-      const bool strat = depth == 0 && first.valid;
-      const float u0 = strat ? first.bsdf[0] : U(rng);
-      const float u1 = strat ? first.bsdf[1] : U(rng);
-      const float u2 = strat ? first.bsdf[2] : U(rng);
-      if (!bsdf.SampleDirection(u0, u1, u2, &wi_l)) break;
-      const Vec3 f = bsdf.EvalPdf(wi_l, &pdf);
-      if (!(pdf > 0)) break;
-      beta = beta.cwiseProduct(f) * (wi_l.z() / pdf);
-      d = (t * wi_l.x() + b * wi_l.y() + n * wi_l.z()).normalized();
-      // A smooth shading normal can send the ray below the faceted surface; mirror it back
-      // above the geometric plane rather than lose its energy.
-      if (d.dot(h.ng) <= 0) d = (d - 2 * d.dot(h.ng) * h.ng).normalized();
-      o = origin;
-      prev_pdf = pdf;
-      prev_sel_point = std::abs(sel_point);
-      prev_sel_ceiling = std::abs(sel_ceiling);
-      if (settings.russian_roulette && depth >= 2) {
-        const float p = std::min(0.95f, beta.maxCoeff());
-        if (U(rng) >= p) break;
-        beta /= p;
+      OccludePaths(paths, n, &Path::to_point);
+      OccludePaths(paths, n, &Path::to_ceiling);
+      for (int k = 0; k < n; ++k) {
+        if (paths[k].alive) NextVertex(paths[k], depth, settings);
       }
     }
-    return L.allFinite() ? L : Vec3::Zero();
+    for (int k = 0; k < n; ++k) {
+      if (!paths[k].L.allFinite()) paths[k].L = Vec3::Zero();
+    }
+  }
+
+  // A path at its hit: light it reaches there (the point light's sphere, the ceiling, the
+  // background: the path ends), or its material, shading frame, and the light samples of
+  // next-event estimation with their shadow rays.
+  void ShadeVertex(Path& path, int depth, const RenderSettings& settings, float spread,
+                   std::uint64_t* rays) const {
+    const Hit& h = path.h;
+    const Vec3& o = path.o;
+    const Vec3& d = path.d;
+    Rng& rng = *path.rng;
+    Vec3& L = path.L;
+    const Vec3& beta = path.beta;
+    const FirstVertexSamples& first = path.first;
+    path.to_point.traced = path.to_ceiling.traced = false;
+    const float t_light = depth > 0 ? SphereDistance(o, d) : kInf;
+    if (t_light < h.t) {
+      const float w = PowerHeuristic(path.prev_pdf, path.prev_sel_point * SpherePdf(o));
+      L += beta.cwiseProduct(SphereRadiance()) * w;
+      path.alive = false;
+      return;
+    }
+    if (!h.Valid()) {
+      L += beta.cwiseProduct(scene.lights.background);
+      if (depth == 0) path.albedo = Vec3::Ones();
+      path.alive = false;
+      return;
+    }
+    if (h.room_part == kCeiling && (depth > 0 || scene.lights.ceiling_visible_to_camera)) {
+      if (depth == 0) path.albedo = Vec3::Ones();
+      if (scene.ceiling_light && d.z() > 0) {
+        const float cos_l = d.z();
+        const float pdf_light = h.t * h.t / (CeilingArea() * cos_l);
+        const float w =
+            depth == 0 ? 1.f : PowerHeuristic(path.prev_pdf, path.prev_sel_ceiling * pdf_light);
+        L += beta.cwiseProduct(scene.lights.ceiling_radiance) * w;
+      }
+      path.alive = false;
+      return;
+    }
+
+    // Shading frame, with the material's normal perturbation.
+    path.travelled += h.t;
+    const SurfacePoint sp = EvaluateAt(h, spread * path.travelled);
+    if (depth == 0) path.albedo = sp.bsdf.base_color;
+    if (sp.emission != Vec3::Zero()) L += beta.cwiseProduct(sp.emission);
+    Vec3& t = path.t;
+    Vec3& b = path.b;
+    Vec3& n = path.n;
+    n = PerturbedNormal(h, sp);
+    if (n.dot(-d) <= 0) n = h.ns;
+    if (n.dot(-d) <= 0) n = h.ng;  // seen from behind its shading normal: use the facet's
+    Basis(n, &t, &b);
+    const auto to_local = [&](const Vec3& v) { return Vec3(v.dot(t), v.dot(b), v.dot(n)); };
+    const Vec3 wo = to_local(-d);
+    path.bsdf.reset();
+    path.model.emplace(sp.bsdf);
+    path.bsdf.emplace(*path.model, wo);
+    path.origin = h.p + h.ng * 1e-4f;
+
+    // Next-event estimation: the point light's sphere and the ceiling plane. The first vertex
+    // samples both; with light_selection later ones sample one of them, chosen by its expected
+    // unoccluded contribution (fewer shadow rays, more noise).
+    float& sel_point = path.sel_point;
+    float& sel_ceiling = path.sel_ceiling;
+    sel_point = scene.point_light ? 1.f : 0.f;
+    sel_ceiling = scene.ceiling_light ? 1.f : 0.f;
+    if (depth > 0 && settings.light_selection && scene.point_light && scene.ceiling_light) {
+      const float d2_point = std::max(1e-4f, (scene.lights.point_position - h.p).squaredNorm());
+      const float d_ceil = std::max(1e-2f, scene.lights.ceiling_height_m - h.p.z());
+      const float w_point = Luminance(scene.lights.point_intensity) / d2_point;
+      const float w_ceil =
+          Luminance(scene.lights.ceiling_radiance) * CeilingArea() / (d_ceil * d_ceil);
+      sel_point = std::clamp(w_point / std::max(1e-12f, w_point + w_ceil), 0.1f, 0.9f);
+      sel_ceiling = 1 - sel_point;
+      if (U(rng) < sel_point) {
+        sel_ceiling = -sel_ceiling;  // negative: not sampled at this vertex
+      } else {
+        sel_point = -sel_point;
+      }
+    }
+    const bool strat = depth == 0 && first.valid;
+    if (sel_point > 0) {
+      const Vec3 to_c = scene.lights.point_position - h.p;
+      const float dist = to_c.norm();
+      const float gap = SphereConeGap(h.p);
+      if (gap > 0) {
+        // cos t = 1 - u gap; sin^2 t = u gap (2 - u gap), exact near the axis.
+        const float ug = (strat ? first.point[0] : U(rng)) * gap;
+        const float cos_t = 1 - ug;
+        const float sin_t = std::sqrt(std::max(0.f, ug * (2 - ug)));
+        const float phi = 2 * kPi * (strat ? first.point[1] : U(rng));
+        Vec3 ct, cb;
+        const Vec3 axis = to_c / dist;
+        Basis(axis, &ct, &cb);
+        const Vec3 wi = (ct * (sin_t * std::cos(phi)) + cb * (sin_t * std::sin(phi)) + axis * cos_t)
+                            .normalized();
+        const Vec3 wi_l = to_local(wi);
+        if (wi_l.z() > 0 && wi.dot(h.ng) > 0) {
+          const float t_s = SphereDistance(h.p, wi);
+          ++rays[2];
+          if (t_s < kInf)
+            path.to_point = {true, false, wi, wi_l, t_s * 0.999f, 1.f / (2 * kPi * gap)};
+        }
+      }
+    }
+    if (sel_ceiling > 0) {
+      const float a = scene.lights.ceiling_half_extent_m;
+      const float cu = strat ? first.ceiling[0] : U(rng);
+      const float cv = strat ? first.ceiling[1] : U(rng);
+      const Vec3 q(a * (2 * cu - 1), a * (2 * cv - 1), scene.lights.ceiling_height_m);
+      Vec3 wi = q - h.p;
+      const float dist2 = wi.squaredNorm();
+      const float dist = std::sqrt(dist2);
+      wi /= dist;
+      const float cos_l = wi.z();
+      const Vec3 wi_l = to_local(wi);
+      if (cos_l > 0 && wi_l.z() > 0 && wi.dot(h.ng) > 0) {
+        ++rays[2];
+        path.to_ceiling = {true, false, wi, wi_l, dist * 0.999f, dist2 / (CeilingArea() * cos_l)};
+      }
+    }
+  }
+
+  // After the shadow rays: the light they carry, then the BSDF's sample of the next direction
+  // (or the path's end: depth, a failed sample, Russian roulette).
+  void NextVertex(Path& path, int depth, const RenderSettings& settings) const {
+    const Bsdf::View& bsdf = *path.bsdf;
+    Vec3& L = path.L;
+    Vec3& beta = path.beta;
+    const float sel_point = path.sel_point, sel_ceiling = path.sel_ceiling;
+    if (const auto& s = path.to_point; s.traced && !s.occluded) {
+      float bsdf_pdf;
+      const Vec3 f = bsdf.EvalPdf(s.wi_l, &bsdf_pdf);
+      const float w = PowerHeuristic(sel_point * s.pdf, bsdf_pdf);
+      L += beta.cwiseProduct(f).cwiseProduct(SphereRadiance()) *
+           (s.wi_l.z() * w / (sel_point * s.pdf));
+    }
+    if (const auto& s = path.to_ceiling; s.traced && !s.occluded) {
+      float bsdf_pdf;
+      const Vec3 f = bsdf.EvalPdf(s.wi_l, &bsdf_pdf);
+      const float w = PowerHeuristic(sel_ceiling * s.pdf, bsdf_pdf);
+      L += beta.cwiseProduct(f).cwiseProduct(scene.lights.ceiling_radiance) *
+           (s.wi_l.z() * w / (sel_ceiling * s.pdf));
+    }
+
+    if (depth >= settings.max_bounces) {
+      path.alive = false;
+      return;
+    }
+    Rng& rng = *path.rng;
+    const Hit& h = path.h;
+    Vec3 wi_l;
+    float pdf = 0;
+    const bool strat = depth == 0 && path.first.valid;
+    const float u0 = strat ? path.first.bsdf[0] : U(rng);
+    const float u1 = strat ? path.first.bsdf[1] : U(rng);
+    const float u2 = strat ? path.first.bsdf[2] : U(rng);
+    if (!bsdf.SampleDirection(u0, u1, u2, &wi_l)) {
+      path.alive = false;
+      return;
+    }
+    const Vec3 f = bsdf.EvalPdf(wi_l, &pdf);
+    if (!(pdf > 0)) {
+      path.alive = false;
+      return;
+    }
+    beta = beta.cwiseProduct(f) * (wi_l.z() / pdf);
+    Vec3 d = (path.t * wi_l.x() + path.b * wi_l.y() + path.n * wi_l.z()).normalized();
+    // A smooth shading normal can send the ray below the faceted surface; mirror it back
+    // above the geometric plane rather than lose its energy.
+    if (d.dot(h.ng) <= 0) d = (d - 2 * d.dot(h.ng) * h.ng).normalized();
+    path.d = d;
+    path.o = path.origin;
+    path.prev_pdf = pdf;
+    path.prev_sel_point = std::abs(sel_point);
+    path.prev_sel_ceiling = std::abs(sel_ceiling);
+    if (settings.russian_roulette && depth >= 2) {
+      const float p = std::min(0.95f, beta.maxCoeff());
+      if (U(rng) >= p) {
+        path.alive = false;
+        return;
+      }
+      beta /= p;
+    }
   }
 };
 
@@ -682,6 +863,10 @@ RenderResult PathTracer::RenderIds(const CameraIntrinsics& camera, const Pose& w
 RenderResult PathTracer::Render(const CameraIntrinsics& camera, const Pose& world_from_camera,
                                 const RenderSettings& settings) const {
   if (settings.spp < 1) throw Error(fmt::format("render: spp must be >= 1, got {}", settings.spp));
+  if (settings.packet < 1 || settings.packet > Impl::kPacket) {
+    throw Error(fmt::format("render: packet must be in [1, {}], got {}", int{Impl::kPacket},
+                            settings.packet));
+  }
   RenderResult r = RenderIds(camera, world_from_camera, settings.threads);
   const int w = camera.width, hgt = camera.height;
   r.color = Image<float>(w, hgt, 3, 0.f);
@@ -697,51 +882,76 @@ RenderResult PathTracer::Render(const CameraIntrinsics& camera, const Pose& worl
   std::atomic<std::uint64_t> counts[3] = {0, 0, 0};
   ForEachTile(w, hgt, settings.threads, [&](int x0, int y0, int x1, int y1) {
     std::uint64_t tile_rays[3] = {0, 0, 0};
-    std::vector<int> perm_point(spp), perm_ceiling(spp), perm_bsdf(spp), perm_lobe(spp);
-    for (int y = y0; y < y1; ++y) {
-      for (int x = x0; x < x1; ++x) {
-        Rng rng(Mix64(settings.seed ^ Mix64(static_cast<std::uint64_t>(y) * w + x)));
-        Vec3 sum = Vec3::Zero(), albedo_sum = Vec3::Zero();
-        double lum = 0, lum2 = 0;
-        // One shuffled stratum order per sample dimension pair (plus a 1D one for the lobe).
-        for (auto* perm : {&perm_point, &perm_ceiling, &perm_bsdf, &perm_lobe}) {
-          for (int k = 0; k < spp; ++k) (*perm)[k] = k;
-          for (int k = spp - 1; k > 0; --k) {
-            std::swap((*perm)[k], (*perm)[static_cast<std::size_t>(rng.UniformInt(0, k))]);
+    // `packet` pixels of a row of the tile at a time: each pixel's sample s is one path of a
+    // packet.
+    constexpr std::size_t kLanes = Impl::kPacket;
+    std::array<Impl::Path, kLanes> paths;
+    std::vector<Rng> rngs;
+    rngs.reserve(kLanes);
+    std::vector<std::array<std::vector<int>, 4>> perms(kLanes);
+    std::vector<Vec3> sums(kLanes), albedo_sums(kLanes);
+    std::vector<double> lums(kLanes), lum2s(kLanes);
+    for (int y = y0; y < y1; ++y)
+      for (int c0 = x0; c0 < x1; c0 += settings.packet) {
+        const int n = std::min(settings.packet, x1 - c0);
+        rngs.clear();
+        for (int k = 0; k < n; ++k) {
+          const int x = c0 + k;
+          Rng& rng = rngs.emplace_back(
+              Mix64(settings.seed ^ Mix64(static_cast<std::uint64_t>(y) * w + x)));
+          sums[k] = albedo_sums[k] = Vec3::Zero();
+          lums[k] = lum2s[k] = 0;
+          // One shuffled stratum order per sample dimension pair (plus a 1D one for the lobe):
+          // point light, ceiling, BSDF direction, BSDF lobe.
+          for (auto& perm : perms[static_cast<std::size_t>(k)]) {
+            perm.resize(static_cast<std::size_t>(spp));
+            for (int j = 0; j < spp; ++j) perm[j] = j;
+            for (int j = spp - 1; j > 0; --j) {
+              std::swap(perm[j], perm[static_cast<std::size_t>(rng.UniformInt(0, j))]);
+            }
           }
         }
-        const auto strat2 = [&](int stratum, float* out) {
-          out[0] = ((stratum % sx) + U(rng)) / sx;
-          out[1] = ((stratum / sx) + U(rng)) / sy;
-        };
         for (int s = 0; s < spp; ++s) {
-          const float jx = ((s % sx) + U(rng)) / sx, jy = ((s / sx) + U(rng)) / sy;
-          FirstVertexSamples first;
-          first.valid = true;
-          strat2(perm_point[s], first.point);
-          strat2(perm_ceiling[s], first.ceiling);
-          strat2(perm_bsdf[s], first.bsdf + 1);
-          first.bsdf[0] = (perm_lobe[s] + U(rng)) / spp;
-          const float u = x + Tent(jx), v = y + Tent(jy);
-          Vec3 albedo = Vec3::Ones();
-          const Vec3 L = impl_->Li(o, CameraRay(camera, rot, u, v), settings, rng, tile_rays,
-                                   &albedo, first, spread);
-          sum += L;
-          albedo_sum += albedo;
-          const double l = Luminance(L);
-          lum += l;
-          lum2 += l * l;
+          for (int k = 0; k < n; ++k) {
+            Rng& rng = rngs[static_cast<std::size_t>(k)];
+            const auto& perm = perms[static_cast<std::size_t>(k)];
+            const auto strat2 = [&](int stratum, float* out) {
+              out[0] = ((stratum % sx) + U(rng)) / sx;
+              out[1] = ((stratum / sx) + U(rng)) / sy;
+            };
+            Impl::Path& path = paths[static_cast<std::size_t>(k)];
+            const float jx = ((s % sx) + U(rng)) / sx, jy = ((s / sx) + U(rng)) / sy;
+            path.first.valid = true;
+            strat2(perm[0][s], path.first.point);
+            strat2(perm[1][s], path.first.ceiling);
+            strat2(perm[2][s], path.first.bsdf + 1);
+            path.first.bsdf[0] = (perm[3][s] + U(rng)) / spp;
+            const float u = (c0 + k) + Tent(jx), v = y + Tent(jy);
+            path.Start(o, CameraRay(camera, rot, u, v), &rng);
+          }
+          impl_->TracePaths(paths.data(), n, settings, tile_rays, spread);
+          for (int k = 0; k < n; ++k) {
+            const Vec3& L = paths[static_cast<std::size_t>(k)].L;
+            sums[k] += L;
+            albedo_sums[k] += paths[static_cast<std::size_t>(k)].albedo;
+            const double l = Luminance(L);
+            lums[k] += l;
+            lum2s[k] += l * l;
+          }
         }
-        const Vec3 mean = sum / static_cast<float>(spp);
-        for (int c = 0; c < 3; ++c) {
-          r.color.at(x, y, c) = mean[c];
-          r.sample_albedo.at(x, y, c) = albedo_sum[c] / static_cast<float>(spp);
+        for (int k = 0; k < n; ++k) {
+          const int x = c0 + k;
+          const Vec3 mean = sums[k] / static_cast<float>(spp);
+          for (int c = 0; c < 3; ++c) {
+            r.color.at(x, y, c) = mean[c];
+            r.sample_albedo.at(x, y, c) = albedo_sums[k][c] / static_cast<float>(spp);
+          }
+          const double m = lums[k] / spp;
+          r.variance.at(x, y) =
+              spp > 1 ? static_cast<float>(std::max(0.0, (lum2s[k] / spp - m * m)) / (spp - 1))
+                      : 0.f;
         }
-        const double m = lum / spp;
-        r.variance.at(x, y) =
-            spp > 1 ? static_cast<float>(std::max(0.0, (lum2 / spp - m * m)) / (spp - 1)) : 0.f;
       }
-    }
     for (int k = 0; k < 3; ++k) counts[k] += tile_rays[k];
   });
   r.camera_rays = counts[0] + r.rays;  // with the AOV rays through the pixel centres

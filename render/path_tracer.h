@@ -59,6 +59,10 @@ struct RenderSettings {
   // 5-10% faster here, about 1 dB lower PSNR at the same samples (docs/rendering.md).
   bool light_selection = false;
   std::uint64_t seed = 0;
+  // Paths traced together (1-16): the camera samples of that many neighbouring pixels go
+  // through Embree as one packet at each depth. The image is the same for every value (each
+  // pixel draws its own random numbers in the same order); 16 is the fastest here.
+  int packet = 16;
 };
 
 // Per-pixel outputs. Colour is linear radiance averaged over the samples; the rest come from

@@ -257,6 +257,53 @@ TEST(PathTracer, ImagesAreIdenticalWithOneAndTwoThreads) {
   EXPECT_GT(sum, 0);
 }
 
+// Camera samples of neighbouring pixels are traced together, one packet per depth: a pixel's
+// colour does not depend on which paths share its packet (each pixel draws its own random
+// numbers in the order a path traced alone would), including a last, partly filled packet, a
+// packet of one, light selection and Russian roulette.
+TEST(PathTracer, ImagesAreIdenticalForEveryPacketWidth) {
+  const Mesh box = assets::MakeBox({0.1, 0.1, 0.1});
+  const Mesh sphere = assets::MakeSphere(0.05, 12, 24);
+  PathTracer tracer({&box, &sphere});
+  RenderScene s;
+  s.room_material = RandomProcedural(Pattern::kTiles, *std::make_unique<Rng>(5));
+  Pose p = Pose::Identity();
+  p.translation() = Eigen::Vector3d(0, 0, 0.05);
+  s.instances.push_back({0, p, Lambert(0.6f)});
+  p.translation() = Eigen::Vector3d(0.1, 0.05, 0.05);
+  SurfaceMaterial shiny = Lambert(0.4f);
+  shiny.specular = 1;
+  shiny.metallic = 0.5f;
+  shiny.roughness_a = 0.15f;
+  s.instances.push_back({1, p, shiny});
+  tracer.SetScene(s);
+  CameraIntrinsics cam = SmallCamera();
+  cam.width = 37;  // tiles of 16, 16 and 5 columns
+  cam.cx = 18;
+  const Pose world_from_camera = LookAt({0.5, -0.4, 0.4}, {0, 0, 0.05}, 0.1);
+  RenderSettings settings;
+  settings.spp = 6;
+  settings.light_selection = true;
+  settings.packet = 16;
+  const RenderResult wide = tracer.Render(cam, world_from_camera, settings);
+  for (const int packet : {1, 5, 7}) {
+    SCOPED_TRACE(packet);
+    settings.packet = packet;
+    const RenderResult r = tracer.Render(cam, world_from_camera, settings);
+    EXPECT_TRUE(r.color == wide.color);
+    EXPECT_TRUE(r.variance == wide.variance);
+    EXPECT_TRUE(r.sample_albedo == wide.sample_albedo);
+    EXPECT_EQ(r.rays, wide.rays);
+  }
+  double sum = 0;
+  for (std::size_t i = 0; i < wide.color.size(); ++i) sum += wide.color.data()[i];
+  EXPECT_GT(sum, 0);
+  settings.packet = 0;
+  EXPECT_THROW(tracer.Render(cam, world_from_camera, settings), Error);
+  settings.packet = 17;
+  EXPECT_THROW(tracer.Render(cam, world_from_camera, settings), Error);
+}
+
 TEST(PathTracer, BadInput) {
   const Mesh box = assets::MakeBox({0.1, 0.1, 0.1});
   PathTracer tracer({&box});
