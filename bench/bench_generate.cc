@@ -1,6 +1,7 @@
 // End-to-end images per hour of `generate` on this machine at the config's defaults (640x480,
-// 16 samples, denoised), with the time split by stage. Goal: 1,400 images per hour on 2 cores
-// (the paper's 18,750 in under 14 hours), stretch 3,000.
+// 16 samples, denoised), with the time split by stage. Goal (issue 18): 3,000 images per hour
+// on 2 cores, the paper's 18,750 in under 6.5 hours. The speed-up from one core to two:
+// `taskset -c 0 bench_generate` against `bench_generate` (goal 1.8).
 //
 //   bench_generate [--scenes N] [--views N]
 #include <cstdio>
@@ -39,7 +40,7 @@ int main(int argc, char** argv) {
         s.physics_s / s.images, (r.setup + r.cameras) / s.images, r.render / s.images,
         r.denoise / s.images, r.masks / s.images, s.annotate_s / s.images, r.encode / s.images);
     std::printf(
-        "  %.2f s per image: %.0f images per hour (goal 1400, stretch 3000); the paper's "
+        "  %.2f s per image: %.0f images per hour (goal 3000); the paper's "
         "18,750 images in %.1f hours\n",
         per_image, 3600 / per_image, 18750 * per_image / 3600);
   } catch (const std::exception& e) {
