@@ -73,6 +73,8 @@ PipelineConfig LoadPipelineConfig(const fs::path& file, const std::vector<std::s
     t.Read("threads", &c.train.threads, Range::Closed(0, 1024));
     t.Read("model", &c.train.model, {"n", "s", "m", "t"});
     t.Read("seed", &c.train.seed);
+    t.Read("angle_gain", &c.train.angle_gain, Range::Closed(0, 1000));
+    t.Read("enlarge_small_boxes", &c.train.enlarge_small_boxes);
     t.Read("weights", &c.train_weights);
     if (c.train_weights != "auto" && c.train_weights != "pretrained" && c.train_weights != "none" &&
         !c.train_weights.empty())
@@ -284,12 +286,14 @@ StageKeys MakeStageKeys(const PipelineConfig& c, const PipelineOptions& o, const
       meshes);
   std::vector<fs::path> weights_files;
   if (!start_weights.empty()) weights_files.push_back(start_weights);
+  std::string train_text = fmt::format(
+      "{} {} {} {} {} {} {} {}", c.train.epochs, c.train.image_size, c.train.batch,
+      c.train.max_batches, c.train.close_mosaic, c.train.threads, c.train.model, c.train.seed);
+  // Ultralytics 8.4's loss terms, in the key only when on (runs made before them keep theirs).
+  if (c.train.angle_gain != 0) train_text += fmt::format(" angle {}", c.train.angle_gain);
+  if (c.train.enlarge_small_boxes) train_text += " enlarge small boxes";
   k.train = StageKey("train",
-                     {k.generate,
-                      fmt::format("{} {} {} {} {} {} {} {}", c.train.epochs, c.train.image_size,
-                                  c.train.batch, c.train.max_batches, c.train.close_mosaic,
-                                  c.train.threads, c.train.model, c.train.seed),
-                      start_weights.empty() ? "random weights" : "weights"},
+                     {k.generate, train_text, start_weights.empty() ? "random weights" : "weights"},
                      weights_files);
   k.validate = StageKey("validate", {k.train, fmt::format("{}", c.validate.conf)}, {});
   k.demo = p.simulated

@@ -127,5 +127,23 @@ TEST(PipelineConfig, HandDistractorsFollowTheHandClass) {
   }
 }
 
+TEST(PipelineConfig, UltralyticsLossTermsReachTheTrainStage) {
+  const std::string quick = std::string(CAD2SKILL_SOURCE_DIR) + "/configs/pipeline_quick.yaml";
+  const PipelineConfig plain =
+      LoadPipelineConfig(quick, {"pipeline.train.enlarge_small_boxes=false"});
+  EXPECT_EQ(plain.train.angle_gain, 0);
+  EXPECT_FALSE(plain.train.enlarge_small_boxes);
+  const PipelineConfig c = LoadPipelineConfig(
+      quick, {"pipeline.train.angle_gain=1.5", "pipeline.train.enlarge_small_boxes=true"});
+  EXPECT_EQ(c.train.angle_gain, 1.5);
+  EXPECT_TRUE(c.train.enlarge_small_boxes);
+  try {
+    LoadPipelineConfig(quick, {"pipeline.train.angle_gain=-1"});
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("pipeline.train.angle_gain"));
+  }
+}
+
 }  // namespace
 }  // namespace cad2skill::pipeline

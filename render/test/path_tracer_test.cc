@@ -227,11 +227,9 @@ TEST(PathTracer, AmodalMaskCoversWhatIsHidden) {
   EXPECT_GT(full, visible + 300);
 }
 
-TEST(PathTracer, ImagesAreIdenticalWithOneAndTwoThreads) {
-  const Mesh box = assets::MakeBox({0.1, 0.1, 0.1});
-  const Mesh sphere = assets::MakeSphere(0.05, 12, 24);
-  PathTracer tracer({&box, &sphere});
-  RenderScene s;  // the full room with both lights
+// The full room with both lights, a grey box (mesh 0) and a glossy sphere (mesh 1) beside it.
+RenderScene BoxAndGlossySphere() {
+  RenderScene s;
   s.room_material = RandomProcedural(Pattern::kTiles, *std::make_unique<Rng>(3));
   Pose p = Pose::Identity();
   p.translation() = Eigen::Vector3d(0, 0, 0.05);
@@ -241,7 +239,14 @@ TEST(PathTracer, ImagesAreIdenticalWithOneAndTwoThreads) {
   shiny.specular = 1;
   shiny.roughness_a = 0.2f;
   s.instances.push_back({1, p, shiny});
-  tracer.SetScene(s);
+  return s;
+}
+
+TEST(PathTracer, ImagesAreIdenticalWithOneAndTwoThreads) {
+  const Mesh box = assets::MakeBox({0.1, 0.1, 0.1});
+  const Mesh sphere = assets::MakeSphere(0.05, 12, 24);
+  PathTracer tracer({&box, &sphere});
+  tracer.SetScene(BoxAndGlossySphere());
   RenderSettings one, two;
   one.threads = 1;
   two.threads = 2;
@@ -265,17 +270,8 @@ TEST(PathTracer, ImagesAreIdenticalForEveryPacketWidth) {
   const Mesh box = assets::MakeBox({0.1, 0.1, 0.1});
   const Mesh sphere = assets::MakeSphere(0.05, 12, 24);
   PathTracer tracer({&box, &sphere});
-  RenderScene s;
-  s.room_material = RandomProcedural(Pattern::kTiles, *std::make_unique<Rng>(5));
-  Pose p = Pose::Identity();
-  p.translation() = Eigen::Vector3d(0, 0, 0.05);
-  s.instances.push_back({0, p, Lambert(0.6f)});
-  p.translation() = Eigen::Vector3d(0.1, 0.05, 0.05);
-  SurfaceMaterial shiny = Lambert(0.4f);
-  shiny.specular = 1;
-  shiny.metallic = 0.5f;
-  shiny.roughness_a = 0.15f;
-  s.instances.push_back({1, p, shiny});
+  RenderScene s = BoxAndGlossySphere();
+  s.instances[1].material.metallic = 0.5f;
   tracer.SetScene(s);
   CameraIntrinsics cam = SmallCamera();
   cam.width = 37;  // tiles of 16, 16 and 5 columns
