@@ -53,6 +53,22 @@ float Tent(float u) { return u < 0.5f ? std::sqrt(2.f * u) - 1.f : 1.f - std::sq
 
 float U(Rng& rng) { return static_cast<float>(rng.Uniform()); }
 
+// Lane k of a 16-wide Embree packet: the ray (o, d) over [tnear, tfar].
+void SetLane(RTCRay16& r, int k, const Vec3& o, const Vec3& d, float tnear, float tfar) {
+  r.org_x[k] = o.x();
+  r.org_y[k] = o.y();
+  r.org_z[k] = o.z();
+  r.dir_x[k] = d.x();
+  r.dir_y[k] = d.y();
+  r.dir_z[k] = d.z();
+  r.tnear[k] = tnear;
+  r.tfar[k] = tfar;
+  r.mask[k] = 0xffffffffu;
+  r.time[k] = 0;
+  r.flags[k] = 0;
+  r.id[k] = 0;
+}
+
 // Stratified samples for the first path vertex of one camera sample: the point light's cone,
 // the ceiling's area, and the BSDF (lobe choice and direction). Each 2D pair comes from its own
 // shuffled stratum of a sx x sy grid over the pixel's samples, so pairs are not correlated.
@@ -303,10 +319,6 @@ struct PathTracer::Impl {
     return h;
   }
 
-  bool Occluded(const Vec3& o, const Vec3& d, float tnear, float tfar) const {
-    return OccludedIn(top, o, d, tnear, tfar);
-  }
-
   bool OccludedIn(RTCScene s, const Vec3& o, const Vec3& d, float tnear, float tfar) const {
     RTCIntersectContext ctx;
     rtcInitIntersectContext(&ctx);
@@ -453,18 +465,7 @@ struct PathTracer::Impl {
       const bool on = k < n && paths[k].alive;
       valid[k] = on ? -1 : 0;
       const Path& p = paths[on ? k : 0];
-      rh.ray.org_x[k] = p.o.x();
-      rh.ray.org_y[k] = p.o.y();
-      rh.ray.org_z[k] = p.o.z();
-      rh.ray.dir_x[k] = p.d.x();
-      rh.ray.dir_y[k] = p.d.y();
-      rh.ray.dir_z[k] = p.d.z();
-      rh.ray.tnear[k] = tnear;
-      rh.ray.tfar[k] = kInf;
-      rh.ray.mask[k] = 0xffffffffu;
-      rh.ray.time[k] = 0;
-      rh.ray.flags[k] = 0;
-      rh.ray.id[k] = 0;
+      SetLane(rh.ray, k, p.o, p.d, tnear, kInf);
       rh.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
       rh.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
     }
@@ -488,19 +489,7 @@ struct PathTracer::Impl {
       any = any || on;
       valid[k] = on ? -1 : 0;
       const Path& p = paths[on ? k : 0];
-      const Path::ShadowRay& s = p.*ray;
-      r.org_x[k] = p.origin.x();
-      r.org_y[k] = p.origin.y();
-      r.org_z[k] = p.origin.z();
-      r.dir_x[k] = s.wi.x();
-      r.dir_y[k] = s.wi.y();
-      r.dir_z[k] = s.wi.z();
-      r.tnear[k] = 1e-4f;
-      r.tfar[k] = on ? s.tfar : 0.f;
-      r.mask[k] = 0xffffffffu;
-      r.time[k] = 0;
-      r.flags[k] = 0;
-      r.id[k] = 0;
+      SetLane(r, k, p.origin, (p.*ray).wi, 1e-4f, on ? (p.*ray).tfar : 0.f);
     }
     if (!any) return;
     rtcOccluded16(valid, top, &ctx, &r);
@@ -1099,19 +1088,7 @@ RayThroughput MeasureRayThroughput(const PathTracer& tracer, const CameraIntrins
           const std::size_t j = i + k;
           valid[k] = j < e ? -1 : 0;
           const std::size_t s = j < e ? j : a;
-          RTCRay16& rr = len ? ray : rh.ray;
-          rr.org_x[k] = org[s].x();
-          rr.org_y[k] = org[s].y();
-          rr.org_z[k] = org[s].z();
-          rr.dir_x[k] = dir[s].x();
-          rr.dir_y[k] = dir[s].y();
-          rr.dir_z[k] = dir[s].z();
-          rr.tnear[k] = len ? 1e-4f : 0.f;
-          rr.tfar[k] = len ? (*len)[s] : kInf;
-          rr.mask[k] = 0xffffffffu;
-          rr.time[k] = 0;
-          rr.flags[k] = 0;
-          rr.id[k] = 0;
+          SetLane(len ? ray : rh.ray, k, org[s], dir[s], len ? 1e-4f : 0.f, len ? (*len)[s] : kInf);
           rh.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
           rh.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
         }

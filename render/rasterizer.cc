@@ -70,7 +70,7 @@ uniform sampler2D room_texture;
 #ifdef LOOK
 // A mesh file's material (render::EvaluatePart): factors, the maps, and the instance's jitter.
 // Compiled into programs of their own, one for each set of maps a material has (LOOK_MAPS, bit
-// k for map k of LookMapBit) and whether it has an alpha test (LOOK_ALPHA): llvmpipe runs every
+// k for map k of Impl::LookMaps) and whether it has an alpha test (LOOK_ALPHA): llvmpipe runs every
 // texture fetch a shader has, uniform branch or not, so a map a material lacks is left out of
 // its program, and the objects in a colour and the room keep the program without any.
 #if (LOOK_MAPS & 16) != 0
