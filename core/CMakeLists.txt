@@ -1,5 +1,5 @@
 cad2skill_library(cad2skill_core
-  SOURCES camera.cc child_process.cc config.cc distribution.cc image_check.cc io.cc log.cc parse.cc memory.cc mesh.cc rng.cc sha256.cc
+  SOURCES camera.cc child_process.cc config.cc distribution.cc image_check.cc io.cc log.cc parse.cc memory.cc mesh.cc rng.cc sha256.cc ziggurat.cc
     temp_files.cc yaml_text.cc file_names.cc
   PUBLIC Eigen3::Eigen fmt::fmt
   PRIVATE yaml-cpp spdlog::spdlog nlohmann_json::nlohmann_json)

@@ -18,8 +18,10 @@ struct SensorInputs {
   const Image<float>* angular_speed = nullptr;     // image-plane speed of the surface, rad/s
 };
 
-// Depth in units of config.depth_scale (0 = invalid). Draws from `rng` in pixel order, so the
-// result depends only on the inputs and the generator's state.
+// Depth in units of config.depth_scale (0 = invalid). Draws from `rng` in pixel order (per
+// pixel a uniform for the dropout and a ZigguratNormal for the noise, whichever effects fire),
+// so the result depends only on the inputs and the generator's state. Inputs of another size
+// than the depth are refused.
 Image<std::uint16_t> SimulateDepth(const SensorConfig& config, const SensorInputs& in, Rng& rng);
 
 }  // namespace cad2skill::demo

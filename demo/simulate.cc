@@ -270,8 +270,7 @@ FrameStats WriteFrame(const FrameContext& c, recording::RecordingWriter& writer,
   tp = Clock::now();
   Image<std::uint8_t> rgb(cam.width, cam.height, 3);
   const auto exposure = static_cast<float>(c.config.look.exposure);
-  for (std::size_t i = 0; i < rgb.size(); ++i)
-    rgb.data()[i] = render::DisplayByte(color.data()[i] * exposure);
+  render::DisplayBytes({color.data(), color.size()}, exposure, {rgb.data(), rgb.size()});
   // Labels of every instance seen by at least min_pixels, and the depth statistics.
   std::vector<int> pixels(hand + 3, 0), valid(hand + 3, 0);
   for (int y = 0; y < cam.height; ++y) {

@@ -70,6 +70,7 @@ std::uint8_t DisplayByteOf(float x) {
 }
 
 constexpr float kDisplaySaturated = 1e6f;  // DisplayValue > 1 long before; overflows near 1e19
+constexpr std::uint32_t kNearStep = 4096;  // floats around a threshold where the formula decides
 
 // thresholds[b - 1]: the least non-negative float whose byte is b or more (b = 1..255). The
 // bit patterns of non-negative floats are ordered as the floats, so bisection over them finds
@@ -98,14 +99,14 @@ const std::array<float, 255>& DisplayThresholds() {
 
 }  // namespace
 
-std::uint8_t DisplayByte(float x) {
-  if (!(x > 0)) return DisplayByteOf(0.f);
-  if (x >= kDisplaySaturated) return 255;
+namespace {
+
+// The slow path: binary search over the thresholds, and the formula near a step.
+std::uint8_t DisplayByteSearched(float x) {
   const auto& t = DisplayThresholds();
   const auto i = static_cast<std::size_t>(std::upper_bound(t.begin(), t.end(), x) - t.begin());
   // The formula is monotonic only up to its rounding: within a few hundred floats of a step it
   // may go up and down again (measured: up to ~200 floats). There the formula itself decides.
-  constexpr std::uint32_t kNearStep = 4096;  // floats
   const auto bits = std::bit_cast<std::uint32_t>(x);
   const auto near = [&](float step) {
     const auto s = std::bit_cast<std::uint32_t>(step);
@@ -113,6 +114,66 @@ std::uint8_t DisplayByte(float x) {
   };
   if ((i > 0 && near(t[i - 1])) || (i < t.size() && near(t[i]))) return DisplayByteOf(x);
   return static_cast<std::uint8_t>(i);
+}
+
+// The byte of every float in each bucket of kBucketFloats consecutive bit patterns from 0 to
+// kDisplaySaturated, or kMixed where a threshold or its kNearStep neighbourhood reaches into
+// the bucket (there DisplayByteSearched decides).
+constexpr int kBucketShift = 12;
+constexpr std::uint16_t kMixed = 0xFFFF;
+const std::vector<std::uint16_t>& DisplayBuckets() {
+  static const std::vector<std::uint16_t> buckets = [] {
+    const auto bits = [](float f) { return std::bit_cast<std::uint32_t>(f); };
+    const std::uint32_t n = (bits(kDisplaySaturated) >> kBucketShift) + 1;
+    std::vector<std::uint16_t> b(n, 0);
+    const auto& t = DisplayThresholds();
+    // Bytes step up at the thresholds: fill each bucket with the count of thresholds at or
+    // below its first float, then mark those a neighbourhood reaches.
+    std::size_t i = 0;
+    for (std::uint32_t k = 0; k < n; ++k) {
+      const float first = std::bit_cast<float>(k << kBucketShift);
+      while (i < t.size() && t[i] <= first) ++i;
+      b[k] = static_cast<std::uint16_t>(i);
+    }
+    for (const float step : t) {
+      const std::uint32_t s = bits(step);
+      const std::uint32_t lo = s > kNearStep ? s - kNearStep : 0;
+      for (std::uint32_t k = lo >> kBucketShift; k <= ((s + kNearStep) >> kBucketShift) && k < n;
+           ++k)
+        b[k] = kMixed;
+    }
+    return b;
+  }();
+  return buckets;
+}
+
+}  // namespace
+
+std::uint8_t DisplayByte(float x) {
+  if (!(x > 0)) return DisplayByteOf(0.f);
+  if (x >= kDisplaySaturated) return 255;
+  const std::uint16_t b = DisplayBuckets()[std::bit_cast<std::uint32_t>(x) >> kBucketShift];
+  return b != kMixed ? static_cast<std::uint8_t>(b) : DisplayByteSearched(x);
+}
+
+void DisplayBytes(std::span<const float> linear, float scale, std::span<std::uint8_t> out) {
+  if (out.size() != linear.size())
+    throw Error(fmt::format("DisplayBytes: {} values into {} bytes", linear.size(), out.size()));
+  const std::uint8_t zero = DisplayByteOf(0.f);
+  const std::uint16_t* buckets = DisplayBuckets().data();
+  for (std::size_t i = 0; i < linear.size(); ++i) {
+    const float x = linear[i] * scale;
+    std::uint8_t v;
+    if (!(x > 0)) {
+      v = zero;
+    } else if (x >= kDisplaySaturated) {
+      v = 255;
+    } else {
+      const std::uint16_t b = buckets[std::bit_cast<std::uint32_t>(x) >> kBucketShift];
+      v = b != kMixed ? static_cast<std::uint8_t>(b) : DisplayByteSearched(x);
+    }
+    out[i] = v;
+  }
 }
 
 void WriteColor(const Image<float>& rgb, const std::filesystem::path& file, int jpeg_quality) {

@@ -4,6 +4,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <span>
 
 #include "core/image.h"
 
@@ -12,12 +13,15 @@ namespace cad2skill::render {
 // ACES-fitted filmic curve then the sRGB transfer function: linear radiance to [0, 1].
 float DisplayValue(float linear);
 // The display byte of a linear value: round(255 * DisplayValue(linear)), with NaN and
-// negatives 0 and beyond 1e6 255, by a binary search over the 255 thresholds where the byte
-// changes (found once, by bisection over the floats with DisplayValue itself), and the formula
-// itself within 4,096 floats of a threshold, where its rounding makes it step back and forth:
-// the same bytes as the formula (checked on every float below 1e6), without its power function
-// per channel.
+// negatives 0 and beyond 1e6 255: the same bytes as the formula (checked on every float below
+// 1e6), without its power function per channel. Each run of 4,096 consecutive floats has its
+// byte in a table; in the runs within 4,096 floats of one of the 255 thresholds where the byte
+// changes (found once, by bisection over the floats with DisplayValue itself), a binary search
+// over the thresholds decides, and the formula itself near a threshold, where its rounding makes
+// it step back and forth.
 std::uint8_t DisplayByte(float linear);
+// DisplayByte(scale * linear[i]) into out[i], for a whole image.
+void DisplayBytes(std::span<const float> linear, float scale, std::span<std::uint8_t> out);
 
 // Writes linear RGB as an 8-bit sRGB image; the format follows the extension (.jpg or .png).
 void WriteColor(const Image<float>& linear_rgb, const std::filesystem::path& file,

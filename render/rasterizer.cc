@@ -38,6 +38,8 @@ out vec3 world_position;
 out vec3 world_normal;
 out float camera_z;
 out vec2 surface_uv;
+// The depth pre-pass (kDepthFragmentShader) and the shading programs compute the same depths.
+invariant gl_Position;
 void main() {
   vec4 c = camera_from_object * vec4(position, 1.0);
   camera_z = c.z;
@@ -65,14 +67,25 @@ uniform vec3 base_color;
 uniform float roughness;
 uniform float metallic;
 uniform float specular;
-uniform int use_texture;
+#ifndef ROOM_TEXTURE
+#define ROOM_TEXTURE 0
+#endif
+#ifndef POINT_SHADOWS
+#define POINT_SHADOWS 0
+#endif
+#ifndef CEILING_SHADOWS
+#define CEILING_SHADOWS 0
+#endif
+// What a frame does not use is compiled out, not skipped by a uniform (llvmpipe would run its
+// texture fetches anyway): the room's baked texture (ROOM_TEXTURE, the room's program only),
+// the point light's and the ceiling's shadow maps (POINT_SHADOWS, CEILING_SHADOWS).
 uniform sampler2D room_texture;
 #ifdef LOOK
 // A mesh file's material (render::EvaluatePart): factors, the maps, and the instance's jitter.
 // Compiled into programs of their own, one for each set of maps a material has (LOOK_MAPS, bit
 // k for map k of Impl::LookMaps) and whether it has an alpha test (LOOK_ALPHA): llvmpipe runs every
 // texture fetch a shader has, uniform branch or not, so a map a material lacks is left out of
-// its program, and the objects in a colour and the room keep the program without any.
+// its program; the objects in a colour and the room have programs without LOOK.
 #if (LOOK_MAPS & 16) != 0
 in vec3 world_tangent_u;
 in vec3 world_tangent_v;
@@ -102,7 +115,6 @@ uniform int ceiling_on;
 uniform vec3 ceiling_radiance;
 uniform vec3 ceiling_centers[4];
 uniform float ceiling_sub_area;
-uniform int shadows_on;
 uniform samplerCube point_shadow;
 uniform sampler2DArrayShadow ceiling_shadow;
 uniform mat4 ceiling_clip_from_world[4];
@@ -198,13 +210,14 @@ void main() {
   float rough = roughness;
   float metal = metallic;
   vec3 emission = vec3(0.0);
-#ifndef LOOK
-  if (use_texture != 0) {
+#if ROOM_TEXTURE
+  {
     vec4 t = texture(room_texture, (surface_uv - uv_origin) / uv_size);
     albedo = t.rgb;
     rough = t.a;
   }
-#else
+#endif
+#ifdef LOOK
   {
 #if LOOK_ALPHA
     {
@@ -268,7 +281,11 @@ void main() {
   if (point_on != 0) {
     vec3 l = point_position - world_position;
     float d2 = max(dot(l, l), 1e-6);
-    float vis = shadows_on != 0 ? PointVisibility(world_position, n) : 1.0;
+#if POINT_SHADOWS
+    float vis = PointVisibility(world_position, n);
+#else
+    float vis = 1.0;
+#endif
     vec3 f =
         Reflect(n, v, l * inversesqrt(d2), albedo, rough, metal, spec) * point_intensity / d2 * vis;
     radiance += f;
@@ -285,7 +302,11 @@ void main() {
       vec3 l = ceiling_centers[k] - world_position;
       float d2 = max(dot(l, l), 1e-6);
       vec3 dir = l * inversesqrt(d2);
-      float vis = shadows_on != 0 ? CeilingVisibility(k, world_position, n) : 1.0;
+#if CEILING_SHADOWS
+      float vis = CeilingVisibility(k, world_position, n);
+#else
+      float vis = 1.0;
+#endif
       mean_vis += 0.25 * vis;
       centre += 0.25 * ceiling_centers[k];
       radiance += diffuse * max(dot(n, dir), 0.0) * ceiling_radiance * ceiling_sub_area *
@@ -356,6 +377,13 @@ void main() {
 #endif
   distance_out = length(world_position - light_position);
 }
+)";
+
+// The depth pre-pass: with kVertexShader, the depth of the nearest opaque surface of every
+// pixel, so that the shading programs then shade each pixel once (GL_LEQUAL on equal depths)
+// instead of every surface drawn before the nearest.
+const char* kDepthFragmentShader = R"(#version 450 core
+void main() {}
 )";
 
 GLuint Compile(GLenum type, const char* source) {
@@ -495,10 +523,10 @@ struct Rasterizer::Impl {
   RasterSettings settings;
   EGLDisplay display = EGL_NO_DISPLAY;
   EGLContext context = EGL_NO_CONTEXT;
-  // The file looks' variants: LOOK (materials and maps; one program per LookKey, linked when
-  // first drawn) and ALPHA (the shadows' alpha test).
-  GLuint program = 0, shadow_program = 0, shadow_alpha_program = 0;
-  std::map<unsigned, GLuint> look_programs;
+  // The shading programs, one per ProgramKey, linked when first drawn; the depth pre-pass's;
+  // the shadow maps' and their ALPHA variant (the cut-outs' alpha test).
+  std::map<unsigned, GLuint> programs;
+  GLuint depth_program = 0, shadow_program = 0, shadow_alpha_program = 0;
   std::vector<GpuMesh> meshes;
   std::vector<GpuMesh> room_parts;
   std::vector<RoomPart> room_geometry;
@@ -704,8 +732,11 @@ struct Rasterizer::Impl {
     }
     glGenRenderbuffers(1, &depth_rb);
     glBindRenderbuffer(GL_RENDERBUFFER, depth_rb);
-    glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH_COMPONENT32F, w, h);
-    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_ATTACHMENT, GL_RENDERBUFFER, depth_rb);
+    // Depth, and a stencil that lets the first surface drawn at the pre-pass's depth shade a
+    // pixel (DrawDepth).
+    glRenderbufferStorage(GL_RENDERBUFFER, GL_DEPTH32F_STENCIL8, w, h);
+    glFramebufferRenderbuffer(GL_FRAMEBUFFER, GL_DEPTH_STENCIL_ATTACHMENT, GL_RENDERBUFFER,
+                              depth_rb);
     // Normals and albedo are drawn only when asked for: five targets cost llvmpipe a third more.
     if (!settings.normals) bufs[3] = bufs[4] = GL_NONE;
     glDrawBuffers(5, bufs);
@@ -885,7 +916,8 @@ struct Rasterizer::Impl {
     glClearBufferfv(GL_COLOR, 0, zero);
     glClearBufferuiv(GL_COLOR, 1, zero_id);
     for (int i = 2; i < (settings.normals ? 5 : 3); ++i) glClearBufferfv(GL_COLOR, i, zero);
-    glClear(GL_DEPTH_BUFFER_BIT);
+    glClearStencil(0);
+    glClear(GL_DEPTH_BUFFER_BIT | GL_STENCIL_BUFFER_BIT);
     glEnable(GL_DEPTH_TEST);
     glDepthFunc(GL_LESS);
     glDisable(GL_CULL_FACE);
@@ -900,11 +932,17 @@ struct Rasterizer::Impl {
     P(2, 2) = static_cast<float>((f + n) / (f - n));
     P(2, 3) = static_cast<float>(-2 * f * n / (f - n));
     P(3, 2) = 1;
-    // Every uniform a frame needs, then the room and the objects in a colour with `program`
-    // (look_key < 0), or the parts of the objects with a file's look whose material has that
-    // LookKey with its program.
-    const auto draw_with = [&](GLuint prog, int look_key) {
+    if (only_instance < 0) DrawDepth(P, world_from_camera.inverse());
+    // The frame's lights and shadows, in every program's key.
+    const unsigned light_bits = (shadows && scene.point_light ? kPointBit : 0u) |
+                                (shadows && scene.ceiling_light ? kCeilingBit : 0u);
+    // Every uniform a frame needs, then with the program of its key the room (look_key -2),
+    // the objects in a colour (-1), or the parts of the objects with a file's look whose
+    // material has that LookKey.
+    const auto draw_with = [&](int look_key) {
       const bool looks = look_key >= 0;
+      const GLuint prog = Program(light_bits | (looks ? kLookBit | static_cast<unsigned>(look_key)
+                                                      : (look_key == -2 ? kRoomBit : 0u)));
       glUseProgram(prog);
       const auto loc = [&](const char* uniform) { return Loc(prog, uniform); };
       glUniformMatrix4fv(loc("clip_from_camera"), 1, GL_FALSE, P.data());
@@ -923,7 +961,6 @@ struct Rasterizer::Impl {
       glUniform3fv(loc("ceiling_centers[0]"), 4, ceiling_centers[0].data());
       glUniform1f(loc("ceiling_sub_area"), L.ceiling_half_extent_m * L.ceiling_half_extent_m);
       glUniform1i(loc("ceiling_on"), scene.ceiling_light ? 1 : 0);
-      glUniform1i(loc("shadows_on"), shadows ? 1 : 0);
       glUniformMatrix4fv(loc("ceiling_clip_from_world[0]"), 4, GL_FALSE,
                          ceiling_clip_from_world[0].data());
       // Ambient: a fraction of the direct irradiance at the floor's centre.
@@ -952,7 +989,7 @@ struct Rasterizer::Impl {
       const GLint l_cfo = loc("camera_from_object"), l_wfo = loc("world_from_object");
       const GLint l_id = loc("instance_id"), l_color = loc("base_color");
       const GLint l_rough = loc("roughness"), l_metal = loc("metallic"), l_spec = loc("specular");
-      const GLint l_tex = loc("use_texture"), l_uvo = loc("uv_origin"), l_uvs = loc("uv_size");
+      const GLint l_uvo = loc("uv_origin"), l_uvs = loc("uv_size");
       const auto set_pose = [&](const Pose& world_from_object) {
         const Eigen::Matrix4f cfo = (camera_from_world * world_from_object).matrix().cast<float>();
         const Eigen::Matrix4f wfo = world_from_object.matrix().cast<float>();
@@ -965,11 +1002,10 @@ struct Rasterizer::Impl {
         glUniform1f(l_metal, m.metallic);
         glUniform1f(l_spec, m.specular);
       };
-      if (!looks && scene.room && only_instance < 0) {
+      if (look_key == -2) {
         set_pose(Pose::Identity());
         set_material(scene.room_material);
         glUniform1ui(l_id, 0);
-        glUniform1i(l_tex, 1);
         for (std::size_t p = 0; p < room_parts.size(); ++p) {
           glBindTexture(GL_TEXTURE_2D, room_textures[p]);
           glUniform2fv(l_uvo, 1, room_geometry[p].uv_origin.data());
@@ -977,8 +1013,8 @@ struct Rasterizer::Impl {
           glBindVertexArray(room_parts[p].vao);
           glDrawElements(GL_TRIANGLES, room_parts[p].count, GL_UNSIGNED_INT, nullptr);
         }
+        return;
       }
-      glUniform1i(l_tex, 0);
       for (std::size_t i = 0; i < scene.instances.size(); ++i) {
         if (only_instance >= 0 && static_cast<int>(i) != only_instance) continue;
         const auto& inst = scene.instances[i];
@@ -1004,7 +1040,8 @@ struct Rasterizer::Impl {
         }
       }
     };
-    draw_with(program, -1);
+    if (scene.room && only_instance < 0) draw_with(-2);
+    draw_with(-1);
     std::set<unsigned> look_keys;
     for (std::size_t i = 0; i < scene.instances.size(); ++i) {
       const auto& inst = scene.instances[i];
@@ -1013,9 +1050,64 @@ struct Rasterizer::Impl {
       for (const GpuMesh::Part& part : meshes[static_cast<std::size_t>(inst.mesh)].parts)
         look_keys.insert(LookKey(PartOf(*inst.material.look, part)));
     }
-    for (const unsigned key : look_keys) draw_with(LookProgram(key), static_cast<int>(key));
+    for (const unsigned key : look_keys) {
+      if (key & 128u) CutOutTests();  // the alpha-tested keys come last
+      draw_with(static_cast<int>(key));
+    }
+    glDisable(GL_STENCIL_TEST);
     glActiveTexture(GL_TEXTURE0);
     glFinish();
+  }
+
+  // The depth pre-pass of a frame: the room and every opaque part (a cut-out's holes are
+  // found by the shading programs' test), colour writes off. Leaves the tests of the opaque
+  // shading passes that follow set: depth GL_LEQUAL, and a stencil that lets only the first
+  // fragment drawn at a pixel's nearest depth shade it, the one GL_LESS alone would keep (the
+  // same ids and colours as without the pre-pass). Cut-outs then draw with CutOutTests.
+  void DrawDepth(const Eigen::Matrix4f& clip_from_camera, const Pose& camera_from_world) {
+    const GLuint p = depth_program;
+    glUseProgram(p);
+    glColorMask(GL_FALSE, GL_FALSE, GL_FALSE, GL_FALSE);
+    glUniformMatrix4fv(Loc(p, "clip_from_camera"), 1, GL_FALSE, clip_from_camera.data());
+    const GLint l_cfo = Loc(p, "camera_from_object");
+    const auto set_pose = [&](const Pose& world_from_object) {
+      const Eigen::Matrix4f cfo = (camera_from_world * world_from_object).matrix().cast<float>();
+      glUniformMatrix4fv(l_cfo, 1, GL_FALSE, cfo.data());
+    };
+    if (scene.room) {
+      set_pose(Pose::Identity());
+      for (const GpuMesh& part : room_parts) {
+        glBindVertexArray(part.vao);
+        glDrawElements(GL_TRIANGLES, part.count, GL_UNSIGNED_INT, nullptr);
+      }
+    }
+    for (const auto& inst : scene.instances) {
+      set_pose(inst.world_from_object);
+      const GpuMesh& m = meshes[static_cast<std::size_t>(inst.mesh)];
+      glBindVertexArray(m.vao);
+      if (!inst.material.look || !HasCutOut(*inst.material.look)) {
+        glDrawElements(GL_TRIANGLES, m.count, GL_UNSIGNED_INT, nullptr);
+        continue;
+      }
+      for (const GpuMesh::Part& part : m.parts) {
+        if (PartOf(*inst.material.look, part).alpha_cutoff >= 0) continue;
+        glDrawElements(
+            GL_TRIANGLES, part.count, GL_UNSIGNED_INT,
+            reinterpret_cast<void*>(static_cast<std::size_t>(part.first) * sizeof(unsigned)));
+      }
+    }
+    glColorMask(GL_TRUE, GL_TRUE, GL_TRUE, GL_TRUE);
+    glDepthFunc(GL_LEQUAL);
+    glEnable(GL_STENCIL_TEST);
+    glStencilFunc(GL_EQUAL, 0, 0xFF);
+    glStencilOp(GL_KEEP, GL_KEEP, GL_INCR);
+  }
+
+  // The tests for cut-out parts after a pre-pass (which left them out): in front of the
+  // nearest opaque surface only, and each over the last, as GL_LESS alone.
+  static void CutOutTests() {
+    glDisable(GL_STENCIL_TEST);
+    glDepthFunc(GL_LESS);
   }
 
   static const PartMaterial& PartOf(const ObjectLook& look, const GpuMesh::Part& part) {
@@ -1041,12 +1133,22 @@ struct Rasterizer::Impl {
     return key;
   }
 
-  GLuint LookProgram(unsigned key) {
-    auto it = look_programs.find(key);
-    if (it == look_programs.end()) {
-      const std::string defines = fmt::format(
-          "#define LOOK 1\n#define LOOK_MAPS {}\n#define LOOK_ALPHA {}\n", key & 127u, key >> 7);
-      it = look_programs.emplace(key, Link(kVertexShader, kFragmentShader, defines)).first;
+  // A shading program's variant: bits 0-7 a LookKey, then what the bits below name.
+  static constexpr unsigned kLookBit = 1u << 8;      // a mesh file's look (LOOK)
+  static constexpr unsigned kRoomBit = 1u << 9;      // the room's texture (ROOM_TEXTURE)
+  static constexpr unsigned kPointBit = 1u << 10;    // the point light's shadows
+  static constexpr unsigned kCeilingBit = 1u << 11;  // the ceiling's shadows
+
+  GLuint Program(unsigned key) {
+    auto it = programs.find(key);
+    if (it == programs.end()) {
+      std::string defines = fmt::format(
+          "#define ROOM_TEXTURE {}\n#define POINT_SHADOWS {}\n#define CEILING_SHADOWS {}\n",
+          key & kRoomBit ? 1 : 0, key & kPointBit ? 1 : 0, key & kCeilingBit ? 1 : 0);
+      if (key & kLookBit)
+        defines += fmt::format("#define LOOK 1\n#define LOOK_MAPS {}\n#define LOOK_ALPHA {}\n",
+                               key & 127u, (key >> 7) & 1u);
+      it = programs.emplace(key, Link(kVertexShader, kFragmentShader, defines)).first;
     }
     return it->second;
   }
@@ -1117,7 +1219,8 @@ Rasterizer::Rasterizer(const std::vector<const Mesh*>& meshes, const RasterSetti
     throw Error("rasterizer: cannot create an OpenGL 4.5 core context");
   im.MakeCurrent();
   im.name = reinterpret_cast<const char*>(glGetString(GL_RENDERER));
-  im.program = Link(kVertexShader, kFragmentShader);
+  im.Program(Impl::kRoomBit | Impl::kPointBit | Impl::kCeilingBit);  // a shader error shows here
+  im.depth_program = Link(kVertexShader, kDepthFragmentShader);
   im.shadow_program = Link(kShadowVertexShader, kShadowFragmentShader);
   im.shadow_alpha_program = Link(kShadowVertexShader, kShadowFragmentShader, "#define ALPHA 1\n");
   for (const Mesh* m : meshes) im.meshes.push_back(im.UploadMesh(*m));

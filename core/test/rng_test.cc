@@ -1,12 +1,15 @@
 #include "core/rng.h"
 
+#include <algorithm>
 #include <cmath>
 #include <set>
+#include <vector>
 
 #include <gtest/gtest.h>
 
 #include "core/distribution.h"
 #include "core/error.h"
+#include "core/ziggurat.h"
 
 namespace cad2skill {
 namespace {
@@ -65,6 +68,44 @@ TEST(Rng, NormalMoments) {
   }
   EXPECT_NEAR(sum / n, 0.0, 0.01);
   EXPECT_NEAR(sum2 / n, 1.0, 0.01);
+}
+
+// The ziggurat's draws are standard normal: moments, the fraction within one sigma, the tail
+// beyond the base layer's edge (drawn by its own method), and the largest gap between its
+// distribution function and the normal's (Kolmogorov-Smirnov; 1.63 / sqrt(n) is the 1% level).
+TEST(Ziggurat, DrawsAreStandardNormal) {
+  Rng rng(5);
+  const int n = 400000;
+  std::vector<double> z(n);
+  double sum = 0, sum2 = 0, sum3 = 0, sum4 = 0;
+  int within_one = 0, tail = 0;
+  for (double& v : z) {
+    v = ZigguratNormal(rng);
+    sum += v;
+    sum2 += v * v;
+    sum3 += v * v * v;
+    sum4 += v * v * v * v;
+    within_one += std::abs(v) < 1;
+    tail += std::abs(v) > 3.442619855899;
+  }
+  EXPECT_NEAR(sum / n, 0.0, 0.006);
+  EXPECT_NEAR(sum2 / n, 1.0, 0.008);
+  EXPECT_NEAR(sum3 / n, 0.0, 0.03);
+  EXPECT_NEAR(sum4 / n, 3.0, 0.06);
+  EXPECT_NEAR(static_cast<double>(within_one) / n, 0.682689, 0.003);
+  // P(|z| > 3.4426) = 5.76e-4: 230 expected.
+  EXPECT_GT(tail, 180);
+  EXPECT_LT(tail, 285);
+  std::sort(z.begin(), z.end());
+  double d = 0;
+  for (int i = 0; i < n; ++i) {
+    const double cdf = 0.5 * std::erfc(-z[static_cast<std::size_t>(i)] / std::sqrt(2.0));
+    d = std::max({d, std::abs(cdf - static_cast<double>(i) / n),
+                  std::abs(cdf - static_cast<double>(i + 1) / n)});
+  }
+  EXPECT_LT(d, 1.63 / std::sqrt(static_cast<double>(n)));
+  Rng a(9), b(9);
+  for (int i = 0; i < 1000; ++i) ASSERT_EQ(ZigguratNormal(a), ZigguratNormal(b));
 }
 
 TEST(Rng, UniformRotationIsUnbiased) {

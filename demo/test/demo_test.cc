@@ -9,6 +9,8 @@
 #include <map>
 #include <set>
 #include <sstream>
+#include <utility>
+#include <vector>
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
@@ -185,6 +187,36 @@ TEST(Sensor, NoiseGrowsWithDistanceAsConfigured) {
     const double expected = c.noise_sigma_m + c.noise_sigma_per_m2 * z * z;
     EXPECT_NEAR(sigma, expected, 0.05 * expected) << z;
     EXPECT_NEAR(sum / n, 0, 0.05 * expected);
+  }
+}
+
+// With certain loss, the readings lost are exactly the pixels within the radius (a square) of
+// a pixel next to a depth step: here the four neighbours of a hole and of a raised pixel at the
+// image's corner (the border itself is no step).
+TEST(Sensor, EdgesAreTheSquareAroundEveryStepPixel) {
+  for (const int r : {1, 2, 5}) {
+    Image<float> depth(64, 48, 1, 1.0f);
+    depth.at(30, 20) = 0;   // a hole
+    depth.at(0, 0) = 1.1f;  // a step at the corner
+    SensorConfig c = AllOff();
+    c.edges = true;
+    c.edge_probability = 1;
+    c.edge_radius_px = r * 1280 / 64;
+    Rng rng(2);
+    const auto out = SimulateDepth(c, {&depth, nullptr, nullptr, nullptr}, rng);
+    const std::vector<std::pair<int, int>> steps = {{29, 20}, {31, 20}, {30, 19}, {30, 21},
+                                                    {0, 0},   {1, 0},   {0, 1}};
+    int wrong = 0;
+    for (int y = 0; y < 48; ++y) {
+      for (int x = 0; x < 64; ++x) {
+        bool near = false;
+        for (const auto& [sx, sy] : steps)
+          near = near || (std::abs(x - sx) <= r && std::abs(y - sy) <= r);
+        const bool lost = out.at(x, y) == 0;
+        wrong += lost != (near || (x == 30 && y == 20));
+      }
+    }
+    EXPECT_EQ(wrong, 0) << "radius " << r;
   }
 }
 

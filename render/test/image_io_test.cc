@@ -5,8 +5,11 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <vector>
 
 #include <gtest/gtest.h>
+
+#include "core/error.h"
 
 namespace cad2skill::render {
 namespace {
@@ -38,6 +41,25 @@ TEST(DisplayByte, IsTheFormulasByteOnEveryFloat) {
   EXPECT_EQ(DisplayByte(-std::numeric_limits<float>::infinity()), 0);
   EXPECT_EQ(DisplayByte(1e30f), 255);
   EXPECT_EQ(DisplayByte(std::numeric_limits<float>::infinity()), 255);
+}
+
+// The image form scales each value first and gives DisplayByte's byte, edges included; sizes
+// that differ are refused.
+TEST(DisplayBytes, IsDisplayByteOfTheScaledValues) {
+  std::vector<float> linear;
+  for (std::uint32_t u = 0; u <= std::bit_cast<std::uint32_t>(2e6f); u += 977)
+    linear.push_back(std::bit_cast<float>(u));
+  for (const float e : {-1.f, -0.f, std::numeric_limits<float>::quiet_NaN(),
+                        std::numeric_limits<float>::infinity(), 1e30f})
+    linear.push_back(e);
+  for (const float scale : {1.f, 0.7f, 3.f}) {
+    std::vector<std::uint8_t> out(linear.size());
+    DisplayBytes(linear, scale, out);
+    for (std::size_t i = 0; i < linear.size(); ++i)
+      ASSERT_EQ(out[i], DisplayByte(linear[i] * scale)) << linear[i] << " * " << scale;
+  }
+  std::vector<std::uint8_t> short_out(linear.size() - 1);
+  EXPECT_THROW(DisplayBytes(linear, 1.f, short_out), Error);
 }
 
 }  // namespace

@@ -77,6 +77,47 @@ TEST(Rasterizer, DepthAndIdsAgreeWithThePathTracer) {
   EXPECT_FALSE(raster.renderer_name().empty());
 }
 
+// The depth pre-pass leaves each pixel to the first surface drawn at its nearest depth, as a
+// plain GL_LESS pass does: two instances of one mesh at one pose (every depth a tie) show the
+// first one's id and colour everywhere, with shadows on and off, and the amodal mask of the
+// second covers the same pixels.
+TEST(Rasterizer, TiesAtTheNearestDepthGoToTheFirstDrawn) {
+  const Mesh box = assets::MakeBox({0.1, 0.08, 0.1});
+  RenderScene scene;
+  scene.room = true;
+  SurfaceMaterial first, second;
+  first.color_a = {0.8f, 0.1f, 0.1f};
+  second.color_a = {0.1f, 0.1f, 0.8f};
+  Pose pose = Pose::Identity();
+  pose.translation() = Eigen::Vector3d(0.0, 0.0, 0.05);
+  scene.instances.push_back({0, pose, first});
+  scene.instances.push_back({0, pose, second});
+  CameraIntrinsics cam = CameraIntrinsics{}.Resized(160, 120);
+  const Pose wfc = LookAt({0.3, -0.4, 0.6}, {0, 0, 0.03}, 0.0);
+  for (const bool shadows : {true, false}) {
+    RasterSettings settings;
+    settings.shadows = shadows;
+    Rasterizer raster({&box}, settings);
+    raster.SetScene(scene);
+    const RenderResult r = raster.Render(cam, wfc);
+    const auto amodal = raster.RenderAmodalMask(1, cam, wfc);
+    int first_px = 0, second_px = 0, red = 0, mask_differs = 0;
+    for (int y = 0; y < cam.height; ++y) {
+      for (int x = 0; x < cam.width; ++x) {
+        const int id = r.instance.at(x, y);
+        first_px += id == 1;
+        second_px += id == 2;
+        red += id == 1 && r.color.at(x, y, 0) > r.color.at(x, y, 2);
+        mask_differs += (amodal.at(x, y) > 0) != (id == 1);
+      }
+    }
+    EXPECT_GT(first_px, 500) << "shadows " << shadows;
+    EXPECT_EQ(second_px, 0) << "shadows " << shadows;
+    EXPECT_EQ(red, first_px) << "shadows " << shadows;
+    EXPECT_EQ(mask_differs, 0) << "shadows " << shadows;
+  }
+}
+
 // Radiance of a floor pixel, seen straight down from above.
 struct FloorProbe {
   Rasterizer& raster;
