@@ -70,7 +70,7 @@ std::uint8_t DisplayByteOf(float x) {
 }
 
 constexpr float kDisplaySaturated = 1e6f;  // DisplayValue > 1 long before; overflows near 1e19
-constexpr std::uint32_t kNearStep = 4096;  // floats around a threshold where the formula decides
+constexpr std::uint32_t kNearStep = 512;   // floats around a threshold where the formula decides
 
 // thresholds[b - 1]: the least non-negative float whose byte is b or more (b = 1..255). The
 // bit patterns of non-negative floats are ordered as the floats, so bisection over them finds
@@ -101,10 +101,11 @@ const std::array<float, 255>& DisplayThresholds() {
 
 namespace {
 
-// The slow path: binary search over the thresholds, and the formula near a step.
-std::uint8_t DisplayByteSearched(float x) {
+// The slow path, in a bucket a threshold reaches: the thresholds from the bucket's first on
+// (`i`: the count at or below its first float), and the formula itself near one.
+std::uint8_t DisplayByteNear(float x, std::size_t i) {
   const auto& t = DisplayThresholds();
-  const auto i = static_cast<std::size_t>(std::upper_bound(t.begin(), t.end(), x) - t.begin());
+  while (i < t.size() && t[i] <= x) ++i;
   // The formula is monotonic only up to its rounding: within a few hundred floats of a step it
   // may go up and down again (measured: up to ~200 floats). There the formula itself decides.
   const auto bits = std::bit_cast<std::uint32_t>(x);
@@ -116,19 +117,18 @@ std::uint8_t DisplayByteSearched(float x) {
   return static_cast<std::uint8_t>(i);
 }
 
-// The byte of every float in each bucket of kBucketFloats consecutive bit patterns from 0 to
-// kDisplaySaturated, or kMixed where a threshold or its kNearStep neighbourhood reaches into
-// the bucket (there DisplayByteSearched decides).
+// Per bucket of 2^kBucketShift consecutive float bit patterns from 0 to kDisplaySaturated: the
+// count of thresholds at or below its first float (the byte of all its floats where no
+// threshold is near), with kNearBit where a threshold or its kNearStep neighbourhood reaches
+// into the bucket (there DisplayByteNear decides).
 constexpr int kBucketShift = 12;
-constexpr std::uint16_t kMixed = 0xFFFF;
+constexpr std::uint16_t kNearBit = 0x100;
 const std::vector<std::uint16_t>& DisplayBuckets() {
   static const std::vector<std::uint16_t> buckets = [] {
     const auto bits = [](float f) { return std::bit_cast<std::uint32_t>(f); };
     const std::uint32_t n = (bits(kDisplaySaturated) >> kBucketShift) + 1;
     std::vector<std::uint16_t> b(n, 0);
     const auto& t = DisplayThresholds();
-    // Bytes step up at the thresholds: fill each bucket with the count of thresholds at or
-    // below its first float, then mark those a neighbourhood reaches.
     std::size_t i = 0;
     for (std::uint32_t k = 0; k < n; ++k) {
       const float first = std::bit_cast<float>(k << kBucketShift);
@@ -140,20 +140,24 @@ const std::vector<std::uint16_t>& DisplayBuckets() {
       const std::uint32_t lo = s > kNearStep ? s - kNearStep : 0;
       for (std::uint32_t k = lo >> kBucketShift; k <= ((s + kNearStep) >> kBucketShift) && k < n;
            ++k)
-        b[k] = kMixed;
+        b[k] |= kNearBit;
     }
     return b;
   }();
   return buckets;
 }
 
+std::uint8_t DisplayByteFrom(const std::uint16_t* buckets, std::uint8_t zero, float x) {
+  if (!(x > 0)) return zero;
+  if (x >= kDisplaySaturated) return 255;
+  const std::uint16_t b = buckets[std::bit_cast<std::uint32_t>(x) >> kBucketShift];
+  return (b & kNearBit) ? DisplayByteNear(x, b & 0xFF) : static_cast<std::uint8_t>(b);
+}
+
 }  // namespace
 
 std::uint8_t DisplayByte(float x) {
-  if (!(x > 0)) return DisplayByteOf(0.f);
-  if (x >= kDisplaySaturated) return 255;
-  const std::uint16_t b = DisplayBuckets()[std::bit_cast<std::uint32_t>(x) >> kBucketShift];
-  return b != kMixed ? static_cast<std::uint8_t>(b) : DisplayByteSearched(x);
+  return DisplayByteFrom(DisplayBuckets().data(), DisplayByteOf(0.f), x);
 }
 
 void DisplayBytes(std::span<const float> linear, float scale, std::span<std::uint8_t> out) {
@@ -161,19 +165,8 @@ void DisplayBytes(std::span<const float> linear, float scale, std::span<std::uin
     throw Error(fmt::format("DisplayBytes: {} values into {} bytes", linear.size(), out.size()));
   const std::uint8_t zero = DisplayByteOf(0.f);
   const std::uint16_t* buckets = DisplayBuckets().data();
-  for (std::size_t i = 0; i < linear.size(); ++i) {
-    const float x = linear[i] * scale;
-    std::uint8_t v;
-    if (!(x > 0)) {
-      v = zero;
-    } else if (x >= kDisplaySaturated) {
-      v = 255;
-    } else {
-      const std::uint16_t b = buckets[std::bit_cast<std::uint32_t>(x) >> kBucketShift];
-      v = b != kMixed ? static_cast<std::uint8_t>(b) : DisplayByteSearched(x);
-    }
-    out[i] = v;
-  }
+  for (std::size_t i = 0; i < linear.size(); ++i)
+    out[i] = DisplayByteFrom(buckets, zero, linear[i] * scale);
 }
 
 void WriteColor(const Image<float>& rgb, const std::filesystem::path& file, int jpeg_quality) {

@@ -15,10 +15,10 @@ float DisplayValue(float linear);
 // The display byte of a linear value: round(255 * DisplayValue(linear)), with NaN and
 // negatives 0 and beyond 1e6 255: the same bytes as the formula (checked on every float below
 // 1e6), without its power function per channel. Each run of 4,096 consecutive floats has its
-// byte in a table; in the runs within 4,096 floats of one of the 255 thresholds where the byte
-// changes (found once, by bisection over the floats with DisplayValue itself), a binary search
-// over the thresholds decides, and the formula itself near a threshold, where its rounding makes
-// it step back and forth.
+// byte in a table, found from the 255 thresholds where the byte changes (found once, by
+// bisection over the floats with DisplayValue itself); in a run a threshold falls in, the
+// thresholds decide, and within 512 floats of one (where the formula's rounding makes it step
+// back and forth) the formula itself.
 std::uint8_t DisplayByte(float linear);
 // DisplayByte(scale * linear[i]) into out[i], for a whole image.
 void DisplayBytes(std::span<const float> linear, float scale, std::span<std::uint8_t> out);

@@ -116,7 +116,7 @@ uniform vec3 ceiling_radiance;
 uniform vec3 ceiling_centers[4];
 uniform float ceiling_sub_area;
 uniform samplerCube point_shadow;
-uniform sampler2DArrayShadow ceiling_shadow;
+uniform sampler2DArray ceiling_shadow;  // depths, compared here (one texel: see below)
 uniform mat4 ceiling_clip_from_world[4];
 uniform vec3 ambient;
 layout(location = 0) out vec4 color;
@@ -194,12 +194,16 @@ float PointVisibility(vec3 p, vec3 n) {
   return visible / 4.0;
 }
 
+// The texel under the point compared in the shader (texelFetch: llvmpipe's filtered, compared
+// lookup cost three times as much); a texel is below a millimetre, smaller than a pixel at the
+// demonstration's and the datasets' views, and the four quadrants together soften the edge.
 float CeilingVisibility(int k, vec3 p, vec3 n) {
   vec4 c = ceiling_clip_from_world[k] * vec4(p + n * 0.003, 1.0);
   vec3 s = c.xyz / c.w * 0.5 + 0.5;
   if (s.x <= 0.0 || s.x >= 1.0 || s.y <= 0.0 || s.y >= 1.0 || s.z >= 1.0) return 1.0;
-  // One bilinear comparison (2 x 2 texels); the four quadrants together soften the edge.
-  return texture(ceiling_shadow, vec4(s.xy, float(k), s.z - 0.002));
+  int size = textureSize(ceiling_shadow, 0).x;
+  ivec2 t = clamp(ivec2(s.xy * float(size)), ivec2(0), ivec2(size - 1));
+  return s.z - 0.002 <= texelFetch(ceiling_shadow, ivec3(t, k), 0).r ? 1.0 : 0.0;
 }
 
 void main() {
@@ -298,20 +302,23 @@ void main() {
     vec3 diffuse = albedo / PI * (1.0 - metal) * (1.0 - fd);
     float mean_vis = 0.0;
     vec3 centre = vec3(0.0);
-    for (int k = 0; k < 4; ++k) {
-      vec3 l = ceiling_centers[k] - world_position;
-      float d2 = max(dot(l, l), 1e-6);
-      vec3 dir = l * inversesqrt(d2);
-#if CEILING_SHADOWS
-      float vis = CeilingVisibility(k, world_position, n);
-#else
-      float vis = 1.0;
-#endif
-      mean_vis += 0.25 * vis;
-      centre += 0.25 * ceiling_centers[k];
-      radiance += diffuse * max(dot(n, dir), 0.0) * ceiling_radiance * ceiling_sub_area *
-                  max(dir.z, 0.0) / d2 * vis;
-    }
+    // The quadrants one by one with constant indices (a loop's index into the uniform arrays
+    // cost llvmpipe a gather per lane).
+#define CEILING_QUADRANT(k)                                                              \
+  {                                                                                      \
+    vec3 l = ceiling_centers[k] - world_position;                                        \
+    float d2 = max(dot(l, l), 1e-6);                                                     \
+    vec3 dir = l * inversesqrt(d2);                                                      \
+    float vis = CEILING_SHADOWS != 0 ? CeilingVisibility(k, world_position, n) : 1.0;   \
+    mean_vis += 0.25 * vis;                                                              \
+    centre += 0.25 * ceiling_centers[k];                                                 \
+    radiance += diffuse * max(dot(n, dir), 0.0) * ceiling_radiance * ceiling_sub_area *  \
+                max(dir.z, 0.0) / d2 * vis;                                              \
+  }
+    CEILING_QUADRANT(0)
+    CEILING_QUADRANT(1)
+    CEILING_QUADRANT(2)
+    CEILING_QUADRANT(3)
     vec3 l = centre - world_position;
     float d2 = max(dot(l, l), 1e-6);
     vec3 dir = l * inversesqrt(d2);
@@ -544,7 +551,6 @@ struct Rasterizer::Impl {
   GLuint ceiling_tex = 0, ceiling_fbo = 0;
   std::array<Eigen::Matrix4f, 4> ceiling_clip_from_world;
   std::array<Eigen::Vector3f, 4> ceiling_centers;
-  GLuint dummy_cube = 0, dummy_array = 0;
   std::map<const Texture*, GLuint> textures;  // of the instances' looks
   GLuint white_texture = 0;                   // bound to the cut-out shadow pass's absent maps
   static constexpr int kLookUnit = 3;         // texture units 3-9: the look's maps
@@ -766,10 +772,8 @@ struct Rasterizer::Impl {
     glGenTextures(1, &ceiling_tex);
     glBindTexture(GL_TEXTURE_2D_ARRAY, ceiling_tex);
     glTexStorage3D(GL_TEXTURE_2D_ARRAY, 1, GL_DEPTH_COMPONENT32F, ss, ss, 4);
-    glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MIN_FILTER, GL_LINEAR);
-    glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
-    glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_COMPARE_MODE, GL_COMPARE_REF_TO_TEXTURE);
-    glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_COMPARE_FUNC, GL_LEQUAL);
+    glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
+    glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
     glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_WRAP_S, GL_CLAMP_TO_EDGE);
     glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_WRAP_T, GL_CLAMP_TO_EDGE);
     glGenFramebuffers(1, &ceiling_fbo);
@@ -980,9 +984,9 @@ struct Rasterizer::Impl {
       glUniform1i(loc("point_shadow"), 1);
       glUniform1i(loc("ceiling_shadow"), 2);
       glActiveTexture(GL_TEXTURE1);
-      glBindTexture(GL_TEXTURE_CUBE_MAP, shadows ? cube_tex : dummy_cube);
+      glBindTexture(GL_TEXTURE_CUBE_MAP, cube_tex);  // read only by programs with shadows
       glActiveTexture(GL_TEXTURE2);
-      glBindTexture(GL_TEXTURE_2D_ARRAY, shadows ? ceiling_tex : dummy_array);
+      glBindTexture(GL_TEXTURE_2D_ARRAY, ceiling_tex);
       glActiveTexture(GL_TEXTURE0);
 
       const Pose camera_from_world = world_from_camera.inverse();
@@ -1225,16 +1229,6 @@ Rasterizer::Rasterizer(const std::vector<const Mesh*>& meshes, const RasterSetti
   im.shadow_alpha_program = Link(kShadowVertexShader, kShadowFragmentShader, "#define ALPHA 1\n");
   for (const Mesh* m : meshes) im.meshes.push_back(im.UploadMesh(*m));
   im.CreateShadowTargets();
-  // Complete (never sampled) textures for the shadow samplers when shadows are off.
-  glGenTextures(1, &im.dummy_cube);
-  glBindTexture(GL_TEXTURE_CUBE_MAP, im.dummy_cube);
-  glTexStorage2D(GL_TEXTURE_CUBE_MAP, 1, GL_R32F, 1, 1);
-  glTexParameteri(GL_TEXTURE_CUBE_MAP, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
-  glGenTextures(1, &im.dummy_array);
-  glBindTexture(GL_TEXTURE_2D_ARRAY, im.dummy_array);
-  glTexStorage3D(GL_TEXTURE_2D_ARRAY, 1, GL_DEPTH_COMPONENT32F, 1, 1, 4);
-  glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
-  glTexParameteri(GL_TEXTURE_2D_ARRAY, GL_TEXTURE_COMPARE_MODE, GL_COMPARE_REF_TO_TEXTURE);
   glEnable(GL_TEXTURE_CUBE_MAP_SEAMLESS);
   glGenTextures(1, &im.white_texture);
   glBindTexture(GL_TEXTURE_2D, im.white_texture);
