@@ -38,6 +38,17 @@ out vec3 world_position;
 out vec3 world_normal;
 out float camera_z;
 out vec2 surface_uv;
+#ifndef CEILING_SHADOWS
+#define CEILING_SHADOWS 0
+#endif
+#if CEILING_SHADOWS
+// Each ceiling shadow map's texture coordinates and depth of the surface point moved 3 mm
+// along the normal towards the camera: affine in the position (orthographic maps), so
+// computed here and interpolated instead of projected per pixel.
+uniform mat4 ceiling_clip_from_world[4];
+uniform vec3 camera_position;
+out vec3 ceiling_map[4];
+#endif
 // The depth pre-pass (kDepthFragmentShader) and the shading programs compute the same depths.
 invariant gl_Position;
 void main() {
@@ -50,6 +61,14 @@ void main() {
   world_tangent_v = mat3(world_from_object) * tangent_v;
 #endif
   surface_uv = uv;
+#if CEILING_SHADOWS
+  // A face's normal turned towards the camera, as the fragment shader's two-sided normal (the
+  // camera is on one side of a face's plane, so its vertices agree).
+  vec3 n = normalize(world_normal);
+  if (dot(n, camera_position - world_position) < 0.0) n = -n;
+  vec4 q = vec4(world_position + n * 0.003, 1.0);
+  for (int k = 0; k < 4; ++k) ceiling_map[k] = (ceiling_clip_from_world[k] * q).xyz * 0.5 + 0.5;
+#endif
   gl_Position = clip_from_camera * c;
 }
 )";
@@ -117,7 +136,9 @@ uniform vec3 ceiling_centers[4];
 uniform float ceiling_sub_area;
 uniform samplerCube point_shadow;
 uniform sampler2DArray ceiling_shadow;  // depths, compared here (one texel: see below)
-uniform mat4 ceiling_clip_from_world[4];
+#if CEILING_SHADOWS
+in vec3 ceiling_map[4];  // the vertex shader's
+#endif
 uniform vec3 ambient;
 layout(location = 0) out vec4 color;
 layout(location = 1) out uint id;
@@ -125,6 +146,12 @@ layout(location = 2) out float depth;
 layout(location = 3) out vec4 normal_out;
 layout(location = 4) out vec4 albedo_out;
 const float PI = 3.14159265;
+
+// x^5 by multiplications (llvmpipe's pow is an exp2 of a log2, several times the cost).
+float Pow5(float x) {
+  float x2 = x * x;
+  return x2 * x2 * x;
+}
 
 float SmithG1(float nx, float a2) { return 2.0 * nx / (nx + sqrt(a2 + (1.0 - a2) * nx * nx)); }
 
@@ -169,9 +196,9 @@ vec3 Reflect(vec3 n, vec3 v, vec3 l, vec3 albedo, float rough, float metallic, o
   float dd = nh * nh * (a2 - 1.0) + 1.0;
   float D = a2 / (PI * dd * dd);
   vec3 f0 = mix(vec3(0.08 * specular), albedo, metallic);
-  vec3 F = f0 + (1.0 - f0) * pow(1.0 - vh, 5.0);
+  vec3 F = f0 + (1.0 - f0) * Pow5(1.0 - vh);
   spec = D * SmithG1(nv, a2) * SmithG1(nl, a2) * F / (4.0 * nv * nl) * nl;
-  float fd = 0.08 * specular + (1.0 - 0.08 * specular) * pow(1.0 - nv, 5.0);
+  float fd = 0.08 * specular + (1.0 - 0.08 * specular) * Pow5(1.0 - nv);
   vec3 diffuse = albedo / PI * (1.0 - metallic) * (1.0 - fd) * nl;
   return diffuse + spec;
 }
@@ -197,14 +224,17 @@ float PointVisibility(vec3 p, vec3 n) {
 // The texel under the point compared in the shader (texelFetch: llvmpipe's filtered, compared
 // lookup cost three times as much); a texel is below a millimetre, smaller than a pixel at the
 // demonstration's and the datasets' views, and the four quadrants together soften the edge.
-float CeilingVisibility(int k, vec3 p, vec3 n) {
-  vec4 c = ceiling_clip_from_world[k] * vec4(p + n * 0.003, 1.0);
-  vec3 s = c.xyz / c.w * 0.5 + 0.5;
+#if CEILING_SHADOWS
+float CeilingVisibility(int k) {
+  vec3 s = ceiling_map[k];
   if (s.x <= 0.0 || s.x >= 1.0 || s.y <= 0.0 || s.y >= 1.0 || s.z >= 1.0) return 1.0;
   int size = textureSize(ceiling_shadow, 0).x;
   ivec2 t = clamp(ivec2(s.xy * float(size)), ivec2(0), ivec2(size - 1));
   return s.z - 0.002 <= texelFetch(ceiling_shadow, ivec3(t, k), 0).r ? 1.0 : 0.0;
 }
+#else
+#define CeilingVisibility(k) 1.0
+#endif
 
 void main() {
   vec3 n = normalize(world_normal);
@@ -298,7 +328,7 @@ void main() {
   if (ceiling_on != 0) {
     // Diffuse from each quadrant with its shadow; the broad specular lobe of the whole plane
     // once, from its centre, scaled by the quadrants' mean visibility.
-    float fd = 0.08 * specular + (1.0 - 0.08 * specular) * pow(1.0 - max(dot(n, v), 1e-4), 5.0);
+    float fd = 0.08 * specular + (1.0 - 0.08 * specular) * Pow5(1.0 - max(dot(n, v), 1e-4));
     vec3 diffuse = albedo / PI * (1.0 - metal) * (1.0 - fd);
     float mean_vis = 0.0;
     vec3 centre = vec3(0.0);
@@ -309,7 +339,7 @@ void main() {
     vec3 l = ceiling_centers[k] - world_position;                                        \
     float d2 = max(dot(l, l), 1e-6);                                                     \
     vec3 dir = l * inversesqrt(d2);                                                      \
-    float vis = CEILING_SHADOWS != 0 ? CeilingVisibility(k, world_position, n) : 1.0;   \
+    float vis = CeilingVisibility(k);                                                    \
     mean_vis += 0.25 * vis;                                                              \
     centre += 0.25 * ceiling_centers[k];                                                 \
     radiance += diffuse * max(dot(n, dir), 0.0) * ceiling_radiance * ceiling_sub_area *  \
