@@ -279,10 +279,11 @@ RecordingWriter::RecordingWriter(const fs::path& dir, const StreamIntrinsics& in
 
 namespace {
 
-void WritePng(const cv::Mat& m, const fs::path& file) {
+// `params`: OpenCV's encoder settings; none gives its default, zlib level 1 with the run-length
+// strategy, the fastest of its settings for colour.
+void WritePng(const cv::Mat& m, const fs::path& file, const std::vector<int>& params = {}) {
   std::vector<std::uint8_t> bytes;
-  // OpenCV's default: zlib level 1 with run-length strategy, the fastest of its settings.
-  if (!cv::imencode(".png", m, bytes))
+  if (!cv::imencode(".png", m, bytes, params))
     throw Error(fmt::format("{}: PNG encoding failed", file.string()));
   WriteFileAtomic(file,
                   std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
@@ -303,8 +304,12 @@ void RecordingWriter::WriteFrame(int index, const Image<std::uint8_t>& color,
   cv::cvtColor(rgb, bgr, cv::COLOR_RGB2BGR);
   const std::string name = FrameName(index) + ".png";
   // Depth first: a colour frame marks the frame as written (HasFrame checks both).
+  // Noisy 16-bit depth has few runs: Huffman coding alone is faster than run-length matching
+  // and as small (measured on the 60-s demonstration's frames: 12 against 14 ms, 593 against
+  // 598 KB).
   WritePng(cv::Mat(c.height, c.width, CV_16UC1, const_cast<std::uint16_t*>(depth.data())),
-           dir_ / "depth" / name);
+           dir_ / "depth" / name,
+           {cv::IMWRITE_PNG_STRATEGY, cv::IMWRITE_PNG_STRATEGY_HUFFMAN_ONLY});
   WritePng(bgr, dir_ / "color" / name);
 }
 

@@ -574,6 +574,9 @@ struct Rasterizer::Impl {
   bool has_scene = false;
   std::string name;
   int fb_width = 0, fb_height = 0;
+  // What glReadPixels reads into, kept from frame to frame (no allocation and zeroing each).
+  Image<float> read_rgba;
+  Image<std::uint32_t> read_ids;
   GLuint fbo = 0, depth_rb = 0;
   std::array<GLuint, 5> targets{};  // colour, id, depth, normal, albedo
   // Shadow maps.
@@ -1212,7 +1215,8 @@ struct Rasterizer::Impl {
 
   template <typename T>
   void Read(int attachment, GLenum format, GLenum type, int channels, Image<T>& out) {
-    out = Image<T>(fb_width, fb_height, channels);
+    if (out.width() != fb_width || out.height() != fb_height || out.channels() != channels)
+      out = Image<T>(fb_width, fb_height, channels);
     glBindFramebuffer(GL_READ_FRAMEBUFFER, fbo);
     glReadBuffer(static_cast<GLenum>(GL_COLOR_ATTACHMENT0 + attachment));
     glPixelStorei(GL_PACK_ALIGNMENT, 1);
@@ -1329,7 +1333,7 @@ RenderResult Rasterizer::Render(const CameraIntrinsics& camera, const Pose& worl
   Impl& im = *impl_;
   im.Draw(camera, world_from_camera, -1);
   RenderResult r;
-  Image<float> rgba;
+  Image<float>& rgba = im.read_rgba;
   im.Read(0, GL_RGBA, GL_FLOAT, 4, rgba);
   r.color = Image<float>(camera.width, camera.height, 3);
   r.specular = Image<float>(camera.width, camera.height, 1);
@@ -1338,7 +1342,7 @@ RenderResult Rasterizer::Render(const CameraIntrinsics& camera, const Pose& worl
     for (int c = 0; c < 3; ++c) r.color.data()[i * 3 + c] = rgba.data()[i * 4 + c];
     r.specular.data()[i] = rgba.data()[i * 4 + 3];
   }
-  Image<std::uint32_t> ids;
+  Image<std::uint32_t>& ids = im.read_ids;
   im.Read(1, GL_RED_INTEGER, GL_UNSIGNED_INT, 1, ids);
   r.instance = Image<std::uint16_t>(camera.width, camera.height, 1);
   for (std::size_t i = 0; i < n; ++i)
@@ -1357,7 +1361,7 @@ Image<std::uint8_t> Rasterizer::RenderAmodalMask(int instance, const CameraIntri
   if (instance < 0 || instance >= static_cast<int>(im.scene.instances.size()))
     throw Error(fmt::format("rasterizer: instance {} out of range", instance));
   im.Draw(camera, world_from_camera, instance);
-  Image<std::uint32_t> ids;
+  Image<std::uint32_t>& ids = im.read_ids;
   im.Read(1, GL_RED_INTEGER, GL_UNSIGNED_INT, 1, ids);
   Image<std::uint8_t> mask(camera.width, camera.height, 1);
   for (std::size_t i = 0; i < mask.size(); ++i) mask.data()[i] = ids.data()[i] ? 255 : 0;
