@@ -7,6 +7,7 @@
 #include <functional>
 #include <limits>
 #include <memory>
+#include <mutex>
 #include <numbers>
 #include <stdexcept>
 #include <thread>
@@ -560,11 +561,15 @@ SimulateSummary SimulateDemo(const DemoConfig& config_in, const SimulateOptions&
   const int end = options.end_frame > 0 ? std::min(options.end_frame, tl.frames) : tl.frames;
   FrameStats totals;
 
-  // Sensor, labels and files of one rendered frame run on a second thread while the next frame
-  // renders (one frame in flight; frames are independent, so the bytes do not change).
+  // Sensor, labels and files of the rendered frames run on two writer threads (frames take
+  // turns) while the next frames render: up to two frames in flight, so that a writer is ready
+  // whenever a frame is. Frames are independent, so the bytes do not change; a frame's files
+  // are done when its colour is (resume looks at each frame).
+  std::mutex totals_mutex;
   const auto process = [&](int f, const render::RenderResult& r, const Image<float>& color,
                            const std::vector<int>& amodal) {
     const FrameStats s = WriteFrame(context, writer, f, r, color, amodal);
+    const std::lock_guard lock(totals_mutex);
     totals.seconds_sensor += s.seconds_sensor;
     totals.seconds_write += s.seconds_write;
     totals.hand_px += s.hand_px;
@@ -578,7 +583,7 @@ SimulateSummary SimulateDemo(const DemoConfig& config_in, const SimulateOptions&
     }
   };
 
-  BackgroundJob worker;  // after `process`: joined before it goes
+  std::array<BackgroundJob, 2> writers;  // after `process`: joined before it goes
   for (int f = first; f < end; ++f) {
     const fs::path label_file = out / "truth" / "labels" / (recording::FrameName(f) + ".txt");
     if (writer.HasFrame(f) && fs::exists(label_file)) {
@@ -592,10 +597,12 @@ SimulateSummary SimulateDemo(const DemoConfig& config_in, const SimulateOptions&
     std::vector<int> amodal = drawer.AmodalPixels(f);
     summary.seconds_render += SecondsSince(t0);
 
-    worker.Start([&process, f, r = std::move(r), color = std::move(color),
-                  amodal = std::move(amodal)] { process(f, r, color, amodal); });
+    writers[static_cast<std::size_t>(f) % writers.size()].Start(
+        [&process, f, r = std::move(r), color = std::move(color), amodal = std::move(amodal)] {
+          process(f, r, color, amodal);
+        });
   }
-  worker.Wait();
+  for (BackgroundJob& w : writers) w.Wait();
   if (options.progress) std::fprintf(stderr, "\n");
   summary.seconds_sensor = totals.seconds_sensor;
   summary.seconds_write = totals.seconds_write;
