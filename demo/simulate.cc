@@ -430,9 +430,7 @@ class FrameDrawer {
       const Pose& now = fp.instances[static_cast<std::size_t>(k)];
       if (amodal_px_[i] < 0 ||
           (now.matrix() - amodal_pose_[i].matrix()).cwiseAbs().maxCoeff() > 1e-9) {
-        const Image<std::uint8_t> m = renderer_.RenderAmodalMask(k, cam_, tl_.world_from_camera);
-        amodal_px_[i] = static_cast<int>(
-            std::count_if(m.data(), m.data() + m.size(), [](std::uint8_t v) { return v != 0; }));
+        amodal_px_[i] = renderer_.AmodalPixelCount(k, cam_, tl_.world_from_camera);
         amodal_pose_[i] = now;
       }
     }

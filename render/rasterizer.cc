@@ -939,6 +939,21 @@ struct Rasterizer::Impl {
     }
   }
 
+  // OpenCV pinhole to clip space: pixel centre (u, v) lands at window (u + 0.5, v + 0.5), so
+  // GL's bottom-up rows read back as image rows top-down with no flip.
+  static Eigen::Matrix4f ClipFromCamera(const CameraIntrinsics& cam) {
+    const double n = 0.01, f = 100.0, W = cam.width, H = cam.height;
+    Eigen::Matrix4f P = Eigen::Matrix4f::Zero();
+    P(0, 0) = static_cast<float>(2 * cam.fx / W);
+    P(0, 2) = static_cast<float>(2 * (cam.cx + 0.5) / W - 1);
+    P(1, 1) = static_cast<float>(2 * cam.fy / H);
+    P(1, 2) = static_cast<float>(2 * (cam.cy + 0.5) / H - 1);
+    P(2, 2) = static_cast<float>((f + n) / (f - n));
+    P(2, 3) = static_cast<float>(-2 * f * n / (f - n));
+    P(3, 2) = 1;
+    return P;
+  }
+
   // Draws the scene (or one instance) into the framebuffer.
   void Draw(const CameraIntrinsics& cam, const Pose& world_from_camera, int only_instance) {
     if (!has_scene) throw Error("rasterizer: no scene set");
@@ -958,17 +973,7 @@ struct Rasterizer::Impl {
     glEnable(GL_DEPTH_TEST);
     glDepthFunc(GL_LESS);
     glDisable(GL_CULL_FACE);
-    // OpenCV pinhole to clip space: pixel centre (u, v) lands at window (u + 0.5, v + 0.5), so
-    // GL's bottom-up rows read back as image rows top-down with no flip.
-    const double n = 0.01, f = 100.0, W = cam.width, H = cam.height;
-    Eigen::Matrix4f P = Eigen::Matrix4f::Zero();
-    P(0, 0) = static_cast<float>(2 * cam.fx / W);
-    P(0, 2) = static_cast<float>(2 * (cam.cx + 0.5) / W - 1);
-    P(1, 1) = static_cast<float>(2 * cam.fy / H);
-    P(1, 2) = static_cast<float>(2 * (cam.cy + 0.5) / H - 1);
-    P(2, 2) = static_cast<float>((f + n) / (f - n));
-    P(2, 3) = static_cast<float>(-2 * f * n / (f - n));
-    P(3, 2) = 1;
+    const Eigen::Matrix4f P = ClipFromCamera(cam);
     if (only_instance < 0) DrawDepth(P, world_from_camera.inverse());
     // The frame's lights and shadows, in every program's key.
     const unsigned light_bits = (shadows && scene.point_light ? kPointBit : 0u) |
@@ -1353,6 +1358,54 @@ RenderResult Rasterizer::Render(const CameraIntrinsics& camera, const Pose& worl
     im.Read(4, GL_RGB, GL_FLOAT, 3, r.albedo);
   }
   return r;
+}
+
+int Rasterizer::AmodalPixelCount(int instance, const CameraIntrinsics& camera,
+                                 const Pose& world_from_camera) {
+  Impl& im = *impl_;
+  if (!im.has_scene) throw Error("rasterizer: no scene set");
+  if (instance < 0 || instance >= static_cast<int>(im.scene.instances.size()))
+    throw Error(fmt::format("rasterizer: instance {} out of range", instance));
+  const RenderInstance& inst = im.scene.instances[static_cast<std::size_t>(instance)];
+  if (inst.material.look && Impl::HasCutOut(*inst.material.look)) {
+    const Image<std::uint8_t> m = RenderAmodalMask(instance, camera, world_from_camera);
+    return static_cast<int>(
+        std::count_if(m.data(), m.data() + m.size(), [](std::uint8_t v) { return v != 0; }));
+  }
+  im.MakeCurrent();
+  im.EnsureFramebuffer(camera.width, camera.height);
+  glBindFramebuffer(GL_FRAMEBUFFER, im.fbo);
+  glViewport(0, 0, camera.width, camera.height);
+  glClearStencil(0);
+  glClear(GL_STENCIL_BUFFER_BIT);
+  // Every fragment of the instance, each pixel counted once: the stencil lets the first
+  // through, and the query counts what passes.
+  glDisable(GL_DEPTH_TEST);
+  glEnable(GL_STENCIL_TEST);
+  glStencilFunc(GL_EQUAL, 0, 0xFF);
+  glStencilOp(GL_KEEP, GL_KEEP, GL_INCR);
+  glColorMask(GL_FALSE, GL_FALSE, GL_FALSE, GL_FALSE);
+  const GLuint p = im.depth_program;
+  glUseProgram(p);
+  const Eigen::Matrix4f clip_from_camera = im.ClipFromCamera(camera);
+  glUniformMatrix4fv(im.Loc(p, "clip_from_camera"), 1, GL_FALSE, clip_from_camera.data());
+  const Eigen::Matrix4f cfo =
+      (world_from_camera.inverse() * inst.world_from_object).matrix().cast<float>();
+  glUniformMatrix4fv(im.Loc(p, "camera_from_object"), 1, GL_FALSE, cfo.data());
+  GLuint query = 0;
+  glGenQueries(1, &query);
+  glBeginQuery(GL_SAMPLES_PASSED, query);
+  const auto& m = im.meshes[static_cast<std::size_t>(inst.mesh)];
+  glBindVertexArray(m.vao);
+  glDrawElements(GL_TRIANGLES, m.count, GL_UNSIGNED_INT, nullptr);
+  glEndQuery(GL_SAMPLES_PASSED);
+  GLuint samples = 0;
+  glGetQueryObjectuiv(query, GL_QUERY_RESULT, &samples);
+  glDeleteQueries(1, &query);
+  glColorMask(GL_TRUE, GL_TRUE, GL_TRUE, GL_TRUE);
+  glDisable(GL_STENCIL_TEST);
+  glEnable(GL_DEPTH_TEST);
+  return static_cast<int>(samples);
 }
 
 Image<std::uint8_t> Rasterizer::RenderAmodalMask(int instance, const CameraIntrinsics& camera,

@@ -48,6 +48,9 @@ class Rasterizer {
   // Where instance `k` would be seen with nothing in front of it.
   Image<std::uint8_t> RenderAmodalMask(int instance, const CameraIntrinsics& camera,
                                        const Pose& world_from_camera);
+  // The number of pixels of that mask, counted by an occlusion query (no shading, no read
+  // back); instances with a cut-out material are counted on the mask.
+  int AmodalPixelCount(int instance, const CameraIntrinsics& camera, const Pose& world_from_camera);
   // "llvmpipe (LLVM ...)", or the GPU's name.
   const std::string& renderer_name() const;
 

@@ -1,5 +1,7 @@
 #include "render/renderer.h"
 
+#include <algorithm>
+
 #include <fmt/format.h>
 
 #include "core/error.h"
@@ -70,12 +72,23 @@ class RasterRenderer final : public Renderer {
                                        const Pose& world_from_camera) override {
     return raster_.RenderAmodalMask(instance, camera, world_from_camera);
   }
+  int AmodalPixelCount(int instance, const CameraIntrinsics& camera,
+                       const Pose& world_from_camera) override {
+    return raster_.AmodalPixelCount(instance, camera, world_from_camera);
+  }
 
  private:
   Rasterizer raster_;
 };
 
 }  // namespace
+
+int Renderer::AmodalPixelCount(int instance, const CameraIntrinsics& camera,
+                               const Pose& world_from_camera) {
+  const Image<std::uint8_t> m = RenderAmodalMask(instance, camera, world_from_camera);
+  return static_cast<int>(
+      std::count_if(m.data(), m.data() + m.size(), [](std::uint8_t v) { return v != 0; }));
+}
 
 std::unique_ptr<Renderer> MakeRenderer(std::string_view name,
                                        const std::vector<const Mesh*>& meshes,

@@ -40,6 +40,10 @@ class Renderer {
   // Where instance `k` would be seen with nothing in front of it.
   virtual Image<std::uint8_t> RenderAmodalMask(int instance, const CameraIntrinsics& camera,
                                                const Pose& world_from_camera) = 0;
+  // The number of pixels of that mask (by default counted on it; the rasterizer counts them
+  // without drawing the mask).
+  virtual int AmodalPixelCount(int instance, const CameraIntrinsics& camera,
+                               const Pose& world_from_camera);
 
   // The path tracer behind it, with the current scene, for ray queries (view sampling); null
   // for the rasterizer.

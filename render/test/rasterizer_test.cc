@@ -4,10 +4,12 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
 #include "assets/primitives.h"
+#include "core/error.h"
 #include "render/randomize.h"
 
 namespace cad2skill::render {
@@ -63,8 +65,19 @@ TEST(Rasterizer, DepthAndIdsAgreeWithThePathTracer) {
     EXPECT_GT(both, 0.9 * n);
     EXPECT_EQ(within, both);
   }
-  // Amodal mask: at least the visible pixels.
+  // Amodal mask: at least the visible pixels; its pixel count, counted without the mask, is the
+  // mask's (for each instance, from a view where they hide each other and one that cuts one).
   const Pose wfc = LookAt({0.3, -0.4, 0.6}, {0, 0, 0.03}, 0.0);
+  for (const Pose& view : {wfc, LookAt({0.25, 0.1, 0.12}, {0, 0, 0.03}, 0.0)}) {
+    for (int k = 0; k < 3; ++k) {
+      const auto mask = raster.RenderAmodalMask(k, cam, view);
+      const int n = static_cast<int>(
+          std::count_if(mask.data(), mask.data() + mask.size(), [](auto v) { return v != 0; }));
+      EXPECT_GT(n, 0) << k;
+      EXPECT_EQ(raster.AmodalPixelCount(k, cam, view), n) << k;
+    }
+  }
+  EXPECT_THROW(raster.AmodalPixelCount(3, cam, wfc), Error);
   const auto amodal = raster.RenderAmodalMask(0, cam, wfc);
   const auto ids = raster.Render(cam, wfc).instance;
   for (int y = 0; y < cam.height; ++y) {
