@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 #include <vector>
 
 #include <fmt/format.h>
@@ -57,9 +58,13 @@ Image<std::uint8_t> DepthEdges(const Image<float>& depth, double step_m, int r) 
 Image<std::uint16_t> SimulateDepth(const SensorConfig& c, const SensorInputs& in, Rng& rng) {
   const Image<float>& depth = *in.depth;
   const int w = depth.width(), h = depth.height();
-  for (const Image<float>* other : {in.albedo_luminance, in.specular, in.angular_speed})
+  const std::pair<const Image<float>*, const char*> others[] = {
+      {in.albedo_luminance, "albedo luminance"},
+      {in.specular, "specular"},
+      {in.angular_speed, "angular speed"}};
+  for (const auto& [other, what] : others)
     if (other && (other->width() != w || other->height() != h))
-      throw Error(fmt::format("depth sensor: an input of {} x {} for depth of {} x {}",
+      throw Error(fmt::format("depth sensor: {} of {} x {} for depth of {} x {}", what,
                               other->width(), other->height(), w, h));
   const int r = c.edge_radius_px == 0
                     ? 0

@@ -168,6 +168,23 @@ TEST(Sensor, AllEffectsOffGivesTheQuantisedDepth) {
   EXPECT_EQ(out.at(4, 4), 0);
 }
 
+TEST(Sensor, InputsOfAnotherSizeThanTheDepthAreRefused) {
+  Image<float> depth(64, 48, 1, 1.f), small(32, 48, 1, 0.f);
+  Rng rng(1);
+  const std::pair<SensorInputs, const char*> cases[] = {
+      {{&depth, &small, nullptr, nullptr}, "albedo luminance of 32 x 48 for depth of 64 x 48"},
+      {{&depth, nullptr, &small, nullptr}, "specular of 32 x 48"},
+      {{&depth, nullptr, nullptr, &small}, "angular speed of 32 x 48"}};
+  for (const auto& [in, message] : cases) {
+    try {
+      SimulateDepth(AllOff(), in, rng);
+      ADD_FAILURE() << "no error for " << message;
+    } catch (const Error& e) {
+      EXPECT_THAT(e.what(), ::testing::HasSubstr(message));
+    }
+  }
+}
+
 TEST(Sensor, NoiseGrowsWithDistanceAsConfigured) {
   SensorConfig c = AllOff();
   c.noise = true;
