@@ -560,7 +560,7 @@ struct Rasterizer::Impl {
   RasterSettings settings;
   EGLDisplay display = EGL_NO_DISPLAY;
   EGLContext context = EGL_NO_CONTEXT;
-  // The shading programs, one per ProgramKey, linked when first drawn; the depth pre-pass's;
+  // The shading programs, one per key (Program), linked when first drawn; the depth pre-pass's;
   // the shadow maps' and their ALPHA variant (the cut-outs' alpha test).
   std::map<unsigned, GLuint> programs;
   GLuint depth_program = 0, shadow_program = 0, shadow_alpha_program = 0;
