@@ -70,14 +70,14 @@ Image<std::uint16_t> SimulateDepth(const SensorConfig& c, const SensorInputs& in
                     ? 0
                     : std::max(1, static_cast<int>(std::lround(c.edge_radius_px * w / 1280.0)));
   const Image<std::uint8_t> edge =
-      c.edges ? DepthEdges(depth, c.edge_step_m, r) : Image<std::uint8_t>(w, h, 1, 0);
+      c.edges ? DepthEdges(depth, c.edge_step_m, r) : Image<std::uint8_t>();
   const float* dark = c.dark && in.albedo_luminance ? in.albedo_luminance->data() : nullptr;
   const float* specular = c.specular && in.specular ? in.specular->data() : nullptr;
   const float* speed = c.motion && in.angular_speed ? in.angular_speed->data() : nullptr;
   const double motion_span = c.motion_full_radps - c.motion_start_radps;
   Image<std::uint16_t> out(w, h, 1, 0);
   const float* z_in = depth.data();
-  const std::uint8_t* edge_in = edge.data();
+  const std::uint8_t* edge_in = c.edges ? edge.data() : nullptr;
   std::uint16_t* units_out = out.data();
   const std::size_t n = depth.size();
   for (std::size_t i = 0; i < n; ++i) {
@@ -87,7 +87,7 @@ Image<std::uint16_t> SimulateDepth(const SensorConfig& c, const SensorInputs& in
     const float z = z_in[i];
     if (!(z > 0) || z < c.min_range_m || z > c.max_range_m) continue;
     double keep = 1.0;
-    if (edge_in[i]) keep *= 1 - c.edge_probability;
+    if (edge_in && edge_in[i]) keep *= 1 - c.edge_probability;
     if (dark && dark[i] < c.dark_luminance) keep *= 1 - c.dark_probability;
     if (specular && specular[i] > c.specular_threshold) keep *= 1 - c.specular_probability;
     if (speed) keep *= 1 - std::clamp((speed[i] - c.motion_start_radps) / motion_span, 0.0, 1.0);

@@ -147,8 +147,14 @@ const std::vector<std::uint16_t>& DisplayBuckets() {
   return buckets;
 }
 
-std::uint8_t DisplayByteFrom(const std::uint16_t* buckets, std::uint8_t zero, float x) {
-  if (!(x > 0)) return zero;
+// The byte of 0, NaN and negatives.
+std::uint8_t DisplayZero() {
+  static const std::uint8_t zero = DisplayByteOf(0.f);
+  return zero;
+}
+
+std::uint8_t DisplayByteFrom(const std::uint16_t* buckets, float x) {
+  if (!(x > 0)) return DisplayZero();
   if (x >= kDisplaySaturated) return 255;
   const std::uint16_t b = buckets[std::bit_cast<std::uint32_t>(x) >> kBucketShift];
   return (b & kNearBit) ? DisplayByteNear(x, b & 0xFF) : static_cast<std::uint8_t>(b);
@@ -156,17 +162,14 @@ std::uint8_t DisplayByteFrom(const std::uint16_t* buckets, std::uint8_t zero, fl
 
 }  // namespace
 
-std::uint8_t DisplayByte(float x) {
-  return DisplayByteFrom(DisplayBuckets().data(), DisplayByteOf(0.f), x);
-}
+std::uint8_t DisplayByte(float x) { return DisplayByteFrom(DisplayBuckets().data(), x); }
 
 void DisplayBytes(std::span<const float> linear, float scale, std::span<std::uint8_t> out) {
   if (out.size() != linear.size())
     throw Error(fmt::format("DisplayBytes: {} values into {} bytes", linear.size(), out.size()));
-  const std::uint8_t zero = DisplayByteOf(0.f);
   const std::uint16_t* buckets = DisplayBuckets().data();
   for (std::size_t i = 0; i < linear.size(); ++i)
-    out[i] = DisplayByteFrom(buckets, zero, linear[i] * scale);
+    out[i] = DisplayByteFrom(buckets, linear[i] * scale);
 }
 
 void WriteColor(const Image<float>& rgb, const std::filesystem::path& file, int jpeg_quality) {

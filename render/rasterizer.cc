@@ -862,9 +862,7 @@ struct Rasterizer::Impl {
                       pm.base_color_map ? TextureOf(*pm.base_color_map) : white_texture);
         glActiveTexture(static_cast<GLenum>(GL_TEXTURE0 + kLookUnit + 6));
         glBindTexture(GL_TEXTURE_2D, pm.opacity_map ? TextureOf(*pm.opacity_map) : white_texture);
-        glDrawElements(
-            GL_TRIANGLES, part.count, GL_UNSIGNED_INT,
-            reinterpret_cast<void*>(static_cast<std::size_t>(part.first) * sizeof(unsigned)));
+        DrawPartTriangles(part);
       }
     }
     glActiveTexture(GL_TEXTURE0);
@@ -939,6 +937,14 @@ struct Rasterizer::Impl {
     }
   }
 
+  // Instance k of the scene; no scene or a k out of range is an error.
+  const RenderInstance& Instance(int k) const {
+    if (!has_scene) throw Error("rasterizer: no scene set");
+    if (k < 0 || k >= static_cast<int>(scene.instances.size()))
+      throw Error(fmt::format("rasterizer: instance {} out of range", k));
+    return scene.instances[static_cast<std::size_t>(k)];
+  }
+
   // OpenCV pinhole to clip space: pixel centre (u, v) lands at window (u + 0.5, v + 0.5), so
   // GL's bottom-up rows read back as image rows top-down with no flip.
   static Eigen::Matrix4f ClipFromCamera(const CameraIntrinsics& cam) {
@@ -974,7 +980,8 @@ struct Rasterizer::Impl {
     glDepthFunc(GL_LESS);
     glDisable(GL_CULL_FACE);
     const Eigen::Matrix4f P = ClipFromCamera(cam);
-    if (only_instance < 0) DrawDepth(P, world_from_camera.inverse());
+    const Pose camera_from_world = world_from_camera.inverse();
+    if (only_instance < 0) DrawDepth(P, camera_from_world);
     // The frame's lights and shadows, in every program's key.
     const unsigned light_bits = (shadows && scene.point_light ? kPointBit : 0u) |
                                 (shadows && scene.ceiling_light ? kCeilingBit : 0u);
@@ -1027,7 +1034,6 @@ struct Rasterizer::Impl {
       glBindTexture(GL_TEXTURE_2D_ARRAY, ceiling_tex);
       glActiveTexture(GL_TEXTURE0);
 
-      const Pose camera_from_world = world_from_camera.inverse();
       const GLint l_cfo = loc("camera_from_object"), l_wfo = loc("world_from_object");
       const GLint l_id = loc("instance_id"), l_color = loc("base_color");
       const GLint l_rough = loc("roughness"), l_metal = loc("metallic"), l_spec = loc("specular");
@@ -1093,7 +1099,7 @@ struct Rasterizer::Impl {
         look_keys.insert(LookKey(PartOf(*inst.material.look, part)));
     }
     for (const unsigned key : look_keys) {
-      if (key & 128u) CutOutTests();  // the alpha-tested keys come last
+      if (key & kAlphaBit) CutOutTests();  // the alpha-tested keys come last
       draw_with(static_cast<int>(key));
     }
     glDisable(GL_STENCIL_TEST);
@@ -1133,9 +1139,7 @@ struct Rasterizer::Impl {
       }
       for (const GpuMesh::Part& part : m.parts) {
         if (PartOf(*inst.material.look, part).alpha_cutoff >= 0) continue;
-        glDrawElements(
-            GL_TRIANGLES, part.count, GL_UNSIGNED_INT,
-            reinterpret_cast<void*>(static_cast<std::size_t>(part.first) * sizeof(unsigned)));
+        DrawPartTriangles(part);
       }
     }
     glColorMask(GL_TRUE, GL_TRUE, GL_TRUE, GL_TRUE);
@@ -1166,9 +1170,11 @@ struct Rasterizer::Impl {
       "base_color_map", "metallic_roughness_map", "metallic_map", "roughness_map",
       "normal_map",     "emissive_map",           "opacity_map"};
 
-  // Which LOOK program draws a material: bit k for map k of LookMaps, bit 7 for an alpha test.
+  // Which LOOK program draws a material: bit k for map k of LookMaps, kAlphaBit for an alpha
+  // test.
+  static constexpr unsigned kAlphaBit = 1u << 7;
   static unsigned LookKey(const PartMaterial& pm) {
-    unsigned key = pm.alpha_cutoff >= 0 ? 128u : 0u;
+    unsigned key = pm.alpha_cutoff >= 0 ? kAlphaBit : 0u;
     const auto maps = LookMaps(pm);
     for (unsigned k = 0; k < maps.size(); ++k)
       if (maps[k]) key |= 1u << k;
@@ -1189,7 +1195,7 @@ struct Rasterizer::Impl {
           key & kRoomBit ? 1 : 0, key & kPointBit ? 1 : 0, key & kCeilingBit ? 1 : 0);
       if (key & kLookBit)
         defines += fmt::format("#define LOOK 1\n#define LOOK_MAPS {}\n#define LOOK_ALPHA {}\n",
-                               key & 127u, (key >> 7) & 1u);
+                               key & (kAlphaBit - 1), key & kAlphaBit ? 1 : 0);
       it = programs.emplace(key, Link(kVertexShader, kFragmentShader, defines)).first;
     }
     return it->second;
@@ -1213,6 +1219,11 @@ struct Rasterizer::Impl {
       glActiveTexture(static_cast<GLenum>(GL_TEXTURE0 + kLookUnit + k));
       glBindTexture(GL_TEXTURE_2D, TextureOf(*maps[static_cast<std::size_t>(k)]));
     }
+    DrawPartTriangles(part);
+  }
+
+  // One material's triangles of the bound mesh.
+  static void DrawPartTriangles(const GpuMesh::Part& part) {
     glDrawElements(
         GL_TRIANGLES, part.count, GL_UNSIGNED_INT,
         reinterpret_cast<void*>(static_cast<std::size_t>(part.first) * sizeof(unsigned)));
@@ -1360,18 +1371,17 @@ RenderResult Rasterizer::Render(const CameraIntrinsics& camera, const Pose& worl
   return r;
 }
 
+int MaskPixelCount(const Image<std::uint8_t>& mask) {
+  return static_cast<int>(
+      std::count_if(mask.data(), mask.data() + mask.size(), [](std::uint8_t v) { return v != 0; }));
+}
+
 int Rasterizer::AmodalPixelCount(int instance, const CameraIntrinsics& camera,
                                  const Pose& world_from_camera) {
   Impl& im = *impl_;
-  if (!im.has_scene) throw Error("rasterizer: no scene set");
-  if (instance < 0 || instance >= static_cast<int>(im.scene.instances.size()))
-    throw Error(fmt::format("rasterizer: instance {} out of range", instance));
-  const RenderInstance& inst = im.scene.instances[static_cast<std::size_t>(instance)];
-  if (inst.material.look && Impl::HasCutOut(*inst.material.look)) {
-    const Image<std::uint8_t> m = RenderAmodalMask(instance, camera, world_from_camera);
-    return static_cast<int>(
-        std::count_if(m.data(), m.data() + m.size(), [](std::uint8_t v) { return v != 0; }));
-  }
+  const RenderInstance& inst = im.Instance(instance);
+  if (inst.material.look && Impl::HasCutOut(*inst.material.look))
+    return MaskPixelCount(RenderAmodalMask(instance, camera, world_from_camera));
   im.MakeCurrent();
   im.EnsureFramebuffer(camera.width, camera.height);
   glBindFramebuffer(GL_FRAMEBUFFER, im.fbo);
@@ -1411,8 +1421,7 @@ int Rasterizer::AmodalPixelCount(int instance, const CameraIntrinsics& camera,
 Image<std::uint8_t> Rasterizer::RenderAmodalMask(int instance, const CameraIntrinsics& camera,
                                                  const Pose& world_from_camera) {
   Impl& im = *impl_;
-  if (instance < 0 || instance >= static_cast<int>(im.scene.instances.size()))
-    throw Error(fmt::format("rasterizer: instance {} out of range", instance));
+  im.Instance(instance);  // checked
   im.Draw(camera, world_from_camera, instance);
   Image<std::uint32_t>& ids = im.read_ids;
   im.Read(1, GL_RED_INTEGER, GL_UNSIGNED_INT, 1, ids);

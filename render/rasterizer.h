@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "core/camera.h"
+#include "core/image.h"
 #include "core/mesh.h"
 #include "core/pose.h"
 #include "render/path_tracer.h"
@@ -59,5 +60,8 @@ class Rasterizer {
  private:
   std::unique_ptr<Impl> impl_;
 };
+
+// The number of a mask's pixels that are set.
+int MaskPixelCount(const Image<std::uint8_t>& mask);
 
 }  // namespace cad2skill::render

@@ -1,7 +1,5 @@
 #include "render/renderer.h"
 
-#include <algorithm>
-
 #include <fmt/format.h>
 
 #include "core/error.h"
@@ -85,9 +83,7 @@ class RasterRenderer final : public Renderer {
 
 int Renderer::AmodalPixelCount(int instance, const CameraIntrinsics& camera,
                                const Pose& world_from_camera) {
-  const Image<std::uint8_t> m = RenderAmodalMask(instance, camera, world_from_camera);
-  return static_cast<int>(
-      std::count_if(m.data(), m.data() + m.size(), [](std::uint8_t v) { return v != 0; }));
+  return MaskPixelCount(RenderAmodalMask(instance, camera, world_from_camera));
 }
 
 std::unique_ptr<Renderer> MakeRenderer(std::string_view name,
