@@ -177,6 +177,19 @@ Segmentation Segment(const Trajectory& hand, const std::vector<Trajectory>& obje
         s.departure_source = "rest";
       }
     }
+    // A departure the piece's track takes back: after it the track leaves the rest radius and
+    // returns within pick_radius_m of the initial position (the last pre-pick frame) before the
+    // release. A piece does not come back to its rest once carried; a box does that when the hand
+    // covering the piece makes it jump. The mixture's frame stands.
+    if (s.departure_source == "rest") {
+      for (int f = s.departure; f < last_before; ++f) {
+        if ((o.position.row(f).transpose() - s.initial).norm() > options.rest_radius_m) {
+          s.departure = last_before + 1;
+          s.departure_source = "mixture";
+          break;
+        }
+      }
+    }
     // The hand's arrival at the place (see SegmentOptions).
     const int lo = std::max(last_before, s.release - options.hand_search_frames);
     const int hi = std::min(n - 1, s.release + options.hand_search_frames);
@@ -190,7 +203,11 @@ Segmentation Segment(const Trajectory& hand, const std::vector<Trajectory>& obje
       int arrival = lo;
       while (!(d[static_cast<std::size_t>(arrival - lo)] <= nearest + options.hand_tolerance_m))
         ++arrival;
-      if (std::abs(s.release - arrival) > options.hand_lag_frames) {
+      // A piece is released at its place: where its track is farther from it than a hidden
+      // piece's box can shift (rest_radius_m), the hand only passes by (or its track jumped).
+      const bool at_place =
+          (o.position.row(arrival).transpose() - s.final).norm() <= options.rest_radius_m;
+      if (std::abs(s.release - arrival) > options.hand_lag_frames && at_place) {
         s.release = arrival;
         s.release_from_hand = true;
         s.release_source = "hand_arrival";

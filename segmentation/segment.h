@@ -44,8 +44,10 @@ struct SegmentOptions {
   // move for the place and it comes early. The hand's arrival at the place is the first frame,
   // within `hand_search_frames` of the mixture's release (either side, not before the last
   // pre-pick frame), where the hand is within `hand_tolerance_m` of its nearest approach to the
-  // final position; when it is more than `hand_lag_frames` from the mixture's release, the
-  // release is the arrival (and flagged). Frames at 30 FPS; imitate scales them to the rate.
+  // final position; when it is more than `hand_lag_frames` from the mixture's release and the
+  // piece's track there is within `rest_radius_m` of its final position (a piece is released at
+  // its place), the release is the arrival (and flagged). Frames at 30 FPS; imitate scales them
+  // to the rate.
   // The grasp: the hand's nearest approach to the piece's initial position starts its stay
   // there; the grasp is the last frame of the stay, the hand within `grasp_tolerance_m` of that
   // nearest distance (0: the nearest frame itself, the paper's rule).
@@ -81,7 +83,10 @@ struct SegmentOptions {
   // hand) within `rest_radius_m` of the initial position. The radius is wide because the hand
   // that closes on a piece hides part of it and its box shifts while it still rests (by up to 6.3
   // cm on the simulated demonstrations), while a lifted piece pauses 12 cm or more above its rest
-  // (docs/imitation.md). A piece cannot leave before it is grasped: where the grasp from the
+  // (docs/imitation.md). A departure after which the track leaves `rest_radius_m` and comes back
+  // within `pick_radius_m` of the initial position (the last pre-pick frame) is taken back: the
+  // box jumped, the piece had not left ("mixture" then). A piece cannot leave before it is
+  // grasped: where the grasp from the
   // hand's stops or approach lies more than `grasp_agree_frames` from the departure, the piece's
   // evidence wins and the grasp is the departure (`grasp_source` "departure"); 0: off.
   double rest_radius_m = 0.08;

@@ -168,6 +168,19 @@ TEST(Segment, OccludedPlacingTakesTheReleaseFromTheHand) {
   EXPECT_EQ(plain.objects[0].release, seg.objects[0].release_mixture);
 }
 
+TEST(Segment, AHandThatPassesThePlaceEarlyIsNoArrival) {
+  // The hand's track jumps onto the place for two frames (80-81) while the piece it carries is
+  // still 20 cm from it: the hand's first frame at the place, but not its arrival there (a piece
+  // is released at its place). The mixture's release stands.
+  Scenario s;
+  s.hand.position.setConstant(1.0);
+  AddObject(s, "cuboid", {0.0, 0.1, 0.0}, {0.3, 0.1, 0.0}, 30, 60, 120);
+  for (int f = 80; f < 82; ++f) s.hand.position.row(f) = Eigen::RowVector3d(0.3, 0.1, 0.0);
+  const ObjectSegmentation o = Segment(s.hand, s.objects).objects[0];
+  EXPECT_NE(o.release_source, "hand_arrival");
+  EXPECT_NEAR(o.release, 120, 3);
+}
+
 // A hand that moves as people do: minimum-jerk moves between waypoints, a pause to close the
 // fingers at the piece and one to open them at its place. The piece is carried 8 cm below and
 // 3 cm beside the hand point (a rigid grasp), lifted 12 cm and lowered into its place. Truth:
@@ -304,10 +317,29 @@ TEST(Segment, WhereTheHandDisagreesThePiecesDepartureIsTheGrasp) {
   hand_only.grasp_agree_frames = 0;
   const ObjectSegmentation h = Segment(s.hand, {s.piece}, hand_only).objects[0];
   EXPECT_GT(std::abs(h.grasp - 85), 15);
-  // A rest radius narrower than the box's shift takes the rest before the hand came.
+  // A rest radius narrower than the box's shift ends the rest as the hand comes (72), but the
+  // track returns to the rest as the hand swings over it (86): that departure is taken back.
   SegmentOptions narrow;
   narrow.rest_radius_m = 0.03;
-  EXPECT_LT(Segment(s.hand, {s.piece}, narrow).objects[0].departure, 72);
+  const ObjectSegmentation n = Segment(s.hand, {s.piece}, narrow).objects[0];
+  EXPECT_EQ(n.departure_source, "mixture");
+  EXPECT_GE(n.departure, 86);
+}
+
+TEST(Segment, ABoxThatJumpsAwayAndComesBackIsNoDeparture) {
+  // As the octagon under the other pieces from the right (docs/imitation.md): while the hand
+  // comes down on the piece (frames 60-69) its box jumps 12 cm, beyond the rest radius, then reads
+  // back at the rest, jittering by 2.4 cm a frame (no rest), until the lift (85). The rest that
+  // ended at 59 is no departure: the piece was back after it. The hand's stop (70-85) is the grasp.
+  PausedScenario s = Paused(false, false);
+  for (int f = 60; f < 70; ++f) s.piece.position.row(f) = Eigen::RowVector3d(0.12, 0.0, 0.0);
+  for (int f = 70; f < 85; ++f)
+    s.piece.position.row(f) = Eigen::RowVector3d(f % 2 ? 0.012 : -0.012, 0.0, 0.0);
+  const ObjectSegmentation o = Segment(s.hand, {s.piece}).objects[0];
+  EXPECT_EQ(o.departure_source, "mixture");
+  EXPECT_GE(o.departure, 80);
+  EXPECT_EQ(o.grasp_source, "hand_stop");
+  EXPECT_NEAR(o.grasp, 85, 2);
 }
 
 TEST(Segment, ABlipLongAfterThePlaceIsNotBeforeThePick) {
