@@ -230,9 +230,10 @@ Segmentation Segment(const Trajectory& hand, const std::vector<Trajectory>& obje
     for (std::size_t i = 0; i < segs.size(); ++i) {
       ObjectSegmentation& s = segs[i];
       const int last_before = last_before_of[i];
-      const int settled = s.settle >= 0
-                              ? std::min(s.settle, s.release_mixture + options.hand_search_frames)
-                              : s.release_mixture + options.hand_search_frames;
+      int settled = s.settle >= 0 ? s.settle : n - 1;
+      // One piece at a time: this one is placed before the next one leaves its rest.
+      for (const ObjectSegmentation& other : segs)
+        if (other.departure > s.departure) settled = std::min(settled, other.departure);
       const int lo = last_before - options.stop_before_frames;
       const int hi = settled + options.stop_after_frames;
       double best = std::numeric_limits<double>::infinity();

@@ -65,7 +65,7 @@ struct SegmentOptions {
   // The release is the start of the stop at the place: among the stops that start from
   // `stop_before_frames` before the last pre-pick frame up to `stop_after_frames` after the
   // piece settles (stays `initial_frames` within `settle_tolerance_m` of its final position; at
-  // most `hand_search_frames` after the mixture's release), the one where the hand is as far
+  // most the next piece's departure: one piece at a time), the one where the hand is as far
   // from the piece's final position as it was from its initial one at the grasp (a rigid grasp:
   // the hovering before the descent and the pause after the lift are farther), if that
   // difference's median over the stop is within `stop_match_m`; else the rules above stand.

@@ -272,6 +272,22 @@ TEST(Segment, TheHandsStopsMarkGraspAndRelease) {
   }
 }
 
+TEST(Segment, TheStopAtThePlaceIsSearchedUntilThePieceSettles) {
+  // The carried piece's track jumps onto its place for five frames (100-104, as a box read on
+  // the hand can), and the mixture's release comes with the jump, 60 frames early. The stop at
+  // the place (160) is searched up to the piece's settling (or the next piece's departure),
+  // however far that is from the mixture's release: with a search of 5 frames around the
+  // mixture's release it is still found.
+  PausedScenario s = Paused(false, false);
+  for (int f = 100; f < 105; ++f) s.piece.position.row(f) = Eigen::RowVector3d(0.3, 0.05, 0.0);
+  SegmentOptions narrow;
+  narrow.hand_search_frames = 5;
+  const ObjectSegmentation o = Segment(s.hand, {s.piece}, narrow).objects[0];
+  EXPECT_LT(o.release_mixture, 110);
+  EXPECT_EQ(o.release_source, "hand_stop");
+  EXPECT_NEAR(o.release, 160, 2);
+}
+
 TEST(Segment, AStopFarFromTheGraspsDistanceIsNotTheRelease) {
   // The hand never pauses at the place: it leaves at once and rests far away. The far rest is a
   // stop, but its distance to the place is nothing like the grasp's; the mixture's rules stand.
