@@ -8,8 +8,9 @@ pipeline:
   objects: paper.yaml        # the CAD objects' config (units, class names, colours)
   hand: false                # no hand class: imitate.hand is auto (the foreground tracker)
   generate:
-    scenes: 48
-    views: 25                # 1,200 images: about 960 train, 240 val
+    scenes: 240
+    views: 5                 # 1,200 images: 960 train, 240 val; more scenes with fewer views
+                             # each beat 48 x 25 at the same images (docs/pipeline.md)
     width: 320
     height: 240
     renderer: raster         # the EGL rasterizer; pathtrace is the reference and much slower

@@ -51,7 +51,7 @@ PipelineConfig LoadPipelineConfig(const fs::path& file, const std::vector<std::s
   if (c.hand && c.hand_distractors > 0)
     p.Fail("hand_distractors",
            "the hand is a class (pipeline.hand: true): it cannot also be a distractor");
-  if (c.hand_distractors < 0) c.hand_distractors = c.hand ? 0 : 2;
+  if (c.hand_distractors < 0) c.hand_distractors = c.hand ? 0 : 1;
   {
     auto g = p.Map("generate");
     g.Read("scenes", &c.generate.scenes, Range::Closed(1, 1000000));

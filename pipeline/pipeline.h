@@ -33,7 +33,7 @@ struct PipelineConfig {
   int hand_instances = 2;                // per scene
   // Without the hand class: the proxy hand and a sleeved forearm as unlabelled distractors, this
   // many of each per scene (skin and sleeve colours drawn as the demonstration draws them), so
-  // the detector sees the hand it will meet as background; -1: 2 without `hand`, else 0.
+  // the detector sees the hand it will meet as background; -1: 1 without `hand`, else 0.
   int hand_distractors = -1;
 
   // The generate stage's options as `generate` takes them (the run sets `out` and `progress`).

@@ -112,11 +112,11 @@ TEST(StageRunner, RunsSkipsResumesAndForces) {
 namespace cad2skill::pipeline {
 namespace {
 
-// Without a hand class the proxy hand and its sleeve are distractors by default (two of each);
+// Without a hand class the proxy hand and its sleeve are distractors by default (one of each);
 // with the hand class none, and asking for both is an error naming the key.
 TEST(PipelineConfig, HandDistractorsFollowTheHandClass) {
   const std::string quick = std::string(CAD2SKILL_SOURCE_DIR) + "/configs/pipeline_quick.yaml";
-  EXPECT_EQ(LoadPipelineConfig(quick, {}).hand_distractors, 2);
+  EXPECT_EQ(LoadPipelineConfig(quick, {}).hand_distractors, 1);
   EXPECT_EQ(LoadPipelineConfig(quick, {"pipeline.hand_distractors=0"}).hand_distractors, 0);
   EXPECT_EQ(LoadPipelineConfig(quick, {"pipeline.hand=true"}).hand_distractors, 0);
   try {
