@@ -77,7 +77,7 @@ Image<std::uint16_t> SimulateDepth(const SensorConfig& c, const SensorInputs& in
   const double motion_span = c.motion_full_radps - c.motion_start_radps;
   Image<std::uint16_t> out(w, h, 1, 0);
   const float* z_in = depth.data();
-  const std::uint8_t* edge_in = c.edges ? edge.data() : nullptr;
+  const std::uint8_t* edge_in = edge.empty() ? nullptr : edge.data();
   std::uint16_t* units_out = out.data();
   const std::size_t n = depth.size();
   for (std::size_t i = 0; i < n; ++i) {

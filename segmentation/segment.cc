@@ -158,10 +158,13 @@ Segmentation Segment(const Trajectory& hand, const std::vector<Trajectory>& obje
     // A pre-pick frame is in the first frame's component and near the initial position (a broad
     // component can also hold a blip long after the place: the hand hiding the placed piece).
     s.initial = o.position.topRows(options.initial_frames).colwise().mean().transpose();
+    // The piece's track at frame f to point p.
+    const auto gap = [&o](int f, const Eigen::Vector3d& p) {
+      return (o.position.row(f).transpose() - p).norm();
+    };
     int last_before = n - 1;
-    while (last_before > 0 &&
-           (s.component[static_cast<std::size_t>(last_before)] != c_first ||
-            (o.position.row(last_before).transpose() - s.initial).norm() > options.pick_radius_m))
+    while (last_before > 0 && (s.component[static_cast<std::size_t>(last_before)] != c_first ||
+                               gap(last_before, s.initial) > options.pick_radius_m))
       --last_before;
     s.release = last_before + 1;
     s.departure = last_before + 1;
@@ -172,7 +175,7 @@ Segmentation Segment(const Trajectory& hand, const std::vector<Trajectory>& obje
     // mixture's release (see SegmentOptions).
     for (const Stop& rest : Stills(o, options.stop_radius_m, options.stop_half_window_frames)) {
       if (rest.last >= s.release_mixture) break;
-      if ((o.position.row(rest.last).transpose() - s.initial).norm() <= options.rest_radius_m) {
+      if (gap(rest.last, s.initial) <= options.rest_radius_m) {
         s.departure = rest.last + 1;
         s.departure_source = "rest";
       }
@@ -182,12 +185,12 @@ Segmentation Segment(const Trajectory& hand, const std::vector<Trajectory>& obje
     // release. A piece does not come back to its rest once carried; a box does that when the hand
     // covering the piece makes it jump. The mixture's frame stands.
     if (s.departure_source == "rest") {
-      for (int f = s.departure; f < last_before; ++f) {
-        if ((o.position.row(f).transpose() - s.initial).norm() > options.rest_radius_m) {
-          s.departure = last_before + 1;
-          s.departure_source = "mixture";
-          break;
-        }
+      bool left = false;
+      for (int f = s.departure; f < last_before && !left; ++f)
+        left = gap(f, s.initial) > options.rest_radius_m;
+      if (left) {
+        s.departure = last_before + 1;
+        s.departure_source = "mixture";
       }
     }
     // The hand's arrival at the place (see SegmentOptions).
@@ -205,8 +208,7 @@ Segmentation Segment(const Trajectory& hand, const std::vector<Trajectory>& obje
         ++arrival;
       // A piece is released at its place: where its track is farther from it than a hidden
       // piece's box can shift (rest_radius_m), the hand only passes by (or its track jumped).
-      const bool at_place =
-          (o.position.row(arrival).transpose() - s.final).norm() <= options.rest_radius_m;
+      const bool at_place = gap(arrival, s.final) <= options.rest_radius_m;
       if (std::abs(s.release - arrival) > options.hand_lag_frames && at_place) {
         s.release = arrival;
         s.release_from_hand = true;
@@ -216,8 +218,7 @@ Segmentation Segment(const Trajectory& hand, const std::vector<Trajectory>& obje
     // The piece settles: the first frame after the pick from which it stays at its place.
     const int stay = options.initial_frames;
     for (int f = last_before + 1, run = 0; f < n && s.settle < 0; ++f) {
-      run = (o.position.row(f).transpose() - s.final).norm() <= options.settle_tolerance_m ? run + 1
-                                                                                           : 0;
+      run = gap(f, s.final) <= options.settle_tolerance_m ? run + 1 : 0;
       if (run == stay) s.settle = f - stay + 1;
     }
     segs.push_back(std::move(s));
@@ -230,12 +231,12 @@ Segmentation Segment(const Trajectory& hand, const std::vector<Trajectory>& obje
     for (std::size_t i = 0; i < segs.size(); ++i) {
       ObjectSegmentation& s = segs[i];
       const int last_before = last_before_of[i];
-      int settled = s.settle >= 0 ? s.settle : n - 1;
-      // One piece at a time: this one is placed before the next one leaves its rest.
+      // Up to the piece's settling; one piece at a time: before the next one leaves its rest.
+      int placed_by = s.settle >= 0 ? s.settle : n - 1;
       for (const ObjectSegmentation& other : segs)
-        if (other.departure > s.departure) settled = std::min(settled, other.departure);
+        if (other.departure > s.departure) placed_by = std::min(placed_by, other.departure);
       const int lo = last_before - options.stop_before_frames;
-      const int hi = settled + options.stop_after_frames;
+      const int hi = placed_by + options.stop_after_frames;
       double best = std::numeric_limits<double>::infinity();
       const Stop* at = nullptr;
       for (const Stop& stop : stops) {
