@@ -107,6 +107,10 @@ Command TrainCommand() {
             app.add_option("--lr0", o->lr0, "initial learning rate (sgd/adamw)")
                 ->check(FiniteRange(1e-9, 10))
                 ->capture_default_str();
+            app.add_option("--val-period", o->val_period,
+                           "validate every N-th epoch and the last (1: every epoch)")
+                ->check(CLI::Range(1, 100000))
+                ->capture_default_str();
             app.add_option("--close-mosaic", o->close_mosaic, "last epochs without mosaic")
                 ->check(CLI::Range(0, 100000))
                 ->capture_default_str();

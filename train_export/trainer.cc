@@ -74,7 +74,8 @@ Json RecordJson(const EpochRecord& r) {
             {"loss", r.stages.loss},
             {"backward", r.stages.backward},
             {"step", r.stages.step}}},
-          {"validate_s", r.validate_s}};
+          {"validate_s", r.validate_s},
+          {"validated", r.validated}};
 }
 
 EpochRecord RecordFromJson(const Json& j) {
@@ -99,6 +100,7 @@ EpochRecord RecordFromJson(const Json& j) {
     r.stages.step = st.at("step");
     r.validate_s = j.at("validate_s");
   }
+  r.validated = j.value("validated", true);  // before val_period every epoch was
   return r;
 }
 
@@ -233,18 +235,25 @@ void WriteResults(const fs::path& out, const std::vector<EpochRecord>& records) 
       "epoch,train/box_loss,train/cls_loss,train/dfl_loss,metrics/precision(B),"
       "metrics/recall(B),metrics/mAP50(B),metrics/mAP50-95(B),lr,seconds,images_per_second,"
       "data_s,forward_s,loss_s,backward_s,step_s,validate_s\n";
-  std::vector<double> x, box, cls, dfl, p, r, m50, m5095;
+  std::vector<double> x, box, cls, dfl, xv, p, r, m50, m5095;
   for (const auto& e : records) {
+    // An epoch that was not validated (val_period) leaves its metrics empty.
+    const std::string metrics =
+        e.validated
+            ? fmt::format("{:.5f},{:.5f},{:.5f},{:.5f}", e.precision, e.recall, e.map50, e.map50_95)
+            : ",,,";
     csv += fmt::format(
-        "{},{:.5f},{:.5f},{:.5f},{:.5f},{:.5f},{:.5f},{:.5f},{:.6g},{:.1f},{:.2f},"
-        "{:.2f},{:.2f},{:.2f},{:.2f},{:.2f},{:.2f}\n",
-        e.epoch + 1, e.box_loss, e.cls_loss, e.dfl_loss, e.precision, e.recall, e.map50, e.map50_95,
-        e.lr, e.seconds, e.images_per_second, e.stages.data, e.stages.forward, e.stages.loss,
-        e.stages.backward, e.stages.step, e.validate_s);
+        "{},{:.5f},{:.5f},{:.5f},{},{:.6g},{:.1f},{:.2f},{:.2f},{:.2f},{:.2f},{:.2f},{:.2f},{:.2f}"
+        "\n",
+        e.epoch + 1, e.box_loss, e.cls_loss, e.dfl_loss, metrics, e.lr, e.seconds,
+        e.images_per_second, e.stages.data, e.stages.forward, e.stages.loss, e.stages.backward,
+        e.stages.step, e.validate_s);
     x.push_back(e.epoch + 1);
     box.push_back(e.box_loss);
     cls.push_back(e.cls_loss);
     dfl.push_back(e.dfl_loss);
+    if (!e.validated) continue;
+    xv.push_back(e.epoch + 1);
     p.push_back(e.precision);
     r.push_back(e.recall);
     m50.push_back(e.map50);
@@ -261,7 +270,7 @@ void WriteResults(const fs::path& out, const std::vector<EpochRecord>& records) 
                                                              "Training loss", "epoch", "loss", 0,
                                                              std::max(top * 1.05, 1e-3)));
   detect::WriteImageFile(out / "metrics.png",
-                         detect::PlotLines(x,
+                         detect::PlotLines(xv,
                                            {{"mAP50", m50, {255, 0, 0}, 2},
                                             {"mAP50-95", m5095, {0, 0, 255}, 2},
                                             {"precision", p, {0, 160, 0}, 1},
@@ -591,7 +600,8 @@ EpochRecord TrainEpoch(YoloObb& net, YoloObb& ema, torch::optim::Optimizer& opt,
 // the metrics into `rec`; returns the fitness (without a val split: the lowest training loss).
 double ValidateEpoch(const std::string& onnx, const detect::LabelledSet& val_set,
                      const TrainOptions& o, EpochRecord& rec) {
-  if (!o.validate || val_set.images.empty()) return -rec.box_loss - rec.cls_loss - rec.dfl_loss;
+  rec.validated = o.validate && !val_set.images.empty();
+  if (!rec.validated) return -rec.box_loss - rec.cls_loss - rec.dfl_loss;
   detect::Detector det = detect::Detector::FromModel(
       detect::OnnxModel::FromBytes(onnx, fmt::format("epoch {} EMA", rec.epoch + 1)));
   detect::DecodeOptions decode;
@@ -612,6 +622,7 @@ TrainSummary Train(const TrainOptions& o) {
   if (o.out.empty()) throw UsageError("train needs --out runs/NAME");
   if (o.epochs < 1) throw UsageError("--epochs must be at least 1");
   if (o.batch < 1) throw UsageError("--batch must be at least 1");
+  if (o.val_period < 1) throw UsageError("--val-period must be at least 1");
   const int threads = SetThreads(o);
   torch::manual_seed(o.seed);
   const auto train_set = detect::ReadDataYaml(o.data_yaml, "train");
@@ -676,14 +687,17 @@ TrainSummary Train(const TrainOptions& o) {
                                  ema_updates, last_step);
     const auto v0 = std::chrono::steady_clock::now();
     const std::string onnx = ExportBytes(ema, names, o.image_size);
-    const double fitness = ValidateEpoch(onnx, val_set, o, rec);
+    // Every val_period-th epoch and the last compete for the best checkpoint.
+    const bool scored = (epoch + 1) % o.val_period == 0 || epoch + 1 == o.epochs;
+    const double fitness = scored ? ValidateEpoch(onnx, val_set, o, rec) : 0;
+    if (!scored) rec.validated = false;
     rec.validate_s = SecondsSince(v0);
     rec.seconds = SecondsSince(t0);
     summary.epochs.push_back(rec);
     meta.records = summary.epochs;
     meta.epoch = epoch;
     meta.ema_updates = ema_updates;
-    const bool is_best = fitness > summary.best_fitness;
+    const bool is_best = scored && fitness > summary.best_fitness;
     if (is_best) {
       summary.best_fitness = fitness;
       summary.best_epoch = epoch;
@@ -702,9 +716,13 @@ TrainSummary Train(const TrainOptions& o) {
     WriteResults(o.out, summary.epochs);
     log::Info(
         "train: epoch {}/{} done in {:.1f} s ({:.1f} img/s): box {:.4f} cls {:.4f} dfl {:.4f} | "
-        "P {:.3f} R {:.3f} mAP50 {:.3f} mAP50-95 {:.3f}{}",
+        "{}{}",
         epoch + 1, o.epochs, rec.seconds, rec.images_per_second, rec.box_loss, rec.cls_loss,
-        rec.dfl_loss, rec.precision, rec.recall, rec.map50, rec.map50_95, is_best ? " (best)" : "");
+        rec.dfl_loss,
+        rec.validated ? fmt::format("P {:.3f} R {:.3f} mAP50 {:.3f} mAP50-95 {:.3f}", rec.precision,
+                                    rec.recall, rec.map50, rec.map50_95)
+                      : std::string(scored ? "no val split" : "not validated (val_period)"),
+        is_best ? " (best)" : "");
   }
   summary.best_onnx = o.out / "best.onnx";
   summary.last_checkpoint = last;

@@ -29,6 +29,9 @@ struct TrainOptions {
   int nbs = 64;           // nominal batch size (gradient accumulation)
   AugmentOptions augment;
   bool validate = true;
+  // Validate every `val_period`-th epoch and the last one (1: every epoch). The best checkpoint
+  // is chosen among the validated epochs; the others' metrics stay empty in results.csv.
+  int val_period = 1;
   int threads = 0;              // 0: all cores
   int max_batches = 0;          // per epoch, 0 = all (tests and smoke runs)
   std::size_t cache_mb = 4096;  // decoded training images kept in memory up to this (0: none)
@@ -56,6 +59,7 @@ struct EpochRecord {
   double lr = 0, seconds = 0, images_per_second = 0;
   StageSeconds stages;    // of the epoch's training batches
   double validate_s = 0;  // export + validation of the EMA weights
+  bool validated = true;  // the metrics were measured this epoch (val_period)
 };
 
 struct TrainSummary {

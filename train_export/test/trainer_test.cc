@@ -342,6 +342,51 @@ TEST(Train, LossDecreasesOnATinyDatasetAndResumeContinues) {
   fs::remove_all(dir);
 }
 
+TEST(Train, ValidatesEveryPeriodAndTheLastEpochWithoutChangingTheTraining) {
+  const auto dir = TempDir("period");
+  const auto data = MakeDataset(dir / "data", 8, 4, 64, 9);
+  TrainOptions o = SmallRun(dir, data);
+  o.epochs = 5;
+  o.max_batches = 1;
+  o.out = dir / "every";
+  const auto every = Train(o);
+  o.out = dir / "period";
+  o.val_period = 2;
+  const auto period = Train(o);
+  ASSERT_EQ(period.epochs.size(), 5u);
+  // Epochs 2, 4 and the last (5) are validated; the best is one of them.
+  for (int e = 0; e < 5; ++e) {
+    EXPECT_EQ(period.epochs[e].validated, e == 1 || e == 3 || e == 4) << "epoch " << e + 1;
+    EXPECT_TRUE(every.epochs[e].validated) << "epoch " << e + 1;
+    // Validation reads the weights and changes nothing: the same losses and weights.
+    EXPECT_EQ(period.epochs[e].box_loss, every.epochs[e].box_loss) << "epoch " << e + 1;
+    EXPECT_EQ(period.epochs[e].cls_loss, every.epochs[e].cls_loss) << "epoch " << e + 1;
+  }
+  EXPECT_TRUE(period.best_epoch == 1 || period.best_epoch == 3 || period.best_epoch == 4)
+      << period.best_epoch;
+  EXPECT_EQ(ReadFile(dir / "period/last.onnx"), ReadFile(dir / "every/last.onnx"));
+  EXPECT_EQ(period.epochs[4].map50_95, every.epochs[4].map50_95);
+  // results.csv leaves the metrics of epochs 1 and 3 empty.
+  std::ifstream csv(dir / "period/results.csv");
+  std::vector<std::string> rows;
+  for (std::string line; std::getline(csv, line);) rows.push_back(line);
+  ASSERT_EQ(rows.size(), 6u);
+  EXPECT_NE(rows[1].find(",,,,"), std::string::npos) << rows[1];
+  EXPECT_EQ(rows[2].find(",,,,"), std::string::npos) << rows[2];
+  EXPECT_NE(rows[3].find(",,,,"), std::string::npos) << rows[3];
+  // A resumed run keeps which epochs were validated.
+  o.resume = true;
+  o.epochs = 6;
+  const auto resumed = Train(o);
+  ASSERT_EQ(resumed.epochs.size(), 6u);
+  EXPECT_FALSE(resumed.epochs[0].validated);
+  EXPECT_TRUE(resumed.epochs[1].validated);
+  EXPECT_TRUE(resumed.epochs[5].validated);
+  o.val_period = 0;
+  EXPECT_THROW(Train(o), UsageError);
+  fs::remove_all(dir);
+}
+
 TEST(Train, StartsFromACheckpointWithAnyClassCount) {
   // A 2-class checkpoint starts 1-, 6- and 20-class models: everything but the class head's last
   // convolution (weight and bias at three levels) comes from it; another scale is refused.
