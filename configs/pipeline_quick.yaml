@@ -15,7 +15,8 @@ pipeline:
     height: 240
     renderer: raster         # the EGL rasterizer; pathtrace is the reference and much slower
   train:
-    epochs: 35
+    epochs: 42
+    val_period: 10           # validate epochs 10, 20, 30, 40 and 42: ~7 s each saved for epochs
     imgsz: 320
     batch: 16
     model: n

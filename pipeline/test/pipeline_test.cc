@@ -145,5 +145,16 @@ TEST(PipelineConfig, UltralyticsLossTermsReachTheTrainStage) {
   }
 }
 
+TEST(PipelineConfig, ValPeriodReachesTheTrainStage) {
+  const std::string quick = std::string(CAD2SKILL_SOURCE_DIR) + "/configs/pipeline_quick.yaml";
+  EXPECT_EQ(LoadPipelineConfig(quick, {"pipeline.train.val_period=3"}).train.val_period, 3);
+  try {
+    LoadPipelineConfig(quick, {"pipeline.train.val_period=0"});
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("pipeline.train.val_period"));
+  }
+}
+
 }  // namespace
 }  // namespace cad2skill::pipeline
