@@ -690,7 +690,6 @@ TrainSummary Train(const TrainOptions& o) {
     // Every val_period-th epoch and the last compete for the best checkpoint.
     const bool scored = (epoch + 1) % o.val_period == 0 || epoch + 1 == o.epochs;
     const double fitness = scored ? ValidateEpoch(onnx, val_set, o, rec) : 0;
-    if (!scored) rec.validated = false;
     rec.validate_s = SecondsSince(v0);
     rec.seconds = SecondsSince(t0);
     summary.epochs.push_back(rec);

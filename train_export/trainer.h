@@ -57,9 +57,9 @@ struct EpochRecord {
   double box_loss = 0, cls_loss = 0, dfl_loss = 0;
   double precision = 0, recall = 0, map50 = 0, map50_95 = 0;
   double lr = 0, seconds = 0, images_per_second = 0;
-  StageSeconds stages;    // of the epoch's training batches
-  double validate_s = 0;  // export + validation of the EMA weights
-  bool validated = true;  // the metrics were measured this epoch (val_period)
+  StageSeconds stages;     // of the epoch's training batches
+  double validate_s = 0;   // export + validation of the EMA weights
+  bool validated = false;  // the metrics were measured this epoch (ValidateEpoch sets it)
 };
 
 struct TrainSummary {
