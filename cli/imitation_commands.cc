@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <limits>
 #include <set>
 #include <sstream>
 
@@ -279,6 +280,18 @@ Command SegmentCommand() {
                   file, csv.first_missing_line, csv.missing_rows));
             if (smooth) {
               std::vector<trajectory::Fill> fill = csv.fill;
+              // One-off jumps, as imitate refuses them; a CSV with a fill column (imitate's
+              // own) has had that done.
+              int refused = 0;
+              if (csv.fill.empty() && cfg.tracks.outlier_radius_m > 0)
+                for (const int f : trajectory::OneOffJumps(t.position, cfg.tracks.outlier_radius_m,
+                                                           cfg.tracks.outlier_half_window_frames)) {
+                  t.position.row(f).setConstant(std::numeric_limits<double>::quiet_NaN());
+                  ++refused;
+                }
+              if (refused > 0)
+                log::Info("segment: {}: {} row(s) refused as one-off jumps (imitate.outliers)",
+                          file, refused);
               try {
                 trajectory::FillGaps(t.position, fill);
               } catch (const Error&) {

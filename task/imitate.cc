@@ -28,7 +28,7 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// imitate.table, imitate.depth_background and imitate.kalman.
+// imitate.table, imitate.depth_background, imitate.outliers and imitate.kalman.
 void ReadTableAndTracks(ConfigNode& n, ImitateConfig* config) {
   ImitateConfig& c = *config;
   {
@@ -45,6 +45,12 @@ void ReadTableAndTracks(ConfigNode& n, ImitateConfig* config) {
     b.Read("speed_fraction", &c.tracks.background_speed_fraction, Range::Closed(0, 100));
     b.Read("moving_min_valid_fraction", &c.tracks.moving_min_valid_fraction, Range::Closed(0, 1));
     b.Finish();
+  }
+  {
+    auto j = n.Map("outliers");
+    j.Read("radius_m", &c.tracks.outlier_radius_m, Range::Closed(0, 100));
+    j.Read("half_window_frames", &c.tracks.outlier_half_window_frames, Range::Closed(1, 1000));
+    j.Finish();
   }
   {
     auto k = n.Map("kalman");
@@ -164,6 +170,7 @@ void ReadGate(ConfigNode& n, ImitateConfig* config) {
     g.Read("hand_reach_fraction", &t.hand_reach_fraction, Range::Closed(0, 10));
     g.Read("hand_gap_frames", &t.hand_gap_frames, Range::Closed(1, 100000));
     g.Read("confident_overrides_weak", &t.confident_overrides_weak);
+    g.Read("prefer_confident", &t.prefer_confident);
     g.Finish();
   }
 }
@@ -783,6 +790,10 @@ std::vector<trajectory::Track> TracksInDepth(const ImitateOptions& o,
     if (track.background_frames > 0)
       log::Info("imitate: {}: {} window depth(s) were the static scene behind the moving box",
                 track.name, track.background_frames);
+  for (const auto& track : tracks)
+    if (track.outlier_frames > 0)
+      log::Info("imitate: {}: {} detection(s) refused as one-off jumps (imitate.outliers)",
+                track.name, track.outlier_frames);
   if (model_failures > 0)
     log::Warn("imitate: the depth model could not be scaled on {} frame(s)", model_failures);
   return tracks;

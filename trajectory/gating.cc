@@ -77,15 +77,23 @@ Counts GateClass(const std::vector<FrameDetections>& detections, int c, int imag
         std::max(o.gate_min_px_fraction * image_width, o.gate_box_sizes * size) +
             (velocity.norm() > o.static_px_per_frame ? o.gate_growth * image_width * (gap - 1)
                                                      : 0.0));
-    const detect::Detection* pick = nullptr;
-    double nearest = radius;
-    for (const auto* d : mine) {
-      const double dist = (d->box.center - predicted).norm();
-      if (dist <= nearest) {
-        nearest = dist;
-        pick = d;
+    // The nearest detection in the gate of at least `min_confidence`.
+    const auto nearest_in_gate = [&](float min_confidence) {
+      const detect::Detection* best = nullptr;
+      double nearest = radius;
+      for (const auto* d : mine) {
+        if (d->confidence < min_confidence) continue;
+        const double dist = (d->box.center - predicted).norm();
+        if (dist <= nearest) {
+          nearest = dist;
+          best = d;
+        }
       }
-    }
+      return best;
+    };
+    const detect::Detection* pick =
+        o.prefer_confident ? nearest_in_gate(o.start_confidence) : nullptr;
+    if (!pick) pick = nearest_in_gate(0.f);
     const auto on_hand_path = [&](const detect::Detection& d) {
       if (touched < 0) return false;
       for (std::size_t j = i + 1; j-- > 0;) {

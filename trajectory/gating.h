@@ -6,7 +6,8 @@
 // times the box's diagonal, at least `gate_min_px_fraction` of the width, growing by
 // `gate_growth` of the width per unmatched frame, to at most `gate_max_px_fraction`, for a track
 // in motion; a resting one keeps its gate), the
-// nearest such one wins when there are two, and a track that has missed more than
+// nearest such one wins when there are two (the nearest confident one, when there is one:
+// `prefer_confident`), and a track that has missed more than
 // `max_gap_frames` is restarted by a detection of at least `start_confidence` anywhere that the
 // next frames confirm (`confirm_frames` of `confirm_window` with a detection near it). Each class's
 // track starts at its first confident detection and runs forwards in time, and backwards from
@@ -54,6 +55,11 @@ struct GateOptions {
   // With the hand: a confident, confirmed detection on the hand's path outside the gate wins over
   // a weak one (below start_confidence) inside it, as a restart.
   bool confident_overrides_weak = true;
+  // In the gate, a detection of at least start_confidence wins over weaker ones nearer the
+  // prediction (the nearest such one); only without one does the nearest weak one count. Else a
+  // track can slide off its piece onto weak detections beside it (a jittering confident box, a
+  // weak one steady a few pixels off) and follow them away when they move with the hand.
+  bool prefer_confident = true;
 };
 
 struct GateStats {

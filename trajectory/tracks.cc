@@ -26,6 +26,8 @@ const char* FillName(Fill f) {
       return "backfilled";
     case Fill::kDepthModel:
       return "depth_model";
+    case Fill::kOutlier:
+      return "outlier";
   }
   return "?";
 }
@@ -50,6 +52,29 @@ double WindowMedianDepth(const Image<float>& depth, double u, double v, int half
   const float hi = values[m];
   const float lo = *std::max_element(values.begin(), values.begin() + static_cast<long>(m));
   return 0.5 * (lo + hi);
+}
+
+std::vector<int> OneOffJumps(const Eigen::MatrixXd& positions, double radius_m, int half_window) {
+  const int n = static_cast<int>(positions.rows());
+  std::vector<int> jumps;
+  std::vector<double> axis;
+  for (int f = 0; f < n; ++f) {
+    if (!positions.row(f).allFinite()) continue;
+    Eigen::Vector3d median;
+    int samples = 0;
+    for (int a = 0; a < 3; ++a) {
+      axis.clear();
+      for (int g = std::max(0, f - half_window); g <= std::min(n - 1, f + half_window); ++g)
+        if (positions.row(g).allFinite()) axis.push_back(positions(g, a));
+      samples = static_cast<int>(axis.size());
+      std::sort(axis.begin(), axis.end());
+      const std::size_t m = axis.size() / 2;
+      median[a] = axis.size() % 2 == 1 ? axis[m] : 0.5 * (axis[m - 1] + axis[m]);
+    }
+    if (samples >= 3 && (positions.row(f).transpose() - median).norm() > radius_m)
+      jumps.push_back(f);
+  }
+  return jumps;
 }
 
 std::vector<Track> BuildTracks(const std::vector<std::string>& names,
@@ -99,7 +124,6 @@ std::vector<Track> BuildTracks(const std::vector<std::string>& names,
       const bool measured = c < measured_depth.size() &&
                             static_cast<std::size_t>(f) < measured_depth[c].size() &&
                             std::isfinite(measured_depth[c][static_cast<std::size_t>(f)]);
-      const double nan = std::numeric_limits<double>::quiet_NaN();
       const double m = measured ? measured_depth[c][static_cast<std::size_t>(f)] : nan;
       double valid_fraction = 1;
       t.depth[f] = measured ? (m > 0 ? m : nan)
@@ -178,7 +202,17 @@ std::vector<Track> BuildTracks(const std::vector<std::string>& names,
       t.filled.row(f) = camera.Unproject(t.pixel(f, 0), t.pixel(f, 1), z).transpose();
       t.fill[static_cast<std::size_t>(f)] = kind;
     }
+    const std::vector<int> jumps =
+        options.outlier_radius_m > 0
+            ? OneOffJumps(t.filled, options.outlier_radius_m, options.outlier_half_window_frames)
+            : std::vector<int>{};
+    for (const int f : jumps) t.filled.row(f).setConstant(nan);
     FillGaps(t.filled, t.fill);
+    for (const int f : jumps)
+      if (t.fill[static_cast<std::size_t>(f)] == Fill::kCarriedForward) {
+        t.fill[static_cast<std::size_t>(f)] = Fill::kOutlier;
+        ++t.outlier_frames;
+      }
     t.smoothed = SmoothConstantVelocity(times, t.filled, options.kalman);
   }
   return tracks;
@@ -302,7 +336,7 @@ CsvTrajectory ReadTrajectoryCsv(const std::filesystem::path& file, const CsvRead
       const std::string f = cell(static_cast<std::size_t>(cfill));
       bool known = false;
       for (const Fill kind : {Fill::kMeasured, Fill::kDepthInterpolated, Fill::kCarriedForward,
-                              Fill::kBackfilled, Fill::kDepthModel})
+                              Fill::kBackfilled, Fill::kDepthModel, Fill::kOutlier})
         if (f == FillName(kind)) {
           out.fill.push_back(kind);
           known = true;
@@ -310,7 +344,7 @@ CsvTrajectory ReadTrajectoryCsv(const std::filesystem::path& file, const CsvRead
       if (!known)
         throw Error(
             fmt::format("{}:{}: 'fill' is '{}', not one of measured, depth_interpolated, "
-                        "carried_forward, backfilled, depth_model",
+                        "carried_forward, backfilled, depth_model, outlier",
                         file.string(), no, f));
     }
   }

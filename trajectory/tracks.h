@@ -29,6 +29,7 @@ enum class Fill : std::uint8_t {
   kCarriedForward = 2,     // no detection: the last value carried forward
   kBackfilled = 3,         // before the first detection: the first value
   kDepthModel = 4,         // detection, depth from the monocular depth model (scaled to metric)
+  kOutlier = 5,            // detection refused as a one-off jump: the last value carried forward
 };
 const char* FillName(Fill f);
 
@@ -49,6 +50,15 @@ struct TrackOptions {
   double background_min_speed_px = 2.0;
   double background_speed_fraction = 0.1;
   double moving_min_valid_fraction = 0;  // off: 0.5 measured worse (docs/imitation.md)
+  // One-off jumps: a detected frame whose position (after the depth above) lies farther than
+  // `outlier_radius_m` from the per-axis median of the detected positions within
+  // `outlier_half_window_frames` frames of it (itself included; at least three of them) is
+  // refused (Fill::kOutlier) and filled like a frame without a detection: a foreground centroid
+  // or a depth sample that jumps for a frame or two. The median of a window of a motion that is
+  // monotone along each axis is its centre sample, so steady motion keeps every sample (a
+  // turnaround moves the median by what the track travels in a frame or two). 0: off.
+  double outlier_radius_m = 0.05;
+  int outlier_half_window_frames = 2;
 };
 
 struct Track {
@@ -62,6 +72,7 @@ struct Track {
   std::vector<Fill> fill;
   int detected_frames = 0, depth_frames = 0, model_depth_frames = 0;
   int background_frames = 0;  // window depths refused as the static scene behind a moving box
+  int outlier_frames = 0;  // detections refused as one-off jumps (TrackOptions::outlier_radius_m)
 };
 
 // Median of the valid (> 0, finite) depths within `half` pixels of (u, v); NaN when none.
@@ -90,6 +101,11 @@ std::vector<Track> BuildTracks(const std::vector<std::string>& names,
                                const ModelDepthOfFrame& model_depth_of_frame = {},
                                const std::vector<std::vector<double>>& measured_depth = {},
                                const Image<float>& static_depth_m = {});
+
+// The frames of `positions` (frames x 3; rows with NaN: no sample) that are one-off jumps: farther
+// than `radius_m` from the per-axis median of the samples within `half_window` frames (itself
+// included, at least three samples). What BuildTracks refuses (TrackOptions::outlier_radius_m).
+std::vector<int> OneOffJumps(const Eigen::MatrixXd& positions, double radius_m, int half_window);
 
 // Fills the rows of `positions` that hold NaN (frames x 3, a row missing when any of its values
 // is): rows before the first complete one take its value (Fill::kBackfilled), later ones the last

@@ -212,6 +212,33 @@ TEST(TablePlane, ApproachIsUpInTheWorldFromEveryCameraPreset) {
   }
 }
 
+// The perception rules' keys reach the options; a bad value is named.
+TEST(ImitateConfig, OutlierAndGateKeysReachTheirOptions) {
+  auto doc = ConfigDocument::LoadString(
+      "imitate:\n  outliers: {radius_m: 0.08, half_window_frames: 3}\n"
+      "  gate: {prefer_confident: false}\n",
+      "imitate.yaml");
+  auto root = doc.Root();
+  const ImitateConfig c = ReadImitateConfig(root);
+  doc.ThrowIfErrors();
+  EXPECT_EQ(c.tracks.outlier_radius_m, 0.08);
+  EXPECT_EQ(c.tracks.outlier_half_window_frames, 3);
+  EXPECT_FALSE(c.gate.prefer_confident);
+  const ImitateConfig d = [] {
+    auto empty = ConfigDocument::LoadString("imitate: {}\n", "imitate.yaml");
+    auto r = empty.Root();
+    return ReadImitateConfig(r);
+  }();
+  EXPECT_EQ(d.tracks.outlier_radius_m, 0.05);
+  EXPECT_TRUE(d.gate.prefer_confident);
+  auto bad =
+      ConfigDocument::LoadString("imitate:\n  outliers: {half_window_frames: 0}\n", "imitate.yaml");
+  auto br = bad.Root();
+  ReadImitateConfig(br);
+  EXPECT_THAT([&] { bad.ThrowIfErrors(); },
+              ::testing::ThrowsMessage<ConfigError>(::testing::HasSubstr("half_window_frames")));
+}
+
 // A four-piece demonstration at 320 x 180 with truth labels as the detections.
 class Imitation : public ::testing::Test {
  protected:

@@ -149,8 +149,10 @@ TEST_F(ImitateCli, RecordingToTaskToRobotProgramAndTheStepsAlone) {
   EXPECT_THAT(r.out, HasSubstr("release  octagon"));
   EXPECT_THAT(ReadFile(*dir_ / "seg" / "segmentation.json"), HasSubstr("\"skill\": \"move\""));
   // On raw trajectories with the missed frames as nan (imitate's positions before smoothing,
-  // the carried and backfilled rows blanked), segment fills and smooths as imitate does and
-  // gives imitate's segmentation, frame for frame.
+  // the carried, backfilled and refused rows blanked), segment fills and smooths as imitate does
+  // and gives imitate's segmentation, frame for frame. Its own refusal of one-off jumps is off
+  // here: imitate's was made with the refused samples in the windows, and without them the medians
+  // move (the rule is not idempotent).
   {
     const auto imitated = nlohmann::json::parse(ReadFile(Imitated() + "/segmentation.json"));
     std::string objects;
@@ -162,15 +164,17 @@ TEST_F(ImitateCli, RecordingToTaskToRobotProgramAndTheStepsAlone) {
         std::vector<std::string> c;
         std::stringstream ls(line);
         for (std::string cell; std::getline(ls, cell, ',');) c.push_back(cell);
-        const bool missed = c[11] == "carried_forward" || c[11] == "backfilled";
+        const bool missed =
+            c[11] == "carried_forward" || c[11] == "backfilled" || c[11] == "outlier";
         raw += c[1] + "," + (missed ? "nan,nan,nan" : c[5] + "," + c[6] + "," + c[7]) + "\n";
       }
       WriteFileAtomic(*dir_ / ("raw_" + name + ".csv"), raw);
       if (name != "hand")
         objects += fmt::format(" --object {0}={1}/raw_{0}.csv", name, dir_->string());
     }
-    r = Run(fmt::format("segment --hand {0}/raw_hand.csv{1} --out {0}/seg_raw", dir_->string(),
-                        objects));
+    r = Run(fmt::format(
+        "segment --hand {0}/raw_hand.csv{1} --set imitate.outliers.radius_m=0 --out {0}/seg_raw",
+        dir_->string(), objects));
     ASSERT_EQ(r.code, 0) << r.err;
     EXPECT_THAT(r.err, HasSubstr("without a position, filled and smoothed"));
     const auto raw = nlohmann::json::parse(ReadFile(*dir_ / "seg_raw" / "segmentation.json"));

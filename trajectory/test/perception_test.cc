@@ -349,5 +349,32 @@ TEST(Gating, AConfidentDetectionOnTheHandsPathWinsOverAWeakOneInTheGate) {
   EXPECT_EQ(blind[50][0].box.center.x(), 95);
 }
 
+// A piece rests at (50, 100), seen at 0.8 with its box jittering 3 px up and down; a weak
+// detection of its class (0.06) sits steady at (50, 100), nearer the prediction, and from frame 20
+// slides away at 2 px a frame (another piece carried past). The track keeps the confident
+// detections; without `prefer_confident` it takes the weak one and follows it away.
+TEST(Gating, AConfidentDetectionInTheGateWinsOverANearerWeakOne) {
+  const int n = 60;
+  std::vector<FrameDetections> dets(n);
+  for (int f = 0; f < n; ++f) {
+    auto& d = dets[static_cast<std::size_t>(f)];
+    d.push_back(Det(50, f % 2 == 1 ? 103 : 97, 0.8f));
+    d.push_back(Det(f < 20 ? 50 : 50 + 2.0 * (f - 20), 100, 0.06f));
+  }
+  GateStats stats;
+  const auto kept = GateDetections(dets, 1, 320, GateOptions{}, &stats);
+  for (int f = 0; f < n; ++f) {
+    ASSERT_EQ(kept[static_cast<std::size_t>(f)].size(), 1u) << f;
+    EXPECT_EQ(kept[static_cast<std::size_t>(f)][0].box.center.x(), 50) << f;
+    EXPECT_EQ(kept[static_cast<std::size_t>(f)][0].confidence, 0.8f) << f;
+  }
+  GateOptions off;
+  off.prefer_confident = false;
+  const auto plain = GateDetections(dets, 1, 320, off, &stats);
+  ASSERT_EQ(plain[59].size(), 1u);
+  EXPECT_EQ(plain[59][0].box.center.x(), 50 + 2.0 * 39);
+  EXPECT_EQ(plain[59][0].confidence, 0.06f);
+}
+
 }  // namespace
 }  // namespace cad2skill::trajectory

@@ -173,6 +173,53 @@ TEST(Tracks, RefusesTheStaticSceneBehindAMovingBox) {
   EXPECT_NEAR(s.filled(14, 2), 0.86, 1e-6);  // placed, at rest again
 }
 
+// A box that travels 30 px (2.6 cm) a frame, turns sharply at frame 20 and comes back; its
+// centre jumps 300 px for frame 10 (a foreground centroid that takes another blob for a frame)
+// and its depth 20 cm for frames 30 and 31. The three are refused and carried forward; every
+// sample of the motion, the turnaround included, is kept; with the rule off all are measured.
+TEST(Tracks, RefusesOneOffJumpsAndKeepsSteadyMotion) {
+  const CameraIntrinsics cam = Camera();
+  const int n = 40;
+  std::vector<double> t;
+  std::vector<FrameDetections> dets(n);
+  for (int f = 0; f < n; ++f) {
+    t.push_back(f / 30.0);
+    detect::Detection d;
+    d.class_id = 0;
+    d.confidence = 0.9f;
+    d.box.center = {300.0 + 30.0 * (f <= 20 ? f : 40 - f) + (f == 10 ? 300 : 0), 300.0};
+    d.box.width = d.box.height = 30;
+    dets[static_cast<std::size_t>(f)].push_back(d);
+  }
+  const auto depth_of = [](int f) {
+    return Image<float>(1280, 720, 1, f == 30 || f == 31 ? 1.0f : 0.8f);
+  };
+  const Track s = BuildTracks({"hand"}, dets, depth_of, cam, t, {})[0];
+  EXPECT_EQ(s.outlier_frames, 3);
+  for (int f = 0; f < n; ++f) {
+    const bool jump = f == 10 || f == 30 || f == 31;
+    EXPECT_EQ(s.fill[static_cast<std::size_t>(f)], jump ? Fill::kOutlier : Fill::kMeasured) << f;
+  }
+  EXPECT_EQ(s.filled.row(10), s.filled.row(9));
+  EXPECT_EQ(s.filled.row(31), s.filled.row(29));
+  EXPECT_LT((s.filled.row(20).transpose() - cam.Unproject(900, 300, 0.8)).norm(), 1e-6);
+  EXPECT_THAT(TrackCsv(s, t), ::testing::HasSubstr(",outlier"));
+  TrackOptions off;
+  off.outlier_radius_m = 0;
+  const Track all = BuildTracks({"hand"}, dets, depth_of, cam, t, off)[0];
+  EXPECT_EQ(all.outlier_frames, 0);
+  EXPECT_NEAR(all.filled(30, 2), 1.0, 1e-6);
+  // Fewer than three samples in a window are not judged: sparse detections keep theirs.
+  Eigen::MatrixXd sparse = Eigen::MatrixXd::Constant(9, 3, std::nan(""));
+  sparse.row(0) << 0, 0, 1;
+  sparse.row(2) << 0.5, 0, 1;
+  sparse.row(6) << 0, 0, 2;
+  sparse.row(8) << 0, 0, 1;
+  EXPECT_TRUE(OneOffJumps(sparse, 0.05, 2).empty());
+  sparse.row(4) << 0, 0, 1;  // frames 2, 4, 6 in one window: 2 and 6 are the jumps
+  EXPECT_EQ(OneOffJumps(sparse, 0.05, 2), (std::vector<int>{2, 6}));
+}
+
 TEST(FillGaps, CarriesForwardAndBackfillsKnownRows) {
   const double nan = std::numeric_limits<double>::quiet_NaN();
   Eigen::MatrixXd p(6, 3);
