@@ -532,14 +532,19 @@ void WriteImitationOutputs(const ImitateResult& r, const ImitateOptions& o, int 
   rates["frames"] = n;
   rates["hand_source"] = r.hand_source;
   rates["classes"] = nlohmann::ordered_json::array();
-  for (std::size_t c = 0; c < r.names.size(); ++c)
+  for (std::size_t c = 0; c < r.names.size(); ++c) {
+    int outliers = 0;  // detections its track refused as one-off jumps
+    for (const auto& t : r.tracks)
+      if (t.name == r.names[c]) outliers = t.outlier_frames;
     rates["classes"].push_back({{"name", r.names[c]},
                                 {"frames_tracked", r.detections_per_class[c]},
                                 {"frames_detected", r.gate.confident[c]},
                                 {"rate", static_cast<double>(r.detections_per_class[c]) / n},
                                 {"gate_rejected_frames", r.gate.rejected[c]},
                                 {"restarts", r.gate.restarts[c]},
-                                {"hand_rule_rejected", r.gate.hand_rejected[c]}});
+                                {"hand_rule_rejected", r.gate.hand_rejected[c]},
+                                {"outlier_frames", outliers}});
+  }
   if (r.hand_compared > 0)
     rates["hand_agreement"] = {{"frames_compared", r.hand_compared},
                                {"frames_disagreeing", r.hand_disagreements}};

@@ -60,6 +60,24 @@ TEST_F(ImitateCli, RecordingToTaskToRobotProgramAndTheStepsAlone) {
   EXPECT_THAT(ReadFile(*dir_ / "imitate" / "evaluation.json"),
               HasSubstr("\"order_correct\": true"));
   EXPECT_THAT(ReadFile(*dir_ / "imitate" / "summary.md"), HasSubstr("| hand |"));
+  // The one-off jumps each track refused: counted per class, flagged per row.
+  {
+    const auto rates = nlohmann::json::parse(ReadFile(*dir_ / "imitate" / "detection_rates.json"));
+    int refused = 0;
+    for (const auto& c : rates["classes"]) {
+      const fs::path csv =
+          *dir_ / "imitate" / "trajectories" / fmt::format("{}.csv", c["name"].get<std::string>());
+      if (!fs::exists(csv)) continue;
+      const std::string text = ReadFile(csv);
+      int rows = 0;
+      for (std::size_t at = text.find(",outlier\n"); at != std::string::npos;
+           at = text.find(",outlier\n", at + 1))
+        ++rows;
+      EXPECT_EQ(c["outlier_frames"].get<int>(), rows) << c["name"];
+      refused += rows;
+    }
+    EXPECT_GT(refused, 0);  // the truth's hand box reads the background behind it in places
+  }
   // The hand with no model: the RGB-D foreground of the same recording (the sleeved forearm
   // enters from the border), the pieces from their labels.
   r = Run(fmt::format(
