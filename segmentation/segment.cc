@@ -171,9 +171,22 @@ Segmentation Segment(const Trajectory& hand, const std::vector<Trajectory>& obje
     while (s.component[static_cast<std::size_t>(s.release)] != c_last) ++s.release;
     s.final = o.position.bottomRows(options.initial_frames).colwise().mean().transpose();
     s.release_mixture = s.release;
+    const std::vector<Stop> rests =
+        Stills(o, options.stop_radius_m, options.stop_half_window_frames);
+    if (options.place_from_first_rest)
+      for (const Stop& rest : rests) {
+        if (rest.first <= last_before || rest.last - rest.first + 1 < options.initial_frames ||
+            s.component[static_cast<std::size_t>(rest.first)] != c_last)
+          continue;
+        s.final = o.position.middleRows(rest.first, rest.last - rest.first + 1)
+                      .colwise()
+                      .mean()
+                      .transpose();
+        break;
+      }
     // The piece's own departure: the end of its last rest near the initial position before the
     // mixture's release (see SegmentOptions).
-    for (const Stop& rest : Stills(o, options.stop_radius_m, options.stop_half_window_frames)) {
+    for (const Stop& rest : rests) {
       if (rest.last >= s.release_mixture) break;
       if (gap(rest.last, s.initial) <= options.rest_radius_m) {
         s.departure = rest.last + 1;
@@ -241,6 +254,10 @@ Segmentation Segment(const Trajectory& hand, const std::vector<Trajectory>& obje
       const Stop* at = nullptr;
       for (const Stop& stop : stops) {
         if (stop.first <= std::max(lo, first_hand) || stop.first > hi) continue;
+        // Not before the piece left its rest: the hand stopped there is the grasp's stop.
+        if (options.place_from_first_rest && s.departure_source == "rest" &&
+            stop.first < s.departure)
+          continue;
         std::vector<double> mismatch;
         for (int f = stop.first; f <= stop.last; ++f)
           mismatch.push_back(

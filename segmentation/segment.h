@@ -91,6 +91,14 @@ struct SegmentOptions {
   // evidence wins and the grasp is the departure (`grasp_source` "departure"); 0: off.
   double rest_radius_m = 0.08;
   int grasp_agree_frames = 6;
+  // The piece's place (`final`): off, the mean of its last `initial_frames` positions (a
+  // neighbour placed later can move a piece's box); on, the mean of its first rest after the pick
+  // (a run of at least `initial_frames` still positions, as for the departure, in the post-place
+  // component), falling back to the last frames, and a hand stop that starts before the piece's
+  // departure (a rest) is not its release (it is the grasp's stop). Off by default: where the
+  // hand hides the placed piece while it stays, the first rest is the hand's box
+  // (Segment.TheHandsStopsMarkGraspAndRelease fails with it on); docs/imitation.md.
+  bool place_from_first_rest = false;
 };
 
 // The frame counts of SegmentOptions are for 30 FPS: the same options at `fps` (each count

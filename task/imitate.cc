@@ -89,6 +89,7 @@ void ReadEventRules(ConfigNode& n, ImitateConfig* config) {
     r.Read("hand_lag_frames", &c.segment.hand_lag_frames, Range::Closed(0, 100000));
     r.Read("hand_tolerance_m", &c.segment.hand_tolerance_m, Range::Positive());
     r.Read("pick_radius_m", &c.segment.pick_radius_m, Range::Positive());
+    r.Read("place_from_first_rest", &c.segment.place_from_first_rest);
     r.Finish();
   }
   {

@@ -272,6 +272,25 @@ TEST(Segment, TheHandsStopsMarkGraspAndRelease) {
   }
 }
 
+TEST(Segment, ThePlaceIsWhereThePieceFirstRestsAfterThePick) {
+  // Placed at b (160), the piece's track moves 8 cm when the hand has long gone (frames 230 on:
+  // a neighbour placed beside it pulls its box). With place_from_first_rest (the default) its place
+  // is where it first rested after the pick, and the hand's stop at the release matches it; the
+  // mean of its last frames is the moved box's.
+  PausedScenario s = Paused(false, false);
+  const Eigen::RowVector3d b(0.3, 0.05, 0.0), shift(-0.08, 0, 0);
+  for (int f = 230; f < 300; ++f) s.piece.position.row(f) = b + shift;
+  SegmentOptions on;
+  on.place_from_first_rest = true;
+  const ObjectSegmentation o = Segment(s.hand, {s.piece}, on).objects[0];
+  EXPECT_LT((o.final.transpose() - b).norm(), 0.01);
+  EXPECT_EQ(o.release_source, "hand_stop");
+  EXPECT_NEAR(o.release, 160, 2);
+  EXPECT_NEAR(o.grasp, 85, 2);
+  const ObjectSegmentation last = Segment(s.hand, {s.piece}).objects[0];
+  EXPECT_LT((last.final.transpose() - (b + shift)).norm(), 1e-3);
+}
+
 TEST(Segment, TheStopAtThePlaceIsSearchedUntilThePieceSettles) {
   // The carried piece's track jumps onto its place for five frames (100-104, as a box read on
   // the hand can), and the mixture's release comes with the jump, 60 frames early. The stop at
