@@ -283,7 +283,7 @@ Command SegmentCommand() {
               // One-off jumps, as imitate refuses them; a CSV with a fill column (imitate's
               // own) has had that done.
               int refused = 0;
-              if (csv.fill.empty() && cfg.tracks.outlier_radius_m > 0)
+              if (csv.fill.empty())
                 for (const int f : trajectory::OneOffJumps(t.position, cfg.tracks.outlier_radius_m,
                                                            cfg.tracks.outlier_half_window_frames)) {
                   t.position.row(f).setConstant(std::numeric_limits<double>::quiet_NaN());

@@ -57,22 +57,24 @@ double WindowMedianDepth(const Image<float>& depth, double u, double v, int half
 std::vector<int> OneOffJumps(const Eigen::MatrixXd& positions, double radius_m, int half_window) {
   const int n = static_cast<int>(positions.rows());
   std::vector<int> jumps;
+  if (!(radius_m > 0)) return jumps;  // off
+  std::vector<int> window;            // the frames with a sample within half_window
   std::vector<double> axis;
   for (int f = 0; f < n; ++f) {
     if (!positions.row(f).allFinite()) continue;
+    window.clear();
+    for (int g = std::max(0, f - half_window); g <= std::min(n - 1, f + half_window); ++g)
+      if (positions.row(g).allFinite()) window.push_back(g);
+    if (window.size() < 3) continue;
     Eigen::Vector3d median;
-    int samples = 0;
     for (int a = 0; a < 3; ++a) {
       axis.clear();
-      for (int g = std::max(0, f - half_window); g <= std::min(n - 1, f + half_window); ++g)
-        if (positions.row(g).allFinite()) axis.push_back(positions(g, a));
-      samples = static_cast<int>(axis.size());
+      for (const int g : window) axis.push_back(positions(g, a));
       std::sort(axis.begin(), axis.end());
       const std::size_t m = axis.size() / 2;
       median[a] = axis.size() % 2 == 1 ? axis[m] : 0.5 * (axis[m - 1] + axis[m]);
     }
-    if (samples >= 3 && (positions.row(f).transpose() - median).norm() > radius_m)
-      jumps.push_back(f);
+    if ((positions.row(f).transpose() - median).norm() > radius_m) jumps.push_back(f);
   }
   return jumps;
 }
@@ -203,9 +205,7 @@ std::vector<Track> BuildTracks(const std::vector<std::string>& names,
       t.fill[static_cast<std::size_t>(f)] = kind;
     }
     const std::vector<int> jumps =
-        options.outlier_radius_m > 0
-            ? OneOffJumps(t.filled, options.outlier_radius_m, options.outlier_half_window_frames)
-            : std::vector<int>{};
+        OneOffJumps(t.filled, options.outlier_radius_m, options.outlier_half_window_frames);
     for (const int f : jumps) t.filled.row(f).setConstant(nan);
     FillGaps(t.filled, t.fill);
     for (const int f : jumps)

@@ -104,7 +104,8 @@ std::vector<Track> BuildTracks(const std::vector<std::string>& names,
 
 // The frames of `positions` (frames x 3; rows with NaN: no sample) that are one-off jumps: farther
 // than `radius_m` from the per-axis median of the samples within `half_window` frames (itself
-// included, at least three samples). What BuildTracks refuses (TrackOptions::outlier_radius_m).
+// included, at least three samples); none for `radius_m` 0 or less. What BuildTracks refuses
+// (TrackOptions::outlier_radius_m).
 std::vector<int> OneOffJumps(const Eigen::MatrixXd& positions, double radius_m, int half_window);
 
 // Fills the rows of `positions` that hold NaN (frames x 3, a row missing when any of its values
