@@ -118,8 +118,9 @@ Command ImitateCommand() {
             app.add_option("--set", *overrides, "override a config key: key.path=value");
             auto truth = std::make_shared<std::string>();
             app.add_option(
-                "--truth", *truth,
-                "a simulated recording's truth/events.json: score order, grasp and release");
+                   "--truth", *truth,
+                   "a simulated recording's truth/events.json: score order, grasp and release")
+                ->check(CLI::ExistingFile);  // checked before the run, not after it
             app.add_option("--out", o->out, "output folder")->required();
             return [=] {
               if (!names->empty()) o->names = SplitList(*names, ',');

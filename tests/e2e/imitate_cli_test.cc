@@ -268,6 +268,14 @@ TEST_F(ImitateCli, BadInputIsNamed) {
                       Demo(), dir_->string()));
   EXPECT_EQ(r.code, 1);
   EXPECT_THAT(r.err, HasSubstr("'sphere' is not a class"));
+  // A truth file that is not there is named before the run, and nothing is written.
+  r =
+      Run(fmt::format("imitate {0} --detections {0}/truth/labels --data {0}/truth/data.yaml "
+                      "--truth {1}/none.json --out {1}/t",
+                      Demo(), dir_->string()));
+  EXPECT_EQ(r.code, 2);
+  EXPECT_THAT(r.err, HasSubstr("none.json"));
+  EXPECT_FALSE(fs::exists(*dir_ / "t"));
   r =
       Run(fmt::format("imitate {0} --detections {0}/truth/labels --data {0}/truth/data.yaml "
                       "--depth-model {1}/glpn.onnx --out {1}/m",
