@@ -175,13 +175,22 @@ Segmentation Segment(const Trajectory& hand, const std::vector<Trajectory>& obje
         Stills(o, options.stop_radius_m, options.stop_half_window_frames);
     if (options.place_from_first_rest)
       for (const Stop& rest : rests) {
-        if (rest.first <= last_before || rest.last - rest.first + 1 < options.initial_frames ||
+        if (rest.first <= last_before ||
             s.component[static_cast<std::size_t>(rest.first)] != c_last)
           continue;
-        s.final = o.position.middleRows(rest.first, rest.last - rest.first + 1)
-                      .colwise()
-                      .mean()
-                      .transpose();
+        // Only the rest's frames with the hand clear of the piece: a hand that hides the placed
+        // piece holds its box still at the hand's.
+        Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+        int clear = 0;
+        for (int f = rest.first; f <= rest.last; ++f) {
+          if (Seen(hand, f) &&
+              (hand.position.row(f) - o.position.row(f)).norm() <= options.place_clear_m)
+            continue;
+          sum += o.position.row(f).transpose();
+          ++clear;
+        }
+        if (clear < options.initial_frames) continue;
+        s.final = sum / clear;
         break;
       }
     // The piece's own departure: the end of its last rest near the initial position before the
@@ -240,41 +249,62 @@ Segmentation Segment(const Trajectory& hand, const std::vector<Trajectory>& obje
   FindGrasps(hand, first_hand, options, {}, segs);
   if (!stops.empty()) {
     // The release: the stop at the place (see SegmentOptions), with the grasp distances found
-    // from the releases above; then the grasps again between the new releases.
-    for (std::size_t i = 0; i < segs.size(); ++i) {
-      ObjectSegmentation& s = segs[i];
-      const int last_before = last_before_of[i];
-      // Up to the piece's settling; one piece at a time: before the next one leaves its rest.
-      int placed_by = s.settle >= 0 ? s.settle : n - 1;
-      for (const ObjectSegmentation& other : segs)
-        if (other.departure > s.departure) placed_by = std::min(placed_by, other.departure);
-      const int lo = last_before - options.stop_before_frames;
-      const int hi = placed_by + options.stop_after_frames;
-      double best = std::numeric_limits<double>::infinity();
-      const Stop* at = nullptr;
-      for (const Stop& stop : stops) {
-        if (stop.first <= std::max(lo, first_hand) || stop.first > hi) continue;
-        // Not before the piece left its rest: the hand stopped there is the grasp's stop.
-        if (options.place_from_first_rest && s.departure_source == "rest" &&
-            stop.first < s.departure)
-          continue;
-        std::vector<double> mismatch;
-        for (int f = stop.first; f <= stop.last; ++f)
-          mismatch.push_back(
-              std::abs((hand.position.row(f).transpose() - s.final).norm() - s.grasp_distance_m));
-        const double m = Median(std::move(mismatch));
-        if (m < best) {
-          best = m;
-          at = &stop;
+    // from the releases above; then the grasps again between the new releases. The grasp
+    // distances depend on the releases before them (a release found late narrows the next
+    // piece's grasp search), so this repeats, from the same releases, with the new grasps'
+    // distances until no release changes (at most `release_rounds` times).
+    struct Release {
+      int frame;
+      bool from_hand;
+      std::string source;
+    };
+    std::vector<Release> before;
+    for (const ObjectSegmentation& s : segs)
+      before.push_back({s.release, s.release_from_hand, s.release_source});
+    for (int round = 0; round < options.release_rounds; ++round) {
+      std::vector<int> previous;
+      for (std::size_t i = 0; i < segs.size(); ++i) {
+        ObjectSegmentation& s = segs[i];
+        previous.push_back(s.release);
+        s.release = before[i].frame;
+        s.release_from_hand = before[i].from_hand;
+        s.release_source = before[i].source;
+        const int last_before = last_before_of[i];
+        // Up to the piece's settling; one piece at a time: before the next one leaves its rest.
+        int placed_by = s.settle >= 0 ? s.settle : n - 1;
+        for (const ObjectSegmentation& other : segs)
+          if (other.departure > s.departure) placed_by = std::min(placed_by, other.departure);
+        const int lo = last_before - options.stop_before_frames;
+        const int hi = placed_by + options.stop_after_frames;
+        double best = std::numeric_limits<double>::infinity();
+        const Stop* at = nullptr;
+        for (const Stop& stop : stops) {
+          if (stop.first <= std::max(lo, first_hand) || stop.first > hi) continue;
+          // Not before the piece left its rest: the hand stopped there is the grasp's stop.
+          if (options.place_from_first_rest && s.departure_source == "rest" &&
+              stop.first < s.departure)
+            continue;
+          std::vector<double> mismatch;
+          for (int f = stop.first; f <= stop.last; ++f)
+            mismatch.push_back(
+                std::abs((hand.position.row(f).transpose() - s.final).norm() - s.grasp_distance_m));
+          const double m = Median(std::move(mismatch));
+          if (m < best) {
+            best = m;
+            at = &stop;
+          }
+        }
+        if (at != nullptr && best <= options.stop_match_m) {
+          s.release = at->first;
+          s.release_from_hand = true;
+          s.release_source = "hand_stop";
         }
       }
-      if (at != nullptr && best <= options.stop_match_m) {
-        s.release = at->first;
-        s.release_from_hand = true;
-        s.release_source = "hand_stop";
-      }
+      FindGrasps(hand, first_hand, options, stops, segs);
+      bool changed = false;
+      for (std::size_t i = 0; i < segs.size(); ++i) changed |= segs[i].release != previous[i];
+      if (!changed && round > 0) break;
     }
-    FindGrasps(hand, first_hand, options, stops, segs);
   }
   // The grasp against the piece's own departure (see SegmentOptions).
   for (ObjectSegmentation& s : segs) {

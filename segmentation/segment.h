@@ -93,12 +93,20 @@ struct SegmentOptions {
   int grasp_agree_frames = 6;
   // The piece's place (`final`): off, the mean of its last `initial_frames` positions (a
   // neighbour placed later can move a piece's box); on, the mean of its first rest after the pick
-  // (a run of at least `initial_frames` still positions, as for the departure, in the post-place
-  // component), falling back to the last frames, and a hand stop that starts before the piece's
-  // departure (a rest) is not its release (it is the grasp's stop). Off by default: where the
-  // hand hides the placed piece while it stays, the first rest is the hand's box
-  // (Segment.TheHandsStopsMarkGraspAndRelease fails with it on); docs/imitation.md.
-  bool place_from_first_rest = false;
+  // (a run of still positions, as for the departure, in the post-place component, with at least
+  // `initial_frames` frames where the hand is unseen or more than `place_clear_m` from the
+  // piece's track: a hand that hides the placed piece holds its box still at the hand's; the
+  // mean of those frames), falling back to the last frames, and a hand stop that starts before
+  // the piece's departure (a rest) is not its release (it is the grasp's stop). On by default
+  // (docs/imitation.md: side 3's order right again, no other recording worse).
+  bool place_from_first_rest = true;
+  double place_clear_m = 0.10;
+  // The releases from the hand's stops match the grasp distances, found between the releases
+  // before them; a late release found without the stops narrows the next piece's grasp search
+  // (side 3: the octagon's nearest approach taken 0.30 m off). The stops' releases and the grasps
+  // are found again from the new grasps, up to this many times, until no release changes; 1:
+  // once.
+  int release_rounds = 3;
 };
 
 // The frame counts of SegmentOptions are for 30 FPS: the same options at `fps` (each count

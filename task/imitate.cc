@@ -90,6 +90,7 @@ void ReadEventRules(ConfigNode& n, ImitateConfig* config) {
     r.Read("hand_tolerance_m", &c.segment.hand_tolerance_m, Range::Positive());
     r.Read("pick_radius_m", &c.segment.pick_radius_m, Range::Positive());
     r.Read("place_from_first_rest", &c.segment.place_from_first_rest);
+    r.Read("place_clear_m", &c.segment.place_clear_m, Range::NonNegative());
     r.Finish();
   }
   {
@@ -107,6 +108,7 @@ void ReadEventRules(ConfigNode& n, ImitateConfig* config) {
     h.Read("before_frames", &c.segment.stop_before_frames, Range::Closed(0, 100000));
     h.Read("after_frames", &c.segment.stop_after_frames, Range::Closed(0, 100000));
     h.Read("match_m", &c.segment.stop_match_m, Range::Positive());
+    h.Read("rounds", &c.segment.release_rounds, Range::Closed(1, 100));
     h.Read("settle_tolerance_m", &c.segment.settle_tolerance_m, Range::Positive());
     h.Finish();
   }

@@ -250,26 +250,41 @@ PausedScenario Paused(bool hover_over_place, bool hide_place) {
 TEST(Segment, TheHandsStopsMarkGraspAndRelease) {
   for (const bool hover : {false, true}) {
     for (const bool hide : {false, true}) {
-      SCOPED_TRACE(::testing::Message() << "hover " << hover << " hide " << hide);
-      const PausedScenario s = Paused(hover, hide);
-      const Segmentation seg = Segment(s.hand, {s.piece});
-      const ObjectSegmentation& o = seg.objects[0];
-      EXPECT_EQ(o.grasp_source, "hand_stop");
-      EXPECT_EQ(o.release_source, "hand_stop");
-      EXPECT_NEAR(o.grasp, 85, 2);
-      EXPECT_NEAR(o.release, 160, 2);
-      // The hover over the place, the hidden place and the pause after the lift are not taken.
-      if (hide) {
-        EXPECT_GT(o.settle, 180);
+      for (const bool first_rest : {false, true}) {
+        SCOPED_TRACE(::testing::Message()
+                     << "hover " << hover << " hide " << hide << " first rest " << first_rest);
+        const PausedScenario s = Paused(hover, hide);
+        SegmentOptions options;
+        options.place_from_first_rest = first_rest;
+        const Segmentation seg = Segment(s.hand, {s.piece}, options);
+        const ObjectSegmentation& o = seg.objects[0];
+        EXPECT_EQ(o.grasp_source, "hand_stop");
+        EXPECT_EQ(o.release_source, "hand_stop");
+        EXPECT_NEAR(o.grasp, 85, 2);
+        EXPECT_NEAR(o.release, 160, 2);
+        // The hover over the place, the hidden place and the pause after the lift are not taken.
+        if (hide) {
+          EXPECT_GT(o.settle, 180);
+        }
+        // The place is the piece's, not the box the hiding hand holds still (frames 160-170).
+        EXPECT_LT((o.final - Eigen::Vector3d(0.3, 0.05, 0.0)).norm(), 0.01);
+        // Without the stops the mixture and the hand's approach rules decide.
+        SegmentOptions off = options;
+        off.hand_stops = false;
+        const ObjectSegmentation plain = Segment(s.hand, {s.piece}, off).objects[0];
+        EXPECT_NE(plain.release_source, "hand_stop");
+        EXPECT_NE(plain.grasp_source, "hand_stop");
       }
-      // Without the stops the mixture and the hand's approach rules decide.
-      SegmentOptions off;
-      off.hand_stops = false;
-      const ObjectSegmentation plain = Segment(s.hand, {s.piece}, off).objects[0];
-      EXPECT_NE(plain.release_source, "hand_stop");
-      EXPECT_NE(plain.grasp_source, "hand_stop");
     }
   }
+  // Every frame of the first rest counted (place_clear_m 0): the hidden place is the hand's box,
+  // 6 cm above the piece, and the release is lost.
+  SegmentOptions all;
+  all.place_from_first_rest = true;
+  all.place_clear_m = 0;
+  const PausedScenario hidden = Paused(false, true);
+  const ObjectSegmentation o = Segment(hidden.hand, {hidden.piece}, all).objects[0];
+  EXPECT_GT((o.final - Eigen::Vector3d(0.3, 0.05, 0.0)).norm(), 0.04);
 }
 
 TEST(Segment, ThePlaceIsWhereThePieceFirstRestsAfterThePick) {
@@ -287,8 +302,75 @@ TEST(Segment, ThePlaceIsWhereThePieceFirstRestsAfterThePick) {
   EXPECT_EQ(o.release_source, "hand_stop");
   EXPECT_NEAR(o.release, 160, 2);
   EXPECT_NEAR(o.grasp, 85, 2);
-  const ObjectSegmentation last = Segment(s.hand, {s.piece}).objects[0];
+  SegmentOptions off;
+  off.place_from_first_rest = false;
+  const ObjectSegmentation last = Segment(s.hand, {s.piece}, off).objects[0];
   EXPECT_LT((last.final.transpose() - (b + shift)).norm(), 1e-3);
+}
+
+TEST(Segment, ALateReleaseFoundWithoutTheStopsDoesNotHideTheNextGrasp) {
+  // Two pieces, each picked and placed as in Paused: the cuboid (grasp 85, release 160), then the
+  // star (grasp 245, release 310). The cuboid's box reads where it was carried, halfway and 12 cm
+  // up, from frame 130 to 270 (a hidden piece's depth), so before the hand's stops its release
+  // is found at 270 or later, after the star's grasp, and whichever piece comes second in that
+  // release order has its grasp searched between the two late releases, far from the piece: the
+  // stops' pass cannot match that piece's stop to its grasp distance. Found again from the grasps
+  // between the new releases, both releases are the hand's stops.
+  const Eigen::Vector3d grip(0.03, 0.0, 0.08), up(0, 0, 0.12);
+  const Eigen::Vector3d a(0.0, 0.0, 0.0), b(0.3, 0.05, 0.0);
+  const Eigen::Vector3d c(0.0, 0.25, 0.0), d(0.3, 0.30, 0.0);
+  const std::vector<Waypoint> w = {{0, a + grip + Eigen::Vector3d(-0.4, 0, 0.3)},
+                                   {50, a + grip + up},
+                                   {70, a + grip},
+                                   {85, a + grip},
+                                   {100, a + grip + up},
+                                   {140, b + grip + up},
+                                   {160, b + grip},
+                                   {170, b + grip},
+                                   {185, b + grip + up},
+                                   {215, c + grip + up},
+                                   {230, c + grip},
+                                   {245, c + grip},
+                                   {260, c + grip + up},
+                                   {290, d + grip + up},
+                                   {310, d + grip},
+                                   {320, d + grip},
+                                   {335, d + grip + up},
+                                   {380, d + grip + Eigen::Vector3d(0.4, 0, 0.3)}};
+  const int n = 420;
+  Trajectory hand{"hand", MinimumJerk(w, n), {}};
+  Trajectory cuboid{"cuboid", Eigen::MatrixXd(n, 3), {}}, star{"star", Eigen::MatrixXd(n, 3), {}};
+  Rng rng(3);
+  const auto noise = [&]() -> Eigen::Vector3d {
+    return 0.001 * Eigen::Vector3d(rng.Normal(), rng.Normal(), rng.Normal());
+  };
+  for (int f = 0; f < n; ++f) {
+    const Eigen::Vector3d held = hand.position.row(f).transpose() - grip;
+    Eigen::Vector3d p = f < 85 ? a : f < 160 ? held : b;
+    if (f >= 130 && f < 270)
+      p = 0.5 * (a + b) + up + 15 * noise();  // the carry's reading, jittering: no rest
+    cuboid.position.row(f) = (p + noise()).transpose();
+    const Eigen::Vector3d q = f < 245 ? c : f < 310 ? held : d;
+    star.position.row(f) = (q + noise()).transpose();
+  }
+  SegmentOptions once;
+  once.release_rounds = 1;
+  const Segmentation one = Segment(hand, {cuboid, star}, once);
+  const Segmentation rounds = Segment(hand, {cuboid, star});
+  ASSERT_EQ(rounds.objects.size(), 2u);
+  ASSERT_EQ(rounds.objects[1].name, "star");
+  EXPECT_GE(rounds.objects[0].release_mixture, 270);
+  const int grasps[] = {85, 245}, releases[] = {160, 310};
+  for (int i = 0; i < 2; ++i) {
+    const ObjectSegmentation& o = rounds.objects[static_cast<std::size_t>(i)];
+    EXPECT_EQ(o.release_source, "hand_stop") << o.name;
+    EXPECT_NEAR(o.release, releases[i], 2) << o.name;
+    EXPECT_NEAR(o.grasp, grasps[i], 2) << o.name;
+    EXPECT_NEAR(o.grasp_distance_m, grip.norm(), 0.01) << o.name;
+  }
+  // Once only, one of the two grasp searches was narrowed by the other piece's late release.
+  EXPECT_TRUE(one.objects[0].release_source != "hand_stop" ||
+              one.objects[1].release_source != "hand_stop");
 }
 
 TEST(Segment, TheStopAtThePlaceIsSearchedUntilThePieceSettles) {

@@ -212,11 +212,13 @@ TEST(TablePlane, ApproachIsUpInTheWorldFromEveryCameraPreset) {
   }
 }
 
-// The perception rules' keys reach the options; a bad value is named.
-TEST(ImitateConfig, OutlierAndGateKeysReachTheirOptions) {
+// The perception and place rules' keys reach the options; a bad value is named.
+TEST(ImitateConfig, RuleKeysReachTheirOptions) {
   auto doc = ConfigDocument::LoadString(
       "imitate:\n  outliers: {radius_m: 0.08, half_window_frames: 3}\n"
-      "  gate: {prefer_confident: false}\n",
+      "  gate: {prefer_confident: false}\n"
+      "  release: {place_from_first_rest: false, place_clear_m: 0.12}\n"
+      "  hand_stops: {rounds: 1}\n",
       "imitate.yaml");
   auto root = doc.Root();
   const ImitateConfig c = ReadImitateConfig(root);
@@ -224,6 +226,9 @@ TEST(ImitateConfig, OutlierAndGateKeysReachTheirOptions) {
   EXPECT_EQ(c.tracks.outlier_radius_m, 0.08);
   EXPECT_EQ(c.tracks.outlier_half_window_frames, 3);
   EXPECT_FALSE(c.gate.prefer_confident);
+  EXPECT_FALSE(c.segment.place_from_first_rest);
+  EXPECT_EQ(c.segment.place_clear_m, 0.12);
+  EXPECT_EQ(c.segment.release_rounds, 1);
   const ImitateConfig d = [] {
     auto empty = ConfigDocument::LoadString("imitate: {}\n", "imitate.yaml");
     auto r = empty.Root();
@@ -231,12 +236,20 @@ TEST(ImitateConfig, OutlierAndGateKeysReachTheirOptions) {
   }();
   EXPECT_EQ(d.tracks.outlier_radius_m, 0.05);
   EXPECT_TRUE(d.gate.prefer_confident);
-  auto bad =
-      ConfigDocument::LoadString("imitate:\n  outliers: {half_window_frames: 0}\n", "imitate.yaml");
-  auto br = bad.Root();
-  ReadImitateConfig(br);
-  EXPECT_THAT([&] { bad.ThrowIfErrors(); },
-              ::testing::ThrowsMessage<ConfigError>(::testing::HasSubstr("half_window_frames")));
+  EXPECT_TRUE(d.segment.place_from_first_rest);
+  EXPECT_EQ(d.segment.place_clear_m, 0.10);
+  EXPECT_EQ(d.segment.release_rounds, 3);
+  const std::pair<const char*, const char*> bads[] = {
+      {"imitate:\n  outliers: {half_window_frames: 0}\n", "half_window_frames"},
+      {"imitate:\n  release: {place_clear_m: -0.1}\n", "place_clear_m"},
+      {"imitate:\n  hand_stops: {rounds: 0}\n", "rounds"}};
+  for (const auto& [text, key] : bads) {
+    auto bad = ConfigDocument::LoadString(text, "imitate.yaml");
+    auto br = bad.Root();
+    ReadImitateConfig(br);
+    EXPECT_THAT([&] { bad.ThrowIfErrors(); },
+                ::testing::ThrowsMessage<ConfigError>(::testing::HasSubstr(key)));
+  }
 }
 
 // A four-piece demonstration at 320 x 180 with truth labels as the detections.
