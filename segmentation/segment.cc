@@ -253,14 +253,34 @@ Segmentation Segment(const Trajectory& hand, const std::vector<Trajectory>& obje
     // distances depend on the releases before them (a release found late narrows the next
     // piece's grasp search), so this repeats, from the same releases, with the new grasps'
     // distances until no release changes (at most `release_rounds` times).
+    // Per piece, the stops that can be its release (the search window and the departure do not
+    // change between rounds) and the release found before the stops.
     struct Release {
       int frame;
       bool from_hand;
       std::string source;
+      std::vector<const Stop*> candidates;
     };
     std::vector<Release> before;
-    for (const ObjectSegmentation& s : segs)
-      before.push_back({s.release, s.release_from_hand, s.release_source});
+    for (std::size_t i = 0; i < segs.size(); ++i) {
+      const ObjectSegmentation& s = segs[i];
+      // Up to the piece's settling; one piece at a time: before the next one leaves its rest.
+      int placed_by = s.settle >= 0 ? s.settle : n - 1;
+      for (const ObjectSegmentation& other : segs)
+        if (other.departure > s.departure) placed_by = std::min(placed_by, other.departure);
+      const int lo = std::max(last_before_of[i] - options.stop_before_frames, first_hand);
+      const int hi = placed_by + options.stop_after_frames;
+      Release r{s.release, s.release_from_hand, s.release_source, {}};
+      for (const Stop& stop : stops) {
+        if (stop.first <= lo || stop.first > hi) continue;
+        // Not before the piece left its rest: the hand stopped there is the grasp's stop.
+        if (options.place_from_first_rest && s.departure_source == "rest" &&
+            stop.first < s.departure)
+          continue;
+        r.candidates.push_back(&stop);
+      }
+      before.push_back(std::move(r));
+    }
     for (int round = 0; round < options.release_rounds; ++round) {
       std::vector<int> previous;
       for (std::size_t i = 0; i < segs.size(); ++i) {
@@ -269,29 +289,17 @@ Segmentation Segment(const Trajectory& hand, const std::vector<Trajectory>& obje
         s.release = before[i].frame;
         s.release_from_hand = before[i].from_hand;
         s.release_source = before[i].source;
-        const int last_before = last_before_of[i];
-        // Up to the piece's settling; one piece at a time: before the next one leaves its rest.
-        int placed_by = s.settle >= 0 ? s.settle : n - 1;
-        for (const ObjectSegmentation& other : segs)
-          if (other.departure > s.departure) placed_by = std::min(placed_by, other.departure);
-        const int lo = last_before - options.stop_before_frames;
-        const int hi = placed_by + options.stop_after_frames;
         double best = std::numeric_limits<double>::infinity();
         const Stop* at = nullptr;
-        for (const Stop& stop : stops) {
-          if (stop.first <= std::max(lo, first_hand) || stop.first > hi) continue;
-          // Not before the piece left its rest: the hand stopped there is the grasp's stop.
-          if (options.place_from_first_rest && s.departure_source == "rest" &&
-              stop.first < s.departure)
-            continue;
+        for (const Stop* stop : before[i].candidates) {
           std::vector<double> mismatch;
-          for (int f = stop.first; f <= stop.last; ++f)
+          for (int f = stop->first; f <= stop->last; ++f)
             mismatch.push_back(
                 std::abs((hand.position.row(f).transpose() - s.final).norm() - s.grasp_distance_m));
           const double m = Median(std::move(mismatch));
           if (m < best) {
             best = m;
-            at = &stop;
+            at = stop;
           }
         }
         if (at != nullptr && best <= options.stop_match_m) {
