@@ -4,6 +4,7 @@
 
 #include <chrono>
 #include <cstdio>
+#include <future>
 #include <sstream>
 
 #include <fmt/format.h>
@@ -204,28 +205,52 @@ GenerateSummary RunGenerate(const ProjectConfig& config, const GenerateOptions& 
   std::vector<int> mine;
   for (int s = options.shard.index; s < options.scenes; s += options.shard.count) mine.push_back(s);
   const bool tty = options.progress && ::isatty(2);
-  int done = 0;
-  for (int scene_index : mine) {
-    if (std::filesystem::exists(train_export::MetaFile(options.out, scene_index))) {
-      ++summary.scenes_skipped;
-      ++done;
-      continue;
-    }
-    // Drop (kept when its file exists with the same config).
-    auto t0 = Clock::now();
+  // The drop of a scene (read back when its file exists with the same config): a thread of its
+  // own runs the next scene's while this one renders and is labelled, since Bullet's drop uses
+  // one core and the encoding after the render another. Each scene's drop depends on its index
+  // alone, so the bytes are the same as one after the other.
+  const auto drop = [&](int scene_index) {
+    const auto t0 = Clock::now();
     const auto scene_file = options.out / "scenes" / SceneFileName(scene_index);
     std::optional<scene::SceneRecord> record = ReadFinishedScene(scene_file, config.hash);
     if (!record) {
       record = DropScene(config, dropper, scene_index);
       WriteFileAtomic(scene_file, scene::SceneToJson(*record));
     }
-    summary.physics_s += SecondsSince(t0);
+    return std::make_pair(std::move(*record), SecondsSince(t0));
+  };
+  const auto is_done = [&](int scene_index) {
+    return std::filesystem::exists(train_export::MetaFile(options.out, scene_index));
+  };
+  // The next scene in `mine` after position `i` that is not done yet.
+  const auto next_to_make = [&](std::size_t i) {
+    for (++i; i < mine.size(); ++i)
+      if (!is_done(mine[i])) return i;
+    return mine.size();
+  };
+  std::future<std::pair<scene::SceneRecord, double>> next_drop;
+  std::size_t next_drop_at = mine.size();
+  int done = 0;
+  for (std::size_t i = 0; i < mine.size(); ++i) {
+    const int scene_index = mine[i];
+    if (i != next_drop_at && is_done(scene_index)) {
+      ++summary.scenes_skipped;
+      ++done;
+      continue;
+    }
+    auto t0 = Clock::now();
+    auto [record, drop_s] = i == next_drop_at ? next_drop.get() : drop(scene_index);
+    summary.physics_wait_s += SecondsSince(t0);
+    summary.physics_s += drop_s;
+    next_drop_at = next_to_make(i);
+    if (next_drop_at < mine.size())
+      next_drop = std::async(std::launch::async, drop, mine[next_drop_at]);
     // Render (a scene folder with scene_gt_info.json is complete).
     const auto bop_dir = options.out / "bop" / SceneFolderName(scene_index);
     RenderRunSummary rs;
     if (!std::filesystem::exists(bop_dir / train_export::bop::kGtInfoFile)) {
       try {
-        renderer.Render(*record, bop_dir, &rs);
+        renderer.Render(record, bop_dir, &rs);
       } catch (const Error& e) {
         throw Error(fmt::format("scene {}: {}", scene_index, e.what()));
       }
@@ -255,10 +280,10 @@ GenerateSummary RunGenerate(const ProjectConfig& config, const GenerateOptions& 
   summary.total_s = SecondsSince(t_start);
   log::Info(
       "generate: shard {}/{}: {} scene(s) made, {} already done, {} images in {:.1f} s "
-      "(physics {:.1f} s, render {:.1f} s, denoise {:.1f} s, masks {:.1f} s, annotate "
-      "{:.1f} s, encode {:.1f} s)",
+      "(physics {:.1f} s, {:.1f} s of it waited for, render {:.1f} s, denoise {:.1f} s, masks "
+      "{:.1f} s, annotate {:.1f} s, encode {:.1f} s)",
       options.shard.index, options.shard.count, summary.scenes_done, summary.scenes_skipped,
-      summary.images, summary.total_s, summary.physics_s,
+      summary.images, summary.total_s, summary.physics_s, summary.physics_wait_s,
       summary.render.render + summary.render.cameras + summary.render.setup, summary.render.denoise,
       summary.render.masks, summary.annotate_s, summary.render.encode);
   if (options.finalize && options.shard.count == 1) {

@@ -45,7 +45,8 @@ struct GenerateSummary {
   int scenes_done = 0;     // made by this run
   int scenes_skipped = 0;  // already finished (resumed run)
   int images = 0;
-  double physics_s = 0;  // plus the render stages in `render`
+  double physics_s = 0;       // the drops (beside the render: the next scene's drop overlaps it)
+  double physics_wait_s = 0;  // of which the main loop waited for (the render stages: `render`)
   double annotate_s = 0;
   double total_s = 0;
   StageTimes render;
