@@ -107,6 +107,11 @@ Command TrainCommand() {
             app.add_option("--lr0", o->lr0, "initial learning rate (sgd/adamw)")
                 ->check(FiniteRange(1e-9, 10))
                 ->capture_default_str();
+            app.add_option("--nbs", o->nbs,
+                           "nominal batch: gradients of batches add up to it before each "
+                           "optimizer step (64 as Ultralytics; at most --batch: a step each batch)")
+                ->check(CLI::Range(1, 4096))
+                ->capture_default_str();
             app.add_option("--val-period", o->val_period,
                            "validate every N-th epoch and the last (1: every epoch)")
                 ->check(CLI::Range(1, 100000))

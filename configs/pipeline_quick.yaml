@@ -1,12 +1,13 @@
 # The whole chain on a 2-core machine in under half an hour (`cad2skill pipeline --config
 # configs/pipeline_quick.yaml --out runs/quick`): a small dataset of the paper's six objects
-# at 320 x 240 (no hand class: the demonstration's hand is tracked from the RGB-D foreground),
-# a short training run, validation on the held-out split, a simulated demonstration from the
-# front at 640 x 360, imitation with the trained detector, and the task planned for new object
-# positions. Paths are relative to this file; docs/pipeline.md.
+# and the proxy hand at 320 x 240, a short training run, validation on the held-out split, a
+# simulated demonstration from the front at 640 x 360, imitation with the trained detector, and
+# the task planned for new object positions. Paths are relative to this file; docs/pipeline.md.
 pipeline:
   objects: paper.yaml        # the CAD objects' config (units, class names, colours)
-  hand: false                # no hand class: imitate.hand is auto (the foreground tracker)
+  hand: true                 # the proxy hand is a class (the demonstration's hand is still
+                             # tracked from the RGB-D foreground: imitate.hand is auto)
+  hand_instances: 1          # one per scene: two hide too many pieces (docs/pipeline.md)
   generate:
     scenes: 240
     views: 5                 # 1,200 images: 960 train, 240 val; more scenes with fewer views
@@ -15,12 +16,14 @@ pipeline:
     height: 240
     renderer: raster         # the EGL rasterizer; pathtrace is the reference and much slower
   train:
-    epochs: 42
-    val_period: 10           # validate epochs 10, 20, 30, 40 and 42: ~7 s each saved for epochs
+    epochs: 40
+    val_period: 10           # validate epochs 10, 20, 30 and 40: ~7 s each saved for epochs
     imgsz: 320
     batch: 16
+    nbs: 16                  # an optimizer step each batch: 4x Ultralytics' (64) steps, +0.04
+                             # mAP50-95 in a run this short (docs/training.md)
     model: n
-    close_mosaic: 5          # the last epochs without mosaic
+    close_mosaic: 10         # the last epochs without mosaic
     weights: auto            # the shipped pretrained weights (assets/models/); none: random
   validate:
     conf: 0.01               # Ultralytics' validation threshold

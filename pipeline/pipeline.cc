@@ -71,6 +71,7 @@ PipelineConfig LoadPipelineConfig(const fs::path& file, const std::vector<std::s
     t.Read("max_batches", &c.train.max_batches, Range::Closed(0, 1 << 30));
     t.Read("close_mosaic", &c.train.close_mosaic, Range::Closed(0, 100000));
     t.Read("val_period", &c.train.val_period, Range::Closed(1, 100000));
+    t.Read("nbs", &c.train.nbs, Range::Closed(1, 4096));
     t.Read("threads", &c.train.threads, Range::Closed(0, 1024));
     t.Read("model", &c.train.model, {"n", "s", "m", "t"});
     t.Read("seed", &c.train.seed);
@@ -294,6 +295,7 @@ StageKeys MakeStageKeys(const PipelineConfig& c, const PipelineOptions& o, const
   if (c.train.angle_gain != 0) train_text += fmt::format(" angle {}", c.train.angle_gain);
   if (c.train.enlarge_small_boxes) train_text += " enlarge small boxes";
   if (c.train.val_period != 1) train_text += fmt::format(" val period {}", c.train.val_period);
+  if (c.train.nbs != 64) train_text += fmt::format(" nbs {}", c.train.nbs);
   k.train = StageKey("train",
                      {k.generate, train_text, start_weights.empty() ? "random weights" : "weights"},
                      weights_files);

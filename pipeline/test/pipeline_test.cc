@@ -116,9 +116,11 @@ namespace {
 // with the hand class none, and asking for both is an error naming the key.
 TEST(PipelineConfig, HandDistractorsFollowTheHandClass) {
   const std::string quick = std::string(CAD2SKILL_SOURCE_DIR) + "/configs/pipeline_quick.yaml";
-  EXPECT_EQ(LoadPipelineConfig(quick, {}).hand_distractors, 1);
-  EXPECT_EQ(LoadPipelineConfig(quick, {"pipeline.hand_distractors=0"}).hand_distractors, 0);
-  EXPECT_EQ(LoadPipelineConfig(quick, {"pipeline.hand=true"}).hand_distractors, 0);
+  EXPECT_EQ(LoadPipelineConfig(quick, {"pipeline.hand=false"}).hand_distractors, 1);
+  EXPECT_EQ(LoadPipelineConfig(quick, {"pipeline.hand=false", "pipeline.hand_distractors=0"})
+                .hand_distractors,
+            0);
+  EXPECT_EQ(LoadPipelineConfig(quick, {}).hand_distractors, 0);  // the preset has the hand class
   try {
     LoadPipelineConfig(quick, {"pipeline.hand=true", "pipeline.hand_distractors=1"});
     FAIL() << "no error";
@@ -145,14 +147,17 @@ TEST(PipelineConfig, UltralyticsLossTermsReachTheTrainStage) {
   }
 }
 
-TEST(PipelineConfig, ValPeriodReachesTheTrainStage) {
+TEST(PipelineConfig, ValPeriodAndNominalBatchReachTheTrainStage) {
   const std::string quick = std::string(CAD2SKILL_SOURCE_DIR) + "/configs/pipeline_quick.yaml";
   EXPECT_EQ(LoadPipelineConfig(quick, {"pipeline.train.val_period=3"}).train.val_period, 3);
-  try {
-    LoadPipelineConfig(quick, {"pipeline.train.val_period=0"});
-    FAIL() << "no error";
-  } catch (const Error& e) {
-    EXPECT_THAT(e.what(), HasSubstr("pipeline.train.val_period"));
+  EXPECT_EQ(LoadPipelineConfig(quick, {"pipeline.train.nbs=16"}).train.nbs, 16);
+  for (const std::string bad : {"pipeline.train.val_period=0", "pipeline.train.nbs=0"}) {
+    try {
+      LoadPipelineConfig(quick, {bad});
+      FAIL() << "no error for " << bad;
+    } catch (const Error& e) {
+      EXPECT_THAT(e.what(), HasSubstr(bad.substr(0, bad.find('='))));
+    }
   }
 }
 
