@@ -2,9 +2,11 @@
 # Trains on one dataset from each start given (pretrained, none, or a checkpoint), scores each
 # exported ONNX with `cad2skill val`, and prints the per-epoch curves side by side (epoch, the
 # training seconds so far, mAP50 and mAP50-95 of each start), for docs/training.md. Same
-# recipe for every start: epochs, image size, batch 16, model n, seed 0.
+# recipe for every start: epochs, image size, batch 16, model n, seed 0, nominal batch NBS (16,
+# the quick preset's: an optimizer step each batch; 64 is Ultralytics').
 #
 #   bench/finetune_curves.sh DATA_YAML OUT_DIR EPOCHS IMGSZ START [START ...]
+#   NBS=64 CLOSE_MOSAIC=6 bench/finetune_curves.sh ...
 set -euo pipefail
 data=$1
 out=$2
@@ -13,12 +15,13 @@ imgsz=$4
 shift 4
 bin=${CAD2SKILL:-build/cad2skill}
 close=${CLOSE_MOSAIC:-$((epochs / 5))}
+nbs=${NBS:-16}
 mkdir -p "$out"
 for start in "$@"; do
   tag=$(basename "$start" .pt)
   t1=$(date +%s)
   "$bin" train --data "$data" --weights "$start" --epochs "$epochs" --imgsz "$imgsz" --batch 16 \
-    --model n --close-mosaic "$close" --seed 0 --out "$out/run_$tag" 2> "$out/train_$tag.log"
+    --model n --close-mosaic "$close" --nbs "$nbs" --seed 0 --out "$out/run_$tag" 2> "$out/train_$tag.log"
   t2=$(date +%s)
   "$bin" val --model "$out/run_$tag/best.onnx" --data "$data" --split val --out "$out/val_$tag" \
     > "$out/val_$tag.txt"

@@ -7,7 +7,8 @@ pipeline:
   objects: paper.yaml        # the CAD objects' config (units, class names, colours)
   hand: true                 # the proxy hand is a class (the demonstration's hand is still
                              # tracked from the RGB-D foreground: imitate.hand is auto)
-  hand_instances: 1          # one per scene: two hide too many pieces (docs/pipeline.md)
+  hand_instances: 1          # one per scene: two hide too many pieces (docs/pipeline.md); its
+                             # skin drawn as the demonstration's, a sleeve piece beside it
   generate:
     scenes: 240
     views: 5                 # 1,200 images: 960 train, 240 val; more scenes with fewer views

@@ -52,6 +52,8 @@ PipelineConfig LoadPipelineConfig(const fs::path& file, const std::vector<std::s
     p.Fail("hand_distractors",
            "the hand is a class (pipeline.hand: true): it cannot also be a distractor");
   if (c.hand_distractors < 0) c.hand_distractors = c.hand ? 0 : 1;
+  p.Read("sleeve_distractors", &c.sleeve_distractors, Range::Closed(0, 20));
+  if (c.sleeve_distractors < 0) c.sleeve_distractors = c.hand ? 1 : c.hand_distractors;
   {
     auto g = p.Map("generate");
     g.Read("scenes", &c.generate.scenes, Range::Closed(1, 1000000));
@@ -141,7 +143,7 @@ std::string Join(const std::vector<std::string>& v) {
 }
 
 // The dataset's project config: the CAD objects (`objects`, as loaded for the stage keys) plus,
-// when asked, the proxy hand as a class.
+// when asked, the proxy hand as a class and the hand and its sleeve as distractors.
 dataset::ProjectConfig DatasetConfig(dataset::ProjectConfig project,
                                      const demo::DemoConfig& demo_config, const PipelineConfig& c,
                                      const fs::path& dataset_dir) {
@@ -153,50 +155,70 @@ dataset::ProjectConfig DatasetConfig(dataset::ProjectConfig project,
     spec.name = "hand";
     spec.mesh = hand;
     spec.load.unit = assets::Unit::kMetre;
-    spec.color = demo_config.hand.color;
+    // The skin between the demonstration's light and dark tones, drawn per instance (one tone
+    // alone made the detector call a darker hand a piece of the same hue).
+    spec.color = {demo::kSkinLight[0], demo::kSkinLight[1], demo::kSkinLight[2]};
+    spec.color_to =
+        std::array<double, 3>{demo::kSkinDark[0], demo::kSkinDark[1], demo::kSkinDark[2]};
     spec.instances = Distribution::Constant(c.hand_instances);
     project.scene.objects.push_back(spec);
     project.resolved_yaml += fmt::format(
-        "# + pipeline: object 'hand' (the demonstration's proxy hand, {} per scene, "
-        "colour {:.3f} {:.3f} {:.3f})\n",
-        c.hand_instances, spec.color[0], spec.color[1], spec.color[2]);
+        "# + pipeline: object 'hand' (the demonstration's proxy hand, {} per scene, skin from "
+        "{:.3f} {:.3f} {:.3f} to {:.3f} {:.3f} {:.3f})\n",
+        c.hand_instances, demo::kSkinLight[0], demo::kSkinLight[1], demo::kSkinLight[2],
+        demo::kSkinDark[0], demo::kSkinDark[1], demo::kSkinDark[2]);
     project.hash = HashHex(project.resolved_yaml);
   }
+  // The hand the demonstration shows, as background: the hand and its sleeved forearm (a shorter
+  // piece of it: a whole arm would not fit the views), in the colour ranges the demonstration
+  // draws from (demo::DrawHandColors).
+  scene::ObjectSpec h;
+  h.name = "hand_distractor";
+  h.mesh = dataset_dir / "cad" / "hand_distractor.obj";
+  h.load.unit = assets::Unit::kMetre;
+  h.color = {demo::kSkinLight[0], demo::kSkinLight[1], demo::kSkinLight[2]};
+  h.color_to = std::array<double, 3>{demo::kSkinDark[0], demo::kSkinDark[1], demo::kSkinDark[2]};
+  h.instances = Distribution::Constant(c.hand_distractors);
+  h.distractor = true;
+  scene::ObjectSpec a = h;
+  a.name = "sleeve_distractor";
+  a.mesh = dataset_dir / "cad" / "sleeve_distractor.obj";
+  // Any hue: the range's ends are red at the sleeves' highest saturation and value and at their
+  // lowest; the hue is drawn per instance.
+  const Eigen::Vector3d bright = HsvToRgb(0, demo::kSleeveSaturation[1], demo::kSleeveValue[1]);
+  const Eigen::Vector3d dull = HsvToRgb(0, demo::kSleeveSaturation[0], demo::kSleeveValue[0]);
+  a.color = {bright[0], bright[1], bright[2]};
+  a.color_to = std::array<double, 3>{dull[0], dull[1], dull[2]};
+  a.random_hue = true;
+  a.instances = Distribution::Constant(c.sleeve_distractors);
+  if (c.hand_distractors > 0 || c.sleeve_distractors > 0)
+    fs::create_directories(dataset_dir / "cad");
   if (c.hand_distractors > 0) {
-    // The hand the demonstration shows, as background: the hand and its sleeved forearm (a
-    // shorter piece of it: a whole arm would not fit the views), in the colour ranges the
-    // demonstration draws from (demo::DrawHandColors).
-    const fs::path hand = dataset_dir / "cad" / "hand_distractor.obj";
-    const fs::path sleeve = dataset_dir / "cad" / "sleeve_distractor.obj";
-    fs::create_directories(hand.parent_path());
-    assets::WriteObj(demo::MakeHandMesh(), hand);
-    assets::WriteObj(demo::MakeForearmMesh(0.3, demo_config.hand.forearm_width_m, 0.0), sleeve);
-    scene::ObjectSpec h;
-    h.name = "hand_distractor";
-    h.mesh = hand;
-    h.load.unit = assets::Unit::kMetre;
-    h.color = {demo::kSkinLight[0], demo::kSkinLight[1], demo::kSkinLight[2]};
-    h.color_to = std::array<double, 3>{demo::kSkinDark[0], demo::kSkinDark[1], demo::kSkinDark[2]};
-    h.instances = Distribution::Constant(c.hand_distractors);
-    h.distractor = true;
-    scene::ObjectSpec a = h;
-    a.name = "sleeve_distractor";
-    a.mesh = sleeve;
-    // Any hue: the range's ends are red at the sleeves' highest saturation and value and at
-    // their lowest; the hue is drawn per instance.
-    const Eigen::Vector3d bright = HsvToRgb(0, demo::kSleeveSaturation[1], demo::kSleeveValue[1]);
-    const Eigen::Vector3d dull = HsvToRgb(0, demo::kSleeveSaturation[0], demo::kSleeveValue[0]);
-    a.color = {bright[0], bright[1], bright[2]};
-    a.color_to = std::array<double, 3>{dull[0], dull[1], dull[2]};
-    a.random_hue = true;
+    assets::WriteObj(demo::MakeHandMesh(), h.mesh);
     project.scene.objects.push_back(h);
+  }
+  if (c.sleeve_distractors > 0) {
+    assets::WriteObj(demo::MakeForearmMesh(0.3, demo_config.hand.forearm_width_m, 0.0), a.mesh);
     project.scene.objects.push_back(a);
+  }
+  if (c.hand_distractors > 0 && c.hand_distractors == c.sleeve_distractors) {
     project.resolved_yaml += fmt::format(
         "# + pipeline: distractors 'hand_distractor' and 'sleeve_distractor' (the proxy hand and a "
         "0.3 m sleeved forearm, {} of each per scene, no class)\n",
         c.hand_distractors);
-    project.hash = HashHex(project.resolved_yaml);
+  } else {
+    if (c.hand_distractors > 0)
+      project.resolved_yaml += fmt::format(
+          "# + pipeline: distractor 'hand_distractor' (the proxy hand, {} per scene, no class)\n",
+          c.hand_distractors);
+    if (c.sleeve_distractors > 0)
+      project.resolved_yaml += fmt::format(
+          "# + pipeline: distractor 'sleeve_distractor' (a 0.3 m sleeved forearm, {} per scene, "
+          "no class)\n",
+          c.sleeve_distractors);
   }
+  if (c.hand_distractors > 0 || c.sleeve_distractors > 0)
+    project.hash = HashHex(project.resolved_yaml);
   return project;
 }
 
@@ -277,11 +299,18 @@ StageKeys MakeStageKeys(const PipelineConfig& c, const PipelineOptions& o, const
   StageKeys k;
   std::vector<fs::path> meshes;
   for (const auto& object : objects.scene.objects) meshes.push_back(object.mesh);
+  // The sleeves' count is in the key only where it differs from the hands' (the keys of runs
+  // made before the sleeves had a count of their own stay the same).
+  std::string distractors = "no distractors";
+  if (c.hand_distractors > 0 || c.sleeve_distractors > 0) {
+    distractors = fmt::format("hand distractors {} {}", c.hand_distractors, demo_hash);
+    if (c.sleeve_distractors != c.hand_distractors)
+      distractors += fmt::format(" sleeves {}", c.sleeve_distractors);
+  }
   k.generate = StageKey(
       "generate",
       {objects.hash, c.hand ? fmt::format("hand {} {}", c.hand_instances, demo_hash) : "no hand",
-       c.hand_distractors > 0 ? fmt::format("hand distractors {} {}", c.hand_distractors, demo_hash)
-                              : "no distractors",
+       distractors,
        fmt::format("{} {} {} {} {} {}", c.generate.scenes, c.generate.render.views,
                    c.generate.render.width, c.generate.render.height, c.generate.render.spp,
                    c.generate.render.renderer)},

@@ -35,6 +35,10 @@ struct PipelineConfig {
   // many of each per scene (skin and sleeve colours drawn as the demonstration draws them), so
   // the detector sees the hand it will meet as background; -1: 1 without `hand`, else 0.
   int hand_distractors = -1;
+  // The sleeved forearm's piece alone, as an unlabelled distractor, this many per scene: the
+  // demonstration's hand comes with one, labelled or not; -1: `hand_distractors` without
+  // `hand`, else 1.
+  int sleeve_distractors = -1;
 
   // The generate stage's options as `generate` takes them (the run sets `out` and `progress`).
   dataset::GenerateOptions generate = [] {

@@ -121,6 +121,18 @@ TEST(PipelineConfig, HandDistractorsFollowTheHandClass) {
                 .hand_distractors,
             0);
   EXPECT_EQ(LoadPipelineConfig(quick, {}).hand_distractors, 0);  // the preset has the hand class
+  // The sleeve: one with the hand class, as many as the hands without it, or as asked.
+  EXPECT_EQ(LoadPipelineConfig(quick, {}).sleeve_distractors, 1);
+  EXPECT_EQ(LoadPipelineConfig(quick, {"pipeline.hand=false", "pipeline.hand_distractors=3"})
+                .sleeve_distractors,
+            3);
+  EXPECT_EQ(LoadPipelineConfig(quick, {"pipeline.sleeve_distractors=0"}).sleeve_distractors, 0);
+  try {
+    LoadPipelineConfig(quick, {"pipeline.sleeve_distractors=-1"});
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("pipeline.sleeve_distractors"));
+  }
   try {
     LoadPipelineConfig(quick, {"pipeline.hand=true", "pipeline.hand_distractors=1"});
     FAIL() << "no error";

@@ -100,7 +100,14 @@ TEST_F(PipelineCli, QuickPipelineAtTestSizeEndToEndThenSkippedThenPartly) {
         "imitate/task.json", "imitate/detection_rates.json", "imitate/evaluation.json",
         "plan/waypoints.csv", "plan/program.script", "report/index.html", "report/summary.md"})
     EXPECT_TRUE(fs::exists(run / file)) << file;
-  EXPECT_THAT(ReadFile(run / "dataset" / "data.yaml"), HasSubstr("hand"));
+  EXPECT_THAT(ReadFile(run / "dataset" / "data.yaml"), HasSubstr("  6: hand\n"));
+  // With the hand as a class: its skin drawn per instance as the demonstration draws it, and the
+  // sleeved forearm, unlabelled, beside it; no hand distractor.
+  const std::string scene = ReadFile(run / "dataset" / "scenes" / "scene_0000.json");
+  EXPECT_THAT(scene, HasSubstr("\"class\": \"sleeve_distractor\""));
+  EXPECT_THAT(scene, ::testing::Not(HasSubstr("hand_distractor")));
+  EXPECT_THAT(ReadFile(run / "dataset" / "config.resolved.yaml"),
+              HasSubstr("per scene, skin from 0.800 0.560 0.450 to 0.100 0.050 0.030)"));
   const std::string md = ReadFile(run / "report" / "summary.md");
   EXPECT_THAT(md, HasSubstr("| class | images | instances | P | R | mAP50 | mAP50-95 |"));
   EXPECT_THAT(md, HasSubstr("Task order found: cuboid, star, parallelogram, octagon."));
