@@ -2,11 +2,11 @@
 # Trains on one dataset from each start given (pretrained, none, or a checkpoint), scores each
 # exported ONNX with `cad2skill val`, and prints the per-epoch curves side by side (epoch, the
 # training seconds so far, mAP50 and mAP50-95 of each start), for docs/training.md. Same
-# recipe for every start: epochs, image size, batch 16, model n, seed 0, nominal batch NBS (16,
-# the quick preset's: an optimizer step each batch; 64 is Ultralytics').
+# recipe for every start: epochs, image size, batch 16, model n, seed 0, nominal batch NBS (64,
+# Ultralytics', the numbers in docs/training.md; 16 is the quick preset's: a step each batch).
 #
 #   bench/finetune_curves.sh DATA_YAML OUT_DIR EPOCHS IMGSZ START [START ...]
-#   NBS=64 CLOSE_MOSAIC=6 bench/finetune_curves.sh ...
+#   NBS=16 CLOSE_MOSAIC=6 bench/finetune_curves.sh ...
 set -euo pipefail
 data=$1
 out=$2
@@ -15,7 +15,7 @@ imgsz=$4
 shift 4
 bin=${CAD2SKILL:-build/cad2skill}
 close=${CLOSE_MOSAIC:-$((epochs / 5))}
-nbs=${NBS:-16}
+nbs=${NBS:-64}
 mkdir -p "$out"
 for start in "$@"; do
   tag=$(basename "$start" .pt)

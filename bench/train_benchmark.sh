@@ -7,7 +7,7 @@
 #
 #   bench/train_benchmark.sh [OUT_DIR] [SCENES] [EPOCHS] [IMGSZ]
 # Defaults: out/bench_train, 40 scenes x 25 views at 320x240 (800 train / 200 val), 30 epochs, 320.
-# STARTS="pretrained none" (the default) chooses the starts; SPEED=0 skips bench_train; NBS (16)
+# STARTS="pretrained none" (the default) chooses the starts; SPEED=0 skips bench_train; NBS (64)
 # and CLOSE_MOSAIC (EPOCHS / 5) go to bench/finetune_curves.sh.
 set -euo pipefail
 out=${1:-out/bench_train}
