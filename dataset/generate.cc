@@ -205,9 +205,9 @@ GenerateSummary RunGenerate(const ProjectConfig& config, const GenerateOptions& 
   std::vector<int> mine;
   for (int s = options.shard.index; s < options.scenes; s += options.shard.count) mine.push_back(s);
   const bool tty = options.progress && ::isatty(2);
-  // The drop of a scene (read back when its file exists with the same config): a thread of its
-  // own runs the next scene's while this one renders and is labelled, since Bullet's drop uses
-  // one core and the encoding after the render another. Each scene's drop depends on its index
+  // The drop of a scene (read back when its file exists with the same config). A thread of its
+  // own runs the next scene's while this one renders and is labelled: measured, that takes most
+  // of the drops off the wall clock (docs/dataset.md). Each scene's drop depends on its index
   // alone, so the bytes are the same as one after the other.
   const auto drop = [&](int scene_index) {
     const auto t0 = Clock::now();
@@ -219,32 +219,21 @@ GenerateSummary RunGenerate(const ProjectConfig& config, const GenerateOptions& 
     }
     return std::make_pair(std::move(*record), SecondsSince(t0));
   };
-  const auto is_done = [&](int scene_index) {
-    return std::filesystem::exists(train_export::MetaFile(options.out, scene_index));
-  };
-  // The next scene in `mine` after position `i` that is not done yet.
-  const auto next_to_make = [&](std::size_t i) {
-    for (++i; i < mine.size(); ++i)
-      if (!is_done(mine[i])) return i;
-    return mine.size();
-  };
+  // The scenes left to make: a scene with its meta file is done.
+  std::vector<int> todo;
+  for (int scene_index : mine)
+    if (!std::filesystem::exists(train_export::MetaFile(options.out, scene_index)))
+      todo.push_back(scene_index);
+  summary.scenes_skipped = static_cast<int>(mine.size() - todo.size());
+  int done = summary.scenes_skipped;
   std::future<std::pair<scene::SceneRecord, double>> next_drop;
-  std::size_t next_drop_at = mine.size();
-  int done = 0;
-  for (std::size_t i = 0; i < mine.size(); ++i) {
-    const int scene_index = mine[i];
-    if (i != next_drop_at && is_done(scene_index)) {
-      ++summary.scenes_skipped;
-      ++done;
-      continue;
-    }
+  for (std::size_t i = 0; i < todo.size(); ++i) {
+    const int scene_index = todo[i];
     auto t0 = Clock::now();
-    auto [record, drop_s] = i == next_drop_at ? next_drop.get() : drop(scene_index);
+    auto [record, drop_s] = i == 0 ? drop(scene_index) : next_drop.get();
     summary.physics_wait_s += SecondsSince(t0);
     summary.physics_s += drop_s;
-    next_drop_at = next_to_make(i);
-    if (next_drop_at < mine.size())
-      next_drop = std::async(std::launch::async, drop, mine[next_drop_at]);
+    if (i + 1 < todo.size()) next_drop = std::async(std::launch::async, drop, todo[i + 1]);
     // Render (a scene folder with scene_gt_info.json is complete).
     const auto bop_dir = options.out / "bop" / SceneFolderName(scene_index);
     RenderRunSummary rs;

@@ -142,6 +142,13 @@ std::string Join(const std::vector<std::string>& v) {
   return s;
 }
 
+// The skin between the demonstration's light and dark tones, drawn per instance
+// (demo::DrawHandColors draws from the same range).
+void UseSkinRange(scene::ObjectSpec& spec) {
+  spec.color = {demo::kSkinLight[0], demo::kSkinLight[1], demo::kSkinLight[2]};
+  spec.color_to = std::array<double, 3>{demo::kSkinDark[0], demo::kSkinDark[1], demo::kSkinDark[2]};
+}
+
 // The dataset's project config: the CAD objects (`objects`, as loaded for the stage keys) plus,
 // when asked, the proxy hand as a class and the hand and its sleeve as distractors.
 dataset::ProjectConfig DatasetConfig(dataset::ProjectConfig project,
@@ -155,11 +162,9 @@ dataset::ProjectConfig DatasetConfig(dataset::ProjectConfig project,
     spec.name = "hand";
     spec.mesh = hand;
     spec.load.unit = assets::Unit::kMetre;
-    // The skin between the demonstration's light and dark tones, drawn per instance (one tone
-    // alone made the detector call a darker hand a piece of the same hue).
-    spec.color = {demo::kSkinLight[0], demo::kSkinLight[1], demo::kSkinLight[2]};
-    spec.color_to =
-        std::array<double, 3>{demo::kSkinDark[0], demo::kSkinDark[1], demo::kSkinDark[2]};
+    // The demonstration's skin range: trained on one tone and no sleeve, the detector took the
+    // back of the hand for a piece (docs/imitation.md, D5).
+    UseSkinRange(spec);
     spec.instances = Distribution::Constant(c.hand_instances);
     project.scene.objects.push_back(spec);
     project.resolved_yaml += fmt::format(
@@ -176,8 +181,7 @@ dataset::ProjectConfig DatasetConfig(dataset::ProjectConfig project,
   h.name = "hand_distractor";
   h.mesh = dataset_dir / "cad" / "hand_distractor.obj";
   h.load.unit = assets::Unit::kMetre;
-  h.color = {demo::kSkinLight[0], demo::kSkinLight[1], demo::kSkinLight[2]};
-  h.color_to = std::array<double, 3>{demo::kSkinDark[0], demo::kSkinDark[1], demo::kSkinDark[2]};
+  UseSkinRange(h);
   h.instances = Distribution::Constant(c.hand_distractors);
   h.distractor = true;
   scene::ObjectSpec a = h;
