@@ -286,7 +286,8 @@ Command SegmentCommand() {
               int refused = 0;
               if (csv.fill.empty())
                 for (const int f : trajectory::OneOffJumps(t.position, cfg.tracks.outlier_radius_m,
-                                                           cfg.tracks.outlier_half_window_frames)) {
+                                                           cfg.tracks.outlier_half_window_frames,
+                                                           cfg.tracks.outlier_reach_frames)) {
                   t.position.row(f).setConstant(std::numeric_limits<double>::quiet_NaN());
                   ++refused;
                 }

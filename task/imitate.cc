@@ -50,6 +50,7 @@ void ReadTableAndTracks(ConfigNode& n, ImitateConfig* config) {
     auto j = n.Map("outliers");
     j.Read("radius_m", &c.tracks.outlier_radius_m, Range::Closed(0, 100));
     j.Read("half_window_frames", &c.tracks.outlier_half_window_frames, Range::Closed(1, 1000));
+    j.Read("reach_frames", &c.tracks.outlier_reach_frames, Range::Closed(0, 100000));
     j.Finish();
   }
   {

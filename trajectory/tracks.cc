@@ -54,17 +54,27 @@ double WindowMedianDepth(const Image<float>& depth, double u, double v, int half
   return 0.5 * (lo + hi);
 }
 
-std::vector<int> OneOffJumps(const Eigen::MatrixXd& positions, double radius_m, int half_window) {
+std::vector<int> OneOffJumps(const Eigen::MatrixXd& positions, double radius_m, int half_window,
+                             int reach) {
   const int n = static_cast<int>(positions.rows());
   std::vector<int> jumps;
   if (!(radius_m > 0)) return jumps;  // off
-  std::vector<int> window;            // the frames with a sample within half_window
+  const auto seen = [&](int g) { return positions.row(g).allFinite(); };
+  std::vector<int> window;  // the frames with a sample within half_window
   std::vector<double> axis;
   for (int f = 0; f < n; ++f) {
-    if (!positions.row(f).allFinite()) continue;
+    if (!seen(f)) continue;
     window.clear();
     for (int g = std::max(0, f - half_window); g <= std::min(n - 1, f + half_window); ++g)
-      if (positions.row(g).allFinite()) window.push_back(g);
+      if (seen(g)) window.push_back(g);
+    if (window.size() < 3 && reach > half_window) {
+      // A sample beside a gap: the nearest half_window samples on each side within `reach`.
+      window.assign(1, f);
+      for (int g = f - 1, k = 0; g >= std::max(0, f - reach) && k < half_window; --g)
+        if (seen(g)) window.push_back(g), ++k;
+      for (int g = f + 1, k = 0; g <= std::min(n - 1, f + reach) && k < half_window; ++g)
+        if (seen(g)) window.push_back(g), ++k;
+    }
     if (window.size() < 3) continue;
     Eigen::Vector3d median;
     for (int a = 0; a < 3; ++a) {
@@ -205,7 +215,8 @@ std::vector<Track> BuildTracks(const std::vector<std::string>& names,
       t.fill[static_cast<std::size_t>(f)] = kind;
     }
     const std::vector<int> jumps =
-        OneOffJumps(t.filled, options.outlier_radius_m, options.outlier_half_window_frames);
+        OneOffJumps(t.filled, options.outlier_radius_m, options.outlier_half_window_frames,
+                    options.outlier_reach_frames);
     for (const int f : jumps) t.filled.row(f).setConstant(nan);
     FillGaps(t.filled, t.fill);
     for (const int f : jumps)

@@ -57,8 +57,13 @@ struct TrackOptions {
   // or a depth sample that jumps for a frame or two. The median of a window of a motion that is
   // monotone along each axis is its centre sample, so steady motion keeps every sample (a
   // turnaround moves the median by what the track travels in a frame or two). 0: off.
+  // A sample beside a gap (fewer than three in its window) is judged against the nearest
+  // `outlier_half_window_frames` samples on each side within `outlier_reach_frames` frames: a box
+  // of another thing taken for a frame as the piece disappears under the hand would otherwise be
+  // carried forward through the whole gap. At most `outlier_half_window_frames`: not judged.
   double outlier_radius_m = 0.05;
   int outlier_half_window_frames = 2;
+  int outlier_reach_frames = 30;
 };
 
 struct Track {
@@ -104,9 +109,11 @@ std::vector<Track> BuildTracks(const std::vector<std::string>& names,
 
 // The frames of `positions` (frames x 3; rows with NaN: no sample) that are one-off jumps: farther
 // than `radius_m` from the per-axis median of the samples within `half_window` frames (itself
-// included, at least three samples); none for `radius_m` 0 or less. What BuildTracks refuses
-// (TrackOptions::outlier_radius_m).
-std::vector<int> OneOffJumps(const Eigen::MatrixXd& positions, double radius_m, int half_window);
+// included, at least three samples; where there are fewer, itself and the nearest `half_window`
+// samples on each side within `reach` frames); none for `radius_m` 0 or less. What BuildTracks
+// refuses (TrackOptions::outlier_radius_m, outlier_reach_frames).
+std::vector<int> OneOffJumps(const Eigen::MatrixXd& positions, double radius_m, int half_window,
+                             int reach = 0);
 
 // Fills the rows of `positions` that hold NaN (frames x 3, a row missing when any of its values
 // is): rows before the first complete one take its value (Fill::kBackfilled), later ones the last

@@ -216,8 +216,46 @@ TEST(Tracks, RefusesOneOffJumpsAndKeepsSteadyMotion) {
   sparse.row(6) << 0, 0, 2;
   sparse.row(8) << 0, 0, 1;
   EXPECT_TRUE(OneOffJumps(sparse, 0.05, 2).empty());
+  // Beside the gaps, within a reach of 6 frames: the nearest two samples on each side judge them
+  // (frame 2 against 0, 6 and 8; frame 6 against 0, 2 and 8); within 3 each has one neighbour.
+  EXPECT_EQ(OneOffJumps(sparse, 0.05, 2, 6), (std::vector<int>{2, 6}));
+  EXPECT_TRUE(OneOffJumps(sparse, 0.05, 2, 3).empty());
   sparse.row(4) << 0, 0, 1;  // frames 2, 4, 6 in one window: 2 and 6 are the jumps
   EXPECT_EQ(OneOffJumps(sparse, 0.05, 2), (std::vector<int>{2, 6}));
+}
+
+// A piece at rest whose box, as the hand covers it, is missed for a frame, taken once from
+// something else, then missed for 14 frames: that one box is refused (beside the gaps its own
+// window has two samples) and the rest carried through the gap; without the reach it is measured
+// and carried forward through the whole gap.
+TEST(Tracks, RefusesAJumpBesideAGap) {
+  const CameraIntrinsics cam = Camera();
+  const int n = 40;
+  std::vector<double> t;
+  std::vector<FrameDetections> dets(n);
+  for (int f = 0; f < n; ++f) {
+    t.push_back(f / 30.0);
+    if (f == 19 || (f > 20 && f < 35)) continue;
+    detect::Detection d;
+    d.class_id = 0;
+    d.confidence = 0.9f;
+    d.box.center =
+        f == 20 ? Eigen::Vector2d(900, 500) : Eigen::Vector2d(300 + (f >= 35 ? 5 : 0), 300);
+    d.box.width = d.box.height = 30;
+    dets[static_cast<std::size_t>(f)].push_back(d);
+  }
+  const auto depth_of = [](int) { return Image<float>(1280, 720, 1, 0.8f); };
+  const Track s = BuildTracks({"octagon"}, dets, depth_of, cam, t, {})[0];
+  EXPECT_EQ(s.outlier_frames, 1);
+  EXPECT_EQ(s.fill[20], Fill::kOutlier);
+  EXPECT_EQ(s.fill[25], Fill::kCarriedForward);
+  EXPECT_EQ(s.filled.row(25), s.filled.row(18));
+  TrackOptions near;
+  near.outlier_reach_frames = 2;  // the half window: no reach
+  const Track kept = BuildTracks({"octagon"}, dets, depth_of, cam, t, near)[0];
+  EXPECT_EQ(kept.outlier_frames, 0);
+  EXPECT_EQ(kept.fill[20], Fill::kMeasured);
+  EXPECT_EQ(kept.filled.row(25), kept.filled.row(20));
 }
 
 TEST(FillGaps, CarriesForwardAndBackfillsKnownRows) {
