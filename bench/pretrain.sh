@@ -9,13 +9,16 @@
 #
 #   bench/pretrain.sh [OUT_DIR] [RASTER_SCENES] [TRACED_SCENES] [EPOCHS] [MODELS_DIR]
 # Defaults: out/pretrain, 80 rasterized + 12 path-traced scenes x 25 views, 20 epochs,
-# assets/models (the shipped file is replaced).
+# assets/models (the shipped file is replaced). NBS (the nominal batch, 64) and CLOSE_MOSAIC (3)
+# go to `train` (--nbs, --close-mosaic).
 set -euo pipefail
 out=${1:-out/pretrain}
 raster=${2:-80}
 traced=${3:-12}
 epochs=${4:-20}
 models=${5:-assets/models}
+nbs=${NBS:-64}
+close=${CLOSE_MOSAIC:-3}
 bin=${CAD2SKILL:-build/cad2skill}
 shapes=${MAKE_SHAPES:-build/assets/make_shapes}
 name=yolov8n-obb-shapes
@@ -36,7 +39,7 @@ cat "$out/shapes/objects.yaml" bench/pretrain_scenes.yaml > "$out/shapes/pretrai
 } > "$out/data.yaml"
 t1=$(date +%s)
 "$bin" train --data "$out/data.yaml" --weights none --epochs "$epochs" --imgsz 320 --batch 16 \
-  --model n --close-mosaic 3 --seed 0 --out "$out/run" 2> "$out/train.log"
+  --model n --close-mosaic "$close" --nbs "$nbs" --seed 0 --out "$out/run" 2> "$out/train.log"
 t2=$(date +%s)
 "$bin" val --model "$out/run/best.onnx" --data "$out/data.yaml" --split val --out "$out/val" \
   | tee "$out/val.txt"
@@ -55,13 +58,13 @@ cat > "$models/$name.json" <<JSON
   "model": "n",
   "format": "cad2skill start weights (EMA weights and metadata; train --weights pretrained)",
   "classes": $(sed -n 's/^  [0-9]*: \(.*\)$/"\1"/p' "$out/raster/data.yaml" | paste -sd, | sed 's/^/[/; s/$/]/'),
-  "made_by": "bench/pretrain.sh $out $raster $traced $epochs $models",
+  "made_by": "NBS=$nbs CLOSE_MOSAIC=$close bench/pretrain.sh $out $raster $traced $epochs $models",
   "commands": [
     "$shapes $out/shapes --set pretrain --per-family 2 --seed 1 --instances 1 2 --collision hull",
     "cat $out/shapes/objects.yaml bench/pretrain_scenes.yaml > $out/shapes/pretrain.yaml",
     "$bin generate --config $out/shapes/pretrain.yaml --scenes $raster --views 25 --size 320x240 --renderer raster --out $out/raster",
     "$bin generate --config $out/shapes/pretrain.yaml --set seed=2 --scenes $traced --views 25 --size 320x240 --renderer pathtrace --spp 8 --out $out/pathtrace",
-    "$bin train --data $out/data.yaml --weights none --epochs $epochs --imgsz 320 --batch 16 --model n --close-mosaic 3 --seed 0 --out $out/run",
+    "$bin train --data $out/data.yaml --weights none --epochs $epochs --imgsz 320 --batch 16 --model n --close-mosaic $close --nbs $nbs --seed 0 --out $out/run",
     "$bin export --weights $out/run/weights/best.pt --out $models/$name.pt"
   ],
   "data": {"train_images": $train_images, "val_images": $val_images, "imgsz": 320},
