@@ -62,10 +62,16 @@ Counts GateClass(const std::vector<FrameDetections>& detections, int c, int imag
     const auto& h = (*hand)[static_cast<std::size_t>(g)];
     return h && DistanceToBox(p, *h) <= reach;
   };
+  // Where the track was when the hand last came to it (the start of the hand's current stay
+  // within reach): the piece rests there until the hand carries it.
+  Eigen::Vector2d came_to = centre;
   if (hand && near_hand(order[0], centre)) touched = order[0];
   for (std::size_t i = 1; i < order.size(); ++i) {
     const int f = order[i];
-    if (hand && near_hand(f, centre)) touched = f;
+    if (hand && near_hand(f, centre)) {
+      if (touched != order[i - 1]) came_to = centre;
+      touched = f;
+    }
     std::vector<const detect::Detection*> mine;
     for (const auto& d : detections[static_cast<std::size_t>(f)])
       if (d.class_id == c && d.confidence >= o.floor_confidence) mine.push_back(&d);
@@ -104,11 +110,16 @@ Counts GateClass(const std::vector<FrameDetections>& detections, int c, int imag
     };
     // With the hand: a weak detection in the gate does not hold the track against a confident,
     // confirmed one outside it on the hand's path (a track that slid onto weak detections of
-    // another piece near the hand, while its own piece, hidden by the hand, still rests).
+    // another piece near the hand, while its own piece, hidden by the hand, still rests, or stays
+    // on a still weak box while its piece is placed elsewhere). A track that moves on weak
+    // detections (a carried piece, seen weakly under the fingers) gives way only to one where it
+    // was when the hand came to it, not to a confident false one that the hand passes.
     bool restart = false;
     if (hand && o.confident_overrides_weak && pick && pick->confidence < o.start_confidence) {
       for (const auto* d : mine)
         if (d->confidence >= o.start_confidence && (!restart || d->confidence > pick->confidence) &&
+            (velocity.norm() <= o.static_px_per_frame ||
+             (d->box.center - came_to).norm() <= radius) &&
             on_hand_path(*d) && Confirmed(detections, c, *d, order, i, image_width, o)) {
           pick = d;
           restart = true;

@@ -349,6 +349,37 @@ TEST(Gating, AConfidentDetectionOnTheHandsPathWinsOverAWeakOneInTheGate) {
   EXPECT_EQ(blind[50][0].box.center.x(), 95);
 }
 
+// A piece rests at (50, 100), seen at 0.9; the hand (an 80 px box around it) comes to it at frame
+// 15 and from frame 20 carries it to (150, 100) at 4 px a frame, the piece seen only weakly (0.1)
+// under the fingers, then seen at 0.9 where it is left. A confident false detection of its class
+// (0.5) sits at (120, 60) from frame 30, where the hand passes, outside the track's gate. It is
+// not where the piece rested when the hand came, so the carried piece's weak detections hold the
+// track; the false one would take it if any confident detection on the hand's path could.
+TEST(Gating, ACarriedPiecesWeakDetectionsHoldAgainstAConfidentOneElsewhere) {
+  const int n = 70;
+  std::vector<FrameDetections> dets(n);
+  std::vector<std::optional<OrientedBox>> hand(n);
+  for (int f = 0; f < n; ++f) {
+    const double x = 50 + 4.0 * std::clamp(f - 20, 0, 25);
+    auto& d = dets[static_cast<std::size_t>(f)];
+    d.push_back(Det(x, 100, f < 20 || f > 45 ? 0.9f : 0.1f));
+    if (f >= 30) d.push_back(Det(120, 60, 0.5f));
+    if (f >= 15 && f <= 48) {
+      OrientedBox b;
+      b.center = {x, 100};
+      b.width = b.height = 80;
+      hand[static_cast<std::size_t>(f)] = b;
+    }
+  }
+  GateStats stats;
+  const auto kept = GateDetections(dets, 1, 320, GateOptions{}, &stats, &hand, -1);
+  for (int f = 0; f < n; ++f) {
+    ASSERT_EQ(kept[static_cast<std::size_t>(f)].size(), 1u) << f;
+    EXPECT_EQ(kept[static_cast<std::size_t>(f)][0].box.center.y(), 100) << f;
+  }
+  EXPECT_EQ(stats.restarts[0], 0);
+}
+
 // A piece rests at (50, 100), seen at 0.8 with its box jittering 3 px up and down; a weak
 // detection of its class (0.06) sits steady at (50, 100), nearer the prediction, and from frame 20
 // slides away at 2 px a frame (another piece carried past). The track keeps the confident
