@@ -235,10 +235,11 @@ TEST(Gating, KeepsATrackThroughAGapAndRejectsADistractor) {
   EXPECT_GT(stats.rejected[0], 20);
 }
 
-OrientedBox HandAt(double x, double y) {
+OrientedBox HandAt(double x, double y, double w = 20, double h = 20) {
   OrientedBox b;
   b.center = {x, y};
-  b.width = b.height = 20;
+  b.width = w;
+  b.height = h;
   return b;
 }
 
@@ -323,13 +324,7 @@ TEST(Gating, AConfidentDetectionOnTheHandsPathWinsOverAWeakOneInTheGate) {
     auto& d = dets[static_cast<std::size_t>(f)];
     if (f < 20 || f >= 35) d.push_back(Det(50, 100, 0.9f));
     if (f >= 20 && f <= 60) d.push_back(Det(std::min(95.0, 53.0 + 3.0 * (f - 20)), 100, 0.1f));
-    if (f >= 15 && f <= 60) {
-      OrientedBox b;
-      b.center = {75, 100};
-      b.width = 80;
-      b.height = 40;
-      hand[static_cast<std::size_t>(f)] = b;
-    }
+    if (f >= 15 && f <= 60) hand[static_cast<std::size_t>(f)] = HandAt(75, 100, 80, 40);
   }
   GateStats stats;
   const auto kept = GateDetections(dets, 1, 320, GateOptions{}, &stats, &hand, -1);
@@ -364,12 +359,7 @@ TEST(Gating, ACarriedPiecesWeakDetectionsHoldAgainstAConfidentOneElsewhere) {
     auto& d = dets[static_cast<std::size_t>(f)];
     d.push_back(Det(x, 100, f < 20 || f > 45 ? 0.9f : 0.1f));
     if (f >= 30) d.push_back(Det(120, 60, 0.5f));
-    if (f >= 15 && f <= 48) {
-      OrientedBox b;
-      b.center = {x, 100};
-      b.width = b.height = 80;
-      hand[static_cast<std::size_t>(f)] = b;
-    }
+    if (f >= 15 && f <= 48) hand[static_cast<std::size_t>(f)] = HandAt(x, 100, 80, 80);
   }
   GateStats stats;
   const auto kept = GateDetections(dets, 1, 320, GateOptions{}, &stats, &hand, -1);

@@ -19,6 +19,17 @@ namespace {
 
 CameraIntrinsics Camera() { return {1280, 720, 910.0, 905.0, 641.3, 357.9}; }
 
+// A detection of class 0 at 0.9, its box w x h px centred at (u, v).
+detect::Detection Piece(double u, double v, double w = 30, double h = 30) {
+  detect::Detection d;
+  d.class_id = 0;
+  d.confidence = 0.9f;
+  d.box.center = {u, v};
+  d.box.width = w;
+  d.box.height = h;
+  return d;
+}
+
 TEST(Backprojection, KnownPointsRoundTrip) {
   const CameraIntrinsics cam = Camera();
   for (const Eigen::Vector3d& p :
@@ -80,12 +91,7 @@ TEST(Tracks, FillsAndFlagsMissingDetectionsAndDepth) {
   for (int f = 0; f < n; ++f) {
     t.push_back(f / 30.0);
     if (f == 0 || f == 5 || f == 6) continue;  // missed
-    detect::Detection d;
-    d.class_id = 0;
-    d.confidence = 0.9f;
-    d.box.center = {600.0 + 10 * f, 300.0};
-    d.box.width = 60;
-    d.box.height = 40;
+    const detect::Detection d = Piece(600.0 + 10 * f, 300.0, 60, 40);
     dets[static_cast<std::size_t>(f)].push_back(d);
     detect::Detection weaker = d;  // a second, less confident box of the same class
     weaker.confidence = 0.3f;
@@ -147,12 +153,7 @@ TEST(Tracks, RefusesTheStaticSceneBehindAMovingBox) {
   for (int f = 0; f < n; ++f) {
     t.push_back(f / 30.0);
     u[f] = f < 3 ? 400 : (f < 12 ? 400 + 25.0 * (f - 2) : 625);
-    detect::Detection d;
-    d.class_id = 0;
-    d.confidence = 0.9f;
-    d.box.center = {u[f], 300.0};
-    d.box.width = d.box.height = 30;
-    dets[static_cast<std::size_t>(f)].push_back(d);
+    dets[static_cast<std::size_t>(f)].push_back(Piece(u[f], 300.0));
   }
   const Image<float> table(1280, 720, 1, 0.86f);
   const auto depth_of = [&](int f) {
@@ -184,12 +185,8 @@ TEST(Tracks, RefusesOneOffJumpsAndKeepsSteadyMotion) {
   std::vector<FrameDetections> dets(n);
   for (int f = 0; f < n; ++f) {
     t.push_back(f / 30.0);
-    detect::Detection d;
-    d.class_id = 0;
-    d.confidence = 0.9f;
-    d.box.center = {300.0 + 30.0 * (f <= 20 ? f : 40 - f) + (f == 10 ? 300 : 0), 300.0};
-    d.box.width = d.box.height = 30;
-    dets[static_cast<std::size_t>(f)].push_back(d);
+    dets[static_cast<std::size_t>(f)].push_back(
+        Piece(300.0 + 30.0 * (f <= 20 ? f : 40 - f) + (f == 10 ? 300 : 0), 300.0));
   }
   const auto depth_of = [](int f) {
     return Image<float>(1280, 720, 1, f == 30 || f == 31 ? 1.0f : 0.8f);
@@ -236,13 +233,8 @@ TEST(Tracks, RefusesAJumpBesideAGap) {
   for (int f = 0; f < n; ++f) {
     t.push_back(f / 30.0);
     if (f == 19 || (f > 20 && f < 35)) continue;
-    detect::Detection d;
-    d.class_id = 0;
-    d.confidence = 0.9f;
-    d.box.center =
-        f == 20 ? Eigen::Vector2d(900, 500) : Eigen::Vector2d(300 + (f >= 35 ? 5 : 0), 300);
-    d.box.width = d.box.height = 30;
-    dets[static_cast<std::size_t>(f)].push_back(d);
+    dets[static_cast<std::size_t>(f)].push_back(f == 20 ? Piece(900, 500)
+                                                        : Piece(300 + (f >= 35 ? 5 : 0), 300));
   }
   const auto depth_of = [](int) { return Image<float>(1280, 720, 1, 0.8f); };
   const Track s = BuildTracks({"octagon"}, dets, depth_of, cam, t, {})[0];
