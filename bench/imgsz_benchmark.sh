@@ -31,8 +31,8 @@ for pair in $sizes; do
   "$bin" val --model "$run/best.onnx" --data "$out/data/data.yaml" --split val \
     --out "$out/val_$imgsz" > "$out/val_$imgsz.txt"
   rate=$(tail -n +2 "$run/results.csv" | awk -F, '{s += $11; n++} END {printf "%.1f", s / n}')
-  all=$(awk '$1 == "all" {print $6, $7}' "$out/val_$imgsz.txt")
-  classes=$(awk 'NR > 2 && $1 != "all" && NF == 7 {printf "%s %s, ", $1, $6}' "$out/val_$imgsz.txt")
+  all=$(awk '/^Recall/ {exit} $1 == "all" {print $6, $7}' "$out/val_$imgsz.txt")
+  classes=$(awk '/^Recall/ {exit} NR > 2 && $1 != "all" && NF == 7 {printf "%s %s, ", $1, $6}' "$out/val_$imgsz.txt")
   echo "== imgsz $imgsz: $epochs epochs, train $((t2 - t1)) s ($rate images/s)"
   cat "$out/val_$imgsz.txt"
   printf "| %s | %s | %s | %s | %s | %s | %s |\n" "$imgsz" "$epochs" "$((t2 - t1))" "$rate" \

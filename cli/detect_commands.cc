@@ -249,6 +249,7 @@ Command ValCommand() {
               o->polygon = *iou_kind == "polygon";
               const auto r = detect::RunValidation(*o);
               std::fputs(r.table.c_str(), stdout);
+              std::fputs(r.size_table.c_str(), stdout);
               if (r.polygon) {
                 std::fputs("polygon IoU:\n", stdout);
                 std::fputs(detect::FormatMetricsTable(*r.polygon).c_str(), stdout);

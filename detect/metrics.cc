@@ -79,10 +79,18 @@ double BoxIou(const OrientedBox& a, const OrientedBox& b, IouKind kind) {
   return kind == IouKind::kProb ? ProbIou(a, b) : PolygonIou(a, b);
 }
 
+int SizeBin(const OrientedBox& box) {
+  const double side = std::sqrt(std::max(0.0, box.Area()));
+  return static_cast<int>(std::upper_bound(kSizeEdgesPx.begin(), kSizeEdgesPx.end(), side) -
+                          kSizeEdgesPx.begin());
+}
+
 std::vector<std::array<bool, kNumIouThresholds>> MatchPredictions(
-    const std::vector<Detection>& preds, const std::vector<LabelBox>& labels, IouKind kind) {
+    const std::vector<Detection>& preds, const std::vector<LabelBox>& labels, IouKind kind,
+    std::vector<int>* label_match) {
   std::vector<std::array<bool, kNumIouThresholds>> correct(preds.size());
   for (auto& c : correct) c.fill(false);
+  if (label_match) label_match->assign(labels.size(), -1);
   if (preds.empty() || labels.empty()) return correct;
   // iou[l][p], zero across classes.
   std::vector<std::vector<double>> iou(labels.size(), std::vector<double>(preds.size(), 0.0));
@@ -109,6 +117,8 @@ std::vector<std::array<bool, kNumIouThresholds>> MatchPredictions(
       if (best[p] < 0 || taken[static_cast<std::size_t>(best[p])]) continue;
       taken[static_cast<std::size_t>(best[p])] = true;
       correct[p][static_cast<std::size_t>(t)] = true;
+      if (t == 0 && label_match)
+        (*label_match)[static_cast<std::size_t>(best[p])] = static_cast<int>(p);
     }
   }
   return correct;
@@ -165,7 +175,13 @@ void DetectionMetrics::AddImage(std::vector<Detection> preds, const std::vector<
     present[static_cast<std::size_t>(l.class_id)] = true;
   }
   for (std::size_t c = 0; c < present.size(); ++c) images_with_class_[c] += present[c] ? 1 : 0;
-  const auto correct = MatchPredictions(preds, labels, kind_);
+  std::vector<int> label_match;
+  const auto correct = MatchPredictions(preds, labels, kind_, &label_match);
+  for (std::size_t l = 0; l < labels.size(); ++l) {
+    target_size_bin_.push_back(SizeBin(labels[l].box));
+    target_match_confidence_.push_back(
+        label_match[l] < 0 ? -1.f : preds[static_cast<std::size_t>(label_match[l])].confidence);
+  }
   for (std::size_t i = 0; i < preds.size(); ++i) {
     correct_.push_back(correct[i]);
     confidence_.push_back(preds[i].confidence);
@@ -302,6 +318,22 @@ MetricsSummary DetectionMetrics::Compute() const {
     s.map50 += m.ap[0] / n;
     s.map75 += m.ap[5] / n;
     s.map50_95 += m.Ap50To95() / n;
+  }
+  // Recall by label size, at the best-F1 confidence and at any.
+  std::vector<int> row_of_class(names_.size(), -1);
+  for (std::size_t k = 0; k < s.classes.size(); ++k)
+    row_of_class[static_cast<std::size_t>(s.classes[k].class_id)] = static_cast<int>(k);
+  s.size_recall.assign(s.classes.size(), SizeRecall{});
+  for (std::size_t l = 0; l < target_class_.size(); ++l) {
+    SizeRecall& r = s.size_recall[static_cast<std::size_t>(
+        row_of_class[static_cast<std::size_t>(target_class_[l])])];
+    const auto bin = static_cast<std::size_t>(target_size_bin_[l]);
+    const float conf = target_match_confidence_[l];
+    for (SizeRecall* t : {&r, &s.size_recall_all}) {
+      ++t->instances[bin];
+      if (conf >= 0) ++t->found[bin];
+      if (conf >= 0 && conf >= s.best_confidence) ++t->found_at_best[bin];
+    }
   }
   return s;
 }

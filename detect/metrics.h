@@ -28,9 +28,24 @@ double PolygonIou(const OrientedBox& a, const OrientedBox& b);
 // For predictions in descending confidence order: correct[i][t] when prediction i matches a label
 // of its class at threshold t. Per threshold, pairs with IoU >= t are sorted by IoU, each
 // prediction keeps its best label, and a label claimed by several predictions goes to the
-// highest-confidence one (Ultralytics' match_predictions).
+// highest-confidence one (Ultralytics' match_predictions). `label_match`, if given: per label,
+// the prediction that matches it at IoU 0.5, or -1.
 std::vector<std::array<bool, kNumIouThresholds>> MatchPredictions(
-    const std::vector<Detection>& predictions, const std::vector<LabelBox>& labels, IouKind kind);
+    const std::vector<Detection>& predictions, const std::vector<LabelBox>& labels, IouKind kind,
+    std::vector<int>* label_match = nullptr);
+
+// Label sizes for the recall-by-size table: the square root of a label box's area in pixels,
+// binned at these edges (< 8, 8-16, 16-32, 32-64, >= 64 px).
+inline constexpr std::array<double, 4> kSizeEdgesPx = {8, 16, 32, 64};
+constexpr int kNumSizeBins = static_cast<int>(kSizeEdgesPx.size()) + 1;
+int SizeBin(const OrientedBox& box);
+
+// Labels per size bin, and those a prediction of their class matches at IoU 0.5: at the
+// confidence where the mean F1 peaks (where P and R are read) and at any confidence (what bounds
+// the AP50 of the bin's labels).
+struct SizeRecall {
+  std::array<int, kNumSizeBins> instances{}, found_at_best{}, found{};
+};
 
 // AP of one precision/recall curve: envelope, 101-point interpolation, trapezoid rule.
 double ComputeAp(const std::vector<double>& recall, const std::vector<double>& precision);
@@ -55,6 +70,9 @@ struct MetricsSummary {
   // precision envelope against recall at IoU 0.5.
   std::vector<double> x;
   std::vector<std::vector<double>> p_curve, r_curve, f1_curve, pr_curve;
+  // Recall by label size: per class (as `classes`) and over all classes.
+  std::vector<SizeRecall> size_recall;
+  SizeRecall size_recall_all;
   // Ultralytics 8.4's fitness (the best epoch): mAP50-95 alone (8.3 weighted 0.1 mAP50 +
   // 0.9 mAP50-95).
   double Fitness() const { return map50_95; }
@@ -81,6 +99,10 @@ class DetectionMetrics {
   std::vector<float> confidence_;
   std::vector<int> predicted_class_;
   std::vector<int> target_class_;
+  // Per label: its size bin and the confidence of the prediction matching it at IoU 0.5 (-1:
+  // none).
+  std::vector<int> target_size_bin_;
+  std::vector<float> target_match_confidence_;
   std::vector<int> images_with_class_;
   int images_ = 0;
   std::vector<std::vector<int>> confusion_;

@@ -66,16 +66,28 @@ Json SummaryJson(const MetricsSummary& s) {
                        {"map50_95", c.Ap50To95()},
                        {"ap", c.ap}});
   }
-  return {{"images", s.images},
-          {"instances", s.instances},
-          {"precision", s.precision},
-          {"recall", s.recall},
-          {"map50", s.map50},
-          {"map75", s.map75},
-          {"map50_95", s.map50_95},
-          {"fitness", s.Fitness()},
-          {"best_f1_confidence", s.best_confidence},
-          {"classes", classes}};
+  Json by_size = Json::array();
+  for (std::size_t k = 0; k < s.size_recall.size(); ++k)
+    by_size.push_back({{"name", s.classes[k].name},
+                       {"instances", s.size_recall[k].instances},
+                       {"found_at_best_f1", s.size_recall[k].found_at_best},
+                       {"found", s.size_recall[k].found}});
+  by_size.push_back({{"name", "all"},
+                     {"instances", s.size_recall_all.instances},
+                     {"found_at_best_f1", s.size_recall_all.found_at_best},
+                     {"found", s.size_recall_all.found}});
+  return {
+      {"images", s.images},
+      {"instances", s.instances},
+      {"precision", s.precision},
+      {"recall", s.recall},
+      {"map50", s.map50},
+      {"map75", s.map75},
+      {"map50_95", s.map50_95},
+      {"fitness", s.Fitness()},
+      {"best_f1_confidence", s.best_confidence},
+      {"classes", classes},
+      {"recall_by_size", {{"size_edges_px", kSizeEdgesPx}, {"iou", 0.5}, {"classes", by_size}}}};
 }
 
 }  // namespace
@@ -342,6 +354,7 @@ ValidationReport Score(
   report.ms_per_image =
       set.images.empty() ? 0.0 : 1000.0 * seconds / static_cast<double>(set.images.size());
   report.table = FormatMetricsTable(report.metrics);
+  report.size_table = FormatSizeRecallTable(report.metrics);
   if (poly) report.polygon = poly->Compute();
   return report;
 }
@@ -365,6 +378,43 @@ std::string FormatMetricsTable(const MetricsSummary& s) {
   for (const auto& c : s.classes)
     t += fmt::format("{:>22}{:>11}{:>11}{:>11.3g}{:>11.3g}{:>11.3g}{:>11.3g}\n", c.name, c.images,
                      c.instances, c.precision, c.recall, c.Ap50(), c.Ap50To95());
+  return t;
+}
+
+std::string FormatSizeRecallTable(const MetricsSummary& s) {
+  std::string t = fmt::format(
+      "Recall at IoU 0.5 by label size (square root of the box's area, px): found at the best-F1 "
+      "confidence {:.3f} / at any confidence (labels)\n{:>22}",
+      s.best_confidence, "Class");
+  for (int b = 0; b < kNumSizeBins; ++b) {
+    const auto i = static_cast<std::size_t>(b);
+    std::string range;
+    if (b == 0) {
+      range = fmt::format("<{:g}", kSizeEdgesPx[0]);
+    } else if (b == kNumSizeBins - 1) {
+      range = fmt::format(">={:g}", kSizeEdgesPx[i - 1]);
+    } else {
+      range = fmt::format("{:g}-{:g}", kSizeEdgesPx[i - 1], kSizeEdgesPx[i]);
+    }
+    t += fmt::format("{:>19}", range);
+  }
+  t += "\n";
+  const auto row = [&](const std::string& name, const SizeRecall& r) {
+    t += fmt::format("{:>22}", name);
+    for (std::size_t b = 0; b < static_cast<std::size_t>(kNumSizeBins); ++b) {
+      if (r.instances[b] == 0) {
+        t += fmt::format("{:>19}", "-");
+        continue;
+      }
+      const double n = r.instances[b];
+      t += fmt::format("{:>19}", fmt::format("{:.2f}/{:.2f} ({})", r.found_at_best[b] / n,
+                                             r.found[b] / n, r.instances[b]));
+    }
+    t += "\n";
+  };
+  row("all", s.size_recall_all);
+  for (std::size_t k = 0; k < s.classes.size() && k < s.size_recall.size(); ++k)
+    row(s.classes[k].name, s.size_recall[k]);
   return t;
 }
 
@@ -437,7 +487,7 @@ ValidationReport RunValidation(const ValidateRunOptions& o) {
   WriteFileAtomic(o.out / "metrics.json", j.dump(2) + "\n");
   WriteFileAtomic(
       o.out / "metrics.txt",
-      report.table +
+      report.table + "\n" + report.size_table +
           (report.polygon ? "\npolygon IoU:\n" + FormatMetricsTable(*report.polygon) : ""));
   WriteImageFile(o.out / "PR_curve.png",
                  PlotPrCurve(report.metrics, "Precision-Recall (probiou 0.5)"));

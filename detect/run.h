@@ -111,6 +111,7 @@ struct ValidationReport {
   std::vector<std::string> names;
   double ms_per_image = 0;
   std::string table;
+  std::string size_table;  // FormatSizeRecallTable of `metrics`
 };
 
 ValidationReport RunValidation(const ValidateRunOptions& options);
@@ -122,5 +123,9 @@ ValidationReport EvaluateDetector(Detector& detector, const LabelledSet& set,
 
 // The table `yolo val` prints: Class, Images, Instances, P, R, mAP50, mAP50-95.
 std::string FormatMetricsTable(const MetricsSummary& metrics);
+
+// Recall at IoU 0.5 by label size (the square root of the box's area, px; kSizeEdgesPx), per
+// class and over all: "found at the best-F1 confidence / found at any confidence (labels)".
+std::string FormatSizeRecallTable(const MetricsSummary& metrics);
 
 }  // namespace cad2skill::detect

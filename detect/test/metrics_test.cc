@@ -3,6 +3,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "detect/run.h"
 #include "tests/support/oriented_boxes.h"
 
 namespace cad2skill::detect {
@@ -116,6 +117,53 @@ TEST(DetectionMetrics, PrecisionAndRecallAtBestF1) {
   EXPECT_EQ(z.map50, 0.0);
   EXPECT_EQ(z.precision, 0.0);
   EXPECT_EQ(z.recall, 0.0);
+}
+
+TEST(SizeBin, SquareRootOfTheAreaAgainstTheEdges) {
+  EXPECT_EQ(SizeBin(Box(0, 0, 5, 5)), 0);
+  EXPECT_EQ(SizeBin(Box(0, 0, 8, 8)), 1);  // an edge opens the next bin
+  EXPECT_EQ(SizeBin(Box(0, 0, 12, 12)), 1);
+  EXPECT_EQ(SizeBin(Box(0, 0, 100, 10)), 2);  // side 31.6
+  EXPECT_EQ(SizeBin(Box(0, 0, 40, 40, 0.7)), 3);
+  EXPECT_EQ(SizeBin(Box(0, 0, 64, 64)), 4);
+}
+
+TEST(DetectionMetrics, RecallBySize) {
+  // Class a: a 5 px label missed (only a wrong-class prediction on it), a 20 px label found at
+  // 0.9, a 100 px label found at 0.02; class b: a 40 px label found at 0.8.
+  DetectionMetrics m({"a", "b"});
+  m.AddImage({Det(Box(10, 10, 5, 5), 1, 0.9f), Det(Box(50, 50, 20, 20), 0, 0.9f),
+              Det(Box(400, 400, 40, 40), 1, 0.8f), Det(Box(200, 200, 100, 100), 0, 0.02f)},
+             {{Box(10, 10, 5, 5), 0},
+              {Box(50, 50, 20, 20), 0},
+              {Box(200, 200, 100, 100), 0},
+              {Box(400, 400, 40, 40), 1}});
+  m.AddImage({}, {{Box(30, 30, 12, 12), 1}});  // a 12 px label of b, missed
+  const MetricsSummary s = m.Compute();
+  ASSERT_EQ(s.size_recall.size(), 2u);
+  const SizeRecall& a = s.size_recall[0];
+  const SizeRecall& b = s.size_recall[1];
+  EXPECT_THAT(a.instances, ::testing::ElementsAre(1, 0, 1, 0, 1));
+  EXPECT_THAT(a.found, ::testing::ElementsAre(0, 0, 1, 0, 1));
+  EXPECT_THAT(b.instances, ::testing::ElementsAre(0, 1, 0, 1, 0));
+  EXPECT_THAT(b.found, ::testing::ElementsAre(0, 0, 0, 1, 0));
+  EXPECT_THAT(s.size_recall_all.instances, ::testing::ElementsAre(1, 1, 1, 1, 1));
+  EXPECT_THAT(s.size_recall_all.found, ::testing::ElementsAre(0, 0, 1, 1, 1));
+  // At the best-F1 confidence: what was found at or above it.
+  ASSERT_LT(s.best_confidence, 0.8);
+  EXPECT_EQ(a.found_at_best[2], 1);
+  EXPECT_EQ(b.found_at_best[3], 1);
+  EXPECT_EQ(a.found_at_best[4], s.best_confidence <= 0.02 ? 1 : 0);
+  // The found labels at any confidence are the recall the AP curve ends at.
+  EXPECT_NEAR(s.r_curve[0][0], 2.0 / 3, 1e-9);
+  EXPECT_NEAR(s.r_curve[1][0], 1.0 / 2, 1e-9);
+
+  const std::string table = FormatSizeRecallTable(s);
+  EXPECT_THAT(table, ::testing::HasSubstr("<8"));
+  EXPECT_THAT(table, ::testing::HasSubstr("8-16"));
+  EXPECT_THAT(table, ::testing::HasSubstr(">=64"));
+  EXPECT_THAT(table, ::testing::HasSubstr("0.00/0.00 (1)"));  // the missed 5 px label
+  EXPECT_THAT(table, ::testing::HasSubstr("1.00/1.00 (1)"));
 }
 
 TEST(DetectionMetrics, ConfusionMatrix) {
