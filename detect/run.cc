@@ -66,28 +66,31 @@ Json SummaryJson(const MetricsSummary& s) {
                        {"map50_95", c.Ap50To95()},
                        {"ap", c.ap}});
   }
+  const auto size_json = [](const SizeRecall& r) {
+    return Json{
+        {"instances", r.instances}, {"found_at_best_f1", r.found_at_best}, {"found", r.found}};
+  };
   Json by_size = Json::array();
-  for (std::size_t k = 0; k < s.size_recall.size(); ++k)
-    by_size.push_back({{"name", s.classes[k].name},
-                       {"instances", s.size_recall[k].instances},
-                       {"found_at_best_f1", s.size_recall[k].found_at_best},
-                       {"found", s.size_recall[k].found}});
-  by_size.push_back({{"name", "all"},
-                     {"instances", s.size_recall_all.instances},
-                     {"found_at_best_f1", s.size_recall_all.found_at_best},
-                     {"found", s.size_recall_all.found}});
-  return {
-      {"images", s.images},
-      {"instances", s.instances},
-      {"precision", s.precision},
-      {"recall", s.recall},
-      {"map50", s.map50},
-      {"map75", s.map75},
-      {"map50_95", s.map50_95},
-      {"fitness", s.Fitness()},
-      {"best_f1_confidence", s.best_confidence},
-      {"classes", classes},
-      {"recall_by_size", {{"size_edges_px", kSizeEdgesPx}, {"iou", 0.5}, {"classes", by_size}}}};
+  for (std::size_t k = 0; k < s.size_recall.size(); ++k) {
+    Json c = size_json(s.size_recall[k]);
+    c["name"] = s.classes[k].name;
+    by_size.push_back(c);
+  }
+  return {{"images", s.images},
+          {"instances", s.instances},
+          {"precision", s.precision},
+          {"recall", s.recall},
+          {"map50", s.map50},
+          {"map75", s.map75},
+          {"map50_95", s.map50_95},
+          {"fitness", s.Fitness()},
+          {"best_f1_confidence", s.best_confidence},
+          {"classes", classes},
+          {"recall_by_size",
+           {{"size_edges_px", kSizeEdgesPx},
+            {"iou", 0.5},
+            {"all", size_json(s.size_recall_all)},
+            {"classes", by_size}}}};
 }
 
 }  // namespace

@@ -243,6 +243,45 @@ void TrainingSection(Page& page, const ReportInputs& in) {
   }
 }
 
+// `val`'s recall at IoU 0.5 by label size, if the metrics have it.
+void SizeRecallTable(Page& page, const Json& metrics) {
+  if (!metrics.contains("recall_by_size")) return;
+  const Json& rs = metrics["recall_by_size"];
+  const auto edges = rs.value("size_edges_px", std::vector<double>{});
+  if (edges.empty() || !rs.contains("all")) return;
+  Table t{{"class"}, {}};
+  for (std::size_t b = 0; b <= edges.size(); ++b) {
+    if (b == 0) {
+      t.header.push_back(fmt::format("< {:g} px", edges[0]));
+    } else if (b == edges.size()) {
+      t.header.push_back(fmt::format(">= {:g} px", edges[b - 1]));
+    } else {
+      t.header.push_back(fmt::format("{:g}-{:g} px", edges[b - 1], edges[b]));
+    }
+  }
+  const auto row = [&](const std::string& name, const Json& r) {
+    std::vector<std::string> cells = {name};
+    const auto n = r.value("instances", std::vector<int>{});
+    const auto best = r.value("found_at_best_f1", std::vector<int>{});
+    const auto any = r.value("found", std::vector<int>{});
+    for (std::size_t b = 0; b <= edges.size(); ++b) {
+      if (b >= n.size() || b >= best.size() || b >= any.size() || n[b] == 0) {
+        cells.push_back("-");
+        continue;
+      }
+      const double count = n[b];
+      cells.push_back(fmt::format("{:.2f} / {:.2f} ({})", best[b] / count, any[b] / count, n[b]));
+    }
+    t.rows.push_back(cells);
+  };
+  row("all", rs["all"]);
+  for (const auto& c : rs.value("classes", Json::array())) row(c.value("name", "?"), c);
+  page.Text(
+      "Recall at IoU 0.5 by label size (the square root of the label box's area in pixels): "
+      "found at the best-F1 confidence / found at any confidence (labels).");
+  page.Add(t);
+}
+
 // Validation on the held-out split (the paper's Table 3).
 void ValidationSection(Page& page, const ReportInputs& in) {
   page.Section("Validation on the held-out split");
@@ -260,6 +299,7 @@ void ValidationSection(Page& page, const ReportInputs& in) {
                         Num(c.value("recall", 0.0)), Num(c.value("map50", 0.0)),
                         Num(c.value("map50_95", 0.0))});
     page.Add(t);
+    SizeRecallTable(page, m);
     page.Text(
         fmt::format("{:.1f} ms per image (OpenCV DNN, CPU).", val.value("ms_per_image", 0.0)));
     page.BeginGallery();

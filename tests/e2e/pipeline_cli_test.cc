@@ -110,6 +110,7 @@ TEST_F(PipelineCli, QuickPipelineAtTestSizeEndToEndThenSkippedThenPartly) {
               HasSubstr("per scene, skin from 0.800 0.560 0.450 to 0.100 0.050 0.030)"));
   const std::string md = ReadFile(run / "report" / "summary.md");
   EXPECT_THAT(md, HasSubstr("| class | images | instances | P | R | mAP50 | mAP50-95 |"));
+  EXPECT_THAT(md, HasSubstr("| class | < 8 px | 8-16 px | 16-32 px | 32-64 px | >= 64 px |"));
   EXPECT_THAT(md, HasSubstr("Task order found: cuboid, star, parallelogram, octagon."));
   EXPECT_THAT(md, HasSubstr("| generate | ran |"));
   EXPECT_THAT(ReadFile(run / "plan" / "waypoints.csv"), HasSubstr("closed,grasp,cuboid"));
