@@ -8,8 +8,9 @@
 #   bench/train_benchmark.sh [OUT_DIR] [SCENES] [EPOCHS] [IMGSZ]
 # Defaults: out/bench_train, 40 scenes x 25 views at 320x240 (800 train / 200 val), 30 epochs, 320.
 # STARTS="pretrained none" (the default) chooses the starts; SPEED=0 skips bench_train; SIZE
-# (320x240) is the rendered image size, VIEWS (25) the cameras per scene; NBS (64) and
-# CLOSE_MOSAIC (EPOCHS / 5) go to bench/finetune_curves.sh.
+# (320x240) is the rendered image size, VIEWS (25) the cameras per scene; SETS, key=value items
+# split at spaces, goes to `generate` as one --set each (e.g. SETS="objects.2.instances=1");
+# NBS (64) and CLOSE_MOSAIC (EPOCHS / 5) go to bench/finetune_curves.sh.
 set -euo pipefail
 out=${1:-out/bench_train}
 scenes=${2:-40}
@@ -19,10 +20,13 @@ starts=${STARTS:-pretrained none}
 size=${SIZE:-320x240}
 views=${VIEWS:-25}
 bin=${CAD2SKILL:-build/cad2skill}
+sets=()
+read -r -a kvs <<< "${SETS:-}"
+for kv in "${kvs[@]}"; do sets+=(--set "$kv"); done
 mkdir -p "$out"
 t0=$(date +%s)
 "$bin" generate --config configs/paper.yaml --scenes "$scenes" --views "$views" --spp 8 --size "$size" \
-  --out "$out/data"
+  "${sets[@]}" --out "$out/data"
 t1=$(date +%s)
 train_images=$(find "$out/data/images/train" -type f | wc -l)
 val_images=$(find "$out/data/images/val" -type f | wc -l)

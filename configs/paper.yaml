@@ -1,5 +1,8 @@
 # The paper's six objects (grayBox, blueBox, cuboid, parallelogram, star, octagon) dropped
-# into BlenderProc's BOP-challenge room. Paths are relative to this file.
+# into BlenderProc's BOP-challenge room. Paths are relative to this file. One of each box and
+# 4-6 of each piece per scene: more pieces per render, and more hidden, than the paper's own set
+# (its Table 3: about one of each class per image); `--set objects.2.instances=1` and so on give
+# that (docs/training.md measures both).
 seed: 1
 
 objects:
