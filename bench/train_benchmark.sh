@@ -25,8 +25,8 @@ read -r -a kvs <<< "${SETS:-}"
 for kv in "${kvs[@]}"; do sets+=(--set "$kv"); done
 mkdir -p "$out"
 t0=$(date +%s)
-"$bin" generate --config configs/paper.yaml --scenes "$scenes" --views "$views" --spp 8 --size "$size" \
-  "${sets[@]}" --out "$out/data"
+"$bin" generate --config configs/paper.yaml --scenes "$scenes" --views "$views" --spp 8 \
+  --size "$size" "${sets[@]}" --out "$out/data"
 t1=$(date +%s)
 train_images=$(find "$out/data/images/train" -type f | wc -l)
 val_images=$(find "$out/data/images/val" -type f | wc -l)
