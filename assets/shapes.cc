@@ -71,15 +71,45 @@ Polygon Gear(int teeth, double outer_r, double root_r) {
   return p;
 }
 
+// The solid swept by the polygon `profile` of (radius, z) points, counter-clockwise in that
+// plane and from the axis (r = 0) back to it, turned once about the z axis in `segments` steps.
+Mesh Revolve(const Polygon& profile, int segments) {
+  Mesh m;
+  const auto at = [&](const Eigen::Vector2d& p, int i) {
+    const double a = 2 * kPi * (i % segments) / segments;
+    return Eigen::Vector3f(static_cast<float>(p.x() * std::cos(a)),
+                           static_cast<float>(p.x() * std::sin(a)), static_cast<float>(p.y()));
+  };
+  const auto add = [&](const Eigen::Vector3f& a, const Eigen::Vector3f& b,
+                       const Eigen::Vector3f& c) {
+    const int base = static_cast<int>(m.positions.size());
+    m.positions.insert(m.positions.end(), {a, b, c});
+    m.triangles.emplace_back(base, base + 1, base + 2);
+  };
+  for (std::size_t j = 0; j + 1 < profile.size(); ++j) {
+    const Eigen::Vector2d &p = profile[j], &q = profile[j + 1];
+    for (int i = 0; i < segments; ++i) {
+      // The quad p(i), p(i + 1), q(i + 1), q(i); a point on the axis makes it a triangle.
+      if (p.x() > 0) add(at(p, i), at(p, i + 1), at(q, i + 1));
+      if (q.x() > 0) add(at(p, i), at(q, i + 1), at(q, i));
+    }
+  }
+  return m;
+}
+
 }  // namespace
 
 const std::vector<std::string>& ShapeFamilies(ShapeSet set) {
   static const std::vector<std::string> pretrain = {
-      "box",     "cylinder",  "ring",      "nut",       "star",
-      "polygon", "l_profile", "t_profile", "u_channel", "plate_with_hole"};
+      "box",       "cylinder",        "ring", "nut", "star", "polygon", "l_profile", "t_profile",
+      "u_channel", "plate_with_hole", "tray", "bin", "block"};
   static const std::vector<std::string> transfer = {"cross", "z_profile", "gear", "frustum",
                                                     "pyramid"};
   return set == ShapeSet::kPretrain ? pretrain : transfer;
+}
+
+bool IsLargeFamily(std::string_view family) {
+  return family == "tray" || family == "bin" || family == "block";
 }
 
 ShapeSet ParseShapeSet(std::string_view name) {
@@ -179,6 +209,22 @@ Mesh MakeShape(std::string_view family, Rng& rng) {
     const double r = rng.Uniform(15, 35);
     return MakeLoft(RegularPolygon(4, r, kPi / 4), RegularPolygon(4, r * 0.08, kPi / 4),
                     rng.Uniform(15, 40));
+  }
+  if (family == "tray") {
+    return MakeOpenBox({rng.Uniform(120, 320), rng.Uniform(90, 240), rng.Uniform(30, 140)},
+                       rng.Uniform(3, 12), rng.Uniform(3, 12));
+  }
+  if (family == "bin") {
+    // An open cylinder: the wall and floor's cross-section turned about the z axis.
+    const double r = rng.Uniform(50, 150), wall = rng.Uniform(3, 10), floor = rng.Uniform(3, 10);
+    const double h = rng.Uniform(40, 160);
+    return Revolve({{0, 0}, {r, 0}, {r, h}, {r - wall, h}, {r - wall, floor}, {0, floor}}, 72);
+  }
+  if (family == "block") {
+    Mesh m = MakeBox({rng.Uniform(80, 250), rng.Uniform(80, 250), rng.Uniform(40, 160)});
+    const auto bottom = static_cast<float>(Bounds(m).min.z());
+    for (auto& p : m.positions) p.z() -= bottom;
+    return m;
   }
   throw Error(fmt::format("unknown shape family '{}'", family));
 }

@@ -84,7 +84,13 @@ TEST(Shapes, EveryFamilyMakesClosedPartsOfCadSize) {
         const AxisBox b = Bounds(m);
         EXPECT_NEAR(b.min.z(), 0, 1e-4);
         EXPECT_GE(b.Size().minCoeff(), 3.0);
-        EXPECT_LE(b.Size().maxCoeff(), 100.0);
+        if (IsLargeFamily(family)) {
+          // Containers and blocks: the size of the boxes small parts go into.
+          EXPECT_GE(b.Size().maxCoeff(), 80.0);
+          EXPECT_LE(b.Size().maxCoeff(), 330.0);
+        } else {
+          EXPECT_LE(b.Size().maxCoeff(), 100.0);
+        }
       }
     }
   }
@@ -93,6 +99,10 @@ TEST(Shapes, EveryFamilyMakesClosedPartsOfCadSize) {
     const auto& p = ShapeFamilies(ShapeSet::kPretrain);
     EXPECT_EQ(std::find(p.begin(), p.end(), f), p.end()) << f;
   }
+  // The pretraining set holds large parts too (the detector's coarse levels learn from them).
+  const auto& p = ShapeFamilies(ShapeSet::kPretrain);
+  EXPECT_TRUE(std::any_of(p.begin(), p.end(), [](const auto& f) { return IsLargeFamily(f); }));
+  EXPECT_FALSE(IsLargeFamily("box"));
   Rng rng(1);
   EXPECT_THROW(MakeShape("teapot", rng), Error);
   EXPECT_THROW(ParseShapeSet("all"), UsageError);

@@ -2,8 +2,11 @@
 // class per part), for pretraining and transfer measurements (bench/pretrain.sh):
 //
 //   make_shapes OUT_DIR [--set pretrain|transfer] [--per-family K] [--seed S]
-//               [--format obj|stl] [--instances LO HI] [--collision auto|hull|decomposition]
+//               [--format obj|stl] [--instances LO HI] [--large-instances LO HI]
+//               [--collision auto|hull|decomposition]
 //
+// `--instances` is each part's instances per scene, `--large-instances` that of the large parts
+// (trays, bins, blocks: 0 1 by default, so that they do not bury the small ones).
 // Same arguments, same bytes. Every mesh is checked closed before it is written.
 #include <cstdio>
 #include <exception>
@@ -41,24 +44,36 @@ int main(int argc, char** argv) {
                  "decomposition")
       ->check(CLI::IsMember({"auto", "hull", "decomposition"}))
       ->capture_default_str();
-  std::vector<int> instances;
+  std::vector<int> instances, large_instances;
   app.add_option("--instances", instances, "instances per scene: LO HI")->expected(2);
+  app.add_option("--large-instances", large_instances,
+                 "instances per scene of the large parts (trays, bins, blocks): LO HI (0 1)")
+      ->expected(2);
   CLI11_PARSE(app, argc, argv);
   if (!instances.empty()) {
     lo = instances[0];
     hi = instances[1];
   }
+  int large_lo = 0, large_hi = 1;
+  if (!large_instances.empty()) {
+    large_lo = large_instances[0];
+    large_hi = large_instances[1];
+  }
   try {
     if (lo < 0 || hi < lo)
       throw UsageError(fmt::format("--instances {} {}: need 0 <= LO <= HI", lo, hi));
+    if (large_lo < 0 || large_hi < large_lo) {
+      throw UsageError(
+          fmt::format("--large-instances {} {}: need 0 <= LO <= HI", large_lo, large_hi));
+    }
     const auto set = assets::ParseShapeSet(set_name);
     fs::create_directories(out);
     Rng rng(seed);
     std::string yaml = fmt::format(
         "# Written by make_shapes {} --set {} --per-family {} --seed {} --format {} "
-        "--instances {} {} --collision {}\n# One class per part; millimetres, recentred.\n"
-        "objects:\n",
-        out, set_name, per_family, seed, format, lo, hi, collision);
+        "--instances {} {} --large-instances {} {} --collision {}\n"
+        "# One class per part; millimetres, recentred.\nobjects:\n",
+        out, set_name, per_family, seed, format, lo, hi, large_lo, large_hi, collision);
     for (const auto& family : assets::ShapeFamilies(set)) {
       for (int k = 1; k <= per_family; ++k) {
         const std::string name = fmt::format("{}_{}", family, k);
@@ -78,7 +93,8 @@ int main(int argc, char** argv) {
             "  - name: {}\n    mesh: {}\n    unit: mm\n    recenter: true\n"
             "    color: [{:.3f}, {:.3f}, {:.3f}]\n    collision: {}\n"
             "    instances: {{integers: [{}, {}]}}\n",
-            name, file, r, g, b, collision, lo, hi);
+            name, file, r, g, b, collision, assets::IsLargeFamily(family) ? large_lo : lo,
+            assets::IsLargeFamily(family) ? large_hi : hi);
       }
     }
     WriteFileAtomic(fs::path(out) / "objects.yaml", yaml);
