@@ -1,11 +1,12 @@
 #!/usr/bin/env bash
 # Makes the detector's pretrained weights that ship in assets/models/ (docs/training.md,
 # "Pretrained weights"): procedural CAD-like parts (build/assets/make_shapes --set pretrain: ten
-# families, none of them the paper's six objects), dropped into the randomized BOP room of
-# bench/pretrain_scenes.yaml with colours and materials drawn per instance, rasterized and path
-# traced at 320 x 240; a `n` model trained on them from random weights, validated, and written as
-# start weights with a manifest (how it was made, its metrics, its sha256). Same arguments, same
-# bytes. Not a test: about half an hour on this 2-core machine.
+# families of small parts and three of large trays, bins and blocks, none of them the paper's six
+# objects), dropped into the randomized BOP room of bench/pretrain_scenes.yaml with colours and
+# materials drawn per instance, rasterized and path traced at 320 x 240; a `n` model trained on
+# them from random weights, validated, and written as start weights with a manifest (how it was
+# made, its metrics, its sha256). Same arguments, same bytes. Not a test: about 40 minutes on
+# this 2-core machine.
 #
 #   bench/pretrain.sh [OUT_DIR] [RASTER_SCENES] [TRACED_SCENES] [EPOCHS] [MODELS_DIR]
 # Defaults: out/pretrain, 80 rasterized + 12 path-traced scenes x 25 views, 20 epochs,
