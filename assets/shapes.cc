@@ -71,6 +71,14 @@ Polygon Gear(int teeth, double outer_r, double root_r) {
   return p;
 }
 
+// A box of `size` standing on z = 0.
+Mesh BoxOnFloor(const Eigen::Vector3d& size) {
+  Mesh m = MakeBox(size);
+  const auto bottom = static_cast<float>(Bounds(m).min.z());
+  for (auto& p : m.positions) p.z() -= bottom;
+  return m;
+}
+
 // The solid swept by the polygon `profile` of (radius, z) points, counter-clockwise in that
 // plane and from the axis (r = 0) back to it, turned once about the z axis in `segments` steps.
 Mesh Revolve(const Polygon& profile, int segments) {
@@ -120,12 +128,8 @@ ShapeSet ParseShapeSet(std::string_view name) {
 
 Mesh MakeShape(std::string_view family, Rng& rng) {
   const double depth = rng.Uniform(6, 30);  // extrusion length of the profiles
-  if (family == "box") {
-    Mesh m = MakeBox({rng.Uniform(15, 70), rng.Uniform(15, 70), rng.Uniform(8, 40)});
-    const auto bottom = static_cast<float>(Bounds(m).min.z());
-    for (auto& p : m.positions) p.z() -= bottom;
-    return m;
-  }
+  if (family == "box")
+    return BoxOnFloor({rng.Uniform(15, 70), rng.Uniform(15, 70), rng.Uniform(8, 40)});
   if (family == "cylinder")
     return MakePrism(RegularPolygon(48, rng.Uniform(8, 30)), rng.Uniform(10, 60));
   if (family == "ring") {
@@ -220,12 +224,8 @@ Mesh MakeShape(std::string_view family, Rng& rng) {
     const double h = rng.Uniform(40, 160);
     return Revolve({{0, 0}, {r, 0}, {r, h}, {r - wall, h}, {r - wall, floor}, {0, floor}}, 72);
   }
-  if (family == "block") {
-    Mesh m = MakeBox({rng.Uniform(80, 250), rng.Uniform(80, 250), rng.Uniform(40, 160)});
-    const auto bottom = static_cast<float>(Bounds(m).min.z());
-    for (auto& p : m.positions) p.z() -= bottom;
-    return m;
-  }
+  if (family == "block")
+    return BoxOnFloor({rng.Uniform(80, 250), rng.Uniform(80, 250), rng.Uniform(40, 160)});
   throw Error(fmt::format("unknown shape family '{}'", family));
 }
 

@@ -28,7 +28,7 @@ using namespace cad2skill;
 int main(int argc, char** argv) {
   CLI::App app{"write procedural CAD-like parts and their objects.yaml"};
   std::string out, set_name = "pretrain", format = "obj", collision = "auto";
-  int per_family = 2, lo = 1, hi = 2;
+  int per_family = 2;
   std::uint64_t seed = 1;
   app.add_option("OUT_DIR", out, "folder for the meshes and objects.yaml")->required();
   app.add_option("--set", set_name, "pretrain or transfer")->capture_default_str();
@@ -44,27 +44,18 @@ int main(int argc, char** argv) {
                  "decomposition")
       ->check(CLI::IsMember({"auto", "hull", "decomposition"}))
       ->capture_default_str();
-  std::vector<int> instances, large_instances;
+  std::vector<int> instances = {1, 2}, large_instances = {0, 1};
   app.add_option("--instances", instances, "instances per scene: LO HI")->expected(2);
   app.add_option("--large-instances", large_instances,
                  "instances per scene of the large parts (trays, bins, blocks): LO HI (0 1)")
       ->expected(2);
   CLI11_PARSE(app, argc, argv);
-  if (!instances.empty()) {
-    lo = instances[0];
-    hi = instances[1];
-  }
-  int large_lo = 0, large_hi = 1;
-  if (!large_instances.empty()) {
-    large_lo = large_instances[0];
-    large_hi = large_instances[1];
-  }
   try {
-    if (lo < 0 || hi < lo)
-      throw UsageError(fmt::format("--instances {} {}: need 0 <= LO <= HI", lo, hi));
-    if (large_lo < 0 || large_hi < large_lo) {
-      throw UsageError(
-          fmt::format("--large-instances {} {}: need 0 <= LO <= HI", large_lo, large_hi));
+    for (const auto& [flag, range] :
+         {std::pair{"--instances", &instances}, std::pair{"--large-instances", &large_instances}}) {
+      const int lo = (*range)[0], hi = (*range)[1];
+      if (lo < 0 || hi < lo)
+        throw UsageError(fmt::format("{} {} {}: need 0 <= LO <= HI", flag, lo, hi));
     }
     const auto set = assets::ParseShapeSet(set_name);
     fs::create_directories(out);
@@ -73,8 +64,10 @@ int main(int argc, char** argv) {
         "# Written by make_shapes {} --set {} --per-family {} --seed {} --format {} "
         "--instances {} {} --large-instances {} {} --collision {}\n"
         "# One class per part; millimetres, recentred.\nobjects:\n",
-        out, set_name, per_family, seed, format, lo, hi, large_lo, large_hi, collision);
+        out, set_name, per_family, seed, format, instances[0], instances[1], large_instances[0],
+        large_instances[1], collision);
     for (const auto& family : assets::ShapeFamilies(set)) {
+      const auto& range = assets::IsLargeFamily(family) ? large_instances : instances;
       for (int k = 1; k <= per_family; ++k) {
         const std::string name = fmt::format("{}_{}", family, k);
         const Mesh mesh = assets::MakeShape(family, rng);
@@ -93,8 +86,7 @@ int main(int argc, char** argv) {
             "  - name: {}\n    mesh: {}\n    unit: mm\n    recenter: true\n"
             "    color: [{:.3f}, {:.3f}, {:.3f}]\n    collision: {}\n"
             "    instances: {{integers: [{}, {}]}}\n",
-            name, file, r, g, b, collision, assets::IsLargeFamily(family) ? large_lo : lo,
-            assets::IsLargeFamily(family) ? large_hi : hi);
+            name, file, r, g, b, collision, range[0], range[1]);
       }
     }
     WriteFileAtomic(fs::path(out) / "objects.yaml", yaml);
