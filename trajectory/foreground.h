@@ -40,7 +40,10 @@ struct ForegroundOptions {
   double hand_extent_m = 0.20;       // the hand: the arm within this of its far end
   // The sensor sees the hand's surface; its centre lies about half its thickness behind.
   double hand_depth_offset_m = 0.01;
-  bool ignore_piece_boxes = true;      // pixels inside the pieces' boxes are never the arm
+  // Pixels inside the pieces' boxes are never the arm. Off by default: a box over the hand (a
+  // false detection on the fingers, a piece the fingers cover as they release it) cuts the hand's
+  // end away and moves the hand point back along the arm (docs/imitation.md, D8 without it).
+  bool ignore_piece_boxes = false;
   double moved_camera_fraction = 0.3;  // static pixels that changed: the camera moved
 };
 

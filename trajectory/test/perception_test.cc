@@ -147,6 +147,39 @@ TEST(Foreground, TracksTheArmThroughASequence) {
   }
 }
 
+// A piece's box lies over the arm's last 20 px in every frame (a false detection on the fingers,
+// or a piece they cover while they release it). By default the box does not cut the arm: the far
+// end stays at the tip. With the boxes cleared (ignore_piece_boxes) the far end and the hand point
+// move back along the arm by about the box's size.
+TEST(Foreground, APieceBoxOverTheFingersDoesNotCutTheHand) {
+  const auto frame = [](int f) { return Render(SequenceFrame(f), 1000 + f); };
+  const auto box_on_tip = [](int f) {
+    const Scene s = SequenceFrame(f);
+    OrientedBox b;
+    b.center = {s.arm_x, s.tip_y + 10};
+    b.width = 24;
+    b.height = 20;
+    return s.arm ? std::vector<OrientedBox>{b} : std::vector<OrientedBox>{};
+  };
+  ForegroundOptions o;
+  o.background_s = 10.0 / 30;
+  EXPECT_FALSE(o.ignore_piece_boxes);
+  const ForegroundHandTrack kept =
+      TrackHandByForeground(40, 30, frame, Camera(), o, box_on_tip, "seq");
+  o.ignore_piece_boxes = true;
+  const ForegroundHandTrack cut =
+      TrackHandByForeground(40, 30, frame, Camera(), o, box_on_tip, "seq");
+  for (int f = 12; f < 28; ++f) {
+    const Scene s = SequenceFrame(f);
+    const ArmRegion& a = kept.frames[static_cast<std::size_t>(f)];
+    const ArmRegion& c = cut.frames[static_cast<std::size_t>(f)];
+    ASSERT_TRUE(a.found && c.found) << f;
+    EXPECT_NEAR(a.far_end.y(), s.tip_y, 2) << f;
+    EXPECT_GT(c.far_end.y(), s.tip_y + 15) << f;
+    EXPECT_GT(c.hand.y(), a.hand.y() + 10) << f;
+  }
+}
+
 TEST(Foreground, ErrorsNameWhatIsMissing) {
   ForegroundOptions o;
   o.background_s = 10.0 / 30;
