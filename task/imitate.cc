@@ -342,8 +342,9 @@ void HandFromForeground(const ImitateOptions& o, const recording::Recording& rec
   const CameraIntrinsics& cam = rec.intrinsics.camera;
   const int n = static_cast<int>(rec.frames.size());
   const auto& names = result->names;
-  // The pieces' boxes are never the arm: every object but the fixtures and the large ones (a
-  // box's detection covers the hand working inside it).
+  // The pieces' boxes, which the foreground clears with foreground.ignore_piece_boxes (off by
+  // default): every object but the fixtures and the large ones (a box's detection covers the
+  // hand working inside it).
   const double max_piece_area = 0.02 * cam.width * cam.height;
   const auto piece_boxes = [&](int f) {
     std::vector<OrientedBox> boxes;

@@ -42,7 +42,8 @@ struct ForegroundOptions {
   double hand_depth_offset_m = 0.01;
   // Pixels inside the pieces' boxes are never the arm. Off by default: a box over the hand (a
   // false detection on the fingers, a piece the fingers cover as they release it) cuts the hand's
-  // end away and moves the hand point back along the arm (docs/imitation.md, D8 without it).
+  // end away and moves the hand point back along the arm (docs/imitation.md, "The pieces' boxes
+  // kept in the hand's foreground").
   bool ignore_piece_boxes = false;
   double moved_camera_fraction = 0.3;  // static pixels that changed: the camera moved
 };
