@@ -10,9 +10,14 @@ cad2skill_library(cad2skill_render
 # floating-point operations do not trap; the values computed are the same (IEEE results, no
 # fast-math reassociation).
 set_source_files_properties(denoise.cc PROPERTIES COMPILE_OPTIONS -fno-trapping-math)
+# The path tracer's loops over a packet's lanes (render/path_lanes.h) likewise, and with sqrt
+# free of errno; no contraction into fused multiply-adds, so that every lane, vector or scalar,
+# rounds as the scalar code.
+set_source_files_properties(path_tracer.cc PROPERTIES COMPILE_OPTIONS
+  "-fno-trapping-math;-fno-math-errno;-ffp-contract=off")
 if(CAD2SKILL_TESTS)
   cad2skill_test(render_test
-    SOURCES test/bsdf_test.cc test/path_tracer_test.cc test/material_test.cc test/rasterizer_test.cc test/renderer_test.cc
+    SOURCES test/bsdf_test.cc test/path_lanes_test.cc test/path_tracer_test.cc test/material_test.cc test/rasterizer_test.cc test/renderer_test.cc
       test/denoise_test.cc test/randomize_test.cc test/image_io_test.cc test/look_test.cc
     LIBS cad2skill_render cad2skill_assets opencv_core opencv_imgcodecs nlohmann_json::nlohmann_json)
 endif()

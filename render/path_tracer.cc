@@ -4,9 +4,11 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <limits>
 #include <optional>
 #include <thread>
+#include <utility>
 
 #include <embree3/rtcore.h>
 #include <fmt/format.h>
@@ -14,6 +16,7 @@
 #include "core/error.h"
 #include "core/rng.h"
 #include "core/timer.h"
+#include "render/path_lanes.h"
 
 namespace cad2skill::render {
 namespace {
@@ -410,308 +413,447 @@ struct PathTracer::Impl {
     return (t * nt.x() + b * nt.y() + h.ns * nt.z()).normalized();
   }
 
-  // One camera sample's path: its ray, its pixel's generator and stratified first-vertex
-  // samples (in), its radiance and first-hit base colour (out), and the state carried from
-  // one vertex to the next while the paths of a packet are traced together.
-  struct Path {
-    Vec3 o, d;
-    Rng* rng = nullptr;
-    FirstVertexSamples first;
-    Vec3 L = Vec3::Zero(), albedo = Vec3::Ones();
-    Vec3 beta = Vec3::Ones();
-    float travelled = 0;  // along the path so far: the cone's width is spread * distance
-    float prev_pdf = 0;   // BSDF pdf of the direction that led here (0: camera ray)
-    // Probability that the previous vertex's next-event estimation sampled each light (both at
-    // the first vertex; one of the two, chosen by expected contribution, after it).
-    float prev_sel_point = 1, prev_sel_ceiling = 1;
-    bool alive = true;
-    // This vertex: the hit, its shading frame and BSDF, the lights' selection probabilities
-    // (negative: not sampled here) and the shadow rays to each light, if any.
-    Hit h;
-    Vec3 t, b, n, origin;
-    std::optional<Bsdf> model;
-    std::optional<Bsdf::View> bsdf;
-    float sel_point = 0, sel_ceiling = 0;
-    struct ShadowRay {
-      bool traced = false, occluded = false;
-      Vec3 wi, wi_l;
-      float tfar = 0, pdf = 0;
-    } to_point, to_ceiling;
-
-    // A new path along (o, d) drawing from `generator` (its first-vertex samples set apart).
-    void Start(const Vec3& from, const Vec3& direction, Rng* generator) {
-      o = from;
-      d = direction;
-      rng = generator;
-      L = Vec3::Zero();
-      albedo = beta = Vec3::Ones();
-      travelled = prev_pdf = 0;
-      prev_sel_point = prev_sel_ceiling = 1;
-      alive = true;
-      bsdf.reset();
-      model.reset();
-    }
-  };
-
   static constexpr int kPacket = 16;
 
-  // The first hits of paths[0, n) (n <= kPacket) along their (o, d), in one Embree packet.
-  void IntersectPaths(Path* paths, int n, float tnear) const {
-    RTCIntersectContext ctx;
-    rtcInitIntersectContext(&ctx);
-    alignas(64) RTCRayHit16 rh;
-    alignas(64) int valid[kPacket];
-    for (int k = 0; k < kPacket; ++k) {
-      const bool on = k < n && paths[k].alive;
-      valid[k] = on ? -1 : 0;
-      const Path& p = paths[on ? k : 0];
-      SetLane(rh.ray, k, p.o, p.d, tnear, kInf);
-      rh.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
-      rh.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
-    }
-    rtcIntersect16(valid, top, &ctx, &rh);
-    for (int k = 0; k < n; ++k) {
-      if (!paths[k].alive) continue;
-      paths[k].h = MakeHit(paths[k].o, paths[k].d, rh.ray.tfar[k], rh.hit.geomID[k],
-                           rh.hit.instID[0][k], rh.hit.primID[k], rh.hit.u[k], rh.hit.v[k]);
-    }
-  }
+  // The paths of one packet (kPacket camera samples of neighbouring pixels) as structure of
+  // arrays: lane k of every array is path k. The per-lane loops over them (SampleLights,
+  // NextVertices) are branch-free and vectorized; what branches per path (the hit, the
+  // material, the end of a path at a light) runs one lane at a time (ShadeHits).
+  struct Lanes {
+    static constexpr int K = kPacket;
+    // In: each path's ray, its pixel's generator and stratified first-vertex samples.
+    alignas(64) float o[3][K], d[3][K];
+    Rng* rng[K];
+    FirstVertexSamples first[K];
+    // Out: radiance and the first hit's base colour.
+    alignas(64) float L[3][K], albedo[3][K];
+    // Carried from one vertex to the next.
+    alignas(64) float beta[3][K];
+    float travelled[K];  // along the path so far: the cone's width is spread * distance
+    float prev_pdf[K];   // BSDF pdf of the direction that led here (0: camera ray)
+    // Probability that the previous vertex's next-event estimation sampled each light (both at
+    // the first vertex; one of the two, chosen by expected contribution, after it).
+    float prev_sel_point[K], prev_sel_ceiling[K];
+    alignas(64) std::int32_t alive[K];
+    // This vertex (ShadeHits): whether it is shaded, its position, facet normal (facing the
+    // incoming ray), shading normal, BSDF parameters and random numbers.
+    alignas(64) std::int32_t shade[K];
+    float p[3][K], ng[3][K], n[3][K];
+    float base[3][K], roughness[K], metallic[K], specular[K];
+    float u_sel[K], u_point[2][K], u_ceiling[2][K], u_bsdf[3][K], u_rr[K];
+    // SampleLights: the shading frame, the ray's origin off the surface, the lights' selection
+    // probabilities (negative: not sampled here) and the shadow rays' local directions and pdfs.
+    float t[3][K], b[3][K], origin[3][K];
+    float sel_point[K], sel_ceiling[K];
+    float point_wi_l[3][K], point_pdf[K], ceiling_wi_l[3][K], ceiling_pdf[K];
+    alignas(64) int point_on[K], ceiling_on[K];  // -1: the shadow ray is traced
+    alignas(64) RTCRayHit16 hit;
+    alignas(64) RTCRay16 to_point, to_ceiling;
 
-  // Whether each path's shadow ray `ray` (those with `traced`) is blocked, in one packet.
-  void OccludePaths(Path* paths, int n, Path::ShadowRay Path::*ray) const {
-    RTCIntersectContext ctx;
-    rtcInitIntersectContext(&ctx);
-    alignas(64) RTCRay16 r;
-    alignas(64) int valid[kPacket];
-    bool any = false;
-    for (int k = 0; k < kPacket; ++k) {
-      const bool on = k < n && paths[k].alive && (paths[k].*ray).traced;
-      any = any || on;
-      valid[k] = on ? -1 : 0;
-      const Path& p = paths[on ? k : 0];
-      SetLane(r, k, p.origin, (p.*ray).wi, 1e-4f, on ? (p.*ray).tfar : 0.f);
+    // Lane k starts a path along (from, direction) drawing from `generator`.
+    void Start(int k, const Vec3& from, const Vec3& direction, Rng* generator) {
+      for (int c = 0; c < 3; ++c) {
+        o[c][k] = from[c];
+        d[c][k] = direction[c];
+        L[c][k] = 0;
+        albedo[c][k] = beta[c][k] = 1;
+      }
+      rng[k] = generator;
+      travelled[k] = prev_pdf[k] = 0;
+      prev_sel_point[k] = prev_sel_ceiling[k] = 1;
+      alive[k] = 1;
     }
-    if (!any) return;
-    rtcOccluded16(valid, top, &ctx, &r);
-    for (int k = 0; k < n; ++k) {
-      Path::ShadowRay& s = paths[k].*ray;
-      if (paths[k].alive && s.traced) s.occluded = r.tfar[k] < 0;
-    }
-  }
+    Vec3 Get(const float (&v)[3][K], int k) const { return {v[0][k], v[1][k], v[2][k]}; }
+  };
 
-  // Radiance along the camera rays of paths[0, n) (n <= kPacket), traced together: each depth
-  // intersects the live paths in one packet, shades each hit and draws its light samples, traces
-  // the shadow rays to each light in one packet, then adds what they carry and samples the next
-  // directions. Each path draws from its generator in the order a path traced alone would, so
-  // the radiance does not depend on which paths share a packet. Counts rays into *rays
-  // (camera, bounce, shadow). `spread`: the angle of a pixel's ray cone, for texture filtering.
-  void TracePaths(Path* paths, int n, const RenderSettings& settings, std::uint64_t* rays,
+  // Radiance along the camera rays of the live lanes of `P`, traced together: each depth
+  // intersects the live paths in one packet, shades each hit and draws its random numbers,
+  // samples the lights, traces the shadow rays to each light in one packet, then adds what they
+  // carry and samples the next directions. Each path draws from its generator in an order that
+  // depends only on its own path, and each lane's arithmetic is the same in every lane, so the
+  // radiance does not depend on which paths share a packet. Counts rays into *rays (camera,
+  // bounce, shadow). `spread`: the angle of a pixel's ray cone, for texture filtering.
+  void TracePaths(Lanes& P, const RenderSettings& settings, std::uint64_t* rays,
                   float spread) const {
+    constexpr int K = Lanes::K;
     for (int depth = 0;; ++depth) {
-      bool any = false;
-      for (int k = 0; k < n; ++k) any = any || paths[k].alive;
-      if (!any) break;
-      IntersectPaths(paths, n, depth == 0 ? 0.f : 1e-4f);
-      for (int k = 0; k < n; ++k) {
-        if (paths[k].alive) {
-          ++rays[depth == 0 ? 0 : 1];
-          ShadeVertex(paths[k], depth, settings, spread, rays);
-        }
+      int live = 0;
+      for (int k = 0; k < K; ++k) live += P.alive[k];
+      if (!live) break;
+      rays[depth == 0 ? 0 : 1] += static_cast<std::uint64_t>(live);
+      IntersectLanes(P, depth == 0 ? 0.f : 1e-4f);
+      ShadeHits(P, depth, settings, spread);
+      SampleLights(P, depth, settings);
+      RTCIntersectContext ctx;
+      rtcInitIntersectContext(&ctx);
+      for (auto [on, ray] :
+           {std::pair{P.point_on, &P.to_point}, std::pair{P.ceiling_on, &P.to_ceiling}}) {
+        int traced = 0;
+        for (int k = 0; k < K; ++k) traced -= on[k];
+        if (!traced) continue;
+        rays[2] += static_cast<std::uint64_t>(traced);
+        rtcOccluded16(on, top, &ctx, ray);
       }
-      OccludePaths(paths, n, &Path::to_point);
-      OccludePaths(paths, n, &Path::to_ceiling);
-      for (int k = 0; k < n; ++k) {
-        if (paths[k].alive) NextVertex(paths[k], depth, settings);
-      }
+      NextVertices(P, depth, settings);
     }
-    for (int k = 0; k < n; ++k) {
-      if (!paths[k].L.allFinite()) paths[k].L = Vec3::Zero();
-    }
-  }
-
-  // A path at its hit: light it reaches there (the point light's sphere, the ceiling, the
-  // background: the path ends), or its material, shading frame, and the light samples of
-  // next-event estimation with their shadow rays.
-  void ShadeVertex(Path& path, int depth, const RenderSettings& settings, float spread,
-                   std::uint64_t* rays) const {
-    const Hit& h = path.h;
-    const Vec3& o = path.o;
-    const Vec3& d = path.d;
-    Rng& rng = *path.rng;
-    Vec3& L = path.L;
-    const Vec3& beta = path.beta;
-    const FirstVertexSamples& first = path.first;
-    path.to_point.traced = path.to_ceiling.traced = false;
-    const float t_light = depth > 0 ? SphereDistance(o, d) : kInf;
-    if (t_light < h.t) {
-      const float w = PowerHeuristic(path.prev_pdf, path.prev_sel_point * SpherePdf(o));
-      L += beta.cwiseProduct(SphereRadiance()) * w;
-      path.alive = false;
-      return;
-    }
-    if (!h.Valid()) {
-      L += beta.cwiseProduct(scene.lights.background);
-      if (depth == 0) path.albedo = Vec3::Ones();
-      path.alive = false;
-      return;
-    }
-    if (h.room_part == kCeiling && (depth > 0 || scene.lights.ceiling_visible_to_camera)) {
-      if (depth == 0) path.albedo = Vec3::Ones();
-      if (scene.ceiling_light && d.z() > 0) {
-        const float cos_l = d.z();
-        const float pdf_light = h.t * h.t / (CeilingArea() * cos_l);
-        const float w =
-            depth == 0 ? 1.f : PowerHeuristic(path.prev_pdf, path.prev_sel_ceiling * pdf_light);
-        L += beta.cwiseProduct(scene.lights.ceiling_radiance) * w;
-      }
-      path.alive = false;
-      return;
-    }
-
-    // Shading frame, with the material's normal perturbation.
-    path.travelled += h.t;
-    const SurfacePoint sp = EvaluateAt(h, spread * path.travelled);
-    if (depth == 0) path.albedo = sp.bsdf.base_color;
-    if (sp.emission != Vec3::Zero()) L += beta.cwiseProduct(sp.emission);
-    Vec3& t = path.t;
-    Vec3& b = path.b;
-    Vec3& n = path.n;
-    n = PerturbedNormal(h, sp);
-    if (n.dot(-d) <= 0) n = h.ns;
-    if (n.dot(-d) <= 0) n = h.ng;  // seen from behind its shading normal: use the facet's
-    Basis(n, &t, &b);
-    const auto to_local = [&](const Vec3& v) { return Vec3(v.dot(t), v.dot(b), v.dot(n)); };
-    const Vec3 wo = to_local(-d);
-    path.bsdf.reset();
-    path.model.emplace(sp.bsdf);
-    path.bsdf.emplace(*path.model, wo);
-    path.origin = h.p + h.ng * 1e-4f;
-
-    // Next-event estimation: the point light's sphere and the ceiling plane. The first vertex
-    // samples both; with light_selection later ones sample one of them, chosen by its expected
-    // unoccluded contribution (fewer shadow rays, more noise).
-    float& sel_point = path.sel_point;
-    float& sel_ceiling = path.sel_ceiling;
-    sel_point = scene.point_light ? 1.f : 0.f;
-    sel_ceiling = scene.ceiling_light ? 1.f : 0.f;
-    if (depth > 0 && settings.light_selection && scene.point_light && scene.ceiling_light) {
-      const float d2_point = std::max(1e-4f, (scene.lights.point_position - h.p).squaredNorm());
-      const float d_ceil = std::max(1e-2f, scene.lights.ceiling_height_m - h.p.z());
-      const float w_point = Luminance(scene.lights.point_intensity) / d2_point;
-      const float w_ceil =
-          Luminance(scene.lights.ceiling_radiance) * CeilingArea() / (d_ceil * d_ceil);
-      sel_point = std::clamp(w_point / std::max(1e-12f, w_point + w_ceil), 0.1f, 0.9f);
-      sel_ceiling = 1 - sel_point;
-      if (U(rng) < sel_point) {
-        sel_ceiling = -sel_ceiling;  // negative: not sampled at this vertex
-      } else {
-        sel_point = -sel_point;
-      }
-    }
-    const bool strat = depth == 0 && first.valid;
-    if (sel_point > 0) {
-      const Vec3 to_c = scene.lights.point_position - h.p;
-      const float dist = to_c.norm();
-      const float gap = SphereConeGap(h.p);
-      if (gap > 0) {
-        // cos t = 1 - u gap; sin^2 t = u gap (2 - u gap), exact near the axis.
-        const float ug = (strat ? first.point[0] : U(rng)) * gap;
-        const float cos_t = 1 - ug;
-        const float sin_t = std::sqrt(std::max(0.f, ug * (2 - ug)));
-        const float phi = 2 * kPi * (strat ? first.point[1] : U(rng));
-        Vec3 ct, cb;
-        const Vec3 axis = to_c / dist;
-        Basis(axis, &ct, &cb);
-        const Vec3 wi = (ct * (sin_t * std::cos(phi)) + cb * (sin_t * std::sin(phi)) + axis * cos_t)
-                            .normalized();
-        const Vec3 wi_l = to_local(wi);
-        if (wi_l.z() > 0 && wi.dot(h.ng) > 0) {
-          const float t_s = SphereDistance(h.p, wi);
-          ++rays[2];
-          if (t_s < kInf)
-            path.to_point = {true, false, wi, wi_l, t_s * 0.999f, 1.f / (2 * kPi * gap)};
-        }
-      }
-    }
-    if (sel_ceiling > 0) {
-      const float a = scene.lights.ceiling_half_extent_m;
-      const float cu = strat ? first.ceiling[0] : U(rng);
-      const float cv = strat ? first.ceiling[1] : U(rng);
-      const Vec3 q(a * (2 * cu - 1), a * (2 * cv - 1), scene.lights.ceiling_height_m);
-      Vec3 wi = q - h.p;
-      const float dist2 = wi.squaredNorm();
-      const float dist = std::sqrt(dist2);
-      wi /= dist;
-      const float cos_l = wi.z();
-      const Vec3 wi_l = to_local(wi);
-      if (cos_l > 0 && wi_l.z() > 0 && wi.dot(h.ng) > 0) {
-        ++rays[2];
-        path.to_ceiling = {true, false, wi, wi_l, dist * 0.999f, dist2 / (CeilingArea() * cos_l)};
+    for (int k = 0; k < K; ++k) {
+      if (!P.Get(P.L, k).allFinite()) {
+        for (int c = 0; c < 3; ++c) P.L[c][k] = 0;
       }
     }
   }
 
-  // After the shadow rays: the light they carry, then the BSDF's sample of the next direction
-  // (or the path's end: depth, a failed sample, Russian roulette).
-  void NextVertex(Path& path, int depth, const RenderSettings& settings) const {
-    const Bsdf::View& bsdf = *path.bsdf;
-    Vec3& L = path.L;
-    Vec3& beta = path.beta;
-    const float sel_point = path.sel_point, sel_ceiling = path.sel_ceiling;
-    if (const auto& s = path.to_point; s.traced && !s.occluded) {
-      float bsdf_pdf;
-      const Vec3 f = bsdf.EvalPdf(s.wi_l, &bsdf_pdf);
-      const float w = PowerHeuristic(sel_point * s.pdf, bsdf_pdf);
-      L += beta.cwiseProduct(f).cwiseProduct(SphereRadiance()) *
-           (s.wi_l.z() * w / (sel_point * s.pdf));
+  // The live lanes' rays through Embree as one packet; the hits stay in P.hit.
+  void IntersectLanes(Lanes& P, float tnear) const {
+    constexpr int K = Lanes::K;
+    alignas(64) int valid[K];
+    RTCRay16& r = P.hit.ray;
+    for (int k = 0; k < K; ++k) {
+      const bool on = P.alive[k];
+      valid[k] = on ? -1 : 0;
+      r.org_x[k] = on ? P.o[0][k] : 0.f;
+      r.org_y[k] = on ? P.o[1][k] : 0.f;
+      r.org_z[k] = on ? P.o[2][k] : 0.f;
+      r.dir_x[k] = on ? P.d[0][k] : 0.f;
+      r.dir_y[k] = on ? P.d[1][k] : 0.f;
+      r.dir_z[k] = on ? P.d[2][k] : 1.f;
+      r.tnear[k] = tnear;
+      r.tfar[k] = kInf;
+      r.mask[k] = 0xffffffffu;
+      r.time[k] = 0;
+      r.flags[k] = 0;
+      r.id[k] = 0;
+      P.hit.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
+      P.hit.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
     }
-    if (const auto& s = path.to_ceiling; s.traced && !s.occluded) {
-      float bsdf_pdf;
-      const Vec3 f = bsdf.EvalPdf(s.wi_l, &bsdf_pdf);
-      const float w = PowerHeuristic(sel_ceiling * s.pdf, bsdf_pdf);
-      L += beta.cwiseProduct(f).cwiseProduct(scene.lights.ceiling_radiance) *
-           (s.wi_l.z() * w / (sel_ceiling * s.pdf));
-    }
+    RTCIntersectContext ctx;
+    rtcInitIntersectContext(&ctx);
+    rtcIntersect16(valid, top, &ctx, &P.hit);
+  }
 
-    if (depth >= settings.max_bounces) {
-      path.alive = false;
-      return;
-    }
-    Rng& rng = *path.rng;
-    const Hit& h = path.h;
-    Vec3 wi_l;
-    float pdf = 0;
-    const bool strat = depth == 0 && path.first.valid;
-    const float u0 = strat ? path.first.bsdf[0] : U(rng);
-    const float u1 = strat ? path.first.bsdf[1] : U(rng);
-    const float u2 = strat ? path.first.bsdf[2] : U(rng);
-    if (!bsdf.SampleDirection(u0, u1, u2, &wi_l)) {
-      path.alive = false;
-      return;
-    }
-    const Vec3 f = bsdf.EvalPdf(wi_l, &pdf);
-    if (!(pdf > 0)) {
-      path.alive = false;
-      return;
-    }
-    beta = beta.cwiseProduct(f) * (wi_l.z() / pdf);
-    Vec3 d = (path.t * wi_l.x() + path.b * wi_l.y() + path.n * wi_l.z()).normalized();
-    // A smooth shading normal can send the ray below the faceted surface; mirror it back
-    // above the geometric plane rather than lose its energy.
-    if (d.dot(h.ng) <= 0) d = (d - 2 * d.dot(h.ng) * h.ng).normalized();
-    path.d = d;
-    path.o = path.origin;
-    path.prev_pdf = pdf;
-    path.prev_sel_point = std::abs(sel_point);
-    path.prev_sel_ceiling = std::abs(sel_ceiling);
-    if (settings.russian_roulette && depth >= 2) {
-      const float p = std::min(0.95f, beta.maxCoeff());
-      if (U(rng) >= p) {
-        path.alive = false;
-        return;
+  // Each live lane at its hit, one at a time: light it reaches there (the point light's sphere,
+  // the ceiling, the background: the path ends), or its material and shading normal and the
+  // random numbers of this vertex, drawn in a fixed order (light selection, point light,
+  // ceiling, BSDF lobe and direction, roulette: each where this depth and the settings use it;
+  // the first vertex takes the stratified ones).
+  void ShadeHits(Lanes& P, int depth, const RenderSettings& settings, float spread) const {
+    constexpr int K = Lanes::K;
+    const bool select =
+        depth > 0 && settings.light_selection && scene.point_light && scene.ceiling_light;
+    const bool sample_bsdf = depth < settings.max_bounces;
+    const bool roulette = settings.russian_roulette && depth >= 2 && sample_bsdf;
+    for (int k = 0; k < K; ++k) {
+      P.shade[k] = 0;
+      if (!P.alive[k]) continue;
+      const Vec3 o = P.Get(P.o, k), d = P.Get(P.d, k), beta = P.Get(P.beta, k);
+      const RTCRayHit16& rh = P.hit;
+      const Hit h = MakeHit(o, d, rh.ray.tfar[k], rh.hit.geomID[k], rh.hit.instID[0][k],
+                            rh.hit.primID[k], rh.hit.u[k], rh.hit.v[k]);
+      Vec3 add = Vec3::Zero();
+      const auto end = [&](const Vec3& radiance, bool white_albedo) {
+        for (int c = 0; c < 3; ++c) {
+          P.L[c][k] += radiance[c];
+          if (white_albedo && depth == 0) P.albedo[c][k] = 1;
+        }
+        P.alive[k] = 0;
+      };
+      const float t_light = depth > 0 ? SphereDistance(o, d) : kInf;
+      if (t_light < h.t) {
+        const float w = PowerHeuristic(P.prev_pdf[k], P.prev_sel_point[k] * SpherePdf(o));
+        end(beta.cwiseProduct(SphereRadiance()) * w, false);
+        continue;
       }
-      beta /= p;
+      if (!h.Valid()) {
+        end(beta.cwiseProduct(scene.lights.background), true);
+        continue;
+      }
+      if (h.room_part == kCeiling && (depth > 0 || scene.lights.ceiling_visible_to_camera)) {
+        if (scene.ceiling_light && d.z() > 0) {
+          const float cos_l = d.z();
+          const float pdf_light = h.t * h.t / (CeilingArea() * cos_l);
+          const float w =
+              depth == 0 ? 1.f : PowerHeuristic(P.prev_pdf[k], P.prev_sel_ceiling[k] * pdf_light);
+          add = beta.cwiseProduct(scene.lights.ceiling_radiance) * w;
+        }
+        end(add, true);
+        continue;
+      }
+      P.travelled[k] += h.t;
+      const SurfacePoint sp = EvaluateAt(h, spread * P.travelled[k]);
+      if (depth == 0) {
+        for (int c = 0; c < 3; ++c) P.albedo[c][k] = sp.bsdf.base_color[c];
+      }
+      if (sp.emission != Vec3::Zero()) {
+        add = beta.cwiseProduct(sp.emission);
+        for (int c = 0; c < 3; ++c) P.L[c][k] += add[c];
+      }
+      Vec3 n = PerturbedNormal(h, sp);
+      if (n.dot(-d) <= 0) n = h.ns;
+      if (n.dot(-d) <= 0) n = h.ng;  // seen from behind its shading normal: use the facet's
+      for (int c = 0; c < 3; ++c) {
+        P.p[c][k] = h.p[c];
+        P.ng[c][k] = h.ng[c];
+        P.n[c][k] = n[c];
+        P.base[c][k] = sp.bsdf.base_color[c];
+      }
+      P.roughness[k] = sp.bsdf.roughness;
+      P.metallic[k] = sp.bsdf.metallic;
+      P.specular[k] = sp.bsdf.specular;
+      Rng& rng = *P.rng[k];
+      const FirstVertexSamples& first = P.first[k];
+      const bool strat = depth == 0 && first.valid;
+      if (select) P.u_sel[k] = U(rng);
+      if (scene.point_light) {
+        P.u_point[0][k] = strat ? first.point[0] : U(rng);
+        P.u_point[1][k] = strat ? first.point[1] : U(rng);
+      }
+      if (scene.ceiling_light) {
+        P.u_ceiling[0][k] = strat ? first.ceiling[0] : U(rng);
+        P.u_ceiling[1][k] = strat ? first.ceiling[1] : U(rng);
+      }
+      if (sample_bsdf) {
+        for (int i = 0; i < 3; ++i) P.u_bsdf[i][k] = strat ? first.bsdf[i] : U(rng);
+      }
+      if (roulette) P.u_rr[k] = U(rng);
+      P.shade[k] = 1;
     }
+  }
+
+  // Every lane at once, four per step: the shading frame and the light samples of next-event
+  // estimation (the point light's cone and the ceiling plane) as the two shadow-ray packets.
+  // The first vertex samples both lights; with light_selection later ones sample one of them,
+  // chosen by its expected unoccluded contribution (fewer shadow rays, more noise).
+  void SampleLights(Lanes& P, int depth, const RenderSettings& settings) const {
+    using lanes::F;
+    using lanes::I;
+    using lanes::Load;
+    using lanes::Select;
+    using lanes::Splat;
+    using lanes::Store;
+    const bool point_light = scene.point_light, ceiling_light = scene.ceiling_light;
+    const bool select = depth > 0 && settings.light_selection && point_light && ceiling_light;
+    const F light[3] = {Splat(scene.lights.point_position.x()),
+                        Splat(scene.lights.point_position.y()),
+                        Splat(scene.lights.point_position.z())};
+    const float r2 = scene.lights.point_radius_m * scene.lights.point_radius_m;
+    const float lum_point = Luminance(scene.lights.point_intensity);
+    const float ceiling_z = scene.lights.ceiling_height_m;
+    const float half = scene.lights.ceiling_half_extent_m;
+    const float area = CeilingArea();
+    const float lum_ceiling = Luminance(scene.lights.ceiling_radiance) * area;
+    const F zero = Splat(0.f), inf = Splat(kInf);
+    for (int k = 0; k < Lanes::K; k += lanes::kWidth) {
+      const I shade = lanes::LoadMask(P.shade + k) != 0;
+      F n[3], t[3], b[3], p[3], g[3], origin[3];
+      for (int c = 0; c < 3; ++c) {
+        n[c] = Load(P.n[c] + k);
+        p[c] = Load(P.p[c] + k);
+        g[c] = Load(P.ng[c] + k);
+        origin[c] = p[c] + g[c] * 1e-4f;
+        Store(P.origin[c] + k, origin[c]);
+      }
+      lanes::Basis(n, t, b);
+      for (int c = 0; c < 3; ++c) {
+        Store(P.t[c] + k, t[c]);
+        Store(P.b[c] + k, b[c]);
+      }
+      // The lights' selection.
+      F sel_point = Splat(point_light ? 1.f : 0.f), sel_ceiling = Splat(ceiling_light ? 1.f : 0.f);
+      if (select) {
+        const F to[3] = {light[0] - p[0], light[1] - p[1], light[2] - p[2]};
+        const F d2_point = lanes::Max(Splat(1e-4f), lanes::Dot(to, to));
+        const F d_ceil = lanes::Max(Splat(1e-2f), ceiling_z - p[2]);
+        const F w_point = lum_point / d2_point;
+        const F w_ceil = lum_ceiling / (d_ceil * d_ceil);
+        const F sp = lanes::Clamp(w_point / lanes::Max(Splat(1e-12f), w_point + w_ceil),
+                                  Splat(0.1f), Splat(0.9f));
+        const I take_point = Load(P.u_sel + k) < sp;
+        sel_point = Select(take_point, sp, -sp);
+        sel_ceiling = Select(take_point, -(1.f - sp), 1.f - sp);
+      }
+      Store(P.sel_point + k, sel_point);
+      Store(P.sel_ceiling + k, sel_ceiling);
+      I point_on = shade & 0;
+      if (point_light) {
+        // The point light's cone: cos t = 1 - u gap; sin^2 t = u gap (2 - u gap), exact near
+        // the axis; gap = 1 - cos(theta_max) = sin^2 / (1 + cos), zero inside the sphere.
+        F axis[3] = {light[0] - p[0], light[1] - p[1], light[2] - p[2]};
+        const F d2 = lanes::Dot(axis, axis);
+        const F dist = lanes::Sqrt(d2);
+        const F sin2 = r2 / d2;
+        const F gap = Select(d2 <= r2, zero, sin2 / (1.f + lanes::Sqrt(1.f - sin2)));
+        const F ug = Load(P.u_point[0] + k) * gap;
+        const F cos_t = 1.f - ug;
+        const F sin_t = lanes::Sqrt(lanes::Max(zero, ug * (2.f - ug)));
+        F sin_p, cos_p;
+        lanes::SinCos(2.f * kPi * Load(P.u_point[1] + k), &sin_p, &cos_p);
+        for (int c = 0; c < 3; ++c) axis[c] = axis[c] / dist;
+        F ct[3], cb[3];
+        lanes::Basis(axis, ct, cb);
+        const F s0 = sin_t * cos_p, s1 = sin_t * sin_p;
+        F w[3];
+        for (int c = 0; c < 3; ++c) w[c] = ct[c] * s0 + cb[c] * s1 + axis[c] * cos_t;
+        lanes::Normalize(w);
+        F wl[3];
+        lanes::ToLocal(t, b, n, w, wl);
+        // The sphere's distance along (p, w).
+        const F q[3] = {p[0] - light[0], p[1] - light[1], p[2] - light[2]};
+        const F sb = lanes::Dot(q, w);
+        const F sc = lanes::Dot(q, q) - r2;
+        const F disc = sb * sb - sc;
+        const F ss = lanes::Sqrt(lanes::Max(zero, disc));
+        const F t0 = -sb - ss, t1 = -sb + ss;
+        const F t_s = Select(disc < 0, inf, Select(t0 > 1e-4f, t0, Select(t1 > 1e-4f, t1, inf)));
+        point_on = shade & (sel_point > 0) & (gap > 0) & (wl[2] > 0) & (lanes::Dot(w, g) > 0) &
+                   (t_s < kInf);
+        for (int c = 0; c < 3; ++c) Store(P.point_wi_l[c] + k, wl[c]);
+        Store(P.point_pdf + k, 1.f / (2.f * kPi * gap));
+        Store(P.to_point.dir_x + k, w[0]);
+        Store(P.to_point.dir_y + k, w[1]);
+        Store(P.to_point.dir_z + k, w[2]);
+        Store(P.to_point.tfar + k, Select(point_on, t_s * 0.999f, zero));
+      }
+      I ceiling_on = shade & 0;
+      if (ceiling_light) {
+        const F qx = half * (2.f * Load(P.u_ceiling[0] + k) - 1.f);
+        const F qy = half * (2.f * Load(P.u_ceiling[1] + k) - 1.f);
+        F w[3] = {qx - p[0], qy - p[1], ceiling_z - p[2]};
+        const F dist2 = lanes::Dot(w, w);
+        const F dist = lanes::Sqrt(dist2);
+        for (int c = 0; c < 3; ++c) w[c] = w[c] / dist;
+        const F cos_l = w[2];
+        F wl[3];
+        lanes::ToLocal(t, b, n, w, wl);
+        ceiling_on = shade & (sel_ceiling > 0) & (cos_l > 0) & (wl[2] > 0) & (lanes::Dot(w, g) > 0);
+        for (int c = 0; c < 3; ++c) Store(P.ceiling_wi_l[c] + k, wl[c]);
+        Store(P.ceiling_pdf + k, dist2 / (area * cos_l));
+        Store(P.to_ceiling.dir_x + k, w[0]);
+        Store(P.to_ceiling.dir_y + k, w[1]);
+        Store(P.to_ceiling.dir_z + k, w[2]);
+        Store(P.to_ceiling.tfar + k, Select(ceiling_on, dist * 0.999f, zero));
+      }
+      Store(P.point_on + k, point_on);
+      Store(P.ceiling_on + k, ceiling_on);
+      for (RTCRay16* r : {&P.to_point, &P.to_ceiling}) {
+        Store(r->org_x + k, origin[0]);
+        Store(r->org_y + k, origin[1]);
+        Store(r->org_z + k, origin[2]);
+        Store(r->tnear + k, Splat(1e-4f));
+        Store(r->mask + k, shade | ~shade);  // all bits set
+        Store(r->time + k, zero);
+        Store(r->flags + k, shade & 0);
+        Store(r->id + k, shade & 0);
+      }
+    }
+  }
+
+  // Lanes k..k+3's BSDF seen from their incoming rays, in their shading frames.
+  static CAD2SKILL_LANE lanes::View ViewOf(const Lanes& P, int k) {
+    using lanes::F;
+    using lanes::Load;
+    F n[3], t[3], b[3], d[3], base[3], wo[3];
+    for (int c = 0; c < 3; ++c) {
+      n[c] = Load(P.n[c] + k);
+      t[c] = Load(P.t[c] + k);
+      b[c] = Load(P.b[c] + k);
+      d[c] = -Load(P.d[c] + k);
+      base[c] = Load(P.base[c] + k);
+    }
+    lanes::ToLocal(t, b, n, d, wo);
+    return lanes::MakeView(base, Load(P.roughness + k), Load(P.metallic + k), Load(P.specular + k),
+                           wo);
+  }
+
+  // Every lane at once, four per step, after the shadow rays: the light they carry, then the
+  // BSDF's sample of the next direction (or the path's end: depth, a failed sample, Russian
+  // roulette).
+  void NextVertices(Lanes& P, int depth, const RenderSettings& settings) const {
+    using lanes::F;
+    using lanes::I;
+    using lanes::Load;
+    using lanes::Select;
+    using lanes::Splat;
+    using lanes::Store;
+    const Vec3 point_radiance = SphereRadiance();
+    const Vec3& ceiling_radiance = scene.lights.ceiling_radiance;
+    const bool sample_bsdf = depth < settings.max_bounces;
+    const bool roulette = settings.russian_roulette && depth >= 2;
+    for (int k = 0; k < Lanes::K; k += lanes::kWidth) {
+      const lanes::View view = ViewOf(P, k);
+      F beta[3], L[3];
+      for (int c = 0; c < 3; ++c) {
+        beta[c] = Load(P.beta[c] + k);
+        L[c] = Load(P.L[c] + k);
+      }
+      // The shadow rays that reached their light (Embree sets tfar to -inf where blocked).
+      struct Light {
+        const int* on;
+        const float* tfar;
+        const float (*wi_l)[Lanes::K];
+        const float *pdf, *sel;
+        const Vec3& radiance;
+      };
+      for (const Light& light : {Light{P.point_on, P.to_point.tfar, P.point_wi_l, P.point_pdf,
+                                       P.sel_point, point_radiance},
+                                 Light{P.ceiling_on, P.to_ceiling.tfar, P.ceiling_wi_l,
+                                       P.ceiling_pdf, P.sel_ceiling, ceiling_radiance}}) {
+        I on;
+        std::memcpy(&on, light.on + k, sizeof on);
+        const I lit = (on != 0) & (Load(light.tfar + k) >= 0);
+        if (!(lit[0] | lit[1] | lit[2] | lit[3])) continue;
+        const F wi[3] = {Load(light.wi_l[0] + k), Load(light.wi_l[1] + k), Load(light.wi_l[2] + k)};
+        F f[3], bsdf_pdf;
+        lanes::EvalPdf(view, wi, f, &bsdf_pdf);
+        const F sel = Load(light.sel + k), pdf = Load(light.pdf + k);
+        const F w = lanes::PowerHeuristic(sel * pdf, bsdf_pdf);
+        const F s = wi[2] * w / (sel * pdf);
+        for (int c = 0; c < 3; ++c)
+          L[c] = Select(lit, L[c] + beta[c] * f[c] * light.radiance[c] * s, L[c]);
+      }
+      for (int c = 0; c < 3; ++c) Store(P.L[c] + k, L[c]);
+      if (!sample_bsdf) continue;
+      // The next direction.
+      F wi[3];
+      I go = lanes::SampleDirection(view, Load(P.u_bsdf[0] + k), Load(P.u_bsdf[1] + k),
+                                    Load(P.u_bsdf[2] + k), wi);
+      F f[3], pdf;
+      lanes::EvalPdf(view, wi, f, &pdf);
+      go = go & (pdf > 0) & (lanes::LoadMask(P.shade + k) != 0);
+      for (int c = 0; c < 3; ++c) beta[c] = beta[c] * f[c] * (wi[2] / pdf);
+      F n[3], t[3], b[3], g[3], d[3];
+      for (int c = 0; c < 3; ++c) {
+        n[c] = Load(P.n[c] + k);
+        t[c] = Load(P.t[c] + k);
+        b[c] = Load(P.b[c] + k);
+        g[c] = Load(P.ng[c] + k);
+      }
+      lanes::FromLocal(t, b, n, wi, d);
+      lanes::Normalize(d);
+      // A smooth shading normal can send the ray below the faceted surface; mirror it back
+      // above the geometric plane rather than lose its energy.
+      const F dn = lanes::Dot(d, g);
+      F m[3];
+      for (int c = 0; c < 3; ++c) m[c] = d[c] - 2.f * dn * g[c];
+      lanes::Normalize(m);
+      const I below = dn <= 0;
+      if (roulette) {
+        const F q = lanes::Min(Splat(0.95f), lanes::Max(lanes::Max(beta[0], beta[1]), beta[2]));
+        go = go & (Load(P.u_rr + k) < q);
+        for (int c = 0; c < 3; ++c) beta[c] = beta[c] / q;
+      }
+      for (int c = 0; c < 3; ++c) {
+        Store(P.beta[c] + k, Select(go, beta[c], Load(P.beta[c] + k)));
+        Store(P.d[c] + k, Select(go, Select(below, m[c], d[c]), Load(P.d[c] + k)));
+        Store(P.o[c] + k, Select(go, Load(P.origin[c] + k), Load(P.o[c] + k)));
+      }
+      Store(P.prev_pdf + k, Select(go, pdf, Load(P.prev_pdf + k)));
+      Store(P.prev_sel_point + k,
+            Select(go, lanes::Abs(Load(P.sel_point + k)), Load(P.prev_sel_point + k)));
+      Store(P.prev_sel_ceiling + k,
+            Select(go, lanes::Abs(Load(P.sel_ceiling + k)), Load(P.prev_sel_ceiling + k)));
+      Store(P.alive + k, go & 1);
+    }
+    if (!sample_bsdf) std::fill(std::begin(P.alive), std::end(P.alive), 0);
   }
 };
 
@@ -874,7 +1016,8 @@ RenderResult PathTracer::Render(const CameraIntrinsics& camera, const Pose& worl
     // `packet` pixels of a row of the tile at a time: each pixel's sample s is one path of a
     // packet.
     constexpr std::size_t kLanes = Impl::kPacket;
-    std::array<Impl::Path, kLanes> paths;
+    const auto lanes = std::make_unique<Impl::Lanes>();  // zeroed
+    Impl::Lanes& P = *lanes;
     std::vector<Rng> rngs;
     rngs.reserve(kLanes);
     std::vector<std::array<std::vector<int>, 4>> perms(kLanes);
@@ -908,21 +1051,22 @@ RenderResult PathTracer::Render(const CameraIntrinsics& camera, const Pose& worl
               out[0] = ((stratum % sx) + U(rng)) / sx;
               out[1] = ((stratum / sx) + U(rng)) / sy;
             };
-            Impl::Path& path = paths[static_cast<std::size_t>(k)];
+            FirstVertexSamples& first = P.first[k];
             const float jx = ((s % sx) + U(rng)) / sx, jy = ((s / sx) + U(rng)) / sy;
-            path.first.valid = true;
-            strat2(perm[0][s], path.first.point);
-            strat2(perm[1][s], path.first.ceiling);
-            strat2(perm[2][s], path.first.bsdf + 1);
-            path.first.bsdf[0] = (perm[3][s] + U(rng)) / spp;
+            first.valid = true;
+            strat2(perm[0][s], first.point);
+            strat2(perm[1][s], first.ceiling);
+            strat2(perm[2][s], first.bsdf + 1);
+            first.bsdf[0] = (perm[3][s] + U(rng)) / spp;
             const float u = (c0 + k) + Tent(jx), v = y + Tent(jy);
-            path.Start(o, CameraRay(camera, rot, u, v), &rng);
+            P.Start(k, o, CameraRay(camera, rot, u, v), &rng);
           }
-          impl_->TracePaths(paths.data(), n, settings, tile_rays, spread);
+          for (int k = n; k < static_cast<int>(kLanes); ++k) P.alive[k] = 0;
+          impl_->TracePaths(P, settings, tile_rays, spread);
           for (int k = 0; k < n; ++k) {
-            const Vec3& L = paths[static_cast<std::size_t>(k)].L;
+            const Vec3 L = P.Get(P.L, k);
             sums[k] += L;
-            albedo_sums[k] += paths[static_cast<std::size_t>(k)].albedo;
+            albedo_sums[k] += P.Get(P.albedo, k);
             const double l = Luminance(L);
             lums[k] += l;
             lum2s[k] += l * l;
