@@ -1039,7 +1039,7 @@ RenderResult PathTracer::Render(const CameraIntrinsics& camera, const Pose& worl
             perm.resize(static_cast<std::size_t>(spp));
             for (int j = 0; j < spp; ++j) perm[j] = j;
             for (int j = spp - 1; j > 0; --j) {
-              std::swap(perm[j], perm[static_cast<std::size_t>(rng.UniformInt(0, j))]);
+              std::swap(perm[j], perm[rng.UniformBelow(static_cast<std::uint32_t>(j) + 1)]);
             }
           }
         }

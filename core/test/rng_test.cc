@@ -57,6 +57,31 @@ TEST(Rng, UniformMomentsAndRanges) {
   EXPECT_EQ(seen.size(), 5u);
 }
 
+// UniformBelow(n): every value of [0, n) about equally often (chi-square over n = 7), the three
+// thirds of a range close to 2^32 too, and n = 1 gives 0.
+TEST(Rng, UniformBelowIsUniformAndInRange) {
+  Rng rng(5);
+  const int n = 7, draws = 70000;
+  int counts[n] = {};
+  for (int i = 0; i < draws; ++i) {
+    const std::uint32_t k = rng.UniformBelow(n);
+    ASSERT_LT(k, static_cast<std::uint32_t>(n));
+    ++counts[k];
+  }
+  double chi2 = 0;
+  for (const int c : counts) chi2 += (c - draws / n) * double(c - draws / n) / (draws / n);
+  EXPECT_LT(chi2, 22.5);  // the 0.1% level of chi-square with 6 degrees of freedom
+  for (int i = 0; i < 100; ++i) EXPECT_EQ(rng.UniformBelow(1), 0u);
+  const std::uint32_t big = 3u << 30;
+  int quarters[3] = {};
+  for (int i = 0; i < 30000; ++i) {
+    const std::uint32_t k = rng.UniformBelow(big);
+    ASSERT_LT(k, big);
+    ++quarters[k >> 30];
+  }
+  for (const int q : quarters) EXPECT_NEAR(q, 10000, 500);
+}
+
 TEST(Rng, NormalMoments) {
   Rng rng(2);
   double sum = 0, sum2 = 0;
