@@ -9,6 +9,8 @@
 //
 //   bench_render [--threads N] [--psnr-size WxH] [--no-psnr] [--light-selection] [--textured]
 //                [--packet N]   (paths traced together, 1-16: RenderSettings::packet)
+//                [--psnr-seeds N]   (each row's PSNR over N seeds: mean, min and max; 1)
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
@@ -39,6 +41,7 @@ int main(int argc, char** argv) {
   bool light_selection = false;
   bool textured = false;  // the objects with a textured look (bench_scene.h)
   int packet = render::RenderSettings().packet;
+  int psnr_seeds = 1;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--threads") && i + 1 < argc) threads = std::atoi(argv[++i]);
     if (!std::strcmp(argv[i], "--psnr-size") && i + 1 < argc) {
@@ -48,6 +51,9 @@ int main(int argc, char** argv) {
     if (!std::strcmp(argv[i], "--light-selection")) light_selection = true;
     if (!std::strcmp(argv[i], "--textured")) textured = true;
     if (!std::strcmp(argv[i], "--packet") && i + 1 < argc) packet = std::atoi(argv[++i]);
+    if (!std::strcmp(argv[i], "--psnr-seeds") && i + 1 < argc) {
+      psnr_seeds = std::max(1, std::atoi(argv[++i]));
+    }
   }
   try {
     const bench::BenchScene bs = bench::LoadBenchScene(textured);
@@ -123,14 +129,36 @@ int main(int argc, char** argv) {
           "PSNR (dB, after the display transform) against 1024 spp at %dx%d (reference "
           "%.1f s)\n",
           psnr_w, psnr_h, Seconds(tr));
-      std::printf("  spp   raw     denoised\n");
+      // Another seed is another noise: over several, the mean and the spread show what a
+      // change of the sampler's random numbers alone moves.
+      if (psnr_seeds == 1) {
+        std::printf("  spp   raw     denoised\n");
+      } else {
+        std::printf("  spp   raw (mean, min-max)     denoised (mean, min-max) over %d seeds\n",
+                    psnr_seeds);
+      }
       for (int spp : {16, 64, 256}) {
         settings.spp = spp;
-        settings.seed = 100 + static_cast<std::uint64_t>(spp);
-        const auto r = tracer.Render(small, view.world_from_camera, settings);
-        const auto d = render::Denoise(r, config.render.render.denoiser);
-        std::printf("  %4d  %6.2f  %6.2f\n", spp, render::Psnr(r.color, reference.color),
-                    render::Psnr(d, reference.color));
+        double sum[2] = {0, 0}, lo[2] = {1e9, 1e9}, hi[2] = {-1e9, -1e9};
+        for (int i = 0; i < psnr_seeds; ++i) {
+          settings.seed =
+              100 + static_cast<std::uint64_t>(spp) + 1000 * static_cast<std::uint64_t>(i);
+          const auto r = tracer.Render(small, view.world_from_camera, settings);
+          const auto d = render::Denoise(r, config.render.render.denoiser);
+          const double v[2] = {render::Psnr(r.color, reference.color),
+                               render::Psnr(d, reference.color)};
+          for (int j = 0; j < 2; ++j) {
+            sum[j] += v[j];
+            lo[j] = std::min(lo[j], v[j]);
+            hi[j] = std::max(hi[j], v[j]);
+          }
+        }
+        if (psnr_seeds == 1) {
+          std::printf("  %4d  %6.2f  %6.2f\n", spp, sum[0], sum[1]);
+        } else {
+          std::printf("  %4d  %6.2f  %6.2f-%6.2f     %6.2f  %6.2f-%6.2f\n", spp,
+                      sum[0] / psnr_seeds, lo[0], hi[0], sum[1] / psnr_seeds, lo[1], hi[1]);
+        }
       }
     }
   } catch (const std::exception& e) {

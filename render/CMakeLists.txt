@@ -12,9 +12,10 @@ cad2skill_library(cad2skill_render
 set_source_files_properties(denoise.cc PROPERTIES COMPILE_OPTIONS -fno-trapping-math)
 # The path tracer's loops over a packet's lanes (render/path_lanes.h) likewise, and with sqrt
 # free of errno; no contraction into fused multiply-adds, so that every lane, vector or scalar,
-# rounds as the scalar code.
+# AVX2 or baseline, rounds as the scalar code. -Wno-psabi: the lanes' 32-byte vectors never
+# cross a call (always inlined), so GCC's note on their calling convention does not apply.
 set_source_files_properties(path_tracer.cc PROPERTIES COMPILE_OPTIONS
-  "-fno-trapping-math;-fno-math-errno;-ffp-contract=off")
+  "-fno-trapping-math;-fno-math-errno;-ffp-contract=off;-Wno-psabi")
 if(CAD2SKILL_TESTS)
   cad2skill_test(render_test
     SOURCES test/bsdf_test.cc test/path_lanes_test.cc test/path_tracer_test.cc test/material_test.cc test/rasterizer_test.cc test/renderer_test.cc

@@ -1,31 +1,32 @@
 // The path tracer's arithmetic over several paths at once (render/path_tracer.cc keeps the 16
-// paths of a packet as structure of arrays and runs its light sampling and BSDF work here, four
+// paths of a packet as structure of arrays and runs its light sampling and BSDF work here, eight
 // lanes per step): the BSDF of render/bsdf.h (its View's set-up, EvalPdf and SampleDirection),
 // an orthonormal basis, normalization, the power heuristic, and sin and cos by a polynomial.
-// GCC vector types (SSE2, which every x86-64 has; plain loops elsewhere), selects instead of
-// branches. Each operation is the IEEE operation of the scalar code in its order (no fused
-// multiply-adds: render/CMakeLists.txt), so a lane's value does not depend on its neighbours.
+// GCC vector types of eight floats (one AVX register, two SSE2 ones where the code is compiled
+// for the x86-64 baseline), selects instead of branches. Each operation is the IEEE operation
+// of the scalar code in its order (no fused multiply-adds: render/CMakeLists.txt), so a lane's
+// value depends neither on its neighbours nor on the instruction set.
 #pragma once
 
 #include <cstdint>
 #include <cstring>
 #include <numbers>
 
-#if defined(__SSE2__)
-#include <emmintrin.h>
-#endif
-
 #define CAD2SKILL_LANE inline __attribute__((always_inline))
 
 namespace cad2skill::render::lanes {
 
-constexpr int kWidth = 4;
-using F = float __attribute__((vector_size(16)));
-using I = std::int32_t __attribute__((vector_size(16)));  // masks: -1 (true) or 0
+constexpr int kWidth = 8;
+using F = float __attribute__((vector_size(4 * kWidth)));
+using I = std::int32_t __attribute__((vector_size(4 * kWidth)));  // masks: -1 (true) or 0
 
 constexpr float kPi = std::numbers::pi_v<float>;
 
-CAD2SKILL_LANE F Splat(float x) { return F{x, x, x, x}; }
+CAD2SKILL_LANE F Splat(float x) {
+  F v;
+  for (int i = 0; i < kWidth; ++i) v[i] = x;
+  return v;
+}
 CAD2SKILL_LANE F Load(const float* p) {
   F v;
   std::memcpy(&v, p, sizeof v);
@@ -49,14 +50,16 @@ CAD2SKILL_LANE F Clamp(F v, F lo, F hi) { return v < lo ? lo : (hi < v ? hi : v)
 CAD2SKILL_LANE F Abs(F x) { return (F)((I)x & 0x7fffffff); }
 // copysign(1, x).
 CAD2SKILL_LANE F SignOf(F x) { return (F)(((I)Splat(1.f)) | ((I)x & (std::int32_t)0x80000000)); }
+// Element by element: with -fno-math-errno GCC makes it one sqrtps per register.
 CAD2SKILL_LANE F Sqrt(F x) {
-#if defined(__SSE2__)
-  return (F)_mm_sqrt_ps((__m128)x);
-#else
   F r;
   for (int i = 0; i < kWidth; ++i) r[i] = __builtin_sqrtf(x[i]);
   return r;
-#endif
+}
+CAD2SKILL_LANE bool Any(I m) {
+  std::int32_t any = 0;
+  for (int i = 0; i < kWidth; ++i) any |= m[i];
+  return any != 0;
 }
 
 CAD2SKILL_LANE F Luminance(F r, F g, F b) { return 0.2126f * r + 0.7152f * g + 0.0722f * b; }

@@ -96,6 +96,301 @@ struct Hit {
   bool Valid() const { return t < kInf; }
 };
 
+constexpr int kPacket = 16;
+
+// The paths of one packet (kPacket camera samples of neighbouring pixels) as structure of
+// arrays: lane k of every array is path k. The per-lane loops over them (SampleLights,
+// NextVertices) are branch-free and vectorized; what branches per path (the hit, the
+// material, the end of a path at a light) runs one lane at a time (ShadeHits).
+struct Lanes {
+  static constexpr int K = kPacket;
+  // In: each path's ray, its pixel's generator and stratified first-vertex samples.
+  alignas(64) float o[3][K], d[3][K];
+  Rng* rng[K];
+  FirstVertexSamples first[K];
+  // Out: radiance and the first hit's base colour.
+  alignas(64) float L[3][K], albedo[3][K];
+  // Carried from one vertex to the next.
+  alignas(64) float beta[3][K];
+  float travelled[K];  // along the path so far: the cone's width is spread * distance
+  float prev_pdf[K];   // BSDF pdf of the direction that led here (0: camera ray)
+  // Probability that the previous vertex's next-event estimation sampled each light (both at
+  // the first vertex; one of the two, chosen by expected contribution, after it).
+  float prev_sel_point[K], prev_sel_ceiling[K];
+  alignas(64) std::int32_t alive[K];
+  // This vertex (ShadeHits): whether it is shaded, its position, facet normal (facing the
+  // incoming ray), shading normal, BSDF parameters and random numbers.
+  alignas(64) std::int32_t shade[K];
+  float p[3][K], ng[3][K], n[3][K];
+  float base[3][K], roughness[K], metallic[K], specular[K];
+  float u_sel[K], u_point[2][K], u_ceiling[2][K], u_bsdf[3][K], u_rr[K];
+  // SampleLights: the shading frame, the ray's origin off the surface, the lights' selection
+  // probabilities (negative: not sampled here) and the shadow rays' local directions and pdfs.
+  float t[3][K], b[3][K], origin[3][K];
+  float sel_point[K], sel_ceiling[K];
+  float point_wi_l[3][K], point_pdf[K], ceiling_wi_l[3][K], ceiling_pdf[K];
+  alignas(64) int point_on[K], ceiling_on[K];  // -1: the shadow ray is traced
+  alignas(64) RTCRayHit16 hit;
+  alignas(64) RTCRay16 to_point, to_ceiling;
+
+  // Lane k starts a path along (from, direction) drawing from `generator`.
+  void Start(int k, const Vec3& from, const Vec3& direction, Rng* generator) {
+    for (int c = 0; c < 3; ++c) {
+      o[c][k] = from[c];
+      d[c][k] = direction[c];
+      L[c][k] = 0;
+      albedo[c][k] = beta[c][k] = 1;
+    }
+    rng[k] = generator;
+    travelled[k] = prev_pdf[k] = 0;
+    prev_sel_point[k] = prev_sel_ceiling[k] = 1;
+    alive[k] = 1;
+  }
+  Vec3 Get(const float (&v)[3][K], int k) const { return {v[0][k], v[1][k], v[2][k]}; }
+};
+
+// What the lanes' light sampling and BSDF work need of the scene and the settings at one depth
+// (PathTracer::Impl::LaneSceneAt), as plain values: the functions below are compiled for two
+// instruction sets (AVX2 and the x86-64 baseline, chosen when the program starts; the same
+// IEEE operations in both, so the same bytes) and take no Eigen type across that boundary.
+struct LaneScene {
+  bool point_light = false, ceiling_light = false;
+  bool select = false;       // light selection at this depth
+  bool sample_bsdf = false;  // a next direction (depth < max_bounces)
+  bool roulette = false;     // Russian roulette at this depth
+  float point[3] = {0, 0, 0}, r2 = 0, lum_point = 0;
+  float ceiling_z = 0, half = 0, area = 0, lum_ceiling = 0;
+  float point_radiance[3] = {0, 0, 0}, ceiling_radiance[3] = {0, 0, 0};
+};
+
+// Every lane at once, eight per step: the shading frame and the light samples of next-event
+// estimation (the point light's cone and the ceiling plane) as the two shadow-ray packets.
+// The first vertex samples both lights; with light_selection later ones sample one of them,
+// chosen by its expected unoccluded contribution (fewer shadow rays, more noise).
+[[gnu::noinline, gnu::target_clones("avx2", "default")]] void SampleLights(Lanes& P,
+                                                                           const LaneScene& S) {
+  using lanes::F;
+  using lanes::I;
+  using lanes::Load;
+  using lanes::Select;
+  using lanes::Splat;
+  using lanes::Store;
+  const bool point_light = S.point_light, ceiling_light = S.ceiling_light;
+  const F light[3] = {Splat(S.point[0]), Splat(S.point[1]), Splat(S.point[2])};
+  const float r2 = S.r2, lum_point = S.lum_point, ceiling_z = S.ceiling_z, half = S.half,
+              area = S.area, lum_ceiling = S.lum_ceiling;
+  const F zero = Splat(0.f), inf = Splat(kInf);
+  for (int k = 0; k < Lanes::K; k += lanes::kWidth) {
+    const I shade = lanes::LoadMask(P.shade + k) != 0;
+    F n[3], t[3], b[3], p[3], g[3], origin[3];
+    for (int c = 0; c < 3; ++c) {
+      n[c] = Load(P.n[c] + k);
+      p[c] = Load(P.p[c] + k);
+      g[c] = Load(P.ng[c] + k);
+      origin[c] = p[c] + g[c] * 1e-4f;
+      Store(P.origin[c] + k, origin[c]);
+    }
+    lanes::Basis(n, t, b);
+    for (int c = 0; c < 3; ++c) {
+      Store(P.t[c] + k, t[c]);
+      Store(P.b[c] + k, b[c]);
+    }
+    // The lights' selection.
+    F sel_point = Splat(point_light ? 1.f : 0.f), sel_ceiling = Splat(ceiling_light ? 1.f : 0.f);
+    if (S.select) {
+      const F to[3] = {light[0] - p[0], light[1] - p[1], light[2] - p[2]};
+      const F d2_point = lanes::Max(Splat(1e-4f), lanes::Dot(to, to));
+      const F d_ceil = lanes::Max(Splat(1e-2f), ceiling_z - p[2]);
+      const F w_point = lum_point / d2_point;
+      const F w_ceil = lum_ceiling / (d_ceil * d_ceil);
+      const F sp = lanes::Clamp(w_point / lanes::Max(Splat(1e-12f), w_point + w_ceil), Splat(0.1f),
+                                Splat(0.9f));
+      const I take_point = Load(P.u_sel + k) < sp;
+      sel_point = Select(take_point, sp, -sp);
+      sel_ceiling = Select(take_point, -(1.f - sp), 1.f - sp);
+    }
+    Store(P.sel_point + k, sel_point);
+    Store(P.sel_ceiling + k, sel_ceiling);
+    I point_on = shade & 0;
+    if (point_light) {
+      // The point light's cone: cos t = 1 - u gap; sin^2 t = u gap (2 - u gap), exact near
+      // the axis; gap = 1 - cos(theta_max) = sin^2 / (1 + cos), zero inside the sphere.
+      F axis[3] = {light[0] - p[0], light[1] - p[1], light[2] - p[2]};
+      const F d2 = lanes::Dot(axis, axis);
+      const F dist = lanes::Sqrt(d2);
+      const F sin2 = r2 / d2;
+      const F gap = Select(d2 <= r2, zero, sin2 / (1.f + lanes::Sqrt(1.f - sin2)));
+      const F ug = Load(P.u_point[0] + k) * gap;
+      const F cos_t = 1.f - ug;
+      const F sin_t = lanes::Sqrt(lanes::Max(zero, ug * (2.f - ug)));
+      F sin_p, cos_p;
+      lanes::SinCos(2.f * kPi * Load(P.u_point[1] + k), &sin_p, &cos_p);
+      for (int c = 0; c < 3; ++c) axis[c] = axis[c] / dist;
+      F ct[3], cb[3];
+      lanes::Basis(axis, ct, cb);
+      const F s0 = sin_t * cos_p, s1 = sin_t * sin_p;
+      F w[3];
+      for (int c = 0; c < 3; ++c) w[c] = ct[c] * s0 + cb[c] * s1 + axis[c] * cos_t;
+      lanes::Normalize(w);
+      F wl[3];
+      lanes::ToLocal(t, b, n, w, wl);
+      // The sphere's distance along (p, w).
+      const F q[3] = {p[0] - light[0], p[1] - light[1], p[2] - light[2]};
+      const F sb = lanes::Dot(q, w);
+      const F sc = lanes::Dot(q, q) - r2;
+      const F disc = sb * sb - sc;
+      const F ss = lanes::Sqrt(lanes::Max(zero, disc));
+      const F t0 = -sb - ss, t1 = -sb + ss;
+      const F t_s = Select(disc < 0, inf, Select(t0 > 1e-4f, t0, Select(t1 > 1e-4f, t1, inf)));
+      point_on =
+          shade & (sel_point > 0) & (gap > 0) & (wl[2] > 0) & (lanes::Dot(w, g) > 0) & (t_s < kInf);
+      for (int c = 0; c < 3; ++c) Store(P.point_wi_l[c] + k, wl[c]);
+      Store(P.point_pdf + k, 1.f / (2.f * kPi * gap));
+      Store(P.to_point.dir_x + k, w[0]);
+      Store(P.to_point.dir_y + k, w[1]);
+      Store(P.to_point.dir_z + k, w[2]);
+      Store(P.to_point.tfar + k, Select(point_on, t_s * 0.999f, zero));
+    }
+    I ceiling_on = shade & 0;
+    if (ceiling_light) {
+      const F qx = half * (2.f * Load(P.u_ceiling[0] + k) - 1.f);
+      const F qy = half * (2.f * Load(P.u_ceiling[1] + k) - 1.f);
+      F w[3] = {qx - p[0], qy - p[1], ceiling_z - p[2]};
+      const F dist2 = lanes::Dot(w, w);
+      const F dist = lanes::Sqrt(dist2);
+      for (int c = 0; c < 3; ++c) w[c] = w[c] / dist;
+      const F cos_l = w[2];
+      F wl[3];
+      lanes::ToLocal(t, b, n, w, wl);
+      ceiling_on = shade & (sel_ceiling > 0) & (cos_l > 0) & (wl[2] > 0) & (lanes::Dot(w, g) > 0);
+      for (int c = 0; c < 3; ++c) Store(P.ceiling_wi_l[c] + k, wl[c]);
+      Store(P.ceiling_pdf + k, dist2 / (area * cos_l));
+      Store(P.to_ceiling.dir_x + k, w[0]);
+      Store(P.to_ceiling.dir_y + k, w[1]);
+      Store(P.to_ceiling.dir_z + k, w[2]);
+      Store(P.to_ceiling.tfar + k, Select(ceiling_on, dist * 0.999f, zero));
+    }
+    Store(P.point_on + k, point_on);
+    Store(P.ceiling_on + k, ceiling_on);
+    for (RTCRay16* r : {&P.to_point, &P.to_ceiling}) {
+      Store(r->org_x + k, origin[0]);
+      Store(r->org_y + k, origin[1]);
+      Store(r->org_z + k, origin[2]);
+      Store(r->tnear + k, Splat(1e-4f));
+      Store(r->mask + k, shade | ~shade);  // all bits set
+      Store(r->time + k, zero);
+      Store(r->flags + k, shade & 0);
+      Store(r->id + k, shade & 0);
+    }
+  }
+}
+
+// Lanes k..k+7's BSDF seen from their incoming rays, in their shading frames.
+CAD2SKILL_LANE lanes::View ViewOf(const Lanes& P, int k) {
+  using lanes::F;
+  using lanes::Load;
+  F n[3], t[3], b[3], d[3], base[3], wo[3];
+  for (int c = 0; c < 3; ++c) {
+    n[c] = Load(P.n[c] + k);
+    t[c] = Load(P.t[c] + k);
+    b[c] = Load(P.b[c] + k);
+    d[c] = -Load(P.d[c] + k);
+    base[c] = Load(P.base[c] + k);
+  }
+  lanes::ToLocal(t, b, n, d, wo);
+  return lanes::MakeView(base, Load(P.roughness + k), Load(P.metallic + k), Load(P.specular + k),
+                         wo);
+}
+
+// Every lane at once, eight per step, after the shadow rays: the light they carry, then the
+// BSDF's sample of the next direction (or the path's end: depth, a failed sample, Russian
+// roulette).
+[[gnu::noinline, gnu::target_clones("avx2", "default")]] void NextVertices(Lanes& P,
+                                                                           const LaneScene& S) {
+  using lanes::F;
+  using lanes::I;
+  using lanes::Load;
+  using lanes::Select;
+  using lanes::Splat;
+  using lanes::Store;
+  const bool sample_bsdf = S.sample_bsdf, roulette = S.roulette;
+  for (int k = 0; k < Lanes::K; k += lanes::kWidth) {
+    const lanes::View view = ViewOf(P, k);
+    F beta[3], L[3];
+    for (int c = 0; c < 3; ++c) {
+      beta[c] = Load(P.beta[c] + k);
+      L[c] = Load(P.L[c] + k);
+    }
+    // The shadow rays that reached their light (Embree sets tfar to -inf where blocked).
+    struct Light {
+      const int* on;
+      const float* tfar;
+      const float (*wi_l)[Lanes::K];
+      const float *pdf, *sel;
+      const float* radiance;
+    };
+    for (const Light& light : {Light{P.point_on, P.to_point.tfar, P.point_wi_l, P.point_pdf,
+                                     P.sel_point, S.point_radiance},
+                               Light{P.ceiling_on, P.to_ceiling.tfar, P.ceiling_wi_l, P.ceiling_pdf,
+                                     P.sel_ceiling, S.ceiling_radiance}}) {
+      I on;
+      std::memcpy(&on, light.on + k, sizeof on);
+      const I lit = (on != 0) & (Load(light.tfar + k) >= 0);
+      if (!lanes::Any(lit)) continue;
+      const F wi[3] = {Load(light.wi_l[0] + k), Load(light.wi_l[1] + k), Load(light.wi_l[2] + k)};
+      F f[3], bsdf_pdf;
+      lanes::EvalPdf(view, wi, f, &bsdf_pdf);
+      const F sel = Load(light.sel + k), pdf = Load(light.pdf + k);
+      const F w = lanes::PowerHeuristic(sel * pdf, bsdf_pdf);
+      const F s = wi[2] * w / (sel * pdf);
+      for (int c = 0; c < 3; ++c)
+        L[c] = Select(lit, L[c] + beta[c] * f[c] * light.radiance[c] * s, L[c]);
+    }
+    for (int c = 0; c < 3; ++c) Store(P.L[c] + k, L[c]);
+    if (!sample_bsdf) continue;
+    // The next direction.
+    F wi[3];
+    I go = lanes::SampleDirection(view, Load(P.u_bsdf[0] + k), Load(P.u_bsdf[1] + k),
+                                  Load(P.u_bsdf[2] + k), wi);
+    F f[3], pdf;
+    lanes::EvalPdf(view, wi, f, &pdf);
+    go = go & (pdf > 0) & (lanes::LoadMask(P.shade + k) != 0);
+    for (int c = 0; c < 3; ++c) beta[c] = beta[c] * f[c] * (wi[2] / pdf);
+    F n[3], t[3], b[3], g[3], d[3];
+    for (int c = 0; c < 3; ++c) {
+      n[c] = Load(P.n[c] + k);
+      t[c] = Load(P.t[c] + k);
+      b[c] = Load(P.b[c] + k);
+      g[c] = Load(P.ng[c] + k);
+    }
+    lanes::FromLocal(t, b, n, wi, d);
+    lanes::Normalize(d);
+    // A smooth shading normal can send the ray below the faceted surface; mirror it back
+    // above the geometric plane rather than lose its energy.
+    const F dn = lanes::Dot(d, g);
+    F m[3];
+    for (int c = 0; c < 3; ++c) m[c] = d[c] - 2.f * dn * g[c];
+    lanes::Normalize(m);
+    const I below = dn <= 0;
+    if (roulette) {
+      const F q = lanes::Min(Splat(0.95f), lanes::Max(lanes::Max(beta[0], beta[1]), beta[2]));
+      go = go & (Load(P.u_rr + k) < q);
+      for (int c = 0; c < 3; ++c) beta[c] = beta[c] / q;
+    }
+    for (int c = 0; c < 3; ++c) {
+      Store(P.beta[c] + k, Select(go, beta[c], Load(P.beta[c] + k)));
+      Store(P.d[c] + k, Select(go, Select(below, m[c], d[c]), Load(P.d[c] + k)));
+      Store(P.o[c] + k, Select(go, Load(P.origin[c] + k), Load(P.o[c] + k)));
+    }
+    Store(P.prev_pdf + k, Select(go, pdf, Load(P.prev_pdf + k)));
+    Store(P.prev_sel_point + k,
+          Select(go, lanes::Abs(Load(P.sel_point + k)), Load(P.prev_sel_point + k)));
+    Store(P.prev_sel_ceiling + k,
+          Select(go, lanes::Abs(Load(P.sel_ceiling + k)), Load(P.prev_sel_ceiling + k)));
+    Store(P.alive + k, go & 1);
+  }
+  if (!sample_bsdf) std::fill(std::begin(P.alive), std::end(P.alive), 0);
+}
 }  // namespace
 
 struct PathTracer::Impl {
@@ -413,58 +708,29 @@ struct PathTracer::Impl {
     return (t * nt.x() + b * nt.y() + h.ns * nt.z()).normalized();
   }
 
-  static constexpr int kPacket = 16;
+  static constexpr int kPacket = render::kPacket;
 
-  // The paths of one packet (kPacket camera samples of neighbouring pixels) as structure of
-  // arrays: lane k of every array is path k. The per-lane loops over them (SampleLights,
-  // NextVertices) are branch-free and vectorized; what branches per path (the hit, the
-  // material, the end of a path at a light) runs one lane at a time (ShadeHits).
-  struct Lanes {
-    static constexpr int K = kPacket;
-    // In: each path's ray, its pixel's generator and stratified first-vertex samples.
-    alignas(64) float o[3][K], d[3][K];
-    Rng* rng[K];
-    FirstVertexSamples first[K];
-    // Out: radiance and the first hit's base colour.
-    alignas(64) float L[3][K], albedo[3][K];
-    // Carried from one vertex to the next.
-    alignas(64) float beta[3][K];
-    float travelled[K];  // along the path so far: the cone's width is spread * distance
-    float prev_pdf[K];   // BSDF pdf of the direction that led here (0: camera ray)
-    // Probability that the previous vertex's next-event estimation sampled each light (both at
-    // the first vertex; one of the two, chosen by expected contribution, after it).
-    float prev_sel_point[K], prev_sel_ceiling[K];
-    alignas(64) std::int32_t alive[K];
-    // This vertex (ShadeHits): whether it is shaded, its position, facet normal (facing the
-    // incoming ray), shading normal, BSDF parameters and random numbers.
-    alignas(64) std::int32_t shade[K];
-    float p[3][K], ng[3][K], n[3][K];
-    float base[3][K], roughness[K], metallic[K], specular[K];
-    float u_sel[K], u_point[2][K], u_ceiling[2][K], u_bsdf[3][K], u_rr[K];
-    // SampleLights: the shading frame, the ray's origin off the surface, the lights' selection
-    // probabilities (negative: not sampled here) and the shadow rays' local directions and pdfs.
-    float t[3][K], b[3][K], origin[3][K];
-    float sel_point[K], sel_ceiling[K];
-    float point_wi_l[3][K], point_pdf[K], ceiling_wi_l[3][K], ceiling_pdf[K];
-    alignas(64) int point_on[K], ceiling_on[K];  // -1: the shadow ray is traced
-    alignas(64) RTCRayHit16 hit;
-    alignas(64) RTCRay16 to_point, to_ceiling;
-
-    // Lane k starts a path along (from, direction) drawing from `generator`.
-    void Start(int k, const Vec3& from, const Vec3& direction, Rng* generator) {
-      for (int c = 0; c < 3; ++c) {
-        o[c][k] = from[c];
-        d[c][k] = direction[c];
-        L[c][k] = 0;
-        albedo[c][k] = beta[c][k] = 1;
-      }
-      rng[k] = generator;
-      travelled[k] = prev_pdf[k] = 0;
-      prev_sel_point[k] = prev_sel_ceiling[k] = 1;
-      alive[k] = 1;
+  LaneScene LaneSceneAt(int depth, const RenderSettings& settings) const {
+    LaneScene S;
+    S.point_light = scene.point_light;
+    S.ceiling_light = scene.ceiling_light;
+    S.select = depth > 0 && settings.light_selection && S.point_light && S.ceiling_light;
+    S.sample_bsdf = depth < settings.max_bounces;
+    S.roulette = settings.russian_roulette && depth >= 2;
+    const Vec3 point_radiance = SphereRadiance();
+    for (int c = 0; c < 3; ++c) {
+      S.point[c] = scene.lights.point_position[c];
+      S.point_radiance[c] = point_radiance[c];
+      S.ceiling_radiance[c] = scene.lights.ceiling_radiance[c];
     }
-    Vec3 Get(const float (&v)[3][K], int k) const { return {v[0][k], v[1][k], v[2][k]}; }
-  };
+    S.r2 = scene.lights.point_radius_m * scene.lights.point_radius_m;
+    S.lum_point = Luminance(scene.lights.point_intensity);
+    S.ceiling_z = scene.lights.ceiling_height_m;
+    S.half = scene.lights.ceiling_half_extent_m;
+    S.area = CeilingArea();
+    S.lum_ceiling = Luminance(scene.lights.ceiling_radiance) * S.area;
+    return S;
+  }
 
   // Radiance along the camera rays of the live lanes of `P`, traced together: each depth
   // intersects the live paths in one packet, shades each hit and draws its random numbers,
@@ -483,7 +749,8 @@ struct PathTracer::Impl {
       rays[depth == 0 ? 0 : 1] += static_cast<std::uint64_t>(live);
       IntersectLanes(P, depth == 0 ? 0.f : 1e-4f);
       ShadeHits(P, depth, settings, spread);
-      SampleLights(P, depth, settings);
+      const LaneScene lane_scene = LaneSceneAt(depth, settings);
+      SampleLights(P, lane_scene);
       RTCIntersectContext ctx;
       rtcInitIntersectContext(&ctx);
       for (auto [on, ray] :
@@ -494,7 +761,7 @@ struct PathTracer::Impl {
         rays[2] += static_cast<std::uint64_t>(traced);
         rtcOccluded16(on, top, &ctx, ray);
       }
-      NextVertices(P, depth, settings);
+      NextVertices(P, lane_scene);
     }
     for (int k = 0; k < K; ++k) {
       if (!P.Get(P.L, k).allFinite()) {
@@ -617,243 +884,6 @@ struct PathTracer::Impl {
       if (roulette) P.u_rr[k] = U(rng);
       P.shade[k] = 1;
     }
-  }
-
-  // Every lane at once, four per step: the shading frame and the light samples of next-event
-  // estimation (the point light's cone and the ceiling plane) as the two shadow-ray packets.
-  // The first vertex samples both lights; with light_selection later ones sample one of them,
-  // chosen by its expected unoccluded contribution (fewer shadow rays, more noise).
-  void SampleLights(Lanes& P, int depth, const RenderSettings& settings) const {
-    using lanes::F;
-    using lanes::I;
-    using lanes::Load;
-    using lanes::Select;
-    using lanes::Splat;
-    using lanes::Store;
-    const bool point_light = scene.point_light, ceiling_light = scene.ceiling_light;
-    const bool select = depth > 0 && settings.light_selection && point_light && ceiling_light;
-    const F light[3] = {Splat(scene.lights.point_position.x()),
-                        Splat(scene.lights.point_position.y()),
-                        Splat(scene.lights.point_position.z())};
-    const float r2 = scene.lights.point_radius_m * scene.lights.point_radius_m;
-    const float lum_point = Luminance(scene.lights.point_intensity);
-    const float ceiling_z = scene.lights.ceiling_height_m;
-    const float half = scene.lights.ceiling_half_extent_m;
-    const float area = CeilingArea();
-    const float lum_ceiling = Luminance(scene.lights.ceiling_radiance) * area;
-    const F zero = Splat(0.f), inf = Splat(kInf);
-    for (int k = 0; k < Lanes::K; k += lanes::kWidth) {
-      const I shade = lanes::LoadMask(P.shade + k) != 0;
-      F n[3], t[3], b[3], p[3], g[3], origin[3];
-      for (int c = 0; c < 3; ++c) {
-        n[c] = Load(P.n[c] + k);
-        p[c] = Load(P.p[c] + k);
-        g[c] = Load(P.ng[c] + k);
-        origin[c] = p[c] + g[c] * 1e-4f;
-        Store(P.origin[c] + k, origin[c]);
-      }
-      lanes::Basis(n, t, b);
-      for (int c = 0; c < 3; ++c) {
-        Store(P.t[c] + k, t[c]);
-        Store(P.b[c] + k, b[c]);
-      }
-      // The lights' selection.
-      F sel_point = Splat(point_light ? 1.f : 0.f), sel_ceiling = Splat(ceiling_light ? 1.f : 0.f);
-      if (select) {
-        const F to[3] = {light[0] - p[0], light[1] - p[1], light[2] - p[2]};
-        const F d2_point = lanes::Max(Splat(1e-4f), lanes::Dot(to, to));
-        const F d_ceil = lanes::Max(Splat(1e-2f), ceiling_z - p[2]);
-        const F w_point = lum_point / d2_point;
-        const F w_ceil = lum_ceiling / (d_ceil * d_ceil);
-        const F sp = lanes::Clamp(w_point / lanes::Max(Splat(1e-12f), w_point + w_ceil),
-                                  Splat(0.1f), Splat(0.9f));
-        const I take_point = Load(P.u_sel + k) < sp;
-        sel_point = Select(take_point, sp, -sp);
-        sel_ceiling = Select(take_point, -(1.f - sp), 1.f - sp);
-      }
-      Store(P.sel_point + k, sel_point);
-      Store(P.sel_ceiling + k, sel_ceiling);
-      I point_on = shade & 0;
-      if (point_light) {
-        // The point light's cone: cos t = 1 - u gap; sin^2 t = u gap (2 - u gap), exact near
-        // the axis; gap = 1 - cos(theta_max) = sin^2 / (1 + cos), zero inside the sphere.
-        F axis[3] = {light[0] - p[0], light[1] - p[1], light[2] - p[2]};
-        const F d2 = lanes::Dot(axis, axis);
-        const F dist = lanes::Sqrt(d2);
-        const F sin2 = r2 / d2;
-        const F gap = Select(d2 <= r2, zero, sin2 / (1.f + lanes::Sqrt(1.f - sin2)));
-        const F ug = Load(P.u_point[0] + k) * gap;
-        const F cos_t = 1.f - ug;
-        const F sin_t = lanes::Sqrt(lanes::Max(zero, ug * (2.f - ug)));
-        F sin_p, cos_p;
-        lanes::SinCos(2.f * kPi * Load(P.u_point[1] + k), &sin_p, &cos_p);
-        for (int c = 0; c < 3; ++c) axis[c] = axis[c] / dist;
-        F ct[3], cb[3];
-        lanes::Basis(axis, ct, cb);
-        const F s0 = sin_t * cos_p, s1 = sin_t * sin_p;
-        F w[3];
-        for (int c = 0; c < 3; ++c) w[c] = ct[c] * s0 + cb[c] * s1 + axis[c] * cos_t;
-        lanes::Normalize(w);
-        F wl[3];
-        lanes::ToLocal(t, b, n, w, wl);
-        // The sphere's distance along (p, w).
-        const F q[3] = {p[0] - light[0], p[1] - light[1], p[2] - light[2]};
-        const F sb = lanes::Dot(q, w);
-        const F sc = lanes::Dot(q, q) - r2;
-        const F disc = sb * sb - sc;
-        const F ss = lanes::Sqrt(lanes::Max(zero, disc));
-        const F t0 = -sb - ss, t1 = -sb + ss;
-        const F t_s = Select(disc < 0, inf, Select(t0 > 1e-4f, t0, Select(t1 > 1e-4f, t1, inf)));
-        point_on = shade & (sel_point > 0) & (gap > 0) & (wl[2] > 0) & (lanes::Dot(w, g) > 0) &
-                   (t_s < kInf);
-        for (int c = 0; c < 3; ++c) Store(P.point_wi_l[c] + k, wl[c]);
-        Store(P.point_pdf + k, 1.f / (2.f * kPi * gap));
-        Store(P.to_point.dir_x + k, w[0]);
-        Store(P.to_point.dir_y + k, w[1]);
-        Store(P.to_point.dir_z + k, w[2]);
-        Store(P.to_point.tfar + k, Select(point_on, t_s * 0.999f, zero));
-      }
-      I ceiling_on = shade & 0;
-      if (ceiling_light) {
-        const F qx = half * (2.f * Load(P.u_ceiling[0] + k) - 1.f);
-        const F qy = half * (2.f * Load(P.u_ceiling[1] + k) - 1.f);
-        F w[3] = {qx - p[0], qy - p[1], ceiling_z - p[2]};
-        const F dist2 = lanes::Dot(w, w);
-        const F dist = lanes::Sqrt(dist2);
-        for (int c = 0; c < 3; ++c) w[c] = w[c] / dist;
-        const F cos_l = w[2];
-        F wl[3];
-        lanes::ToLocal(t, b, n, w, wl);
-        ceiling_on = shade & (sel_ceiling > 0) & (cos_l > 0) & (wl[2] > 0) & (lanes::Dot(w, g) > 0);
-        for (int c = 0; c < 3; ++c) Store(P.ceiling_wi_l[c] + k, wl[c]);
-        Store(P.ceiling_pdf + k, dist2 / (area * cos_l));
-        Store(P.to_ceiling.dir_x + k, w[0]);
-        Store(P.to_ceiling.dir_y + k, w[1]);
-        Store(P.to_ceiling.dir_z + k, w[2]);
-        Store(P.to_ceiling.tfar + k, Select(ceiling_on, dist * 0.999f, zero));
-      }
-      Store(P.point_on + k, point_on);
-      Store(P.ceiling_on + k, ceiling_on);
-      for (RTCRay16* r : {&P.to_point, &P.to_ceiling}) {
-        Store(r->org_x + k, origin[0]);
-        Store(r->org_y + k, origin[1]);
-        Store(r->org_z + k, origin[2]);
-        Store(r->tnear + k, Splat(1e-4f));
-        Store(r->mask + k, shade | ~shade);  // all bits set
-        Store(r->time + k, zero);
-        Store(r->flags + k, shade & 0);
-        Store(r->id + k, shade & 0);
-      }
-    }
-  }
-
-  // Lanes k..k+3's BSDF seen from their incoming rays, in their shading frames.
-  static CAD2SKILL_LANE lanes::View ViewOf(const Lanes& P, int k) {
-    using lanes::F;
-    using lanes::Load;
-    F n[3], t[3], b[3], d[3], base[3], wo[3];
-    for (int c = 0; c < 3; ++c) {
-      n[c] = Load(P.n[c] + k);
-      t[c] = Load(P.t[c] + k);
-      b[c] = Load(P.b[c] + k);
-      d[c] = -Load(P.d[c] + k);
-      base[c] = Load(P.base[c] + k);
-    }
-    lanes::ToLocal(t, b, n, d, wo);
-    return lanes::MakeView(base, Load(P.roughness + k), Load(P.metallic + k), Load(P.specular + k),
-                           wo);
-  }
-
-  // Every lane at once, four per step, after the shadow rays: the light they carry, then the
-  // BSDF's sample of the next direction (or the path's end: depth, a failed sample, Russian
-  // roulette).
-  void NextVertices(Lanes& P, int depth, const RenderSettings& settings) const {
-    using lanes::F;
-    using lanes::I;
-    using lanes::Load;
-    using lanes::Select;
-    using lanes::Splat;
-    using lanes::Store;
-    const Vec3 point_radiance = SphereRadiance();
-    const Vec3& ceiling_radiance = scene.lights.ceiling_radiance;
-    const bool sample_bsdf = depth < settings.max_bounces;
-    const bool roulette = settings.russian_roulette && depth >= 2;
-    for (int k = 0; k < Lanes::K; k += lanes::kWidth) {
-      const lanes::View view = ViewOf(P, k);
-      F beta[3], L[3];
-      for (int c = 0; c < 3; ++c) {
-        beta[c] = Load(P.beta[c] + k);
-        L[c] = Load(P.L[c] + k);
-      }
-      // The shadow rays that reached their light (Embree sets tfar to -inf where blocked).
-      struct Light {
-        const int* on;
-        const float* tfar;
-        const float (*wi_l)[Lanes::K];
-        const float *pdf, *sel;
-        const Vec3& radiance;
-      };
-      for (const Light& light : {Light{P.point_on, P.to_point.tfar, P.point_wi_l, P.point_pdf,
-                                       P.sel_point, point_radiance},
-                                 Light{P.ceiling_on, P.to_ceiling.tfar, P.ceiling_wi_l,
-                                       P.ceiling_pdf, P.sel_ceiling, ceiling_radiance}}) {
-        I on;
-        std::memcpy(&on, light.on + k, sizeof on);
-        const I lit = (on != 0) & (Load(light.tfar + k) >= 0);
-        if (!(lit[0] | lit[1] | lit[2] | lit[3])) continue;
-        const F wi[3] = {Load(light.wi_l[0] + k), Load(light.wi_l[1] + k), Load(light.wi_l[2] + k)};
-        F f[3], bsdf_pdf;
-        lanes::EvalPdf(view, wi, f, &bsdf_pdf);
-        const F sel = Load(light.sel + k), pdf = Load(light.pdf + k);
-        const F w = lanes::PowerHeuristic(sel * pdf, bsdf_pdf);
-        const F s = wi[2] * w / (sel * pdf);
-        for (int c = 0; c < 3; ++c)
-          L[c] = Select(lit, L[c] + beta[c] * f[c] * light.radiance[c] * s, L[c]);
-      }
-      for (int c = 0; c < 3; ++c) Store(P.L[c] + k, L[c]);
-      if (!sample_bsdf) continue;
-      // The next direction.
-      F wi[3];
-      I go = lanes::SampleDirection(view, Load(P.u_bsdf[0] + k), Load(P.u_bsdf[1] + k),
-                                    Load(P.u_bsdf[2] + k), wi);
-      F f[3], pdf;
-      lanes::EvalPdf(view, wi, f, &pdf);
-      go = go & (pdf > 0) & (lanes::LoadMask(P.shade + k) != 0);
-      for (int c = 0; c < 3; ++c) beta[c] = beta[c] * f[c] * (wi[2] / pdf);
-      F n[3], t[3], b[3], g[3], d[3];
-      for (int c = 0; c < 3; ++c) {
-        n[c] = Load(P.n[c] + k);
-        t[c] = Load(P.t[c] + k);
-        b[c] = Load(P.b[c] + k);
-        g[c] = Load(P.ng[c] + k);
-      }
-      lanes::FromLocal(t, b, n, wi, d);
-      lanes::Normalize(d);
-      // A smooth shading normal can send the ray below the faceted surface; mirror it back
-      // above the geometric plane rather than lose its energy.
-      const F dn = lanes::Dot(d, g);
-      F m[3];
-      for (int c = 0; c < 3; ++c) m[c] = d[c] - 2.f * dn * g[c];
-      lanes::Normalize(m);
-      const I below = dn <= 0;
-      if (roulette) {
-        const F q = lanes::Min(Splat(0.95f), lanes::Max(lanes::Max(beta[0], beta[1]), beta[2]));
-        go = go & (Load(P.u_rr + k) < q);
-        for (int c = 0; c < 3; ++c) beta[c] = beta[c] / q;
-      }
-      for (int c = 0; c < 3; ++c) {
-        Store(P.beta[c] + k, Select(go, beta[c], Load(P.beta[c] + k)));
-        Store(P.d[c] + k, Select(go, Select(below, m[c], d[c]), Load(P.d[c] + k)));
-        Store(P.o[c] + k, Select(go, Load(P.origin[c] + k), Load(P.o[c] + k)));
-      }
-      Store(P.prev_pdf + k, Select(go, pdf, Load(P.prev_pdf + k)));
-      Store(P.prev_sel_point + k,
-            Select(go, lanes::Abs(Load(P.sel_point + k)), Load(P.prev_sel_point + k)));
-      Store(P.prev_sel_ceiling + k,
-            Select(go, lanes::Abs(Load(P.sel_ceiling + k)), Load(P.prev_sel_ceiling + k)));
-      Store(P.alive + k, go & 1);
-    }
-    if (!sample_bsdf) std::fill(std::begin(P.alive), std::end(P.alive), 0);
   }
 };
 
@@ -1016,8 +1046,8 @@ RenderResult PathTracer::Render(const CameraIntrinsics& camera, const Pose& worl
     // `packet` pixels of a row of the tile at a time: each pixel's sample s is one path of a
     // packet.
     constexpr std::size_t kLanes = Impl::kPacket;
-    const auto lanes = std::make_unique<Impl::Lanes>();  // zeroed
-    Impl::Lanes& P = *lanes;
+    const auto lanes = std::make_unique<Lanes>();  // zeroed
+    Lanes& P = *lanes;
     std::vector<Rng> rngs;
     rngs.reserve(kLanes);
     std::vector<std::array<std::vector<int>, 4>> perms(kLanes);
