@@ -18,6 +18,7 @@
 #include <thread>
 #include <vector>
 
+#include "core/memory.h"
 #include "core/rng.h"
 #include "render/denoise.h"
 #include "render/path_tracer.h"
@@ -29,6 +30,9 @@ using namespace cad2skill;
 using Clock = std::chrono::steady_clock;
 
 int main(int argc, char** argv) {
+  // As the cad2skill binary runs (cli/main.cc): freed buffers stay in the process, so each
+  // image's buffers are not mapped and faulted in anew.
+  KeepFreedMemory();
   int threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   int width = 640, height = 480, psnr_w = 320, psnr_h = 240, repeat = 5, ref_spp = 1024;
   bool psnr = true;

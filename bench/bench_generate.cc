@@ -9,10 +9,14 @@
 #include <filesystem>
 #include <string>
 
+#include "core/memory.h"
 #include "dataset/generate.h"
 
 int main(int argc, char** argv) {
   using namespace cad2skill;
+  // As the cad2skill binary runs (cli/main.cc): freed buffers stay in the process, so each
+  // image's buffers are not mapped and faulted in anew.
+  KeepFreedMemory();
   int scenes = 2, views = 5;
   for (int i = 1; i + 1 < argc; i += 2) {
     if (!std::strcmp(argv[i], "--scenes")) scenes = std::atoi(argv[i + 1]);

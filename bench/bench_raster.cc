@@ -8,6 +8,7 @@
 #include <cstring>
 #include <string>
 
+#include "core/memory.h"
 #include "core/rng.h"
 #include "dataset/drop_scenes.h"
 #include "dataset/project_config.h"
@@ -20,6 +21,9 @@
 
 int main(int argc, char** argv) {
   using namespace cad2skill;
+  // As the cad2skill binary runs (cli/main.cc): freed buffers stay in the process, so each
+  // image's buffers are not mapped and faulted in anew.
+  KeepFreedMemory();
   using Clock = std::chrono::steady_clock;
   int frames = 30;
   bool textured = false;  // the objects with a textured look (bench_scene.h)

@@ -17,6 +17,7 @@
 #include <string>
 #include <thread>
 
+#include "core/memory.h"
 #include "core/rng.h"
 #include "dataset/drop_scenes.h"
 #include "dataset/project_config.h"
@@ -35,6 +36,9 @@ static double Seconds(Clock::time_point t0) {
 }
 
 int main(int argc, char** argv) {
+  // As the cad2skill binary runs (cli/main.cc): freed buffers stay in the process, so each
+  // image's buffers are not mapped and faulted in anew.
+  KeepFreedMemory();
   int threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   int psnr_w = 320, psnr_h = 240;
   bool psnr = true;

@@ -695,6 +695,8 @@ struct PathTracer::Impl {
   // +v for a file's normal map, else in any frame around ns.
   static Vec3 PerturbedNormal(const Hit& h, const SurfacePoint& sp) {
     const Vec3& nt = sp.normal_tangent;
+    // Unperturbed (no normal map or bump here): the shading normal itself, without the frame.
+    if (nt.x() == 0 && nt.y() == 0 && nt.z() == 1) return h.ns;
     Vec3 t, b;
     if (h.tangent_u != Vec3::Zero()) {
       // Gram-Schmidt of +u and +v against the shading normal.
@@ -1039,6 +1041,9 @@ RenderResult PathTracer::Render(const CameraIntrinsics& camera, const Pose& worl
   int sx = static_cast<int>(std::sqrt(static_cast<double>(spp)));
   while (spp % sx) --sx;
   const int sy = spp / sx;
+  // The strata's widths as factors: a multiplication per sample, not a division.
+  const float inv_sx = 1.f / static_cast<float>(sx), inv_sy = 1.f / static_cast<float>(sy),
+              inv_spp = 1.f / static_cast<float>(spp);
   const float spread = PixelSpread(camera);
   std::atomic<std::uint64_t> counts[3] = {0, 0, 0};
   ForEachTile(w, hgt, settings.threads, [&](int x0, int y0, int x1, int y1) {
@@ -1078,16 +1083,16 @@ RenderResult PathTracer::Render(const CameraIntrinsics& camera, const Pose& worl
             Rng& rng = rngs[static_cast<std::size_t>(k)];
             const auto& perm = perms[static_cast<std::size_t>(k)];
             const auto strat2 = [&](int stratum, float* out) {
-              out[0] = ((stratum % sx) + U(rng)) / sx;
-              out[1] = ((stratum / sx) + U(rng)) / sy;
+              out[0] = ((stratum % sx) + U(rng)) * inv_sx;
+              out[1] = ((stratum / sx) + U(rng)) * inv_sy;
             };
             FirstVertexSamples& first = P.first[k];
-            const float jx = ((s % sx) + U(rng)) / sx, jy = ((s / sx) + U(rng)) / sy;
+            const float jx = ((s % sx) + U(rng)) * inv_sx, jy = ((s / sx) + U(rng)) * inv_sy;
             first.valid = true;
             strat2(perm[0][s], first.point);
             strat2(perm[1][s], first.ceiling);
             strat2(perm[2][s], first.bsdf + 1);
-            first.bsdf[0] = (perm[3][s] + U(rng)) / spp;
+            first.bsdf[0] = (perm[3][s] + U(rng)) * inv_spp;
             const float u = (c0 + k) + Tent(jx), v = y + Tent(jy);
             P.Start(k, o, CameraRay(camera, rot, u, v), &rng);
           }
