@@ -60,8 +60,10 @@ struct RenderSettings {
   bool light_selection = false;
   std::uint64_t seed = 0;
   // Paths traced together (1-16): the camera samples of that many neighbouring pixels go
-  // through Embree as one packet at each depth. The image is the same for every value (each
-  // pixel draws its own random numbers in the same order); 16 is the fastest here.
+  // through Embree as one packet at each depth, and their shading runs over the packet's lanes
+  // (render/path_lanes.h). The image is the same for every value (each pixel draws its own
+  // random numbers in an order that depends on its own path alone, and every lane rounds as
+  // the others); 16 is the fastest here.
   int packet = 16;
 };
 
