@@ -9,6 +9,7 @@
 #include "core/error.h"
 #include "core/io.h"
 #include "core/log.h"
+#include "core/parallel.h"
 #include "core/rng.h"
 #include "core/timer.h"
 #include "render/denoise.h"
@@ -161,9 +162,12 @@ void BopSceneRenderer::Render(const scene::SceneRecord& record, const std::files
     bop_view.intrinsics = intrinsics;
     bop_view.camera_from_world = camera_from_world;
     bop_view.depth_scale_mm = setup.render.depth_scale_m * 1000.0;
-    for (std::size_t k = 0; k < drawn.size(); ++k) {
+    // Each drawn instance's masks, on the render's threads (one PNG file each; the other core
+    // would otherwise wait for these serial writes).
+    bop_view.instances.resize(drawn.size());
+    ParallelFor(drawn.size(), settings.threads, [&](std::size_t k) {
       const auto& inst = record.instances[static_cast<std::size_t>(drawn[k])];
-      bop::Instance& bi = bop_view.instances.emplace_back();
+      bop::Instance& bi = bop_view.instances[k];
       bi.camera_from_object = camera_from_world * inst.world_from_object;
       bi.obj_id = inst.object + 1;
       bi.instance_id = drawn[k];
@@ -187,7 +191,7 @@ void BopSceneRenderer::Render(const scene::SceneRecord& record, const std::files
         bi.amodal = true;
         bi.bbox_obj = bop::MaskBox(full);
       }
-    }
+    });
     summary->times.encode += SecondsSince(t0);
     ++summary->images;
     log::Debug("scene {} view {}: {} tries, {} instances visible, {:.1f} Mrays", record.index, v,
