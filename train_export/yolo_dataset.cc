@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <exception>
 #include <optional>
 #include <set>
 
@@ -17,6 +18,7 @@
 #include "core/image_check.h"
 #include "core/io.h"
 #include "core/log.h"
+#include "core/parallel.h"
 #include "core/parse.h"
 #include "core/rng.h"
 #include "core/temp_files.h"
@@ -193,6 +195,32 @@ SceneLabels ConvertBopScene(const fs::path& bop_scene, int scene_index, const st
     image_meta["height"] = height;
     image_meta["camera"] = cam;
     image_meta["instances"] = ordered_json::array();
+    // The boxes of the labelled instances' masks, decoded on all cores first. A mask that
+    // cannot be read keeps its error, raised where the loop below reaches that instance; any
+    // other fault is left for the loop to find, so the first error named is a serial loop's.
+    std::vector<std::optional<OrientedBox>> mask_boxes(gt.size());
+    std::vector<std::exception_ptr> mask_errors(gt.size());
+    if (config.source != ObbSource::kMesh) {
+      ParallelFor(gt.size(), 0, [&](std::size_t k) {
+        fs::path mask_file;
+        try {
+          const auto cls = class_of_obj_id.find(IntKey(gt[k], "obj_id", gt_file));
+          if (cls == class_of_obj_id.end() || cls->second < 0) return;
+          if (IntKey(info[k], "px_count_visib", info_file) < config.min_visible_pixels ||
+              info[k].value("visib_fract", 1.0) < config.min_visible_fraction)
+            return;
+          const char* folder = config.source == ObbSource::kFullMask ? "mask" : "mask_visib";
+          mask_file = bop_scene / folder / bop::MaskName(v, static_cast<int>(k));
+        } catch (...) {
+          return;
+        }
+        try {
+          mask_boxes[k] = annotate::MaskOrientedBox(render::ReadMask(mask_file));
+        } catch (...) {
+          mask_errors[k] = std::current_exception();
+        }
+      });
+    }
     for (std::size_t k = 0; k < gt.size(); ++k) {
       const int obj_id = IntKey(gt[k], "obj_id", gt_file);
       const auto cls = class_of_obj_id.find(obj_id);
@@ -220,9 +248,8 @@ SceneLabels ConvertBopScene(const fs::path& bop_scene, int scene_index, const st
           box = ProjectedMeshBox(
               cam, gt[k], *meshes_by_class->at(static_cast<std::size_t>(cls->second)), gt_file);
         } else {
-          const char* folder = config.source == ObbSource::kFullMask ? "mask" : "mask_visib";
-          const fs::path mask_file = bop_scene / folder / bop::MaskName(v, static_cast<int>(k));
-          box = annotate::MaskOrientedBox(render::ReadMask(mask_file));
+          if (mask_errors[k]) std::rethrow_exception(mask_errors[k]);
+          box = mask_boxes[k];
         }
         if (!box) {
           inst["labelled"] = false;

@@ -151,6 +151,34 @@ TEST_F(Bop, ErrorsNameTheProblem) {
   }
 }
 
+// The masks are decoded on all cores, the errors still raised in the instances' order: a mask
+// that does not decode is named; an earlier instance's unknown class comes before a later one's
+// broken mask.
+TEST_F(Bop, AMaskThatDoesNotDecodeIsNamedInTheInstancesOrder) {
+  const fs::path scene = MakeScene("000000");
+  WriteFileAtomic(scene / "mask_visib" / "000000_000000.png", "not a png");
+  try {
+    ConvertBopScene(scene, 0, "train", {{1, 0}, {3, 2}}, LabelConfig{}, dir_ / "yolo");
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("000000_000000.png"));
+  }
+  // Instance 0's class unknown, instance 1's mask (labelled now) broken: instance 0 first.
+  render::WriteMask(Image<std::uint8_t>(64, 48, 1, 255),
+                    scene / "mask_visib" / "000000_000000.png");
+  WriteFileAtomic(scene / "mask_visib" / "000000_000001.png", "not a png");
+  WriteFileAtomic(scene / "scene_gt.json", R"({"0": [{"obj_id": 5}, {"obj_id": 3}]})");
+  WriteFileAtomic(scene / "scene_gt_info.json",
+                  R"({"0": [{"px_count_visib": 50, "visib_fract": 0.9},)"
+                  R"( {"px_count_visib": 50, "visib_fract": 0.9}]})");
+  try {
+    ConvertBopScene(scene, 0, "train", {{1, 0}, {3, 2}}, LabelConfig{}, dir_ / "yolo");
+    FAIL() << "no error";
+  } catch (const Error& e) {
+    EXPECT_THAT(e.what(), HasSubstr("obj_id 5 has no class"));
+  }
+}
+
 // The BOP writer and reader share one definition: what SceneJson writes reads back as the same
 // camera and pose; a damaged pose is an Error naming the file and the key.
 TEST(BopFormat, WhatIsWrittenReadsBack) {
