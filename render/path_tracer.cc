@@ -583,32 +583,23 @@ struct PathTracer::Impl {
       if (ri.material.look) SetTextureFrame(mesh, prim_id, bu, bv, rot, d, &h);
     } else {
       h.room_part = static_cast<int>(geom_id);
-      switch (h.room_part) {
-        case kFloor:
-          h.ng = Vec3(0, 0, 1);
-          h.uv = {h.p.x(), h.p.y()};
-          break;
-        case kWallXPos:
-          h.ng = Vec3(-1, 0, 0);
-          h.uv = {h.p.y(), h.p.z()};
-          break;
-        case kWallXNeg:
-          h.ng = Vec3(1, 0, 0);
-          h.uv = {h.p.y(), h.p.z()};
-          break;
-        case kWallYPos:
-          h.ng = Vec3(0, -1, 0);
-          h.uv = {h.p.x(), h.p.z()};
-          break;
-        case kWallYNeg:
-          h.ng = Vec3(0, 1, 0);
-          h.uv = {h.p.x(), h.p.z()};
-          break;
-        default:
-          h.ng = Vec3(0, 0, -1);
-          h.uv = {h.p.x(), h.p.y()};
-          break;
-      }
+      // Each room part's normal (into the room) and the two world axes of its surface
+      // coordinates, by table: the parts are mixed across a packet's lanes.
+      struct Part {
+        float n[3];
+        int u, v;
+      };
+      static constexpr Part kParts[kRoomParts] = {
+          {{0, 0, 1}, 0, 1},   // floor
+          {{-1, 0, 0}, 1, 2},  // wall at +x
+          {{1, 0, 0}, 1, 2},   // wall at -x
+          {{0, -1, 0}, 0, 2},  // wall at +y
+          {{0, 1, 0}, 0, 2},   // wall at -y
+          {{0, 0, -1}, 0, 1},  // ceiling
+      };
+      const Part& part = kParts[std::min<unsigned>(geom_id, kCeiling)];
+      h.ng = Vec3(part.n[0], part.n[1], part.n[2]);
+      h.uv = {h.p[part.u], h.p[part.v]};
       h.ns = h.ng;
     }
     // Two-sided: normals face the incoming ray.
