@@ -14,6 +14,7 @@
 #include <fmt/format.h>
 
 #include "core/error.h"
+#include "core/parallel.h"
 #include "core/rng.h"
 #include "core/timer.h"
 #include "render/path_lanes.h"
@@ -149,6 +150,14 @@ struct Lanes {
   Vec3 Get(const float (&v)[3][K], int k) const { return {v[0][k], v[1][k], v[2][k]}; }
 };
 
+// The lanes' vocabulary (render/path_lanes.h), for the functions below.
+using lanes::F;
+using lanes::I;
+using lanes::Load;
+using lanes::Select;
+using lanes::Splat;
+using lanes::Store;
+
 // What the lanes' light sampling and BSDF work need of the scene and the settings at one depth
 // (PathTracer::Impl::LaneSceneAt), as plain values: the functions below are compiled for two
 // instruction sets (AVX2 and the x86-64 baseline, chosen when the program starts; the same
@@ -169,12 +178,6 @@ struct LaneScene {
 // chosen by its expected unoccluded contribution (fewer shadow rays, more noise).
 [[gnu::noinline, gnu::target_clones("avx2", "default")]] void SampleLights(Lanes& P,
                                                                            const LaneScene& S) {
-  using lanes::F;
-  using lanes::I;
-  using lanes::Load;
-  using lanes::Select;
-  using lanes::Splat;
-  using lanes::Store;
   const bool point_light = S.point_light, ceiling_light = S.ceiling_light;
   const F light[3] = {Splat(S.point[0]), Splat(S.point[1]), Splat(S.point[2])};
   const float r2 = S.r2, lum_point = S.lum_point, ceiling_z = S.ceiling_z, half = S.half,
@@ -211,7 +214,7 @@ struct LaneScene {
     }
     Store(P.sel_point + k, sel_point);
     Store(P.sel_ceiling + k, sel_ceiling);
-    I point_on = shade & 0;
+    I point_on = I{};
     if (point_light) {
       // The point light's cone: cos t = 1 - u gap; sin^2 t = u gap (2 - u gap), exact near
       // the axis; gap = 1 - cos(theta_max) = sin^2 / (1 + cos), zero inside the sphere.
@@ -251,7 +254,7 @@ struct LaneScene {
       Store(P.to_point.dir_z + k, w[2]);
       Store(P.to_point.tfar + k, Select(point_on, t_s * 0.999f, zero));
     }
-    I ceiling_on = shade & 0;
+    I ceiling_on = I{};
     if (ceiling_light) {
       const F qx = half * (2.f * Load(P.u_ceiling[0] + k) - 1.f);
       const F qy = half * (2.f * Load(P.u_ceiling[1] + k) - 1.f);
@@ -277,18 +280,16 @@ struct LaneScene {
       Store(r->org_y + k, origin[1]);
       Store(r->org_z + k, origin[2]);
       Store(r->tnear + k, Splat(1e-4f));
-      Store(r->mask + k, shade | ~shade);  // all bits set
+      Store(r->mask + k, ~I{});  // all bits set
       Store(r->time + k, zero);
-      Store(r->flags + k, shade & 0);
-      Store(r->id + k, shade & 0);
+      Store(r->flags + k, I{});
+      Store(r->id + k, I{});
     }
   }
 }
 
 // Lanes k..k+7's BSDF seen from their incoming rays, in their shading frames.
 CAD2SKILL_LANE lanes::View ViewOf(const Lanes& P, int k) {
-  using lanes::F;
-  using lanes::Load;
   F n[3], t[3], b[3], d[3], base[3], wo[3];
   for (int c = 0; c < 3; ++c) {
     n[c] = Load(P.n[c] + k);
@@ -307,12 +308,6 @@ CAD2SKILL_LANE lanes::View ViewOf(const Lanes& P, int k) {
 // roulette).
 [[gnu::noinline, gnu::target_clones("avx2", "default")]] void NextVertices(Lanes& P,
                                                                            const LaneScene& S) {
-  using lanes::F;
-  using lanes::I;
-  using lanes::Load;
-  using lanes::Select;
-  using lanes::Splat;
-  using lanes::Store;
   const bool sample_bsdf = S.sample_bsdf, roulette = S.roulette;
   for (int k = 0; k < Lanes::K; k += lanes::kWidth) {
     const lanes::View view = ViewOf(P, k);
@@ -703,13 +698,13 @@ struct PathTracer::Impl {
 
   static constexpr int kPacket = render::kPacket;
 
-  LaneScene LaneSceneAt(int depth, const RenderSettings& settings) const {
-    LaneScene S;
+  // The lights as the lanes take them (SetScene), and at one depth with the settings' flags.
+  LaneScene lane_lights;
+  void SetLaneLights() {
+    LaneScene& S = lane_lights;
+    S = LaneScene{};
     S.point_light = scene.point_light;
     S.ceiling_light = scene.ceiling_light;
-    S.select = depth > 0 && settings.light_selection && S.point_light && S.ceiling_light;
-    S.sample_bsdf = depth < settings.max_bounces;
-    S.roulette = settings.russian_roulette && depth >= 2;
     const Vec3 point_radiance = SphereRadiance();
     for (int c = 0; c < 3; ++c) {
       S.point[c] = scene.lights.point_position[c];
@@ -722,6 +717,12 @@ struct PathTracer::Impl {
     S.half = scene.lights.ceiling_half_extent_m;
     S.area = CeilingArea();
     S.lum_ceiling = Luminance(scene.lights.ceiling_radiance) * S.area;
+  }
+  LaneScene LaneSceneAt(int depth, const RenderSettings& settings) const {
+    LaneScene S = lane_lights;
+    S.select = depth > 0 && settings.light_selection && S.point_light && S.ceiling_light;
+    S.sample_bsdf = depth < settings.max_bounces;
+    S.roulette = settings.russian_roulette && depth >= 2 && S.sample_bsdf;
     return S;
   }
 
@@ -740,9 +741,9 @@ struct PathTracer::Impl {
       for (int k = 0; k < K; ++k) live += P.alive[k];
       if (!live) break;
       rays[depth == 0 ? 0 : 1] += static_cast<std::uint64_t>(live);
-      IntersectLanes(P, depth == 0 ? 0.f : 1e-4f);
-      ShadeHits(P, depth, settings, spread);
       const LaneScene lane_scene = LaneSceneAt(depth, settings);
+      IntersectLanes(P, depth == 0 ? 0.f : 1e-4f);
+      ShadeHits(P, depth, lane_scene, spread);
       SampleLights(P, lane_scene);
       RTCIntersectContext ctx;
       rtcInitIntersectContext(&ctx);
@@ -796,12 +797,8 @@ struct PathTracer::Impl {
   // random numbers of this vertex, drawn in a fixed order (light selection, point light,
   // ceiling, BSDF lobe and direction, roulette: each where this depth and the settings use it;
   // the first vertex takes the stratified ones).
-  void ShadeHits(Lanes& P, int depth, const RenderSettings& settings, float spread) const {
+  void ShadeHits(Lanes& P, int depth, const LaneScene& S, float spread) const {
     constexpr int K = Lanes::K;
-    const bool select =
-        depth > 0 && settings.light_selection && scene.point_light && scene.ceiling_light;
-    const bool sample_bsdf = depth < settings.max_bounces;
-    const bool roulette = settings.russian_roulette && depth >= 2 && sample_bsdf;
     for (int k = 0; k < K; ++k) {
       P.shade[k] = 0;
       if (!P.alive[k]) continue;
@@ -862,19 +859,19 @@ struct PathTracer::Impl {
       Rng& rng = *P.rng[k];
       const FirstVertexSamples& first = P.first[k];
       const bool strat = depth == 0 && first.valid;
-      if (select) P.u_sel[k] = U(rng);
-      if (scene.point_light) {
+      if (S.select) P.u_sel[k] = U(rng);
+      if (S.point_light) {
         P.u_point[0][k] = strat ? first.point[0] : U(rng);
         P.u_point[1][k] = strat ? first.point[1] : U(rng);
       }
-      if (scene.ceiling_light) {
+      if (S.ceiling_light) {
         P.u_ceiling[0][k] = strat ? first.ceiling[0] : U(rng);
         P.u_ceiling[1][k] = strat ? first.ceiling[1] : U(rng);
       }
-      if (sample_bsdf) {
+      if (S.sample_bsdf) {
         for (int i = 0; i < 3; ++i) P.u_bsdf[i][k] = strat ? first.bsdf[i] : U(rng);
       }
-      if (roulette) P.u_rr[k] = U(rng);
+      if (S.roulette) P.u_rr[k] = U(rng);
       P.shade[k] = 1;
     }
   }
@@ -918,6 +915,7 @@ void PathTracer::SetScene(const RenderScene& scene) {
   }
   if (im.top) rtcReleaseScene(im.top);
   im.scene = scene;
+  im.SetLaneLights();
   im.top = rtcNewScene(im.device);
   rtcSetSceneBuildQuality(im.top, RTC_BUILD_QUALITY_LOW);
   if (scene.room) {
@@ -947,24 +945,16 @@ void PathTracer::SetScene(const RenderScene& scene) {
 
 namespace {
 
-// Runs fn(x0, y0, x1, y1) over 16x16 tiles on `threads` threads.
+// Runs fn(x0, y0, x1, y1) over 16x16 tiles on `threads` threads (core/parallel.h).
 template <typename Fn>
 void ForEachTile(int width, int height, int threads, Fn&& fn) {
   const int tx = (width + kTile - 1) / kTile, ty = (height + kTile - 1) / kTile;
-  const int n = tx * ty;
-  std::atomic<int> next{0};
-  const auto worker = [&] {
-    for (int k = next++; k < n; k = next++) {
-      const int x0 = (k % tx) * kTile, y0 = (k / tx) * kTile;
-      fn(x0, y0, std::min(width, x0 + kTile), std::min(height, y0 + kTile));
-    }
-  };
-  if (threads <= 0) threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  threads = std::min(threads, n);
-  std::vector<std::thread> pool;
-  for (int i = 1; i < threads; ++i) pool.emplace_back(worker);
-  worker();
-  for (auto& t : pool) t.join();
+  ParallelFor(static_cast<std::size_t>(tx) * static_cast<std::size_t>(ty), threads,
+              [&](std::size_t i) {
+                const int k = static_cast<int>(i);
+                const int x0 = (k % tx) * kTile, y0 = (k / tx) * kTile;
+                fn(x0, y0, std::min(width, x0 + kTile), std::min(height, y0 + kTile));
+              });
 }
 
 // The angle one pixel subtends at the image centre: a camera ray cone's spread.
