@@ -410,7 +410,16 @@ struct PathTracer::Impl {
     int mesh;
   };
   std::vector<std::unique_ptr<AlphaTest>> alpha_tests;
-  std::vector<bool> alpha_tested;  // per mesh: built with the alpha test
+  std::vector<bool> alpha_tested;                            // per mesh: built with the alpha test
+  std::vector<std::unique_ptr<AlphaTest>> flat_alpha_tests;  // per mesh, for flat instances
+
+  // Whether this scene's instances are triangles in world coordinates in the top-level BVH
+  // (SetScene: up to `flat_triangles` of them) rather than Embree instances of the meshes' BVHs.
+  // One BVH over a few hundred thousand triangles traces faster than two levels (no ray
+  // transform per instance entered) and builds in milliseconds; beyond, the copies' memory and
+  // build time per scene would outweigh it.
+  std::size_t flat_triangles = PathTracer::kFlatTriangles;
+  bool flat = false;
 
   // Whether the hit of triangle `prim` at barycentrics (u, v) of the instance with top-level id
   // `inst` falls where its material is cut away.
@@ -435,8 +444,10 @@ struct PathTracer::Impl {
     const auto* test = static_cast<const AlphaTest*>(args->geometryUserPtr);
     for (unsigned i = 0; i < args->N; ++i) {
       if (args->valid[i] != -1) continue;
-      if (test->impl->CutAway(test->mesh, RTCHitN_instID(args->hit, args->N, i, 0),
-                              RTCHitN_primID(args->hit, args->N, i),
+      // The top-level id: the instance's (Embree's instances), or the triangles' own (flat).
+      unsigned id = RTCHitN_instID(args->hit, args->N, i, 0);
+      if (id == RTC_INVALID_GEOMETRY_ID) id = RTCHitN_geomID(args->hit, args->N, i);
+      if (test->impl->CutAway(test->mesh, id, RTCHitN_primID(args->hit, args->N, i),
                               RTCHitN_u(args->hit, args->N, i), RTCHitN_v(args->hit, args->N, i)))
         args->valid[i] = 0;  // not hit: the ray goes on
     }
@@ -495,7 +506,13 @@ struct PathTracer::Impl {
     rtcReleaseGeometry(g);
   }
 
+  // An instance under top-level id `id`: its mesh's triangles moved into the world (`flat`), or
+  // Embree's instance of the mesh's own BVH.
   void AttachInstance(RTCScene s, const RenderInstance& inst, unsigned id) const {
+    if (flat) {
+      AttachFlatInstance(s, inst, id);
+      return;
+    }
     RTCGeometry g = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_INSTANCE);
     rtcSetGeometryInstancedScene(g, mesh_scenes.at(static_cast<std::size_t>(inst.mesh)));
     rtcSetGeometryTimeStepCount(g, 1);
@@ -504,6 +521,36 @@ struct PathTracer::Impl {
     for (int c = 0; c < 4; ++c)
       for (int r = 0; r < 3; ++r) xfm[3 * c + r] = static_cast<float>(m(r, c));
     rtcSetGeometryTransform(g, 0, RTC_FORMAT_FLOAT3X4_COLUMN_MAJOR, xfm);
+    rtcCommitGeometry(g);
+    rtcAttachGeometryByID(s, g, id);
+    rtcReleaseGeometry(g);
+  }
+
+  // The instance's triangles in world coordinates, in the mesh's order (so primID is the mesh's
+  // triangle), with the alpha test where its material cuts parts away.
+  void AttachFlatInstance(RTCScene s, const RenderInstance& inst, unsigned id) const {
+    const Mesh& mesh = *meshes[static_cast<std::size_t>(inst.mesh)];
+    RTCGeometry g = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
+    auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(
+        g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), mesh.positions.size()));
+    for (std::size_t i = 0; i < mesh.positions.size(); ++i) {
+      const Eigen::Vector3d w = inst.world_from_object * mesh.positions[i].cast<double>();
+      for (int c = 0; c < 3; ++c) v[3 * i + c] = static_cast<float>(w[c]);
+    }
+    auto* idx = static_cast<unsigned*>(
+        rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned),
+                                mesh.triangles.size()));
+    for (std::size_t i = 0; i < mesh.triangles.size(); ++i) {
+      for (int k = 0; k < 3; ++k) idx[3 * i + k] = static_cast<unsigned>(mesh.triangles[i][k]);
+    }
+    const ObjectLook* look = inst.material.look;
+    if (look && mesh.uvs.size() == mesh.positions.size() &&
+        std::any_of(look->parts.begin(), look->parts.end(),
+                    [](const PartMaterial& p) { return p.alpha_cutoff >= 0; })) {
+      rtcSetGeometryUserData(g, flat_alpha_tests.at(static_cast<std::size_t>(inst.mesh)).get());
+      rtcSetGeometryIntersectFilterFunction(g, AlphaFilter);
+      rtcSetGeometryOccludedFilterFunction(g, AlphaFilter);
+    }
     rtcCommitGeometry(g);
     rtcAttachGeometryByID(s, g, id);
     rtcReleaseGeometry(g);
@@ -557,8 +604,10 @@ struct PathTracer::Impl {
     if (geom_id == RTC_INVALID_GEOMETRY_ID) return h;
     h.t = tfar;
     h.p = o + h.t * d;
-    if (inst_id != RTC_INVALID_GEOMETRY_ID) {
-      const int inst = geom_to_instance.at(inst_id);
+    // The top-level id: the instance's (Embree's instances), or the triangles' own (flat).
+    const unsigned top_id = inst_id != RTC_INVALID_GEOMETRY_ID ? inst_id : geom_id;
+    if (top_id >= kRoomParts) {
+      const int inst = geom_to_instance.at(top_id);
       h.instance = inst;
       const RenderInstance& ri = scene.instances[static_cast<std::size_t>(inst)];
       const Mesh& mesh = *meshes[static_cast<std::size_t>(ri.mesh)];
@@ -877,7 +926,9 @@ struct PathTracer::Impl {
   }
 };
 
-PathTracer::PathTracer(const std::vector<const Mesh*>& meshes) : impl_(std::make_unique<Impl>()) {
+PathTracer::PathTracer(const std::vector<const Mesh*>& meshes, std::size_t flat_triangles)
+    : impl_(std::make_unique<Impl>()) {
+  impl_->flat_triangles = flat_triangles;
   impl_->device = rtcNewDevice(nullptr);
   if (!impl_->device) {
     throw Error(fmt::format("Embree: cannot create a device (error {})",
@@ -886,6 +937,10 @@ PathTracer::PathTracer(const std::vector<const Mesh*>& meshes) : impl_(std::make
   impl_->meshes = meshes;
   for (const Mesh* m : meshes) impl_->mesh_scenes.push_back(impl_->BuildMeshScene(*m));
   impl_->alpha_tested.assign(meshes.size(), false);
+  for (std::size_t i = 0; i < meshes.size(); ++i) {
+    impl_->flat_alpha_tests.push_back(
+        std::make_unique<Impl::AlphaTest>(Impl::AlphaTest{impl_.get(), static_cast<int>(i)}));
+  }
   impl_->ceiling_material.color_a = Vec3(0.5f, 0.5f, 0.5f);
   impl_->ceiling_material.roughness_a = 1.0f;
   impl_->ceiling_material.specular = 0.0f;
@@ -901,8 +956,14 @@ void PathTracer::SetScene(const RenderScene& scene) {
                               im.meshes.size()));
     }
   }
+  std::size_t triangles = 0;
+  for (const auto& inst : scene.instances) {
+    triangles += im.meshes[static_cast<std::size_t>(inst.mesh)]->triangles.size();
+  }
+  im.flat = triangles <= im.flat_triangles;
   // A mesh first drawn with a cut-out gets its BVH again, with the alpha test.
   for (const auto& inst : scene.instances) {
+    if (im.flat) break;
     const auto k = static_cast<std::size_t>(inst.mesh);
     const ObjectLook* look = inst.material.look;
     if (im.alpha_tested[k] || !look ||

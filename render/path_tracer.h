@@ -96,7 +96,12 @@ RayThroughput MeasureRayThroughput(const PathTracer& tracer, const CameraIntrins
 
 class PathTracer {
  public:
-  explicit PathTracer(const std::vector<const Mesh*>& meshes);
+  // Scenes whose instances have up to `flat_triangles` triangles in all are traced as one BVH
+  // over the triangles in world coordinates (faster to trace, built per scene); larger ones as
+  // Embree instances of each mesh's BVH. Both give the same images up to rounding.
+  static constexpr std::size_t kFlatTriangles = std::size_t{1} << 20;
+  explicit PathTracer(const std::vector<const Mesh*>& meshes,
+                      std::size_t flat_triangles = kFlatTriangles);
   ~PathTracer();
   PathTracer(const PathTracer&) = delete;
   PathTracer& operator=(const PathTracer&) = delete;

@@ -514,25 +514,28 @@ TEST(LookRendering, ANormalMapOfAKnownTiltShadesLikeTheTiltedGeometry) {
       for (int x = 14; x <= 18; ++x) sum += c.at(x, y, 0);
     return sum / 25;
   };
-  PathTracer tracer({&quad});
+  PathTracer tracer({&quad}), instanced({&quad}, 0);
   RasterSettings rs;
   rs.shadows = false;
   rs.ambient = 0;
   Rasterizer raster({&quad}, rs);
   RenderSettings settings;
   settings.spp = 64;
-  double values[2][3];  // renderer x {normal map, tilted geometry, flat}
+  double values[3][3];  // renderer x {normal map, tilted geometry, flat}
   const std::pair<const ObjectLook*, double> cases[3] = {
       {&mapped, 0.0}, {&plain, tilt}, {&plain, 0.0}};
   for (int k = 0; k < 3; ++k) {
     const RenderScene s = scene_with(*cases[k].first, cases[k].second);
     tracer.SetScene(s);
     raster.SetScene(s);
+    instanced.SetScene(s);
     values[0][k] = centre(tracer.Render(cam, Above(1.0), settings).color);
     values[1][k] = centre(raster.Render(cam, Above(1.0)).color);
+    values[2][k] = centre(instanced.Render(cam, Above(1.0), settings).color);
   }
-  for (int renderer = 0; renderer < 2; ++renderer) {
-    SCOPED_TRACE(renderer == 0 ? "path tracer" : "rasterizer");
+  // The path tracer with the scene's triangles in one BVH and as Embree instances.
+  for (int renderer = 0; renderer < 3; ++renderer) {
+    SCOPED_TRACE(renderer == 0 ? "path tracer" : renderer == 1 ? "rasterizer" : "instanced");
     EXPECT_NEAR(values[renderer][0] / values[renderer][1], 1.0, 0.03);
     // The light is 34 degrees off the vertical: the tilt turns the surface towards it, cosine
     // 0.83 -> 0.996; a map that did nothing would read as the flat quad.
@@ -603,14 +606,15 @@ TEST(LookRendering, ACutOutIsNotThereForRaysIdsMasksOrShadows) {
   };
   RenderSettings settings;
   settings.spp = 16;
-  for (int renderer = 0; renderer < 2; ++renderer) {
-    SCOPED_TRACE(renderer == 0 ? "path tracer" : "rasterizer");
+  // The path tracer with the scene's triangles in one BVH and as Embree instances.
+  for (int renderer = 0; renderer < 3; ++renderer) {
+    SCOPED_TRACE(renderer == 0 ? "path tracer" : renderer == 1 ? "rasterizer" : "instanced");
     RenderResult r[3];
     Image<std::uint8_t> mask[3];
     const RenderScene* scenes[3] = {&cut, &reference, &uncut};
     for (int k = 0; k < 3; ++k) {
-      if (renderer == 0) {
-        PathTracer tracer({&full, &half});
+      if (renderer != 1) {
+        PathTracer tracer({&full, &half}, renderer == 0 ? PathTracer::kFlatTriangles : 0);
         tracer.SetScene(*scenes[k]);
         r[k] = tracer.Render(cam, view, settings);
         mask[k] = tracer.RenderAmodalMask(0, cam, view);

@@ -262,6 +262,49 @@ TEST(PathTracer, ImagesAreIdenticalWithOneAndTwoThreads) {
   EXPECT_GT(sum, 0);
 }
 
+// A scene's triangles in one BVH in world coordinates (small scenes) and as Embree instances of
+// each mesh's BVH (large ones) are the same geometry: the same ids, depth, amodal masks and
+// image up to the rounding of moving the triangles instead of the rays.
+TEST(PathTracer, FlatAndInstancedScenesTraceTheSameImage) {
+  const Mesh box = assets::MakeBox({0.1, 0.1, 0.1});
+  const Mesh sphere = assets::MakeSphere(0.05, 12, 24);
+  PathTracer flat({&box, &sphere}), instanced({&box, &sphere}, 0);
+  RenderScene s = BoxAndGlossySphere();
+  s.instances[1].world_from_object.linear() =
+      Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  flat.SetScene(s);
+  instanced.SetScene(s);
+  RenderSettings settings;
+  settings.spp = 8;
+  CameraIntrinsics cam = SmallCamera(96, 72);
+  cam.fx = cam.fy = 150;
+  const Pose view = LookAt({0.5, -0.4, 0.4}, {0, 0, 0.05}, 0.1);
+  const RenderResult a = flat.Render(cam, view, settings);
+  const RenderResult b = instanced.Render(cam, view, settings);
+  const int n = cam.width * cam.height;
+  int same_id = 0, same_mask = 0, objects = 0;
+  double depth_err = 0, diff = 0, sum = 0;
+  const auto mask_a = flat.RenderAmodalMask(1, cam, view);
+  const auto mask_b = instanced.RenderAmodalMask(1, cam, view);
+  for (int y = 0; y < cam.height; ++y)
+    for (int x = 0; x < cam.width; ++x) {
+      same_mask += mask_a.at(x, y) == mask_b.at(x, y);
+      objects += a.instance.at(x, y) > 0;
+      if (a.instance.at(x, y) != b.instance.at(x, y)) continue;
+      ++same_id;
+      depth_err = std::max(depth_err, double{std::abs(a.depth.at(x, y) - b.depth.at(x, y))});
+      for (int c = 0; c < 3; ++c) {
+        diff += std::abs(a.color.at(x, y, c) - b.color.at(x, y, c));
+        sum += b.color.at(x, y, c);
+      }
+    }
+  EXPECT_GT(objects, n / 10);
+  EXPECT_GE(same_id, n - 2) << n - same_id;
+  EXPECT_GE(same_mask, n - 2) << n - same_mask;
+  EXPECT_LT(depth_err, 1e-5) << depth_err;
+  EXPECT_LT(diff / sum, 1e-3) << diff / sum;
+}
+
 // Camera samples of neighbouring pixels are traced together, one packet per depth: a pixel's
 // colour does not depend on which paths share its packet (each pixel draws its own random
 // numbers in the order a path traced alone would), including a last, partly filled packet, a
