@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <chrono>
+#include <functional>
+#include <vector>
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
@@ -149,12 +151,20 @@ void BopSceneRenderer::Render(const scene::SceneRecord& record, const std::files
 
     t0 = Clock::now();
     const std::string id = bop::Id(v);
-    render::WriteColor(color, dir / "rgb" / (id + ext), setup.render.jpeg_quality);
-    render::WriteDepth(result.depth, dir / "depth" / (id + ".png"), setup.render.depth_scale_m);
+    // The view's images (colour, depth and the AOVs), then each drawn instance's masks, as one
+    // set of tasks on the render's threads (one file each; a failure is reported for the first
+    // file in this order that failed).
+    std::vector<std::function<void()>> writes = {
+        [&] { render::WriteColor(color, dir / "rgb" / (id + ext), setup.render.jpeg_quality); },
+        [&] {
+          render::WriteDepth(result.depth, dir / "depth" / (id + ".png"),
+                             setup.render.depth_scale_m);
+        }};
     if (setup.render.aovs) {
-      render::WriteU16(result.instance, dir / "instance" / (id + ".png"));
-      render::WriteNormal(result.normal, dir / "normal" / (id + ".png"));
-      render::WriteLinear(result.albedo, dir / "albedo" / (id + ".png"));
+      writes.push_back(
+          [&] { render::WriteU16(result.instance, dir / "instance" / (id + ".png")); });
+      writes.push_back([&] { render::WriteNormal(result.normal, dir / "normal" / (id + ".png")); });
+      writes.push_back([&] { render::WriteLinear(result.albedo, dir / "albedo" / (id + ".png")); });
     }
     const Pose camera_from_world = view.world_from_camera.inverse();
     const int w = intrinsics.width, h = intrinsics.height;
@@ -162,10 +172,14 @@ void BopSceneRenderer::Render(const scene::SceneRecord& record, const std::files
     bop_view.intrinsics = intrinsics;
     bop_view.camera_from_world = camera_from_world;
     bop_view.depth_scale_mm = setup.render.depth_scale_m * 1000.0;
-    // Each drawn instance's masks, on the render's threads (one PNG file each; the other core
-    // would otherwise wait for these serial writes).
     bop_view.instances.resize(drawn.size());
-    ParallelFor(drawn.size(), settings.threads, [&](std::size_t k) {
+    const std::size_t image_writes = writes.size();
+    ParallelFor(image_writes + drawn.size(), settings.threads, [&](std::size_t task) {
+      if (task < image_writes) {
+        writes[task]();
+        return;
+      }
+      const std::size_t k = task - image_writes;
       const auto& inst = record.instances[static_cast<std::size_t>(drawn[k])];
       bop::Instance& bi = bop_view.instances[k];
       bi.camera_from_object = camera_from_world * inst.world_from_object;

@@ -51,7 +51,10 @@ float Fbm(float x, float y, int octaves, std::uint32_t seed) {
 }
 
 // Scalar pattern value t in [0, 1] (mixes color_a to color_b) and a height for bump mapping.
-float PatternValue(const SurfaceMaterial& m, float u, float v) {
+// The AVX2 clone rounds down in one instruction (SSE4.1's roundss) where the baseline takes a
+// sequence of conversions: the same values (no fused multiply-adds in either).
+[[gnu::target_clones("avx2", "default")]] float PatternValue(const SurfaceMaterial& m, float u,
+                                                             float v) {
   const auto seed = static_cast<std::uint32_t>(m.seed * 1000.f);
   const float x = u / m.scale_m, y = v / m.scale_m;
   switch (m.pattern) {

@@ -1045,18 +1045,39 @@ RenderResult PathTracer::RenderIds(const CameraIntrinsics& camera, const Pose& w
   const Vec3 o = world_from_camera.translation().cast<float>();
   const Vec3 forward = rot.col(2);
   const float spread = PixelSpread(camera);
+  // The rays through the pixel centres, up to 16 of a tile's row at a time as one packet.
   ForEachTile(w, hgt, threads, [&](int x0, int y0, int x1, int y1) {
+    constexpr int K = Impl::kPacket;
+    RTCIntersectContext ctx;
+    rtcInitIntersectContext(&ctx);
+    alignas(64) RTCRayHit16 rh;
+    alignas(64) int valid[K];
+    Vec3 d[K];
     for (int y = y0; y < y1; ++y) {
-      for (int x = x0; x < x1; ++x) {
-        const Vec3 d = CameraRay(camera, rot, static_cast<float>(x), static_cast<float>(y));
-        const Hit h = impl_->Intersect(impl_->top, o, d, 0.f, kInf);
-        if (!h.Valid()) continue;
-        r.depth.at(x, y) = h.t * d.dot(forward);
-        r.instance.at(x, y) = static_cast<std::uint16_t>(h.instance + 1);
-        const SurfacePoint sp = impl_->EvaluateAt(h, spread * h.t);
-        for (int c = 0; c < 3; ++c) {
-          r.normal.at(x, y, c) = h.ns[c];
-          r.albedo.at(x, y, c) = sp.bsdf.base_color[c];
+      for (int c0 = x0; c0 < x1; c0 += K) {
+        const int n = std::min(K, x1 - c0);
+        for (int k = 0; k < K; ++k) {
+          valid[k] = k < n ? -1 : 0;
+          d[k] = CameraRay(camera, rot, static_cast<float>(c0 + std::min(k, n - 1)),
+                           static_cast<float>(y));
+          SetLane(rh.ray, k, o, d[k], 0.f, kInf);
+          rh.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
+          rh.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
+        }
+        rtcIntersect16(valid, impl_->top, &ctx, &rh);
+        for (int k = 0; k < n; ++k) {
+          const int x = c0 + k;
+          const Hit h =
+              impl_->MakeHit(o, d[k], rh.ray.tfar[k], rh.hit.geomID[k], rh.hit.instID[0][k],
+                             rh.hit.primID[k], rh.hit.u[k], rh.hit.v[k]);
+          if (!h.Valid()) continue;
+          r.depth.at(x, y) = h.t * d[k].dot(forward);
+          r.instance.at(x, y) = static_cast<std::uint16_t>(h.instance + 1);
+          const SurfacePoint sp = impl_->EvaluateAt(h, spread * h.t);
+          for (int c = 0; c < 3; ++c) {
+            r.normal.at(x, y, c) = h.ns[c];
+            r.albedo.at(x, y, c) = sp.bsdf.base_color[c];
+          }
         }
       }
     }
