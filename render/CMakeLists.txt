@@ -8,8 +8,9 @@ cad2skill_library(cad2skill_render
   PRIVATE embree opencv_core opencv_imgcodecs Threads::Threads OpenGL::OpenGL OpenGL::EGL)
 # The denoiser's taps are branch-free selects that GCC vectorizes only when it may assume that
 # floating-point operations do not trap; the values computed are the same (IEEE results, no
-# fast-math reassociation).
-set_source_files_properties(denoise.cc PROPERTIES COMPILE_OPTIONS -fno-trapping-math)
+# fast-math reassociation). No contraction into fused multiply-adds: the AVX-512 clone's ISA has
+# them, and with them it would round otherwise than the AVX2 and baseline clones.
+set_source_files_properties(denoise.cc PROPERTIES COMPILE_OPTIONS "-fno-trapping-math;-ffp-contract=off")
 # The path tracer's loops over a packet's lanes (render/path_lanes.h) likewise, and with sqrt
 # free of errno; no contraction into fused multiply-adds, so that every lane, vector or scalar,
 # AVX2 or baseline, rounds as the scalar code. -Wno-psabi: the lanes' 32-byte vectors never

@@ -84,8 +84,9 @@ struct RowSums {
 // One tap offset applied to the pixels x0..x1 of a row: the edge-stopping weight of each
 // pixel's tap (p: the row's pixels, q: the pixels one tap offset away), accumulated into the
 // row's sums. Every plane is a parameter of its own, restrict-qualified, so that GCC vectorizes
-// the loop (it is branch-free; see render/CMakeLists.txt for -fno-trapping-math).
-[[gnu::noinline, gnu::target_clones("avx2", "default")]] void AccumulateTaps(
+// the loop (it is branch-free; see render/CMakeLists.txt for -fno-trapping-math). Cloned for
+// AVX-512 (16 pixels a step), AVX2 (8) and the baseline (4): the same bytes from each.
+[[gnu::noinline, gnu::target_clones("avx512f", "avx2", "default")]] void AccumulateTaps(
     int x0, int x1, float k, float sigma_n, float inv_sigma_a2, const float* __restrict pnx,
     const float* __restrict pny, const float* __restrict pnz, const float* __restrict qnx,
     const float* __restrict qny, const float* __restrict qnz, const float* __restrict pax,
