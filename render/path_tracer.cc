@@ -415,9 +415,9 @@ struct PathTracer::Impl {
 
   // Whether this scene's instances are triangles in world coordinates in the top-level BVH
   // (SetScene: up to `flat_triangles` of them) rather than Embree instances of the meshes' BVHs.
-  // One BVH over a few hundred thousand triangles traces faster than two levels (no ray
-  // transform per instance entered) and builds in milliseconds; beyond, the copies' memory and
-  // build time per scene would outweigh it.
+  // For small meshes one BVH traces faster than two levels (no ray transform and second
+  // traversal per instance entered) and builds in a millisecond; for dense ones the meshes' own
+  // BVHs are as fast, and the copies cost memory and a build per scene (and per amodal mask).
   std::size_t flat_triangles = PathTracer::kFlatTriangles;
   bool flat = false;
 

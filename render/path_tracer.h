@@ -97,9 +97,11 @@ RayThroughput MeasureRayThroughput(const PathTracer& tracer, const CameraIntrins
 class PathTracer {
  public:
   // Scenes whose instances have up to `flat_triangles` triangles in all are traced as one BVH
-  // over the triangles in world coordinates (faster to trace, built per scene); larger ones as
-  // Embree instances of each mesh's BVH. Both give the same images up to rounding.
-  static constexpr std::size_t kFlatTriangles = std::size_t{1} << 20;
+  // over the triangles in world coordinates (built per scene); larger ones as Embree instances
+  // of each mesh's BVH. Both give the same images up to rounding. Measured (docs/rendering.md):
+  // the flat BVH is faster for scenes of small meshes, slower from a few hundred thousand
+  // triangles in all.
+  static constexpr std::size_t kFlatTriangles = std::size_t{1} << 17;
   explicit PathTracer(const std::vector<const Mesh*>& meshes,
                       std::size_t flat_triangles = kFlatTriangles);
   ~PathTracer();
