@@ -409,9 +409,8 @@ struct PathTracer::Impl {
     const Impl* impl;
     int mesh;
   };
-  std::vector<std::unique_ptr<AlphaTest>> alpha_tests;
-  std::vector<bool> alpha_tested;                            // per mesh: built with the alpha test
-  std::vector<std::unique_ptr<AlphaTest>> flat_alpha_tests;  // per mesh, for flat instances
+  std::vector<std::unique_ptr<AlphaTest>> alpha_tests;  // per mesh
+  std::vector<bool> alpha_tested;                       // per mesh: BVH built with the alpha test
 
   // Whether this scene's instances are triangles in world coordinates in the top-level BVH
   // (SetScene: up to `flat_triangles` of them) rather than Embree instances of the meshes' BVHs.
@@ -453,18 +452,29 @@ struct PathTracer::Impl {
     }
   }
 
-  // `alpha_test`: with the filter function (meshes some instance draws with a cut-out; the
-  // others are built without, since a filter costs every hit a call).
-  RTCScene BuildMeshScene(const Mesh& mesh, bool alpha_test = false) {
-    RTCScene s = rtcNewScene(device);
-    rtcSetSceneBuildQuality(s, RTC_BUILD_QUALITY_HIGH);
+  // Whether a look cuts parts away (an alpha-tested material).
+  static bool HasCutOut(const ObjectLook* look) {
+    return look && std::any_of(look->parts.begin(), look->parts.end(),
+                               [](const PartMaterial& p) { return p.alpha_cutoff >= 0; });
+  }
+
+  // Mesh `index`'s triangles as a committed Embree geometry, in the mesh's order (so primID is
+  // the mesh's triangle): in the mesh's frame, or moved into the world by `world_from_object`.
+  // `alpha_test`: with the filter function, for a mesh some instance draws with a cut-out (the
+  // others are built without, since a filter costs every hit a call; it returns at once for
+  // instances without one).
+  RTCGeometry NewMeshGeometry(std::size_t index, const Pose* world_from_object,
+                              bool alpha_test) const {
+    const Mesh& mesh = *meshes[index];
     RTCGeometry g = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
     auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(
         g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), mesh.positions.size()));
     for (std::size_t i = 0; i < mesh.positions.size(); ++i) {
-      v[3 * i] = mesh.positions[i].x();
-      v[3 * i + 1] = mesh.positions[i].y();
-      v[3 * i + 2] = mesh.positions[i].z();
+      const Vec3 p =
+          world_from_object
+              ? Vec3((*world_from_object * mesh.positions[i].cast<double>()).cast<float>())
+              : mesh.positions[i];
+      for (int c = 0; c < 3; ++c) v[3 * i + c] = p[c];
     }
     auto* idx = static_cast<unsigned*>(
         rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned),
@@ -472,17 +482,20 @@ struct PathTracer::Impl {
     for (std::size_t i = 0; i < mesh.triangles.size(); ++i) {
       for (int k = 0; k < 3; ++k) idx[3 * i + k] = static_cast<unsigned>(mesh.triangles[i][k]);
     }
-    // A mesh an instance draws with a cut-out material: its hits are alpha-tested (the filter
-    // returns at once for its instances without one).
     if (alpha_test && mesh.uvs.size() == mesh.positions.size()) {
-      const auto index =
-          static_cast<int>(std::find(meshes.begin(), meshes.end(), &mesh) - meshes.begin());
-      alpha_tests.push_back(std::make_unique<AlphaTest>(AlphaTest{this, index}));
-      rtcSetGeometryUserData(g, alpha_tests.back().get());
+      rtcSetGeometryUserData(g, alpha_tests[index].get());
       rtcSetGeometryIntersectFilterFunction(g, AlphaFilter);
       rtcSetGeometryOccludedFilterFunction(g, AlphaFilter);
     }
     rtcCommitGeometry(g);
+    return g;
+  }
+
+  // Mesh `index`'s own BVH, which Embree instances of it trace.
+  RTCScene BuildMeshScene(std::size_t index, bool alpha_test = false) const {
+    RTCScene s = rtcNewScene(device);
+    rtcSetSceneBuildQuality(s, RTC_BUILD_QUALITY_HIGH);
+    RTCGeometry g = NewMeshGeometry(index, nullptr, alpha_test);
     rtcAttachGeometry(s, g);
     rtcReleaseGeometry(g);
     rtcCommitScene(s);
@@ -526,32 +539,11 @@ struct PathTracer::Impl {
     rtcReleaseGeometry(g);
   }
 
-  // The instance's triangles in world coordinates, in the mesh's order (so primID is the mesh's
-  // triangle), with the alpha test where its material cuts parts away.
+  // The instance's triangles in world coordinates, alpha-tested where its material cuts parts
+  // away.
   void AttachFlatInstance(RTCScene s, const RenderInstance& inst, unsigned id) const {
-    const Mesh& mesh = *meshes[static_cast<std::size_t>(inst.mesh)];
-    RTCGeometry g = rtcNewGeometry(device, RTC_GEOMETRY_TYPE_TRIANGLE);
-    auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(
-        g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), mesh.positions.size()));
-    for (std::size_t i = 0; i < mesh.positions.size(); ++i) {
-      const Eigen::Vector3d w = inst.world_from_object * mesh.positions[i].cast<double>();
-      for (int c = 0; c < 3; ++c) v[3 * i + c] = static_cast<float>(w[c]);
-    }
-    auto* idx = static_cast<unsigned*>(
-        rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned),
-                                mesh.triangles.size()));
-    for (std::size_t i = 0; i < mesh.triangles.size(); ++i) {
-      for (int k = 0; k < 3; ++k) idx[3 * i + k] = static_cast<unsigned>(mesh.triangles[i][k]);
-    }
-    const ObjectLook* look = inst.material.look;
-    if (look && mesh.uvs.size() == mesh.positions.size() &&
-        std::any_of(look->parts.begin(), look->parts.end(),
-                    [](const PartMaterial& p) { return p.alpha_cutoff >= 0; })) {
-      rtcSetGeometryUserData(g, flat_alpha_tests.at(static_cast<std::size_t>(inst.mesh)).get());
-      rtcSetGeometryIntersectFilterFunction(g, AlphaFilter);
-      rtcSetGeometryOccludedFilterFunction(g, AlphaFilter);
-    }
-    rtcCommitGeometry(g);
+    RTCGeometry g = NewMeshGeometry(static_cast<std::size_t>(inst.mesh), &inst.world_from_object,
+                                    HasCutOut(inst.material.look));
     rtcAttachGeometryByID(s, g, id);
     rtcReleaseGeometry(g);
   }
@@ -935,12 +927,12 @@ PathTracer::PathTracer(const std::vector<const Mesh*>& meshes, std::size_t flat_
                             static_cast<int>(rtcGetDeviceError(nullptr))));
   }
   impl_->meshes = meshes;
-  for (const Mesh* m : meshes) impl_->mesh_scenes.push_back(impl_->BuildMeshScene(*m));
-  impl_->alpha_tested.assign(meshes.size(), false);
   for (std::size_t i = 0; i < meshes.size(); ++i) {
-    impl_->flat_alpha_tests.push_back(
+    impl_->alpha_tests.push_back(
         std::make_unique<Impl::AlphaTest>(Impl::AlphaTest{impl_.get(), static_cast<int>(i)}));
+    impl_->mesh_scenes.push_back(impl_->BuildMeshScene(i));
   }
+  impl_->alpha_tested.assign(meshes.size(), false);
   impl_->ceiling_material.color_a = Vec3(0.5f, 0.5f, 0.5f);
   impl_->ceiling_material.roughness_a = 1.0f;
   impl_->ceiling_material.specular = 0.0f;
@@ -961,17 +953,13 @@ void PathTracer::SetScene(const RenderScene& scene) {
     triangles += im.meshes[static_cast<std::size_t>(inst.mesh)]->triangles.size();
   }
   im.flat = triangles <= im.flat_triangles;
-  // A mesh first drawn with a cut-out gets its BVH again, with the alpha test.
+  // Traced as Embree instances, a mesh first drawn with a cut-out gets its BVH again, with the
+  // alpha test (flat instances are alpha-tested each as it is built).
   for (const auto& inst : scene.instances) {
-    if (im.flat) break;
     const auto k = static_cast<std::size_t>(inst.mesh);
-    const ObjectLook* look = inst.material.look;
-    if (im.alpha_tested[k] || !look ||
-        std::none_of(look->parts.begin(), look->parts.end(),
-                     [](const PartMaterial& p) { return p.alpha_cutoff >= 0; }))
-      continue;
+    if (im.flat || im.alpha_tested[k] || !Impl::HasCutOut(inst.material.look)) continue;
     rtcReleaseScene(im.mesh_scenes[k]);
-    im.mesh_scenes[k] = im.BuildMeshScene(*im.meshes[k], true);
+    im.mesh_scenes[k] = im.BuildMeshScene(k, true);
     im.alpha_tested[k] = true;
   }
   if (im.top) rtcReleaseScene(im.top);
